@@ -1,0 +1,31 @@
+#pragma once
+// Hardware behind read()/write() returning a status, never throwing in the loop (ros2_control).
+#include "teleop/core/types.hpp"
+#include <string_view>
+
+namespace teleop::hw {
+
+enum class Status { Ok, Timeout, CommError, Fault, NotReady };
+
+constexpr std::string_view to_string(Status s) {
+  switch (s) {
+    case Status::Ok: return "ok";
+    case Status::Timeout: return "timeout";
+    case Status::CommError: return "comm_error";
+    case Status::Fault: return "fault";
+    case Status::NotReady: return "not_ready";
+  }
+  return "?";
+}
+
+class Device {
+ public:
+  virtual ~Device() = default;
+  virtual Status read(core::Measurement& out) = 0;
+  virtual Status write(const core::Command& cmd) = 0;
+  /// Simulated devices advance their plant here; real hardware ignores it (time passes by itself).
+  virtual void advance(double /*dt_s*/) {}
+  virtual int dof() const = 0;
+};
+
+}  // namespace teleop::hw
