@@ -14,7 +14,7 @@ function(teleop_module name)
   add_library(teleop::${name} ALIAS teleop_${name})
 endfunction()
 
-teleop_module(core    DEPS Eigen3::Eigen yaml-cpp::yaml-cpp spdlog::spdlog nlohmann_json::nlohmann_json Threads::Threads)
+teleop_module(core    DEPS Eigen3::Eigen yaml-cpp spdlog::spdlog nlohmann_json::nlohmann_json Threads::Threads)
 teleop_module(net     DEPS teleop::core)
 teleop_module(plant   DEPS teleop::core)
 teleop_module(control DEPS teleop::core teleop::plant)

@@ -1,0 +1,1087 @@
+#!/usr/bin/env python3
+"""Plotting back end of `teleop report DIR`: PNG figures and report.md for a run or a sweep directory.
+
+    teleop_report.py DIR [--runs] [--out OUTDIR]
+
+DIR is a RUN directory (master.csv, slave.csv, metrics.json, config.yaml) or a SWEEP directory
+(summary.csv plus one run directory per point). Figures go to OUTDIR (default DIR); every file
+written is printed, one path per line.
+
+Exit codes (the project-wide contract): 0 success; 1 a needed file is malformed (the message names
+the file and line); 2 bad usage or missing input (DIR missing, or neither a run nor a sweep).
+
+Only the standard library, numpy and matplotlib (Agg) are used.
+"""
+
+import argparse
+import csv
+import io
+import json
+import math
+import os
+import re
+import sys
+
+ENGAGED = 2
+STATE_NAMES = {0: "idle", 1: "aligning", 2: "engaged", 3: "fault", 4: "safe"}
+DPI = 120
+MAX_PLOT_POINTS = 20000  # per line; beyond this the figure only gets slower, not more readable
+
+
+class UsageError(Exception):
+    """Missing input or bad usage: exit 2."""
+
+
+class MalformedError(Exception):
+    """A needed file cannot be parsed: exit 1."""
+
+    def __init__(self, path, line, msg):
+        super().__init__("%s, line %s: %s" % (path, line, msg))
+
+
+# --------------------------------------------------------------------------------------------
+# Environment: the `python3` first on PATH may lack matplotlib (e.g. a pyenv interpreter) while
+# the Debian one has it; re-run under /usr/bin/python3 then, once.
+
+def ensure_matplotlib():
+    try:
+        import matplotlib  # noqa: F401
+        import numpy  # noqa: F401
+    except ImportError as e:
+        alt = "/usr/bin/python3"
+        if (os.environ.get("TELEOP_REPORT_REEXEC") != "1" and os.path.exists(alt)
+                and os.path.realpath(sys.executable) != os.path.realpath(alt)):
+            os.environ["TELEOP_REPORT_REEXEC"] = "1"
+            sys.stdout.flush()
+            sys.stderr.flush()
+            os.execv(alt, [alt, os.path.abspath(__file__)] + sys.argv[1:])
+        raise UsageError("%s cannot import %s (install python3-matplotlib: scripts/install-deps.sh)"
+                         % (sys.executable, e.name or "matplotlib"))
+    import matplotlib
+    matplotlib.use("Agg")
+
+
+# --------------------------------------------------------------------------------------------
+# Small helpers
+
+def fmt(v, unit="", digits=4):
+    """A number for tables: 4 significant digits, '—' when absent."""
+    if v is None or isinstance(v, bool):
+        return "—" if v is None else ("yes" if v else "no")
+    if isinstance(v, (int, float)):
+        if isinstance(v, float) and not math.isfinite(v):
+            return "—"
+        s = ("%d" % v) if isinstance(v, int) else ("%.*g" % (digits, v))
+        return s + (" " + unit if unit else "")
+    return str(v)
+
+
+def pct(v):
+    if isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v):
+        return "%.3g %%" % (100.0 * v)
+    return "—"
+
+
+def get(d, *path, default=None):
+    cur = d
+    for p in path:
+        if not isinstance(cur, dict) or p not in cur or cur[p] is None:
+            return default
+        cur = cur[p]
+    return cur
+
+
+def num(v):
+    """A finite float or None."""
+    if isinstance(v, bool) or v is None:
+        return None
+    try:
+        f = float(v)
+    except (TypeError, ValueError):
+        return None
+    return f if math.isfinite(f) else None
+
+
+def safe_name(s):
+    return re.sub(r"[^A-Za-z0-9_.-]+", "_", s).strip("_") or "axis"
+
+
+def md_escape(s):
+    return str(s).replace("|", "\\|").replace("\n", " ")
+
+
+def read_json(path):
+    try:
+        with open(path, "r", encoding="utf-8") as f:
+            obj = json.load(f)
+    except json.JSONDecodeError as e:
+        raise MalformedError(path, e.lineno, "invalid JSON: %s (column %d)" % (e.msg, e.colno))
+    except UnicodeDecodeError as e:
+        raise MalformedError(path, "?", "not UTF-8 text: %s" % e)
+    if not isinstance(obj, dict):
+        raise MalformedError(path, 1, "expected a JSON object at top level")
+    return obj
+
+
+# --------------------------------------------------------------------------------------------
+# Node logs
+
+LOG_REQUIRED = ["t_s", "t_mono_s", "state", "x0", "x1", "x2"]
+
+
+class Log:
+    def __init__(self, path, columns, data, dropped_last):
+        self.path = path
+        self.columns = columns
+        self.data = data
+        self.dropped_last = dropped_last
+        self.index = {c: i for i, c in enumerate(columns)}
+
+    def __len__(self):
+        return self.data.shape[0]
+
+    def has(self, name):
+        return name in self.index
+
+    def col(self, name):
+        import numpy as np
+        if name not in self.index:
+            return np.full(len(self), np.nan)
+        return self.data[:, self.index[name]]
+
+
+def _parse_row(line, n):
+    cells = line.split(",")
+    if len(cells) != n:
+        return None
+    try:
+        return [float(c) for c in cells]
+    except ValueError:
+        return None
+
+
+def read_log(path):
+    """One row per control cycle; an unparsable LAST line (cut by a crash) is dropped."""
+    import numpy as np
+    try:
+        with open(path, "r", encoding="utf-8", errors="replace") as f:
+            text = f.read()
+    except OSError as e:
+        raise UsageError("cannot read %s: %s" % (path, e.strerror))
+    lines = text.replace("\r\n", "\n").split("\n")
+    if lines and lines[-1] == "":
+        lines.pop()
+    if not lines or not lines[0].strip():
+        raise MalformedError(path, 1, "empty file (expected a header line: %s, ...)" % ",".join(LOG_REQUIRED))
+    columns = [c.strip() for c in lines[0].split(",")]
+    missing = [c for c in LOG_REQUIRED if c not in columns]
+    if missing:
+        raise MalformedError(path, 1, "header lacks column(s) %s (expected %s, ...)"
+                             % (",".join(missing), ",".join(LOG_REQUIRED)))
+    n = len(columns)
+    body = lines[1:]
+    dropped_last = False
+    if body and _parse_row(body[-1], n) is None:
+        body = body[:-1]
+        dropped_last = True
+    if not body:
+        return Log(path, columns, np.empty((0, n)), dropped_last)
+    try:
+        data = np.loadtxt(io.StringIO("\n".join(body)), delimiter=",", ndmin=2, dtype=float, comments=None)
+        if data.shape != (len(body), n):
+            raise ValueError("shape")
+    except ValueError:
+        for i, line in enumerate(body):
+            if _parse_row(line, n) is None:
+                raise MalformedError(path, i + 2, "expected %d numeric columns, got %r"
+                                     % (n, line[:80] + ("..." if len(line) > 80 else "")))
+        raise MalformedError(path, "?", "cannot parse as numeric CSV")
+    return Log(path, columns, data, dropped_last)
+
+
+# --------------------------------------------------------------------------------------------
+# Plot helpers
+
+def decimate(*arrays):
+    n = len(arrays[0])
+    if n <= MAX_PLOT_POINTS:
+        return arrays
+    step = int(math.ceil(n / MAX_PLOT_POINTS))
+    return tuple(a[::step] for a in arrays)
+
+
+def spans(t, mask):
+    """[(t_start, t_end)] of the runs where mask is true (a run ends at the next sample)."""
+    import numpy as np
+    if len(t) == 0:
+        return []
+    m = np.asarray(mask, dtype=bool)
+    d = np.diff(m.astype(np.int8))
+    starts = list(np.nonzero(d == 1)[0] + 1)
+    ends = list(np.nonzero(d == -1)[0] + 1)
+    if m[0]:
+        starts.insert(0, 0)
+    if m[-1]:
+        ends.append(len(m) - 1)
+    return [(t[s], t[min(e, len(t) - 1)]) for s, e in zip(starts, ends)]
+
+
+def shade_states(ax, t_s, state_s):
+    """Grey where the slave is not engaged, red where it is in fault/safe."""
+    import numpy as np
+    if len(t_s) == 0:
+        return
+    st = np.nan_to_num(state_s, nan=-1)
+    for mask, color, label in (((st != ENGAGED) & (st != 3) & (st != 4), "0.85", "slave not engaged"),
+                               ((st == 3) | (st == 4), "#f4b6b6", "slave fault / safe")):
+        sp = spans(t_s, mask)
+        if len(sp) > 400:  # flapping: merge neighbours so the figure stays light
+            merged = [sp[0]]
+            gap = (t_s[-1] - t_s[0]) / 800.0
+            for a, b in sp[1:]:
+                if a - merged[-1][1] <= gap:
+                    merged[-1] = (merged[-1][0], b)
+                else:
+                    merged.append((a, b))
+            sp = merged
+        for i, (a, b) in enumerate(sp):
+            ax.axvspan(a, b, color=color, alpha=0.6, lw=0, zorder=0, label=label if i == 0 else None)
+
+
+def fig_legend_layout(fig, axes_list, title):
+    """One legend for the whole figure, under the title, so no curve is hidden behind it."""
+    handles, labels = [], []
+    for ax in axes_list:
+        h, l = ax.get_legend_handles_labels()
+        for hh, ll in zip(h, l):
+            if ll and not ll.startswith("_") and ll not in labels:
+                handles.append(hh)
+                labels.append(ll)
+    height = fig.get_size_inches()[1]
+    ncol = min(len(labels), 4) or 1
+    rows = int(math.ceil(len(labels) / float(ncol))) if labels else 0
+    top_in = 0.45 + 0.25 * rows  # title + legend rows, inches
+    fig.suptitle(title, fontsize=12, y=1 - 0.12 / height, va="top")
+    if labels:
+        fig.legend(handles, labels, loc="upper center", bbox_to_anchor=(0.5, 1 - 0.42 / height), ncol=ncol,
+                   fontsize=9, frameon=False)
+    fig.tight_layout(rect=(0, 0, 1, 1 - top_in / height))
+
+
+def amplitude(*arrays):
+    import numpy as np
+    vals = [np.nanmax(np.abs(a)) for a in arrays if len(a) and np.isfinite(a).any()]
+    return max(vals) if vals else 0.0
+
+
+def save(fig, path, written):
+    fig.savefig(path, dpi=DPI)
+    import matplotlib.pyplot as plt
+    plt.close(fig)
+    written.append(path)
+
+
+# --------------------------------------------------------------------------------------------
+# Run directory
+
+def is_run_dir(d):
+    return any(os.path.isfile(os.path.join(d, f)) for f in ("master.csv", "slave.csv", "metrics.json"))
+
+
+def is_sweep_dir(d):
+    return os.path.isfile(os.path.join(d, "summary.csv"))
+
+
+class Run:
+    """The logs of one run on a common time axis (CLOCK_MONOTONIC of the host, from the first cycle)."""
+
+    def __init__(self, run_dir):
+        import numpy as np
+        self.dir = run_dir
+        for name in ("master.csv", "slave.csv"):
+            if not os.path.isfile(os.path.join(run_dir, name)):
+                raise UsageError("%s: missing %s (a run directory holds config.yaml, master.csv, slave.csv, "
+                                 "metrics.json)" % (run_dir, name))
+        self.m = read_log(os.path.join(run_dir, "master.csv"))
+        self.s = read_log(os.path.join(run_dir, "slave.csv"))
+        mpath = os.path.join(run_dir, "metrics.json")
+        self.metrics = read_json(mpath) if os.path.isfile(mpath) else None
+        self.notes = []
+        if self.metrics is None:
+            self.notes.append("metrics.json is missing: the table shows only what the logs give.")
+        for lg in (self.m, self.s):
+            if lg.dropped_last:
+                self.notes.append("%s: the last line was incomplete (run cut short) and was ignored."
+                                  % os.path.basename(lg.path))
+
+        # Common time base: t_mono_s when both nodes logged it, else each node's own t_s.
+        tm, ts = self.m.col("t_mono_s"), self.s.col("t_mono_s")
+        if len(tm) and len(ts) and np.isfinite(tm).any() and np.isfinite(ts).any():
+            t0 = min(np.nanmin(tm), np.nanmin(ts))
+            self.tm, self.ts = tm - t0, ts - t0
+        else:
+            self.tm, self.ts = self.m.col("t_s"), self.s.col("t_s")
+            if len(self.m) and len(self.s):
+                self.notes.append("t_mono_s missing: master and slave are aligned on their own t_s only.")
+        self.state_s = self.s.col("state")
+
+        self.unit = get(self.metrics, "tracking", "unit", default="")
+        self.force_unit = get(self.metrics, "force", "unit", default="N")
+        self.scheme = get(self.metrics, "scheme", default="?")
+
+        # Axes present: axis 0 always; a further axis only if it moves somewhere (2-DOF logs zeros).
+        self.axes = []
+        for a in range(3):
+            cols = [self.m.col("x%d" % a), self.s.col("x%d" % a), self.m.col("ref%d" % a)]
+            if a == 0 or any(np.nanmax(np.abs(c)) > 0 for c in cols if len(c) and np.isfinite(c).any()):
+                self.axes.append(a)
+
+        # Master -> slave position scale: metrics.json if it says so, else guess from amplitudes.
+        k = num(get(self.metrics, "tracking", "slave_per_master"))
+        if k is None:
+            k = num(get(self.metrics, "slave_per_master"))
+        self.scale_assumed = k is None
+        if k is None:
+            am = amplitude(*[self.m.col("x%d" % a) for a in self.axes])
+            as_ = amplitude(*[self.s.col("x%d" % a) for a in self.axes])
+            k = 1.0
+            if am > 0 and as_ > 0 and not (0.2 <= as_ / am <= 5.0):
+                k = 10.0 ** round(math.log10(as_ / am))
+                self.notes.append("master->slave position scale not in metrics.json; assumed %g from the "
+                                  "amplitudes (error.png uses it)." % k)
+        self.k = k
+
+        # Tracking error from the slave's first engaged cycle, master interpolated at slave instants.
+        self.err_t = np.empty(0)
+        self.err = {a: np.empty(0) for a in self.axes}
+        eng = np.nonzero(self.state_s == ENGAGED)[0]
+        self.engaged = len(eng) > 0
+        if self.engaged and len(self.m) >= 2:
+            order = np.argsort(self.tm, kind="stable")
+            tmo = self.tm[order]
+            keep = np.arange(len(self.ts)) >= eng[0]
+            keep &= np.isfinite(self.ts) & (self.ts <= np.nanmax(tmo))
+            self.err_t = self.ts[keep]
+            for a in self.axes:
+                xm = self.m.col("x%d" % a)[order]
+                self.err[a] = self.s.col("x%d" % a)[keep] - self.k * np.interp(self.err_t, tmo, xm)
+        if len(self.err_t):
+            e2 = sum(self.err[a] ** 2 for a in self.axes)
+            self.err_norm = np.sqrt(e2)
+            fin = self.err_norm[np.isfinite(self.err_norm)]
+            self.rms_logs = float(np.sqrt(np.mean(fin ** 2))) if len(fin) else None
+        else:
+            self.err_norm = np.empty(0)
+            self.rms_logs = None
+
+    def has_force(self):
+        import numpy as np
+        for lg in (self.m, self.s):
+            for a in self.axes:
+                c = lg.col("f%d" % a)
+                if len(c) and np.isfinite(c).any() and np.nanmax(np.abs(c)) > 0:
+                    return True
+        return False
+
+
+def pos_label(unit):
+    return "position [%s]" % unit if unit else "position (logged units)"
+
+
+def plot_tracking(run, out, written):
+    import numpy as np
+    import matplotlib.pyplot as plt
+    n = len(run.axes)
+    fig, axs = plt.subplots(n, 1, figsize=(10, 2.9 * n + 1.3), sharex=True, squeeze=False)
+    twin = run.k != 1.0
+    all_axes = []
+    for row, a in enumerate(run.axes):
+        ax = axs[row][0]
+        shade_states(ax, run.ts, run.state_s)
+        t, xm, ref = decimate(run.tm, run.m.col("x%d" % a), run.m.col("ref%d" % a))
+        ax.plot(t, xm, color="C0", lw=1.3, label="master position")
+        if np.isfinite(ref).any():
+            ax.plot(t, ref, color="C2", lw=1.0, ls="--", label="operator reference")
+        t2, xs = decimate(run.ts, run.s.col("x%d" % a))
+        all_axes.append(ax)
+        if twin:
+            ax2 = ax.twinx()
+            ax2.plot(t2, xs, color="C1", lw=1.3, label="slave position (right axis)")
+            lo, hi = ax.get_ylim()
+            lo2, hi2 = lo * run.k, hi * run.k
+            ax2.set_ylim(min(lo2, hi2), max(lo2, hi2))
+            ax.set_ylabel("master x%d [%s]" % (a, run.unit or "?"), color="C0")
+            ax2.set_ylabel("slave x%d [%s]" % (a, run.unit or "?"), color="C1")
+            all_axes.append(ax2)
+        else:
+            ax.plot(t2, xs, color="C1", lw=1.3, label="slave position")
+            ax.set_ylabel("x%d [%s]" % (a, run.unit or "logged units"))
+        ax.set_title("axis %d" % a, fontsize=10)
+        ax.grid(True, alpha=0.3)
+    axs[-1][0].set_xlabel("time [s] (host monotonic clock, from the first cycle)")
+    scale = (" — slave axis = %g x master axis%s" % (run.k, " (scale assumed)" if run.scale_assumed else "")) if twin else ""
+    fig_legend_layout(fig, all_axes, "Position tracking — scheme %s%s" % (run.scheme, scale))
+    path = os.path.join(out, "tracking.png")
+    save(fig, path, written)
+    return path
+
+
+def plot_error(run, out, written):
+    import numpy as np
+    import matplotlib.pyplot as plt
+    n = len(run.axes) + (1 if len(run.axes) > 1 else 0)
+    fig, axs = plt.subplots(n, 1, figsize=(10, 2.5 * n + 1.3), sharex=True, squeeze=False)
+    unit = " [%s]" % run.unit if run.unit else ""
+    if not len(run.err_t):
+        ax = axs[0][0]
+        ax.text(0.5, 0.5, "no tracking error: the slave never engaged" if not run.engaged
+                else "no overlap between master and slave logs", ha="center", va="center",
+                transform=ax.transAxes, fontsize=12)
+    rows = [(a, run.err.get(a, np.empty(0)), "axis %d: e%d = slave x%d - master x%d" % (a, a, a, a)) for a in run.axes]
+    if len(run.axes) > 1:
+        rows.append((None, run.err_norm, "error norm |e| over axes %s" % ", ".join(str(a) for a in run.axes)))
+    for i, (a, e, name) in enumerate(rows):
+        ax = axs[i][0]
+        shade_states(ax, run.ts, run.state_s)
+        if len(run.err_t):
+            t, ee = decimate(run.err_t, e)
+            ax.plot(t, ee, color="C3" if a is None else "C4", lw=1.0)
+            if a is None or len(run.axes) == 1:
+                if run.rms_logs is not None:
+                    ax.axhline(run.rms_logs, color="k", ls="--", lw=1,
+                               label="RMS from logs = %.4g%s" % (run.rms_logs, unit))
+                mr = num(get(run.metrics, "tracking", "rms"))
+                if mr is not None:
+                    ax.axhline(mr, color="C2", ls=":", lw=1.8, label="RMS in metrics.json = %.4g%s" % (mr, unit))
+            else:
+                ax.axhline(0, color="k", lw=0.6)
+        ax.set_ylabel(("|e|" if a is None else "e%d" % a) + unit)
+        ax.set_title(name, fontsize=10)
+        ax.grid(True, alpha=0.3)
+    axs[-1][0].set_xlabel("time [s]")
+    sc = "" if run.k == 1.0 else " (e = x_slave - %g x_master%s)" % (run.k, ", scale assumed" if run.scale_assumed else "")
+    fig_legend_layout(fig, [r[0] for r in axs],
+                      "Tracking error, slave - master at the same instant%s — scheme %s" % (sc, run.scheme))
+    path = os.path.join(out, "error.png")
+    save(fig, path, written)
+    return path
+
+
+def plot_force(run, out, written):
+    import matplotlib.pyplot as plt
+    n = len(run.axes)
+    fig, axs = plt.subplots(n, 1, figsize=(10, 2.9 * n + 1.3), sharex=True, squeeze=False)
+    fu = run.force_unit or "N"
+    all_axes = []
+    for row, a in enumerate(run.axes):
+        ax = axs[row][0]
+        shade_states(ax, run.ts, run.state_s)
+        t2, fs = decimate(run.ts, run.s.col("f%d" % a))
+        t, fm = decimate(run.tm, run.m.col("f%d" % a))
+        am, as_ = amplitude(fm), amplitude(fs)
+        ax.plot(t2, fs, color="C1", lw=1.2, label="slave sensed force")
+        all_axes.append(ax)
+        if am > 0 and as_ > 0 and not (0.2 <= am / as_ <= 5.0):
+            ax2 = ax.twinx()
+            ax2.plot(t, fm, color="C0", lw=1.2, label="master force (right axis)")
+            ax2.set_ylabel("master f%d [%s]" % (a, fu), color="C0")
+            ax.set_ylabel("slave f%d [%s]" % (a, fu), color="C1")
+            all_axes.append(ax2)
+        else:
+            ax.plot(t, fm, color="C0", lw=1.2, label="master force")
+            ax.set_ylabel("f%d [%s]" % (a, fu))
+        ax.set_title("axis %d" % a, fontsize=10)
+        ax.grid(True, alpha=0.3)
+    axs[-1][0].set_xlabel("time [s]")
+    fig_legend_layout(fig, all_axes, "Forces — scheme %s" % run.scheme)
+    path = os.path.join(out, "force.png")
+    save(fig, path, written)
+    return path
+
+
+def finite(a):
+    import numpy as np
+    return a[np.isfinite(a)]
+
+
+def _hist(ax, data, color, title, xlabel):
+    import numpy as np
+    if len(data) == 0:
+        ax.text(0.5, 0.5, "no samples", ha="center", va="center", transform=ax.transAxes, fontsize=11)
+    else:
+        lo, hi = float(np.min(data)), float(np.max(data))
+        bins = int(min(80, max(10, math.sqrt(len(data)))))
+        if hi - lo < 1e-9:
+            lo, hi = lo - 0.5, hi + 0.5
+        ax.hist(data, bins=bins, range=(lo, hi), color=color, alpha=0.75, label="n = %d" % len(data))
+        p50, p99 = np.percentile(data, [50, 99])
+        ax.axvline(p50, color="k", ls="--", lw=1.2, label="p50 = %.3g ms" % p50)
+        ax.axvline(p99, color="C3", ls=":", lw=1.6, label="p99 = %.3g ms" % p99)
+        ax.legend(fontsize=8)
+    ax.set_title(title, fontsize=10)
+    ax.set_xlabel(xlabel)
+    ax.set_ylabel("samples")
+    ax.grid(True, alpha=0.3)
+
+
+def plot_delay(run, out, written):
+    import matplotlib.pyplot as plt
+    fig, axs = plt.subplots(2, 2, figsize=(11, 7.5))
+    m2s = finite(run.s.col("one_way_ms"))  # measured where it arrives: the slave
+    s2m = finite(run.m.col("one_way_ms"))
+    _hist(axs[0][0], m2s, "C0", "one-way delay master → slave", "delay [ms]")
+    _hist(axs[0][1], s2m, "C1", "one-way delay slave → master", "delay [ms]")
+    rtt = finite(run.m.col("rtt_ms"))
+    _hist(axs[1][0], rtt, "C2", "round-trip time (measured at master)", "RTT [ms]")
+    ax = axs[1][1]
+    for lg, t, color, name in ((run.s, run.ts, "C0", "master → slave"), (run.m, run.tm, "C1", "slave → master")):
+        tt, d = decimate(t, lg.col("one_way_ms"))
+        ax.plot(tt, d, ".", ms=1.5, color=color, label=name)
+    ax.set_title("one-way delay over time", fontsize=10)
+    ax.set_xlabel("time [s]")
+    ax.set_ylabel("delay [ms]")
+    ax.grid(True, alpha=0.3)
+    ax.legend(fontsize=8, markerscale=8, loc="upper right")
+    fig.suptitle("Network delay — scheme %s" % run.scheme, fontsize=12)
+    fig.tight_layout()
+    path = os.path.join(out, "delay.png")
+    save(fig, path, written)
+    return path
+
+
+def netem_losses(run_dir):
+    """(lost, total) per direction from the emulator traces, if present and readable."""
+    res = {}
+    for d in ("m2s", "s2m"):
+        p = os.path.join(run_dir, "netem_%s.csv" % d)
+        if not os.path.isfile(p):
+            continue
+        try:
+            with open(p, "r", encoding="utf-8", errors="replace") as f:
+                rd = csv.reader(f)
+                hdr = next(rd, None)
+                if not hdr or "fate" not in hdr:
+                    continue
+                fi = hdr.index("fate")
+                lost = total = 0
+                for row in rd:
+                    if len(row) != len(hdr):
+                        continue
+                    total += 1
+                    lost += row[fi].strip() in ("0", "0.0")
+            res[d] = (lost, total)
+        except OSError:
+            continue
+    return res
+
+
+def render_run(run_dir, out):
+    """All figures and report.md of one run; returns the paths written."""
+    os.makedirs(out, exist_ok=True)
+    run = Run(run_dir)
+    written = []
+    figs = [("Position tracking", plot_tracking(run, out, written)),
+            ("Tracking error", plot_error(run, out, written))]
+    if run.has_force():
+        figs.append(("Forces", plot_force(run, out, written)))
+    figs.append(("Network delay", plot_delay(run, out, written)))
+    path = os.path.join(out, "report.md")
+    with open(path, "w", encoding="utf-8") as f:
+        f.write(run_markdown(run, figs, out))
+    written.append(path)
+    return written
+
+
+def run_markdown(run, figs, out):
+    M = run.metrics or {}
+    unit = run.unit
+    lines = ["# Run report: %s" % os.path.basename(os.path.abspath(run.dir)), ""]
+    virt = get(M, "virtual")
+    lines.append("Scheme **%s**, %s, duration %s, cycles master %s / slave %s, axes %s." % (
+        run.scheme, "virtual time" if virt else ("live" if virt is not None else "mode unknown"),
+        fmt(num(get(M, "duration_s")), "s"), fmt(get(M, "cycles", "master", default=len(run.m))),
+        fmt(get(M, "cycles", "slave", default=len(run.s))), ", ".join(str(a) for a in run.axes)))
+    lines.append("")
+    lines.append("## Figures")
+    lines.append("")
+    for title, p in figs:
+        rel = os.path.relpath(p, out)
+        lines += ["### %s" % title, "", "![%s](%s)" % (title, rel), ""]
+    lines += ["## Key metrics", "", "| metric | value |", "|---|---|"]
+    tr_rms = num(get(M, "tracking", "rms"))
+    row = lambda k, v: lines.append("| %s | %s |" % (k, v))  # noqa: E731
+    row("tracking error RMS", fmt(tr_rms, unit) if tr_rms is not None else
+        (fmt(run.rms_logs, unit) + " (from logs)" if run.rms_logs is not None else "—"))
+    row("tracking error max", fmt(num(get(M, "tracking", "max")), unit))
+    if get(M, "force") is not None:
+        fu = get(M, "force", "unit", default="")
+        row("force error RMS / max", "%s / %s" % (fmt(num(get(M, "force", "rms")), fu), fmt(num(get(M, "force", "max")), fu)))
+    row("RTT p50 / p99 / max", "%s / %s / %s" % (fmt(num(get(M, "rtt_ms", "p50")), "ms"),
+                                                 fmt(num(get(M, "rtt_ms", "p99")), "ms"),
+                                                 fmt(num(get(M, "rtt_ms", "max")), "ms")))
+    for d, name in (("m2s", "master → slave"), ("s2m", "slave → master")):
+        row("one-way %s p50 / p99" % name, "%s / %s" % (fmt(num(get(M, "one_way_ms", d, "p50")), "ms"),
+                                                        fmt(num(get(M, "one_way_ms", d, "p99")), "ms")))
+    row("loss master → slave / slave → master", "%s / %s" % (pct(get(M, "loss", "m2s")), pct(get(M, "loss", "s2m"))))
+    row("overruns master / slave", "%s / %s" % (fmt(get(M, "overruns", "master")), fmt(get(M, "overruns", "slave"))))
+    if get(M, "energy") is not None:
+        row("channel energy", fmt(num(get(M, "energy", "channel_J")), "J"))
+    faults = get(M, "faults", default=[]) or []
+    row("faults", str(len(faults)) if isinstance(faults, list) else "—")
+    st = get(M, "stable")
+    row("stable", ("**yes**" if st else "**no**") if isinstance(st, bool) else "—")
+    row("stability reason", md_escape(get(M, "stability_reason", default="—")))
+    lines.append("")
+    lines += ["## Faults", ""]
+    if isinstance(faults, list) and faults:
+        lines += ["| t [s] | node | cause |", "|---|---|---|"]
+        for fl in faults:
+            if isinstance(fl, dict):
+                lines.append("| %s | %s | %s |" % (fmt(num(fl.get("t_s"))), md_escape(fl.get("node", "?")),
+                                                   md_escape(fl.get("cause", "?"))))
+    else:
+        lines.append("none")
+    lines.append("")
+    nl = netem_losses(run.dir)
+    if nl:
+        lines += ["## Emulator traces", ""]
+        for d, (lost, total) in sorted(nl.items()):
+            lines.append("- %s: %d of %d samples dropped by the emulator" % (d, lost, total))
+        lines.append("")
+    notes = list(run.notes)
+    if tr_rms is not None and run.rms_logs is not None and abs(run.rms_logs - tr_rms) > 0.1 * max(tr_rms, 1e-300):
+        notes.append("the RMS recomputed from the logs (%.4g) differs from metrics.json (%.4g): the position "
+                     "scale or alignment used here may not be the one metrics used." % (run.rms_logs, tr_rms))
+    if notes:
+        lines += ["## Notes", ""] + ["- " + n for n in notes] + [""]
+    return "\n".join(lines)
+
+
+# --------------------------------------------------------------------------------------------
+# Sweep directory
+
+SUMMARY_FIXED = ["scheme", "tracking_rms", "tracking_max", "tracking_unit", "force_rms", "rtt_p50_ms", "rtt_p99_ms",
+                 "one_way_m2s_p50_ms", "one_way_s2m_p50_ms", "loss_m2s", "loss_s2m", "overruns_master",
+                 "overruns_slave", "faults", "energy_channel_J", "stable", "stability_reason", "dir", "cause"]
+
+
+def parse_bool(s):
+    s = (s or "").strip().lower()
+    if s in ("1", "true", "yes"):
+        return True
+    if s in ("0", "false", "no"):
+        return False
+    return None
+
+
+class Axis:
+    def __init__(self, name, raw):
+        self.name = name
+        self.raw = raw  # per point, as written
+        vals = [r.strip() for r in raw]
+        nonempty = [v for v in vals if v != ""]
+        self.numeric = bool(nonempty) and all(num(v) is not None for v in nonempty)
+        if self.numeric:
+            disp = {}
+            for v in nonempty:
+                disp.setdefault(float(v), v)
+            self.values = sorted(disp)
+            self.labels = [disp[v] for v in self.values]
+            self.key = [float(v) if v != "" else None for v in vals]
+        else:
+            seen = []
+            for v in nonempty:
+                if v not in seen:
+                    seen.append(v)
+            self.values = seen
+            self.labels = list(seen)
+            self.key = [v if v != "" else None for v in vals]
+        self.varies = len(self.values) > 1
+
+    def index(self, i):
+        k = self.key[i]
+        return None if k is None else self.values.index(k)
+
+
+class Sweep:
+    def __init__(self, sweep_dir):
+        self.dir = sweep_dir
+        path = os.path.join(sweep_dir, "summary.csv")
+        self.path = path
+        try:
+            f = open(path, "r", encoding="utf-8", errors="replace", newline="")
+        except OSError as e:
+            raise UsageError("cannot read %s: %s" % (path, e.strerror))
+        with f:
+            rd = csv.reader(f)
+            try:
+                header = next(rd, None)
+                if not header:
+                    raise MalformedError(path, 1, "empty file (expected a header: point,status,<axes>,scheme,...)")
+                header = [h.strip() for h in header]
+                for need in ("point", "status", "scheme", "tracking_rms"):
+                    if need not in header:
+                        raise MalformedError(path, 1, "header lacks column '%s' (expected point,status,<axes>,"
+                                             "scheme,tracking_rms,...)" % need)
+                i_st, i_sc = header.index("status"), header.index("scheme")
+                if i_sc < i_st:
+                    raise MalformedError(path, 1, "column 'scheme' comes before 'status' (axis columns lie between)")
+                self.rows = []
+                for row in rd:
+                    if not row or all(c.strip() == "" for c in row):
+                        continue
+                    if len(row) != len(header):
+                        raise MalformedError(path, rd.line_num, "expected %d fields, got %d" % (len(header), len(row)))
+                    self.rows.append(dict(zip(header, row)))
+            except csv.Error as e:
+                raise MalformedError(path, rd.line_num, "CSV syntax: %s" % e)
+        self.axis_names = header[i_st + 1:i_sc]
+        self.axes = [Axis(n, [r[n] for r in self.rows]) for n in self.axis_names]
+        self.rms = [num(r.get("tracking_rms")) if r.get("status", "").strip() == "done" else None for r in self.rows]
+        self.stable = [parse_bool(r.get("stable")) for r in self.rows]
+        units = [r.get("tracking_unit", "").strip() for r in self.rows if r.get("tracking_unit", "").strip()]
+        self.unit = units[0] if units else ""
+        schemes = []
+        for r in self.rows:
+            s = r.get("scheme", "").strip()
+            if s and s not in schemes:
+                schemes.append(s)
+        self.schemes = schemes
+
+    def label(self):
+        return ", ".join(self.schemes) if self.schemes else "?"
+
+
+def rank(vals):
+    """Average ranks (ties share the mean rank)."""
+    order = sorted(range(len(vals)), key=lambda i: vals[i])
+    r = [0.0] * len(vals)
+    i = 0
+    while i < len(order):
+        j = i
+        while j + 1 < len(order) and vals[order[j + 1]] == vals[order[i]]:
+            j += 1
+        for k in range(i, j + 1):
+            r[order[k]] = (i + j) / 2.0 + 1
+        i = j + 1
+    return r
+
+
+def spearman(x, y):
+    if len(x) < 2:
+        return None
+    rx, ry = rank(x), rank(y)
+    mx, my = sum(rx) / len(rx), sum(ry) / len(ry)
+    sxy = sum((a - mx) * (b - my) for a, b in zip(rx, ry))
+    sxx = sum((a - mx) ** 2 for a in rx)
+    syy = sum((b - my) ** 2 for b in ry)
+    if sxx == 0 or syy == 0:
+        return None
+    return sxy / math.sqrt(sxx * syy)
+
+
+def trend(sw, axis):
+    """Rank correlation of tracking RMS with `axis`, holding the other varying axes fixed (the
+    correlation inside each slice, weighted by slice size), over stable and unstable points.
+    Returns (rho, n_points, n_slices) or (None, n, 0)."""
+    others = [a for a in sw.axes if a is not axis and a.varies]
+    groups = {}
+    for i in range(len(sw.rows)):
+        if sw.rms[i] is None or axis.key[i] is None:
+            continue
+        g = tuple(o.key[i] for o in others)
+        groups.setdefault(g, []).append((axis.values.index(axis.key[i]), sw.rms[i]))
+    num_, den, n, ns = 0.0, 0, 0, 0
+    for pts in groups.values():
+        rho = spearman([p[0] for p in pts], [p[1] for p in pts])
+        n += len(pts)
+        if rho is None:
+            continue
+        num_ += rho * len(pts)
+        den += len(pts)
+        ns += 1
+    if den == 0 or n < 3:
+        return None, n, 0
+    return num_ / den, n, ns
+
+
+def trend_sentences(sw):
+    out = []
+    varying = [a for a in sw.axes if a.varies]
+    for ax in varying:
+        if not ax.numeric:
+            means = {}
+            for i in range(len(sw.rows)):
+                if sw.rms[i] is not None and ax.key[i] is not None:
+                    means.setdefault(ax.key[i], []).append(sw.rms[i])
+            if len(means) >= 2:
+                best = min(means, key=lambda v: sum(means[v]) / len(means[v]))
+                out.append("%s is categorical (no order, so no trend): the lowest mean tracking RMS is at %s = %s."
+                           % (ax.name, ax.name, best))
+            continue
+        rho, n, ns = trend(sw, ax)
+        held = [o.name for o in varying if o is not ax]
+        how = " within slices of fixed %s" % ", ".join(held) if held else ""
+        if rho is None:
+            out.append("Too few finished points to judge a trend of tracking error with %s (%d point(s))." % (ax.name, n))
+        elif rho > 0.8:
+            out.append("Tracking error grows with %s (rank correlation %.2f over %d points%s)." % (ax.name, rho, n, how))
+        elif rho < -0.8:
+            out.append("Tracking error decreases with %s (rank correlation %.2f over %d points%s)." % (ax.name, rho, n, how))
+        else:
+            out.append("No monotone trend of tracking error with %s (rank correlation %.2f over %d points%s)."
+                       % (ax.name, rho, n, how))
+    return out
+
+
+def _stab_color(st):
+    return {True: "C0", False: "C3"}.get(st, "0.5")
+
+
+def plot_rms_vs(sw, axis, out, written):
+    import matplotlib.pyplot as plt
+    fig, ax = plt.subplots(figsize=(8.5, 5.2))
+    xs, ys, sts, missing = [], [], [], []
+    for i in range(len(sw.rows)):
+        k = axis.key[i]
+        if k is None:
+            continue
+        x = k if axis.numeric else axis.values.index(k)
+        if sw.rms[i] is None:
+            missing.append((x, sw.rows[i].get("status", "?").strip() or "?"))
+            continue
+        xs.append(x)
+        ys.append(sw.rms[i])
+        sts.append(sw.stable[i])
+    order = sorted(range(len(xs)), key=lambda j: xs[j])
+    if xs:
+        ax.plot([xs[j] for j in order], [ys[j] for j in order], color="0.6", lw=1, zorder=1)
+    for st, marker, label, kw in ((True, "o", "stable", dict(color="C0", s=55)),
+                                  (False, "x", "unstable", dict(color="C3", s=90, linewidths=2.2)),
+                                  (None, "o", "stability unknown", dict(facecolors="none", edgecolors="0.4", s=55))):
+        px = [xs[j] for j in range(len(xs)) if sts[j] is st]
+        py = [ys[j] for j in range(len(xs)) if sts[j] is st]
+        if px:
+            ax.scatter(px, py, marker=marker, label=label, zorder=3, **kw)
+    pos = [y for y in ys if y > 0]
+    if pos and max(pos) / min(pos) > 100 and len(pos) == len(ys):
+        ax.set_yscale("log")
+    for x, st in missing:
+        ax.annotate(st, xy=(x, 0.02), xycoords=("data", "axes fraction"), ha="center", fontsize=8, color="0.35",
+                    rotation=90)
+    if not axis.numeric:
+        ax.set_xticks(range(len(axis.values)))
+        ax.set_xticklabels(axis.labels, rotation=30 if len(axis.values) > 6 else 0)
+    if not xs:
+        ax.text(0.5, 0.5, "no finished points", ha="center", va="center", transform=ax.transAxes, fontsize=12)
+    ax.set_xlabel(axis.name)
+    ax.set_ylabel("tracking error RMS [%s]" % sw.unit if sw.unit else "tracking error RMS")
+    ax.set_title("Tracking error RMS vs %s — scheme %s" % (axis.name, sw.label()), fontsize=11)
+    ax.grid(True, alpha=0.3, which="both")
+    if xs:
+        ax.legend(fontsize=9)
+    fig.tight_layout()
+    path = os.path.join(out, "rms_vs_%s.png" % safe_name(axis.name))
+    save(fig, path, written)
+    return path
+
+
+def plot_stability_map(sw, ax_x, ax_y, out, written):
+    import numpy as np
+    import matplotlib.pyplot as plt
+    from matplotlib.colors import LogNorm, Normalize
+    from matplotlib.patches import Patch, Rectangle
+    nx, ny = len(ax_x.values), len(ax_y.values)
+    M = np.full((ny, nx), np.nan)
+    U = np.zeros((ny, nx), dtype=bool)
+    S = [[None] * nx for _ in range(ny)]  # status text of cells without a value
+    count = np.zeros((ny, nx), dtype=int)
+    for i in range(len(sw.rows)):
+        cx, cy = ax_x.index(i), ax_y.index(i)
+        if cx is None or cy is None:
+            continue
+        count[cy, cx] += 1
+        if sw.rms[i] is None:
+            S[cy][cx] = sw.rows[i].get("status", "").strip() or "n/a"
+            continue
+        # More than two varying axes: a cell shows the worst point over the others.
+        M[cy, cx] = sw.rms[i] if np.isnan(M[cy, cx]) else max(M[cy, cx], sw.rms[i])
+        U[cy, cx] |= sw.stable[i] is False
+    fin = M[np.isfinite(M)]
+    pos = fin[fin > 0]
+    if len(pos) and len(pos) == len(fin) and pos.max() / pos.min() > 100:
+        norm = LogNorm(vmin=pos.min(), vmax=pos.max())
+        scale = "log color scale"
+    else:
+        norm = Normalize(vmin=fin.min() if len(fin) else 0, vmax=fin.max() if len(fin) else 1)
+        scale = "linear color scale"
+    fig, ax = plt.subplots(figsize=(max(6.5, 1.25 * nx + 3.2), max(4.5, 0.85 * ny + 2.4)))
+    cmap = plt.get_cmap("viridis").copy()
+    cmap.set_bad("0.88")
+    im = ax.imshow(np.ma.masked_invalid(M), origin="lower", cmap=cmap, norm=norm, aspect="auto",
+                   extent=(-0.5, nx - 0.5, -0.5, ny - 0.5))
+    cb = fig.colorbar(im, ax=ax)
+    cb.set_label("tracking error RMS [%s]" % sw.unit if sw.unit else "tracking error RMS")
+    fs = 9 if nx * ny <= 40 else 7
+    for cy in range(ny):
+        for cx in range(nx):
+            v = M[cy, cx]
+            if np.isfinite(v):
+                r, g, b, _ = cmap(norm(v))
+                color = "white" if 0.299 * r + 0.587 * g + 0.114 * b < 0.5 else "black"
+                txt = "%.3g" % v + ("\nunstable" if U[cy, cx] else "")
+                if U[cy, cx]:
+                    ax.add_patch(Rectangle((cx - 0.5, cy - 0.5), 1, 1, fill=False, hatch="xx", edgecolor="red",
+                                           lw=0, alpha=0.9))
+                    ax.add_patch(Rectangle((cx - 0.47, cy - 0.47), 0.94, 0.94, fill=False, edgecolor="red", lw=2))
+                ax.text(cx, cy, txt, ha="center", va="center", fontsize=fs, color=color, fontweight="bold",
+                        bbox=dict(boxstyle="round,pad=0.15", fc=(r, g, b, 0.75), lw=0) if U[cy, cx] else None)
+            else:
+                ax.text(cx, cy, S[cy][cx] or ("no point" if count[cy, cx] == 0 else "n/a"), ha="center",
+                        va="center", fontsize=fs, color="0.3", style="italic")
+    ax.set_xticks(range(nx))
+    ax.set_xticklabels(ax_x.labels, rotation=30 if nx > 6 else 0)
+    ax.set_yticks(range(ny))
+    ax.set_yticklabels(ax_y.labels)
+    ax.set_xlabel(ax_x.name)
+    ax.set_ylabel(ax_y.name)
+    extra = [a.name for a in sw.axes if a.varies and a is not ax_x and a is not ax_y]
+    sub = (" (worst over %s)" % ", ".join(extra)) if extra else ""
+    ax.set_title("Tracking error RMS over %s × %s%s\nscheme %s, %s" % (ax_x.name, ax_y.name, sub, sw.label(), scale),
+                 fontsize=11)
+    if U.any():
+        ax.legend(handles=[Patch(facecolor="none", edgecolor="red", hatch="xx", label="unstable")],
+                  loc="upper left", bbox_to_anchor=(0, -0.12 if nx <= 6 else -0.2), fontsize=9, frameon=False)
+    fig.tight_layout()
+    path = os.path.join(out, "stability_map.png")
+    save(fig, path, written)
+    return path
+
+
+def render_sweep(sweep_dir, out, with_runs):
+    os.makedirs(out, exist_ok=True)
+    sw = Sweep(sweep_dir)
+    written = []
+    figs = []
+    notes = []
+    varying = [a for a in sw.axes if a.varies]
+    if len(varying) >= 2:
+        figs.append(("Stability map", plot_stability_map(sw, varying[0], varying[1], out, written)))
+        if len(varying) > 2:
+            notes.append("%d axes vary; the map shows %s × %s and each cell the worst point over %s."
+                         % (len(varying), varying[0].name, varying[1].name, ", ".join(a.name for a in varying[2:])))
+    elif sw.axes and sw.rows:
+        ax = varying[0] if varying else sw.axes[0]
+        figs.append(("Tracking RMS vs %s" % ax.name, plot_rms_vs(sw, ax, out, written)))
+        if len(sw.axes) > 1:
+            notes.append("only %s varies, so the RMS is plotted against it alone." % ax.name)
+    elif sw.rows:
+        point_axis = Axis("point", [r["point"] for r in sw.rows])
+        figs.append(("Tracking RMS per point", plot_rms_vs(sw, point_axis, out, written)))
+
+    point_reports = {}
+    errors = []
+    if with_runs:
+        for r in sw.rows:
+            d = (r.get("dir") or r.get("point") or "").strip()
+            pdir = os.path.join(sweep_dir, d)
+            if not d or not os.path.isdir(pdir) or not is_run_dir(pdir):
+                continue
+            try:
+                w = render_run(pdir, os.path.join(out, d))
+                written += w
+                point_reports[r["point"]] = os.path.relpath(w[-1], out)
+            except (MalformedError, UsageError) as e:
+                errors.append(e)
+                notes.append("point %s: not rendered: %s" % (r["point"], e))
+                print("teleop_report: point %s: %s" % (r["point"], e), file=sys.stderr)
+
+    L = ["# Sweep report: %s" % os.path.basename(os.path.abspath(sweep_dir)), ""]
+    done = sum(1 for x in sw.rms if x is not None)
+    n_unst = sum(1 for i in range(len(sw.rows)) if sw.stable[i] is False and sw.rms[i] is not None)
+    L.append("Scheme **%s**; %d point(s), %d finished, %d unstable; axes: %s." % (
+        sw.label(), len(sw.rows), done, n_unst,
+        ", ".join("%s (%d values)" % (a.name, len(a.values)) for a in sw.axes) or "none"))
+    L.append("")
+    L += ["## Trend", ""]
+    ts = trend_sentences(sw)
+    L += ["- " + t for t in ts] if ts else ["- No axis varies: no trend to state."]
+    L.append("")
+    if figs:
+        L += ["## Figures", ""]
+        for title, p in figs:
+            L += ["### %s" % title, "", "![%s](%s)" % (title, os.path.relpath(p, out)), ""]
+    unit = " [%s]" % sw.unit if sw.unit else ""
+    L += ["## Points", ""]
+    hdr = ["point"] + [a.name for a in sw.axes] + ["tracking RMS" + unit, "stable", "status"]
+    if any(r.get("cause", "").strip() for r in sw.rows):
+        hdr.append("cause")
+    if point_reports:
+        hdr.append("run report")
+    L.append("| " + " | ".join(md_escape(h) for h in hdr) + " |")
+    L.append("|" + "---|" * len(hdr))
+    for i, r in enumerate(sw.rows):
+        cells = [r["point"]] + [r[a] for a in sw.axis_names]
+        cells.append(fmt(sw.rms[i]))
+        cells.append({True: "yes", False: "**no**"}.get(sw.stable[i], "—"))
+        cells.append(r.get("status", ""))
+        if "cause" in hdr:
+            cells.append(r.get("cause", ""))
+        if point_reports:
+            rp = point_reports.get(r["point"])
+            cells.append("[report](%s)" % rp if rp else "")
+        L.append("| " + " | ".join(md_escape(c) for c in cells) + " |")
+    L.append("")
+    if notes:
+        L += ["## Notes", ""] + ["- " + n for n in notes] + [""]
+    path = os.path.join(out, "report.md")
+    with open(path, "w", encoding="utf-8") as f:
+        f.write("\n".join(L))
+    written.append(path)
+    return written, errors
+
+
+# --------------------------------------------------------------------------------------------
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(prog="teleop_report.py",
+                                 description="PNG figures and report.md for a teleop run or sweep directory.")
+    ap.add_argument("dir", help="a run directory (master.csv, slave.csv, metrics.json) or a sweep directory "
+                                "(summary.csv)")
+    ap.add_argument("--runs", action="store_true", help="sweep: also render every point's run figures")
+    ap.add_argument("--out", metavar="OUTDIR", help="where to write (default: DIR)")
+    args = ap.parse_args(argv)
+    try:
+        d = args.dir
+        if not os.path.exists(d):
+            raise UsageError("%s: no such directory (expected a run or sweep directory)" % d)
+        if not os.path.isdir(d):
+            raise UsageError("%s: not a directory (expected a run or sweep directory)" % d)
+        sweep, run = is_sweep_dir(d), is_run_dir(d)
+        if not sweep and not run:
+            raise UsageError("%s: neither a run directory (master.csv, slave.csv, metrics.json) nor a sweep "
+                             "directory (summary.csv)" % d)
+        ensure_matplotlib()
+        out = args.out or d
+        try:
+            os.makedirs(out, exist_ok=True)
+        except OSError as e:
+            raise UsageError("--out %s: cannot create directory: %s" % (out, e.strerror))
+        errors = []
+        if sweep:
+            written, errors = render_sweep(d, out, args.runs)
+        else:
+            written = render_run(d, out)
+        for p in written:
+            print(p)
+        return 1 if errors else 0
+    except UsageError as e:
+        print("teleop_report: %s" % e, file=sys.stderr)
+        return 2
+    except MalformedError as e:
+        print("teleop_report: malformed input: %s" % e, file=sys.stderr)
+        return 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -16,6 +16,9 @@ struct Measurement {
   Vec3 velocity = Vec3::Zero();
   Vec3 force = Vec3::Zero(); ///< interaction force sensed at the tool (slave) or hand (master)
   Vec3 effort = Vec3::Zero();///< actuator effort actually applied (after limits), for logs
+  /// Redundant (secondary) force sensor where the device has one (MMS capacitive sensor, SEEDS §2
+  /// eq. 13); zero otherwise. Local only: not sent on the wire.
+  Vec3 force_aux = Vec3::Zero();
 };
 
 /// What a controller asks of a device (ros2_control "command interfaces").

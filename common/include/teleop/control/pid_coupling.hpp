@@ -1,0 +1,61 @@
+#pragma once
+// PID position–position coupling of the low-cost SCARA teleoperator (Cahyadi et al., IJRA 2012,
+// seeds 001/004, eq. 13–15), per joint j, on master and slave alike:
+//     e_j  = x_remote,d − x_local            (STABILIZING sign; see below)
+//     u_j  = kp e_j + ki ∫ e_j dt + kd (ẋ_remote,d − ẋ_local)
+// with the remote position/velocity as received (delayed) over the network.
+// Sign: eq. 14–15 print e = x_local − x_remote,d. With u a positive actuator input (eq. 13) that is
+// positive feedback — the arms run away from each other (tests/unit/control/pid_coupling_test.cpp
+// shows it). CouplingSign::AsPrinted keeps the printed law for that comparison only.
+// Output: Command.effort[j] is the MOTOR VOLTAGE in V for plant::ScaraPlant (the paper's LabVIEW
+// loop wrote the Sabertooth input; with the printed gains as V/rad, V·s/rad, V/(rad·s) a 1 rad error
+// asks 5–8 V of 12 V, which matches the hardware; read as N·m/rad they would saturate the 0.74 N·m
+// stall torque at 0.1 rad). Gains default to the paper's: link 1 (5, 1, 2), link 2 (8, 2, 3).
+// Anti-windup: the integral state is clamped so |ki ∫e| <= integral_limit_V; the output is then
+// clamped to ±output_limit_V. Remote invalid (none received yet, stale, rejected): HOLD — no
+// integration and zero coupling output (the drive at 0 V brakes the arm through its back-EMF;
+// holding with damping is the safety layer's job). Non-finite local/remote data: same as invalid.
+#include "teleop/control/controller.hpp"
+
+#include <array>
+
+namespace teleop::control {
+
+struct PidGains {
+  double kp = 0.0;  ///< V/rad
+  double ki = 0.0;  ///< V/(rad·s)
+  double kd = 0.0;  ///< V·s/rad
+};
+
+struct PidCouplingGains {
+  PidGains link1{5.0, 1.0, 2.0};
+  PidGains link2{8.0, 2.0, 3.0};
+};
+
+enum class CouplingSign { Stabilizing, AsPrinted };
+
+struct PidCouplingParams {
+  PidCouplingGains gains;
+  double integral_limit_V = 6.0;   ///< |ki ∫e| clamp per joint (half the 12 V supply)
+  double output_limit_V = 12.0;    ///< |u| clamp per joint (Sabertooth supply)
+  CouplingSign sign = CouplingSign::Stabilizing;
+};
+
+class PidCoupling : public Controller {
+ public:
+  /// Keys: "gains.link1.kp" ... "gains.link2.kd" (finite, >= 0), "integral_limit_V", "output_limit_V".
+  explicit PidCoupling(const PidCouplingParams& p = {});
+  core::Command step(const core::Measurement& local, const core::RemoteView& remote, double dt_s) override;
+  void reset() override;
+
+  /// ∫e dt per joint (after clamping), rad·s.
+  const std::array<double, 2>& integral() const { return integral_; }
+  const PidCouplingParams& params() const { return p_; }
+
+ private:
+  PidCouplingParams p_;
+  std::array<PidGains, 2> g_;
+  std::array<double, 2> integral_{0.0, 0.0};
+};
+
+}  // namespace teleop::control

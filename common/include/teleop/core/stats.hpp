@@ -1,0 +1,56 @@
+#pragma once
+// Small statistics helpers for metrics.json and the benchmarks (not for the control loop: some
+// allocate). Pure functions of their input.
+#include <cstddef>
+#include <span>
+#include <vector>
+
+namespace teleop::core {
+
+/// Percentile by linear interpolation between closest ranks (NumPy's default "linear" method,
+/// Hyndman & Fan definition 7): sort the n finite-or-infinite samples x_(0) <= ... <= x_(n-1), let
+/// h = (n - 1) q, then  P(q) = x_(floor h) + (h - floor h) (x_(floor h + 1) - x_(floor h)).
+/// q in [0, 1] (0 = min, 0.5 = median, 1 = max). NaN samples are ignored. Returns NaN when no
+/// sample is left. Throws ParamError("q") for q outside [0, 1] or NaN.
+double percentile(std::vector<double> values, double q);
+
+/// Several percentiles with one sort; same definition as percentile(). One result per q.
+std::vector<double> percentiles(std::vector<double> values, std::span<const double> qs);
+
+/// sqrt(mean(x^2)); 0 for an empty input; a NaN sample makes the result NaN (an unstable run
+/// must not look good).
+double rms(std::span<const double> x) noexcept;
+
+/// max |x_i|; 0 for an empty input; NaN if any sample is NaN.
+double max_abs(std::span<const double> x) noexcept;
+
+/// Running mean / variance by Welford's algorithm (numerically stable, one pass, O(1) memory,
+/// allocation-free: usable in a loop).  For each x:  n += 1;  d = x - mean;  mean += d / n;
+/// M2 += d (x - mean).  variance = M2 / (n - 1) (sample), M2 / n (population).
+class RunningStats {
+ public:
+  void add(double x) noexcept;
+  void reset() noexcept { *this = RunningStats{}; }
+  std::size_t count() const noexcept { return n_; }
+  double mean() const noexcept { return n_ ? mean_ : 0.0; }
+  /// Sample variance (n - 1 in the denominator); 0 when count() < 2.
+  double variance() const noexcept;
+  double variance_population() const noexcept;
+  double stddev() const noexcept;  ///< sqrt(variance())
+  double min() const noexcept { return min_; }  ///< +inf when empty
+  double max() const noexcept { return max_; }  ///< -inf when empty
+
+ private:
+  std::size_t n_ = 0;
+  double mean_ = 0.0;
+  double m2_ = 0.0;
+  double min_ = __builtin_inf();
+  double max_ = -__builtin_inf();
+};
+
+/// Arithmetic mean (Welford); 0 for an empty input.
+double mean(std::span<const double> x) noexcept;
+/// Sample standard deviation (n - 1, Welford); 0 when fewer than two samples.
+double stddev(std::span<const double> x) noexcept;
+
+}  // namespace teleop::core

@@ -1,0 +1,175 @@
+#pragma once
+// Typed writer and reader, each in one partition (through its own publisher/subscriber with
+// dds_qset_partition1), with the QoS of a named profile (qos.hpp). The status queries are what a
+// safety watchdog polls every cycle without callbacks; they and write/take never throw.
+#include <array>
+#include <chrono>
+#include <cstddef>
+#include <cstdint>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include "teleop/dds/participant.hpp"
+#include "teleop/dds/qos.hpp"
+#include "teleop/dds/topic.hpp"
+
+namespace teleop::dds {
+
+/// Liveliness of the writers a reader is matched with (DDS LIVELINESS_CHANGED): alive/not_alive
+/// are current counts; lost_total counts alive -> not-alive transitions seen by this reader.
+struct LivelinessCounts {
+  std::uint32_t alive = 0;
+  std::uint32_t not_alive = 0;
+  std::uint64_t lost_total = 0;
+};
+
+namespace detail {
+
+/// The non-template part of a writer or reader: publisher/subscriber (owns the endpoint as its
+/// child) plus the endpoint's handle.
+struct EndpointHandles {
+  Entity group;              // publisher or subscriber carrying the partition
+  dds_entity_t endpoint = 0; // child of group, deleted with it
+};
+
+EndpointHandles create_writer(const Participant& pp, dds_entity_t topic, const QosProfile& qos,
+                              std::string_view partition);
+EndpointHandles create_reader(const Participant& pp, dds_entity_t topic, const QosProfile& qos,
+                              std::string_view partition);
+
+std::uint32_t publication_matched(dds_entity_t writer) noexcept;
+std::uint32_t subscription_matched(dds_entity_t reader) noexcept;
+std::uint64_t offered_deadline_missed_total(dds_entity_t writer) noexcept;
+std::uint64_t liveliness_lost_total(dds_entity_t writer) noexcept;
+std::uint64_t requested_deadline_missed_total(dds_entity_t reader) noexcept;
+/// Adds positive not_alive changes to lost_total (the change fields reset on each query: this
+/// reader object must be the only one asking).
+void liveliness_changed(dds_entity_t reader, LivelinessCounts& counts) noexcept;
+/// Polls `count()` every millisecond until it is >= n or `timeout` passed.
+bool wait_count(std::uint32_t (*count)(dds_entity_t) noexcept, dds_entity_t e, std::uint32_t n,
+                std::chrono::nanoseconds timeout);
+
+/// Blocks on a per-reader waitset with a read condition until data is present or timeout.
+struct ReaderWait {
+  Entity waitset;  // child of the participant; deleted before the reader's subscriber
+  ReaderWait() = default;
+  ReaderWait(const Participant& pp, dds_entity_t reader);
+  bool wait(std::chrono::nanoseconds timeout) const noexcept;
+};
+
+}  // namespace detail
+
+template <class T>
+class Writer {
+ public:
+  /// Throws core::ParamError for a bad profile, std::runtime_error on a DDS failure.
+  Writer(const Participant& pp, const Topic<T>& topic, const QosProfile& qos, std::string_view partition)
+      : h_(detail::create_writer(pp, topic.handle(), qos, partition)), partition_(partition) {}
+
+  /// False if the sample could not be written (e.g. reliable and a blocked reader); never throws.
+  bool write(const T& sample) noexcept { return dds_write(h_.endpoint, &sample) >= 0; }
+
+  std::uint32_t matched_count() const noexcept { return detail::publication_matched(h_.endpoint); }
+  /// Setup-time wait for `n` matched readers (e.g. the peer node), bounded by `timeout`.
+  bool wait_matched(std::uint32_t n, std::chrono::nanoseconds timeout) const {
+    return detail::wait_count(&detail::publication_matched, h_.endpoint, n, timeout);
+  }
+  std::uint64_t offered_deadline_missed_total() const noexcept {
+    return detail::offered_deadline_missed_total(h_.endpoint);
+  }
+  std::uint64_t liveliness_lost_total() const noexcept { return detail::liveliness_lost_total(h_.endpoint); }
+
+  dds_entity_t handle() const noexcept { return h_.endpoint; }
+  const std::string& partition() const noexcept { return partition_; }
+
+ private:
+  detail::EndpointHandles h_;
+  std::string partition_;
+};
+
+template <class T>
+class Reader {
+ public:
+  /// Throws core::ParamError for a bad profile, std::runtime_error on a DDS failure.
+  Reader(const Participant& pp, const Topic<T>& topic, const QosProfile& qos, std::string_view partition)
+      : h_(detail::create_reader(pp, topic.handle(), qos, partition)),
+        wait_(pp, h_.endpoint),
+        partition_(partition) {}
+
+  /// Appends every valid sample waiting in the reader (oldest first) to `out`; returns how many.
+  /// Reserve `out` beforehand to keep the loop allocation-free.
+  std::size_t take_all(std::vector<T>& out) {
+    std::size_t added = 0;
+    // Bounded: the reader cache holds at most `depth` samples per writer, so a few rounds drain it.
+    for (int round = 0; round < kMaxRounds; ++round) {
+      const int n = take_batch();
+      for (int i = 0; i < n; ++i) {
+        if (info_[i].valid_data) {
+          out.push_back(buf_[i]);
+          ++added;
+        }
+      }
+      if (n < static_cast<int>(kBatch)) break;
+    }
+    return added;
+  }
+
+  /// Takes everything waiting and keeps only the newest valid sample in `out`; false (and `out`
+  /// untouched) if there was none.
+  bool take_latest(T& out) noexcept {
+    bool got = false;
+    for (int round = 0; round < kMaxRounds; ++round) {
+      const int n = take_batch();
+      for (int i = 0; i < n; ++i) {
+        if (info_[i].valid_data) {
+          out = buf_[i];
+          got = true;
+        }
+      }
+      if (n < static_cast<int>(kBatch)) break;
+    }
+    return got;
+  }
+
+  /// Blocks until a sample is waiting or `timeout` passes; true if data is there.
+  bool wait(std::chrono::nanoseconds timeout) const noexcept { return wait_.wait(timeout); }
+
+  std::uint32_t matched_count() const noexcept { return detail::subscription_matched(h_.endpoint); }
+  bool wait_matched(std::uint32_t n, std::chrono::nanoseconds timeout) const {
+    return detail::wait_count(&detail::subscription_matched, h_.endpoint, n, timeout);
+  }
+  /// Cumulative count of deadline periods in which no sample arrived (per instance).
+  std::uint64_t deadline_missed_total() const noexcept {
+    return detail::requested_deadline_missed_total(h_.endpoint);
+  }
+  /// Current alive/not-alive writer counts, plus the lost transitions accumulated by this object.
+  LivelinessCounts liveliness() noexcept {
+    detail::liveliness_changed(h_.endpoint, live_);
+    return live_;
+  }
+
+  dds_entity_t handle() const noexcept { return h_.endpoint; }
+  const std::string& partition() const noexcept { return partition_; }
+
+ private:
+  static constexpr std::size_t kBatch = 16;
+  static constexpr int kMaxRounds = 64;
+
+  int take_batch() noexcept {
+    void* ptrs[kBatch];
+    for (std::size_t i = 0; i < kBatch; ++i) ptrs[i] = &buf_[i];
+    // Caller-owned buffers: Cyclone deserializes into them (fixed-size types, no loans, no heap).
+    const dds_return_t n = dds_take(h_.endpoint, ptrs, info_.data(), kBatch, kBatch);
+    return n < 0 ? 0 : static_cast<int>(n);
+  }
+
+  detail::EndpointHandles h_;
+  detail::ReaderWait wait_;  // destroyed before h_ (declared after it)
+  std::string partition_;
+  LivelinessCounts live_;
+  std::array<T, kBatch> buf_{};
+  std::array<dds_sample_info_t, kBatch> info_{};
+};
+
+}  // namespace teleop::dds

@@ -1,0 +1,130 @@
+#pragma once
+// One direction of the emulated network: netem's per-packet decisions without a clock.
+// on_send(send time, size) says whether the packet is lost, when each delivered copy is to be
+// released, and whether it was reordered or corrupted; the caller holds the copies (DelayLine)
+// and releases them on its own clock (live), or on the discrete-event clock (virtual time).
+//
+// Mirrors Linux net/sched/sch_netem.c (6.x, with the seeded prandom state of TCA_NETEM_PRNG_SEED):
+//   netem_enqueue()  the order of the draws: duplicate, loss, corrupt, limit, clone, reorder/delay
+//   get_crandom()    correlated uniform u32: answer = (U * (2^32 - rho') + last * rho') >> 32,
+//                    rho' = rho + 1, rho = round(correlation * (2^32 - 1)); rho = 0 -> U
+//   tabledist()      delay = tabledist(latency, jitter, crandom(delay_cor), table)  (dist_table.hpp)
+//   loss_event()     random: loss >= crandom(loss_cor); loss_4state(); loss_gilb_ell()
+//   packet_time_ns() (len + overhead, cell rounding) * 1e9 / rate [bytes/s], queued behind the
+//                    latest release still in the queue
+// with U from net::Rng (xoshiro256**) instead of the kernel's prandom (docs/netem.md lists the
+// differences). Extensions: `order preserve` (release = max(drawn, latest release so far)),
+// traces (row delay/lost replace the draws), schedules (the whole spec switches at given times).
+#include <array>
+#include <cstdint>
+#include <limits>
+#include <span>
+#include <vector>
+
+#include "teleop/net/netem_spec.hpp"
+#include "teleop/net/rng.hpp"
+#include "teleop/net/trace.hpp"
+
+namespace teleop::net {
+
+/// What happens to one sent packet. Fixed size: on_send() does not allocate.
+struct Decision {
+  /// Release times of the delivered copies: [0] the packet, [1] its duplicate (if delivered).
+  /// Always >= the send time (netem sends a packet whose drawn delay is negative at once).
+  std::array<std::int64_t, 2> release_ns{};
+  std::uint8_t copies = 0;          ///< 0 = lost, 1 = delivered, 2 = delivered twice
+  std::uint8_t corrupted_mask = 0;  ///< bit i: copy i drew netem's corruption (payload untouched)
+  bool reordered = false;           ///< a copy took netem's reorder path (sent at once, ahead of the queue)
+
+  bool lost() const noexcept { return copies == 0; }
+  bool duplicated() const noexcept { return copies == 2; }
+  std::span<const std::int64_t> releases() const noexcept { return {release_ns.data(), copies}; }
+};
+
+struct ChannelStats {
+  std::uint64_t sent = 0;        ///< on_send() calls
+  std::uint64_t delivered = 0;   ///< copies scheduled for release (duplicates included)
+  std::uint64_t dropped = 0;     ///< sends with no copy delivered (loss model, trace or limit)
+  std::uint64_t duplicated = 0;  ///< sends delivered twice
+  std::uint64_t reordered = 0;   ///< copies that took the reorder path
+  std::uint64_t corrupted = 0;   ///< copies that drew corruption
+  std::uint64_t overlimit = 0;   ///< sends dropped because `limit` packets were in flight
+  double loss_fraction() const noexcept { return sent == 0 ? 0.0 : static_cast<double>(dropped) / static_cast<double>(sent); }
+};
+
+class Channel {
+ public:
+  /// A fixed spec. `seed` seeds the generator unless the spec has its own `seed` word.
+  /// Throws core::ConfigError for what the words allow but the channel cannot emulate (slot).
+  Channel(NetemSpec spec, std::uint64_t seed);
+  /// A schedule: entry i applies to sends with send_ns - epoch_ns >= t_s[i] (perfect link before
+  /// the first entry). Throws core::ConfigError if the schedule is invalid.
+  Channel(Schedule schedule, std::uint64_t seed, std::int64_t epoch_ns = 0);
+
+  /// Decides the fate of one packet of `bytes` bytes sent at `send_ns` (any monotonic time base,
+  /// non-decreasing across calls). Never throws, never allocates unless `limit` is set and the
+  /// in-flight count grows past what was reserved (limit + 2).
+  Decision on_send(std::int64_t send_ns, std::size_t bytes) noexcept;
+
+  const ChannelStats& stats() const noexcept { return stats_; }
+  /// The spec deciding sends now; an empty (pass-through) spec before a schedule's first entry.
+  const NetemSpec& active_spec() const noexcept;
+
+ private:
+  struct Crnd {
+    std::uint32_t last = 0;
+    std::uint32_t rho = 0;
+  };
+  enum class GeState : std::uint8_t { Good, Bad };
+  enum class FourState : std::uint8_t { TxInGap, TxInBurst, LostInGap, LostInBurst };
+  struct Compiled {
+    std::int64_t latency_ns = 0;
+    std::int32_t jitter_ns = 0;
+    const DistTable* table = nullptr;
+    LossModel model = LossModel::Random;
+    std::uint32_t loss = 0;
+    std::uint32_t a1 = 0, a2 = 0, a3 = 0, a4 = 0, a5 = 0;  // sch_netem.c clgstate
+    std::uint32_t duplicate = 0, reorder = 0, corrupt = 0;
+    std::uint32_t gap = 0;
+    std::uint64_t rate_Bps = 0;
+    std::int32_t packet_overhead = 0;
+    std::uint32_t cell_size = 0;
+    std::int32_t cell_overhead = 0;
+    std::uint32_t limit = 0;  // 0 = unlimited
+    bool order_preserve = false;
+    const Trace* trace = nullptr;
+    TraceEnd trace_end = TraceEnd::Cycle;
+    std::uint32_t delay_corr = 0, loss_corr = 0, dup_corr = 0, reorder_corr = 0, corrupt_corr = 0;
+  };
+
+  static Compiled compile(const NetemSpec& s);
+  void apply(std::size_t entry) noexcept;
+  std::uint32_t crandom(Crnd& c) noexcept;
+  bool loss_event(const TraceRow* row) noexcept;
+  bool loss_4state() noexcept;
+  bool loss_gilb_ell() noexcept;
+  std::int64_t packet_time_ns(std::size_t bytes) const noexcept;
+  /// The reorder/delay/rate part of netem_enqueue for one copy; returns its release time.
+  std::int64_t schedule_copy(std::int64_t send_ns, std::size_t bytes, const TraceRow* row, bool& reordered) noexcept;
+  void track_in_flight(std::int64_t release_ns) noexcept;
+
+  Schedule schedule_;
+  std::vector<std::int64_t> switch_ns_;  // epoch + t_s of each entry
+  std::vector<Compiled> compiled_;
+  std::size_t next_entry_ = 0;            // first entry not yet applied
+  Compiled c_{};                          // active
+  NetemSpec passthrough_{};
+
+  Rng rng_;
+  Crnd delay_cor_, loss_cor_, dup_cor_, reorder_cor_, corrupt_cor_;
+  FourState four_ = FourState::TxInGap;
+  GeState ge_ = GeState::Good;
+  std::uint32_t counter_ = 0;             // packets since the last reorder (sch_netem.c q->counter)
+  TraceCursor cursor_;
+
+  std::int64_t max_release_ns_ = std::numeric_limits<std::int64_t>::min();  // latest release so far
+  std::vector<std::int64_t> in_flight_;   // min-heap of release times, kept only with `limit`
+  ChannelStats stats_;
+};
+
+}  // namespace teleop::net

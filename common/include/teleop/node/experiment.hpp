@@ -1,0 +1,74 @@
+#pragma once
+// The experiment file (one YAML per experiment; every CLI flag can override a key with --set).
+// parse_experiment() validates everything, including a dry-run construction of both nodes' devices
+// and controllers, so a bad file fails with exit code 2 before any process starts.
+#include <yaml-cpp/yaml.h>
+
+#include <cstdint>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "teleop/core/config.hpp"
+#include "teleop/node/node.hpp"
+
+namespace teleop::node {
+
+struct DdsSettings {
+  int domain_id = -1;               ///< -1 = auto (derived from the session id: runs never cross-talk)
+  std::string qos = "udp";          ///< udp | reliable
+  double deadline_ms = 20.0;
+  double lease_ms = 50.0;
+  int depth = 8;                    ///< history depth for `reliable`
+  std::string profile = "localhost";///< localhost | lan | peers | file
+  std::string interface;            ///< network interface to pin (lan/peers)
+  std::vector<std::string> peers;   ///< unicast peers (profile peers)
+  std::string config_file;          ///< Cyclone XML (profile file)
+  double match_timeout_s = 10.0;    ///< wait this long for the peer before giving up
+};
+
+struct RealtimeSettings {
+  bool fifo = true;
+  int priority = 80;
+  bool lock_memory = true;
+};
+
+struct NodeSettings {
+  double rate_hz = 1000.0;
+  double stale_timeout_ms = 50.0;
+  RealtimeSettings rt;
+  YAML::Node device;                ///< parsed by the factory (kind-specific keys)
+  YAML::Node world;                 ///< master: `operator`, slave: `environment`
+};
+
+struct NetworkSettings {
+  bool enabled = false;             ///< a `network:` section was given: the emulator runs
+  /// Per direction: (t_s, netem words) entries; a plain string in the YAML is one entry at t = 0.
+  /// `m2s: "delay 100ms 10ms distribution normal"` or
+  /// `m2s: [{t_s: 0, netem: "delay 0ms"}, {t_s: 10, netem: "delay 500ms"}]`.
+  std::vector<std::pair<double, std::string>> m2s, s2m;
+  double relay_base_latency_us = 100.0;  ///< virtual time: what a direct DDS hop costs
+};
+
+struct ExperimentConfig {
+  std::string name = "experiment";
+  double duration_s = 10.0;
+  std::uint64_t seed = 1;
+  std::uint64_t session_id = 0;     ///< 0 = draw one at start (written back to the resolved config)
+  DdsSettings dds;
+  NodeSettings master, slave;
+  YAML::Node scheme;
+  NetworkSettings network;
+  double log_flush_ms = 100.0;
+  YAML::Node resolved;              ///< the whole config as run (with defaults and overrides)
+};
+
+/// Parses and validates; throws core::ConfigError (exit 2) naming the key, the value and the range.
+ExperimentConfig parse_experiment(const YAML::Node& root);
+/// load + overrides + parse, the way every executable does it.
+ExperimentConfig load_experiment(const std::string& path, const std::vector<std::string>& overrides);
+
+/// The DDS domain a run uses (explicit, or derived from the session id).
+std::uint32_t effective_domain(const ExperimentConfig& cfg);
+
+}  // namespace teleop::node

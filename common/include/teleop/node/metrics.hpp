@@ -1,0 +1,53 @@
+#pragma once
+// metrics.json of a run (DESIGN.md contract), computed from the per-node CSV logs and summaries the
+// run wrote, the same way for live and virtual runs.
+#include <nlohmann/json.hpp>
+
+#include <string>
+#include <vector>
+
+#include "teleop/node/factory.hpp"
+
+namespace teleop::node {
+
+/// A numeric CSV as written by core::CsvLogger: header + rows. Throws ConfigError naming the file
+/// and line for a malformed file; a truncated last line (crash) is ignored.
+struct CsvTable {
+  std::vector<std::string> columns;
+  std::vector<std::vector<double>> rows;
+  int col(const std::string& name) const;  ///< -1 when absent
+};
+CsvTable read_csv(const std::string& path);
+
+struct Percentiles {
+  double p50 = 0, p99 = 0, max = 0;
+  std::size_t n = 0;
+};
+Percentiles percentiles(std::vector<double> v);
+nlohmann::json to_json(const Percentiles& p);
+
+/// Stability classification (documented in docs/metrics.md):
+/// unstable if any logged position/force is non-finite, if |position| exceeds the setup's
+/// divergence bound, or if the tracking error keeps growing: the max error in the last quarter of
+/// the run exceeds 2x the max in the second quarter plus an absolute floor (5 % of the motion
+/// amplitude). For schemes that track channel energy, a channel that generated energy beyond a
+/// tolerance is reported too (energy.channel_J < -tol).
+struct StabilityInput {
+  std::vector<double> t_s;
+  std::vector<double> error_norm;
+  double max_abs_position = 0;
+  bool non_finite = false;
+  double motion_amplitude = 0;
+  double divergence_bound = 1e3;
+};
+struct StabilityVerdict {
+  bool stable = true;
+  std::string reason;
+};
+StabilityVerdict classify_stability(const StabilityInput& in);
+
+/// Reads DIR/{master,slave}.csv, DIR/{master,slave}.json and DIR/netem.json (when present) and
+/// returns the metrics object. `is_virtual` is recorded as given.
+nlohmann::json compute_metrics(const std::string& dir, const ExperimentConfig& cfg, bool is_virtual);
+
+}  // namespace teleop::node

@@ -1,0 +1,45 @@
+#pragma once
+// `teleop run`: one experiment, live (three processes over DDS) or in virtual time (one process),
+// into one output directory: config.yaml (as run), <role>.csv, <role>.json, netem.json and trace
+// (with an emulator), metrics.json (DESIGN.md contract). A run that did not finish leaves FAILED
+// (with the reason) instead of metrics.json, so a partial directory is never taken for a result.
+#include <nlohmann/json.hpp>
+
+#include <atomic>
+#include <string>
+#include <vector>
+
+#include "teleop/node/experiment.hpp"
+
+namespace teleop::node {
+
+struct RunRequest {
+  std::string config_path;
+  std::string out_dir;
+  std::vector<std::string> overrides;  ///< --set key=value, in order
+  bool is_virtual = false;
+  bool quiet = false;                  ///< no summary on stdout (sweeps)
+  std::string bin_dir;                 ///< where teleop-master/-slave/-netem live (live runs)
+};
+
+/// Exit codes of DESIGN.md.
+enum ExitCode : int { kExitOk = 0, kExitFailed = 1, kExitUsage = 2 };
+
+/// Loads the config with the request's overrides (throws core::ConfigError -> exit 2).
+ExperimentConfig load_for_run(const RunRequest& req);
+/// Runs an already validated config; returns the exit code and fills `metrics` when it finished.
+/// `stop` (optional) ends a virtual run early (it then leaves no metrics.json).
+int run_experiment(const RunRequest& req, const ExperimentConfig& cfg, nlohmann::json* metrics = nullptr,
+                   const std::atomic<bool>* stop = nullptr);
+/// The short human summary printed after a run.
+std::string format_summary(const nlohmann::json& metrics, const std::string& out_dir);
+
+/// Runs both nodes and the channel model in one process on a discrete-event clock.
+/// Deterministic for a given config and seed. Writes the same files as a live run.
+/// Returns false if `stop` ended it early.
+bool run_virtual(const ExperimentConfig& cfg, const std::string& out_dir, const std::atomic<bool>* stop = nullptr);
+
+/// Writes the resolved config to DIR/config.yaml (creating DIR).
+void write_resolved_config(const ExperimentConfig& cfg, const std::string& out_dir);
+
+}  // namespace teleop::node

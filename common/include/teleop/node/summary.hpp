@@ -1,0 +1,30 @@
+#pragma once
+// DIR/<role>.json: what one node measured (cycles, loop lateness, RTT/one-way percentiles, rejected
+// samples by cause, faults). Written by live and virtual runs alike; metrics.json is built from it.
+#include <nlohmann/json.hpp>
+
+#include <string>
+
+#include "teleop/core/periodic_loop.hpp"
+#include "teleop/node/node.hpp"
+
+namespace teleop::node {
+
+class SummaryBuilder {
+ public:
+  explicit SummaryBuilder(Role role) : role_(role) {}
+  void finish(const Node& node, const core::LoopStats& loop, const std::string& policy, std::uint64_t log_dropped,
+              bool stopped_by_peer, bool interrupted);
+  const nlohmann::json& json() const { return j_; }
+  /// Writes atomically (temp file + rename) so a crash never leaves half a summary.
+  void write(const std::string& path) const;
+
+ private:
+  Role role_;
+  nlohmann::json j_;
+};
+
+/// Writes text to path atomically (path.tmp, then rename). Throws ConfigError on failure.
+void write_file_atomic(const std::string& path, const std::string& text);
+
+}  // namespace teleop::node

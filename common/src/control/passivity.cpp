@@ -1,0 +1,169 @@
+#include "teleop/control/passivity.hpp"
+
+#include <cmath>
+#include <numbers>
+
+#include "teleop/core/error.hpp"
+
+namespace teleop::control {
+
+// ---------------------------------------------------------------- master
+PassivityMaster::PassivityMaster(const PassivityMasterParams& p) : p_(p) {
+  core::require_nonnegative("lambda", p_.lambda);
+  core::require_positive("a_f", p_.a_f);
+  core::require_nonnegative("K_e", p_.K_e);
+  core::require_nonnegative("damping_Ns_per_m", p_.damping_Ns_per_m);
+  core::require_nonnegative("force_limit_N", p_.force_limit_N);
+}
+
+core::Command PassivityMaster::step(const core::Measurement& local, const core::RemoteView& remote, double) {
+  core::Vec3 f_s = core::Vec3::Zero();
+  if (remote.valid && remote.force.allFinite()) f_s = remote.force;
+  core::Vec3 u = -p_.K_e * p_.a_f * f_s - p_.damping_Ns_per_m * local.velocity;  // eq. 29, 28
+  if (!u.allFinite()) u.setZero();
+  if (p_.force_limit_N > 0.0) {
+    const double n = u.norm();
+    if (n > p_.force_limit_N) u *= p_.force_limit_N / n;
+  }
+  last_force_ = u;
+  core::Command c;
+  c.effort = u;
+  return c;
+}
+
+Outgoing PassivityMaster::outgoing(const core::Measurement& local) const {
+  Outgoing o;
+  o.position = local.position;
+  o.velocity = local.velocity;
+  o.force = last_force_;
+  o.wave = p_.lambda * local.position + local.velocity;  // r_m
+  return o;
+}
+
+// ---------------------------------------------------------------- estimator
+namespace {
+VelocityObserverParams observer_params(const plant::MmsParams& m, const MmsEstimatorParams& p) {
+  VelocityObserverParams o;
+  o.mass_kg = m.mass_kg;
+  o.damping_Ns_per_m = m.damping_Ns_per_m();
+  o.stiffness_N_per_m = m.stiffness_N_per_m();
+  o.pole_rad_s = p.observer_pole_rad_s;
+  o.substeps = p.observer_substeps;
+  return o;
+}
+DahlCompensatorParams comp_params(const plant::MmsParams& m, const MmsEstimatorParams& p) {
+  DahlCompensatorParams c;
+  c.hysteresis = m.hysteresis;
+  c.stiffness_N_per_m = m.stiffness_N_per_m();
+  c.deadband_mps = p.deadband_mps;
+  c.enabled = p.hysteresis_compensation && m.hysteresis.enabled;
+  return c;
+}
+const plant::MmsParams& checked(const plant::MmsParams& m) {
+  plant::validate(m);
+  return m;
+}
+}  // namespace
+
+MmsEstimator::MmsEstimator(const plant::MmsParams& model, const MmsEstimatorParams& p)
+    : model_(checked(model)),
+      p_(p),
+      K_(model.stiffness_N_per_m()),
+      D_(model.damping_Ns_per_m()),
+      rf_(p.redundant_force),
+      obs_(observer_params(model, p)),
+      comp_(comp_params(model, p)) {}
+
+void MmsEstimator::reset() {
+  rf_.reset();
+  obs_ = VelocityObserver(obs_.params());
+  comp_.reset();
+  f_s_.setZero();
+  fhat_prev_.setZero();
+}
+
+void MmsEstimator::update(const core::Measurement& local, double dt_s) {
+  const core::Vec3 fe_prev = f_s_;
+  f_s_ = p_.redundant_sensing ? rf_.step(local.force, local.force_aux, dt_s) : local.force;
+  if (!f_s_.allFinite()) f_s_ = fe_prev;
+  core::Vec3 U;
+  for (int i = 0; i < 3; ++i) {
+    const double fs_applied = plant::actuator_force_N(model_, local.effort(i));
+    // The contact force over the last interval: mean of its two ends (the sensors sample at ends).
+    U(i) = (fs_applied + fhat_prev_(i) - 0.5 * (f_s_(i) + fe_prev(i))) / model_.mass_kg;
+  }
+  const core::Vec3& v = obs_.update(local.position, U, dt_s);
+  fhat_prev_ = comp_.step(v, dt_s);
+}
+
+double MmsEstimator::command_V(int axis, double force_N) const {
+  return plant::dac_command_V(model_, force_N - comp_.estimate_N()(axis));
+}
+
+// ---------------------------------------------------------------- slave
+PassivitySlave::PassivitySlave(const PassivitySlaveParams& p) : p_(p), est_(p.model, p.estimator) {
+  core::require_nonnegative("lambda", p_.lambda);
+  core::require_positive("a_x", p_.a_x);
+  core::require_nonnegative("K_s", p_.K_s);
+  core::require_nonnegative("feedforward_hz", p_.feedforward_hz);
+}
+
+void PassivitySlave::reset() {
+  est_.reset();
+  have_ref_ = false;
+  prev_valid_ = false;
+  x_md_.setZero();
+  v_md_.setZero();
+  r_md_prev_.setZero();
+  rdot_md_.setZero();
+  s_.setZero();
+}
+
+core::Command PassivitySlave::step(const core::Measurement& local, const core::RemoteView& remote, double dt_s) {
+  est_.update(local, dt_s);
+  const core::Vec3& y = local.position;
+  const core::Vec3& vh = est_.velocity();
+  const bool valid = remote.valid && remote.position.allFinite() && remote.velocity.allFinite();
+  if (valid) {
+    x_md_ = remote.position / p_.a_x;
+    v_md_ = remote.velocity / p_.a_x;
+    have_ref_ = true;
+  } else {
+    if (!have_ref_) x_md_ = y;  // never had a master: hold where we are
+    have_ref_ = true;
+    v_md_.setZero();
+  }
+  const core::Vec3 r_md = p_.lambda * x_md_ + v_md_;
+  if (p_.feedforward_hz > 0.0 && dt_s > 0.0 && valid && prev_valid_) {
+    const double a = 1.0 - std::exp(-2.0 * std::numbers::pi * p_.feedforward_hz * dt_s);
+    rdot_md_ += a * ((r_md - r_md_prev_) / dt_s - rdot_md_);
+  } else {
+    rdot_md_.setZero();  // no derivative across a gap or a (re)start: it would be a spike
+  }
+  r_md_prev_ = r_md;
+  prev_valid_ = valid;
+
+  const double M = p_.model.mass_kg, K = est_.K(), D = est_.D();
+  r_s_ = p_.lambda * y + vh;
+  s_ = r_s_ - r_md;
+  core::Command c;
+  for (int i = 0; i < 3; ++i) {
+    const double Fs = K * y(i) + D * vh(i) + M * (rdot_md_(i) - p_.lambda * vh(i)) - p_.K_s * s_(i);
+    c.effort(i) = est_.command_V(i, Fs);  // adds −F̂hs
+  }
+  if (!c.effort.allFinite()) {
+    for (int i = 0; i < 3; ++i) c.effort(i) = local.effort(i);  // hold the last applied voltage
+  }
+  return c;
+}
+
+Outgoing PassivitySlave::outgoing(const core::Measurement& local) const {
+  Outgoing o;
+  o.position = local.position;
+  o.velocity = est_.velocity();
+  o.force = est_.force_N();
+  o.wave = r_s_;
+  return o;
+}
+
+}  // namespace teleop::control

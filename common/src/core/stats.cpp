@@ -1,0 +1,93 @@
+#include "teleop/core/stats.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
+#include "teleop/core/error.hpp"
+
+namespace teleop::core {
+
+namespace {
+
+void check_q(double q) {
+  if (!(q >= 0.0 && q <= 1.0)) throw ParamError("q", "percentile fraction " + fmt_value(q) + " must be in [0, 1]");
+}
+
+// values must be sorted and NaN-free.
+double interpolate(const std::vector<double>& v, double q) {
+  if (v.empty()) return std::numeric_limits<double>::quiet_NaN();
+  const double h = static_cast<double>(v.size() - 1) * q;
+  const auto lo = static_cast<std::size_t>(std::floor(h));
+  const std::size_t hi = std::min(lo + 1, v.size() - 1);
+  const double frac = h - static_cast<double>(lo);
+  if (frac == 0.0) return v[lo];  // also avoids inf - inf = NaN at an exact rank
+  return v[lo] + frac * (v[hi] - v[lo]);
+}
+
+void drop_nan_and_sort(std::vector<double>& v) {
+  v.erase(std::remove_if(v.begin(), v.end(), [](double x) { return std::isnan(x); }), v.end());
+  std::sort(v.begin(), v.end());
+}
+
+}  // namespace
+
+double percentile(std::vector<double> values, double q) {
+  check_q(q);
+  drop_nan_and_sort(values);
+  return interpolate(values, q);
+}
+
+std::vector<double> percentiles(std::vector<double> values, std::span<const double> qs) {
+  for (double q : qs) check_q(q);
+  drop_nan_and_sort(values);
+  std::vector<double> out;
+  out.reserve(qs.size());
+  for (double q : qs) out.push_back(interpolate(values, q));
+  return out;
+}
+
+double rms(std::span<const double> x) noexcept {
+  if (x.empty()) return 0.0;
+  // Mean of squares accumulated incrementally to stay accurate for long runs.
+  double m = 0.0;
+  std::size_t n = 0;
+  for (double v : x) m += (v * v - m) / static_cast<double>(++n);
+  return std::sqrt(m);
+}
+
+double max_abs(std::span<const double> x) noexcept {
+  double m = 0.0;
+  for (double v : x) {
+    if (std::isnan(v)) return v;
+    m = std::max(m, std::fabs(v));
+  }
+  return m;
+}
+
+void RunningStats::add(double x) noexcept {
+  ++n_;
+  const double d = x - mean_;
+  mean_ += d / static_cast<double>(n_);
+  m2_ += d * (x - mean_);
+  min_ = std::min(min_, x);
+  max_ = std::max(max_, x);
+}
+
+double RunningStats::variance() const noexcept { return n_ < 2 ? 0.0 : m2_ / static_cast<double>(n_ - 1); }
+double RunningStats::variance_population() const noexcept { return n_ < 1 ? 0.0 : m2_ / static_cast<double>(n_); }
+double RunningStats::stddev() const noexcept { return std::sqrt(variance()); }
+
+double mean(std::span<const double> x) noexcept {
+  RunningStats s;
+  for (double v : x) s.add(v);
+  return s.mean();
+}
+
+double stddev(std::span<const double> x) noexcept {
+  RunningStats s;
+  for (double v : x) s.add(v);
+  return s.stddev();
+}
+
+}  // namespace teleop::core

@@ -1,0 +1,132 @@
+#include "teleop/node/experiment.hpp"
+
+
+#include "teleop/net/netem_spec.hpp"
+#include "teleop/node/factory.hpp"
+
+namespace teleop::node {
+namespace {
+
+void parse_node(core::ConfigNode n, NodeSettings& s, const char* world_key) {
+  s.rate_hz = n.get_double_gt("rate_hz", 1000.0, 0.0, 100000.0);
+  s.stale_timeout_ms = n.get_double_gt("stale_timeout_ms", 50.0, 0.0, 60000.0);
+  auto rt = n.child("realtime");
+  s.rt.fifo = rt.get_bool("fifo", true);
+  s.rt.priority = static_cast<int>(rt.get_int("priority", 80, 1, 99));
+  s.rt.lock_memory = rt.get_bool("lock_memory", true);
+  rt.finish();
+  s.device = YAML::Clone(n.child("device").raw());
+  s.world = YAML::Clone(n.child(world_key).raw());
+  n.finish();
+}
+
+std::vector<std::pair<double, std::string>> parse_direction(core::ConfigNode& net, const std::string& key) {
+  std::vector<std::pair<double, std::string>> out;
+  auto n = net.get_node(key);
+  if (!n) {
+    out.emplace_back(0.0, "");
+  } else if (n->IsScalar()) {
+    out.emplace_back(0.0, n->Scalar());
+  } else if (n->IsSequence()) {
+    for (std::size_t i = 0; i < n->size(); ++i) {
+      core::ConfigNode e((*n)[i], net.key_path(key) + "[" + std::to_string(i) + "]");
+      const double t = e.require_double("t_s", 0.0, 1e9);
+      out.emplace_back(t, e.get_string("netem", ""));
+      e.finish();
+    }
+  } else {
+    throw core::ConfigError(net.key_path(key) + ": expected netem words (a string) or a list of {t_s, netem}");
+  }
+  try {
+    (void)net::parse_schedule(out);
+  } catch (const core::ConfigError& e) {
+    throw core::ConfigError(net.key_path(key) + ": " + e.what());
+  }
+  return out;
+}
+
+}  // namespace
+
+ExperimentConfig parse_experiment(const YAML::Node& root_in) {
+  ExperimentConfig cfg;
+  YAML::Node root = YAML::Clone(root_in);
+  core::ConfigNode top(root, "");
+
+  auto ex = top.child("experiment");
+  cfg.name = ex.get_string("name", "experiment");
+  cfg.duration_s = ex.get_double_gt("duration_s", 10.0, 0.0, 86400.0);
+  cfg.seed = static_cast<std::uint64_t>(ex.get_int("seed", 1, 0, (1LL << 62)));
+  cfg.session_id = static_cast<std::uint64_t>(ex.get_int("session_id", 0, 0, (1LL << 62)));
+  ex.finish();
+
+  auto d = top.child("dds");
+  if (d.has("domain_id")) {
+    const std::string v = d.get_string("domain_id", "auto");
+    if (v == "auto") {
+      cfg.dds.domain_id = -1;
+    } else {
+      cfg.dds.domain_id = static_cast<int>(d.get_int("domain_id", -1, 0, 232));
+    }
+  }
+  cfg.dds.qos = d.get_enum("qos", "udp", {"udp", "reliable"});
+  cfg.dds.deadline_ms = d.get_double_gt("deadline_ms", 20.0, 0.0, 60000.0);
+  cfg.dds.lease_ms = d.get_double_gt("lease_ms", 50.0, 0.0, 60000.0);
+  cfg.dds.depth = static_cast<int>(d.get_int("depth", 8, 1, 10000));
+  cfg.dds.profile = d.get_enum("profile", "localhost", {"localhost", "lan", "peers", "file"});
+  cfg.dds.interface = d.get_string("interface", "");
+  cfg.dds.peers = d.get_strings("peers", {});
+  cfg.dds.config_file = d.get_string("config_file", "");
+  cfg.dds.match_timeout_s = d.get_double_gt("match_timeout_s", 10.0, 0.0, 3600.0);
+  if (cfg.dds.profile == "peers" && cfg.dds.peers.empty()) {
+    throw core::ConfigError("dds.peers: profile 'peers' needs at least one peer address");
+  }
+  if (cfg.dds.profile == "file" && cfg.dds.config_file.empty()) {
+    throw core::ConfigError("dds.config_file: profile 'file' needs a Cyclone XML file");
+  }
+  d.finish();
+
+  parse_node(top.child("master"), cfg.master, "operator");
+  parse_node(top.child("slave"), cfg.slave, "environment");
+  cfg.scheme = YAML::Clone(top.child("scheme").raw());
+
+  if (top.has("network")) {
+    auto net = top.child("network");
+    cfg.network.enabled = true;
+    cfg.network.m2s = parse_direction(net, "m2s");
+    cfg.network.s2m = parse_direction(net, "s2m");
+    cfg.network.relay_base_latency_us = net.get_double("base_latency_us", 100.0, 0.0, 1e6);
+    net.finish();
+  } else {
+    top.accept("network");
+  }
+
+  auto log = top.child("log");
+  cfg.log_flush_ms = log.get_double_gt("flush_ms", 100.0, 0.0, 100.0);
+  log.finish();
+  top.finish();
+
+  if (cfg.session_id == 0) {
+    // Deterministic, so nodes started by hand on two machines from the same file agree; `teleop run`
+    // and sweeps set a fresh random id so that runs of the same file never cross-talk.
+    std::uint64_t h = 1469598103934665603ull;  // FNV-1a over name and seed
+    for (char c : cfg.name + "#" + std::to_string(cfg.seed)) h = (h ^ static_cast<unsigned char>(c)) * 1099511628211ull;
+    cfg.session_id = (h >> 2) | 1u;
+    root["experiment"]["session_id"] = cfg.session_id;
+  }
+  cfg.resolved = root;
+  validate_parts(cfg);  // dry-run: builds both nodes' parts, throws ConfigError naming the key
+  return cfg;
+}
+
+ExperimentConfig load_experiment(const std::string& path, const std::vector<std::string>& overrides) {
+  YAML::Node root = core::load_yaml_file(path);
+  for (const auto& o : overrides) core::apply_override(root, o);
+  return parse_experiment(root);
+}
+
+std::uint32_t effective_domain(const ExperimentConfig& cfg) {
+  if (cfg.dds.domain_id >= 0) return static_cast<std::uint32_t>(cfg.dds.domain_id);
+  return 1u + static_cast<std::uint32_t>(cfg.session_id % 229u);
+}
+
+}  // namespace teleop::node

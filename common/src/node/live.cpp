@@ -1,0 +1,157 @@
+#include "teleop/node/live.hpp"
+
+#include <signal.h>
+#include <spdlog/spdlog.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <fstream>
+#include <nlohmann/json.hpp>
+
+#include "teleop/core/csv_logger.hpp"
+#include "teleop/core/periodic_loop.hpp"
+#include "teleop/core/realtime.hpp"
+#include "teleop/core/time.hpp"
+#include "teleop/dds/convert.hpp"
+#include "teleop/dds/endpoint.hpp"
+#include "teleop/dds/config_xml.hpp"
+#include "teleop/node/factory.hpp"
+#include "teleop/node/metrics.hpp"
+#include "teleop/node/summary.hpp"
+
+namespace teleop::node {
+
+Partitions partitions_for(const ExperimentConfig& cfg) {
+  const std::string base = "teleop/" + std::to_string(cfg.session_id) + "/";
+  Partitions p;
+  p.m2s_tx = base + (cfg.network.enabled ? "m2s.tx" : "m2s");
+  p.m2s_rx = base + (cfg.network.enabled ? "m2s.rx" : "m2s");
+  p.s2m_tx = base + (cfg.network.enabled ? "s2m.tx" : "s2m");
+  p.s2m_rx = base + (cfg.network.enabled ? "s2m.rx" : "s2m");
+  p.control = base + "control";
+  return p;
+}
+
+std::string cyclone_xml_for(const ExperimentConfig& cfg) {
+  if (cfg.dds.profile == "file") {
+    std::ifstream in(cfg.dds.config_file);
+    if (!in) throw core::ConfigError("dds.config_file: cannot open '" + cfg.dds.config_file + "'");
+    return std::string(std::istreambuf_iterator<char>(in), {});
+  }
+  dds::NetConfig n;
+  n.localhost_only = cfg.dds.profile == "localhost";
+  n.interface = cfg.dds.interface;
+  n.allow_multicast = cfg.dds.profile == "lan";
+  n.peers = cfg.dds.peers;
+  return dds::cyclone_config_xml(n);
+}
+
+namespace {
+std::atomic<bool> g_stop{false};  // signal handlers can only reach process-wide state
+std::atomic<int> g_signals{0};
+
+void on_signal(int) {
+  if (g_signals.fetch_add(1) >= 1) _exit(130);
+  g_stop.store(true);
+}
+}  // namespace
+
+std::atomic<bool>& install_stop_signals() {
+  struct sigaction sa{};
+  sa.sa_handler = on_signal;
+  sigemptyset(&sa.sa_mask);
+  sigaction(SIGINT, &sa, nullptr);
+  sigaction(SIGTERM, &sa, nullptr);
+  return g_stop;
+}
+
+int run_live_node(Role role, const ExperimentConfig& cfg, const std::string& out_dir, std::atomic<bool>& stop) {
+  const bool is_master = role == Role::Master;
+  const NodeSettings& ns = is_master ? cfg.master : cfg.slave;
+  NodeParts parts = build_parts(role, cfg);
+  NodeParams np;
+  np.role = role;
+  np.session_id = cfg.session_id;
+  np.rate_hz = ns.rate_hz;
+  np.stale_timeout_s = ns.stale_timeout_ms * 1e-3;
+  Node node(np, std::move(parts.device), std::move(parts.controller));
+  if (parts.reference) node.set_reference(parts.reference);
+  const auto expected_cycles = static_cast<std::size_t>(cfg.duration_s * ns.rate_hz) + 16;
+  node.reserve(expected_cycles);
+
+  const Partitions parts_names = partitions_for(cfg);
+  dds::Participant pp(effective_domain(cfg), cyclone_xml_for(cfg));
+  dds::Topic<teleop_msg_State> topic(pp, "teleop_state");
+  dds::Topic<teleop_msg_Control> ctl_topic(pp, "teleop_control");
+  const dds::QosProfile qos = dds::make_qos_profile(cfg.dds.qos, cfg.dds.deadline_ms, cfg.dds.lease_ms, cfg.dds.depth);
+  const dds::QosProfile ctl_qos = dds::make_qos_profile("reliable", 1e6, 1e6, 16);
+  dds::Writer<teleop_msg_State> writer(pp, topic, qos, is_master ? parts_names.m2s_tx : parts_names.s2m_tx);
+  dds::Reader<teleop_msg_State> reader(pp, topic, qos, is_master ? parts_names.s2m_rx : parts_names.m2s_rx);
+  dds::Writer<teleop_msg_Control> ctl_writer(pp, ctl_topic, ctl_qos, parts_names.control);
+  dds::Reader<teleop_msg_Control> ctl_reader(pp, ctl_topic, ctl_qos, parts_names.control);
+
+  const auto timeout = std::chrono::nanoseconds(core::s_to_ns(cfg.dds.match_timeout_s));
+  const bool matched = writer.wait_matched(1, timeout) && reader.wait_matched(1, timeout);
+  if (!matched) {
+    spdlog::error("{}: no peer matched within dds.match_timeout_s = {} s (domain {}, partitions {} / {})",
+                  to_string(role), cfg.dds.match_timeout_s, pp.domain_id(), writer.partition(), reader.partition());
+    return 1;
+  }
+
+  core::RealtimeOptions rto;
+  rto.fifo = ns.rt.fifo;
+  rto.priority = ns.rt.priority;
+  rto.lock_memory = ns.rt.lock_memory;
+  const core::RealtimeReport rt = core::apply_realtime(rto);
+  if (!rt.warning.empty()) spdlog::warn("{}: {}", to_string(role), rt.warning);
+
+  core::CsvLogger log(out_dir + "/" + to_string(role) + ".csv", Node::columns(), 1 << 16,
+                      static_cast<int>(cfg.log_flush_ms));
+  std::vector<teleop_msg_State> raw;
+  raw.reserve(256);
+  std::vector<core::StateMsg> arrivals;
+  arrivals.reserve(256);
+  std::vector<teleop_msg_Control> ctl;
+  ctl.reserve(16);
+  SummaryBuilder summary(role);
+
+  core::PeriodicLoop loop(ns.rate_hz, &stop);
+  const std::int64_t total_cycles = static_cast<std::int64_t>(cfg.duration_s * ns.rate_hz);
+  bool stopped_by_peer = false;
+  const core::LoopStats ls = loop.run([&](const core::Tick& t) {
+    raw.clear();
+    arrivals.clear();
+    reader.take_all(raw);
+    for (const auto& r : raw) arrivals.push_back(dds::from_dds(r));
+    const core::StateMsg out = node.cycle(t.woke_ns, core::wall_ns(), arrivals, t.woke_ns);
+    writer.write(dds::to_dds(out));
+    log.log(node.last_row());
+    if (!is_master) {
+      ctl.clear();
+      ctl_reader.take_all(ctl);
+      for (const auto& c : ctl) {
+        if (c.session_id == cfg.session_id && (c.command == teleop_msg_CMD_STOP || c.command == teleop_msg_CMD_ESTOP)) {
+          stopped_by_peer = true;
+        }
+      }
+      if (stopped_by_peer) return false;
+    }
+    return static_cast<std::int64_t>(t.cycle) + 1 < total_cycles;
+  });
+  if (is_master) {
+    core::ControlMsg c;
+    c.seq = 1;
+    c.session_id = cfg.session_id;
+    c.t_mono_ns = core::mono_ns();
+    c.command = stop.load() ? core::ControlCommand::Estop : core::ControlCommand::Stop;
+    ctl_writer.write(dds::to_dds(c));
+    // Reliable write: give the slave a moment to take it before the participant disappears.
+    dds_wait_for_acks(ctl_writer.handle(), DDS_MSECS(500));
+  }
+  log.close();
+  summary.finish(node, ls, rt.policy_string(), log.dropped(), stopped_by_peer, stop.load());
+  summary.write(out_dir + "/" + to_string(role) + ".json");
+  return 0;
+}
+
+}  // namespace teleop::node

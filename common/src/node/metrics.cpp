@@ -1,0 +1,280 @@
+#include "teleop/node/metrics.hpp"
+
+#include <algorithm>
+#include <charconv>
+#include <cmath>
+#include <fstream>
+#include <sstream>
+
+#include "teleop/core/error.hpp"
+
+namespace teleop::node {
+
+using nlohmann::json;
+
+int CsvTable::col(const std::string& name) const {
+  for (std::size_t i = 0; i < columns.size(); ++i) {
+    if (columns[i] == name) return static_cast<int>(i);
+  }
+  return -1;
+}
+
+CsvTable read_csv(const std::string& path) {
+  std::ifstream in(path);
+  if (!in) throw core::ConfigError("log file '" + path + "': cannot be opened");
+  CsvTable t;
+  std::string line;
+  if (!std::getline(in, line)) throw core::ConfigError("log file '" + path + "': empty (no header line)");
+  {
+    std::stringstream ss(line);
+    std::string c;
+    while (std::getline(ss, c, ',')) t.columns.push_back(c);
+  }
+  std::size_t lineno = 1;
+  std::string next;
+  bool have = static_cast<bool>(std::getline(in, line));
+  while (have) {
+    ++lineno;
+    bool more = static_cast<bool>(std::getline(in, next));
+    const bool last = !more;
+    std::vector<double> row;
+    row.reserve(t.columns.size());
+    const char* p = line.data();
+    const char* end = p + line.size();
+    bool ok = true;
+    while (p <= end) {
+      const char* comma = std::find(p, end, ',');
+      std::string_view cell(p, static_cast<std::size_t>(comma - p));
+      double v = NAN;
+      if (cell == "nan" || cell == "-nan" || cell == "NaN") {
+        v = NAN;
+      } else if (cell == "inf" || cell == "-inf") {
+        v = cell[0] == '-' ? -INFINITY : INFINITY;
+      } else {
+        auto r = std::from_chars(cell.data(), cell.data() + cell.size(), v);
+        if (r.ec != std::errc() || r.ptr != cell.data() + cell.size()) ok = false;
+      }
+      row.push_back(v);
+      p = comma + 1;
+      if (comma == end) break;
+    }
+    if (!ok || row.size() != t.columns.size()) {
+      // The last line of a log cut by a crash may be partial; anything else is corruption.
+      if (!last) {
+        throw core::ConfigError("log file '" + path + "', line " + std::to_string(lineno) + ": expected " +
+                                std::to_string(t.columns.size()) + " numeric columns");
+      }
+    } else {
+      t.rows.push_back(std::move(row));
+    }
+    line = next;
+    have = more;
+  }
+  return t;
+}
+
+Percentiles percentiles(std::vector<double> v) {
+  v.erase(std::remove_if(v.begin(), v.end(), [](double x) { return !std::isfinite(x); }), v.end());
+  Percentiles p;
+  p.n = v.size();
+  if (v.empty()) return p;
+  std::sort(v.begin(), v.end());
+  auto q = [&](double f) {
+    const double pos = f * static_cast<double>(v.size() - 1);
+    const std::size_t i = static_cast<std::size_t>(pos);
+    const double frac = pos - static_cast<double>(i);
+    return i + 1 < v.size() ? v[i] * (1 - frac) + v[i + 1] * frac : v[i];
+  };
+  p.p50 = q(0.5);
+  p.p99 = q(0.99);
+  p.max = v.back();
+  return p;
+}
+
+json to_json(const Percentiles& p) {
+  if (p.n == 0) return json{{"p50", nullptr}, {"p99", nullptr}, {"max", nullptr}, {"n", 0}};
+  return json{{"p50", p.p50}, {"p99", p.p99}, {"max", p.max}, {"n", p.n}};
+}
+
+StabilityVerdict classify_stability(const StabilityInput& in) {
+  if (in.non_finite) return {false, "non-finite position or force logged"};
+  if (in.max_abs_position > in.divergence_bound) {
+    return {false, "position " + core::fmt_value(in.max_abs_position) + " beyond divergence bound " +
+                       core::fmt_value(in.divergence_bound)};
+  }
+  const std::size_t n = in.error_norm.size();
+  if (n < 8) return {true, "too short to judge growth"};
+  double q2 = 0, q4 = 0;
+  for (std::size_t i = n / 4; i < n / 2; ++i) q2 = std::max(q2, in.error_norm[i]);
+  for (std::size_t i = 3 * n / 4; i < n; ++i) q4 = std::max(q4, in.error_norm[i]);
+  const double floor = 0.05 * in.motion_amplitude;
+  if (q4 > 2.0 * q2 + floor) {
+    return {false, "tracking error growing: last-quarter max " + core::fmt_value(q4) + " > 2 x second-quarter max " +
+                       core::fmt_value(q2) + " + " + core::fmt_value(floor)};
+  }
+  return {true, "bounded"};
+}
+
+namespace {
+
+json read_json_if(const std::string& path) {
+  std::ifstream in(path);
+  if (!in) return json();
+  return json::parse(in, nullptr, /*allow_exceptions=*/false);
+}
+
+double interp(const std::vector<double>& t, const std::vector<double>& y, double at) {
+  if (t.empty()) return NAN;
+  if (at <= t.front()) return y.front();
+  if (at >= t.back()) return y.back();
+  auto it = std::upper_bound(t.begin(), t.end(), at);
+  const std::size_t i = static_cast<std::size_t>(it - t.begin());
+  const double f = (at - t[i - 1]) / (t[i] - t[i - 1]);
+  return y[i - 1] + f * (y[i] - y[i - 1]);
+}
+
+json loss_from(const json& rx_summary, const json& netem_dir) {
+  if (netem_dir.is_object() && netem_dir.contains("received") && netem_dir["received"].get<double>() > 0) {
+    return netem_dir["dropped"].get<double>() / netem_dir["received"].get<double>();
+  }
+  if (!rx_summary.is_object() || !rx_summary.contains("seq_last")) return nullptr;
+  const double first = rx_summary["seq_first"].get<double>();
+  const double last = rx_summary["seq_last"].get<double>();
+  const double acc = rx_summary["accepted"].get<double>();
+  if (last < first || acc <= 0) return nullptr;
+  return std::clamp(1.0 - acc / (last - first + 1.0), 0.0, 1.0);
+}
+
+}  // namespace
+
+json compute_metrics(const std::string& dir, const ExperimentConfig& cfg, bool is_virtual) {
+  const SetupTraits tr = setup_traits(cfg);
+  const CsvTable m = read_csv(dir + "/master.csv");
+  const CsvTable s = read_csv(dir + "/slave.csv");
+  const json ms = read_json_if(dir + "/master.json");
+  const json ss = read_json_if(dir + "/slave.json");
+  const json nj = read_json_if(dir + "/netem.json");
+
+  json out;
+  out["scheme"] = tr.scheme;
+  out["virtual"] = is_virtual;
+  out["duration_s"] = cfg.duration_s;
+  out["cycles"] = json{{"master", m.rows.size()}, {"slave", s.rows.size()}};
+
+  // Tracking: slave position against the (scaled) master position at the same instant, both on
+  // CLOCK_MONOTONIC of one host (or the virtual clock). Only from the slave's first engaged cycle.
+  const int mt = m.col("t_mono_s"), st = s.col("t_mono_s"), sst = s.col("state");
+  std::vector<double> tm, ts_all;
+  std::vector<std::vector<double>> xm(3);
+  for (const auto& r : m.rows) {
+    tm.push_back(r[mt]);
+    for (int a = 0; a < 3; ++a) xm[a].push_back(r[m.col("x" + std::to_string(a))] * tr.slave_per_master);
+  }
+  StabilityInput si;
+  si.divergence_bound = tr.divergence_bound;
+  std::vector<double> err;
+  double amp = 0;
+  bool engaged_seen = false;
+  double t0 = NAN;
+  for (const auto& r : s.rows) {
+    for (int a = 0; a < 3; ++a) {
+      const double x = r[s.col("x" + std::to_string(a))];
+      const double f = r[s.col("f" + std::to_string(a))];
+      if (!std::isfinite(x) || !std::isfinite(f)) si.non_finite = true;
+      si.max_abs_position = std::max(si.max_abs_position, std::abs(x));
+    }
+    if (!engaged_seen && r[sst] == static_cast<double>(NodeState::Engaged)) {
+      engaged_seen = true;
+      t0 = r[st];
+    }
+    if (!engaged_seen || tm.empty() || r[st] > tm.back()) continue;
+    double e2 = 0;
+    for (int a = 0; a < tr.dof; ++a) {
+      const double xmi = interp(tm, xm[a], r[st]);
+      amp = std::max(amp, std::abs(xmi));
+      const double e = r[s.col("x" + std::to_string(a))] - xmi;
+      e2 += e * e;
+    }
+    err.push_back(std::sqrt(e2));
+    si.t_s.push_back(r[st] - t0);
+  }
+  for (const auto& r : m.rows) {
+    for (int a = 0; a < 3; ++a) {
+      const double x = r[m.col("x" + std::to_string(a))];
+      if (!std::isfinite(x)) si.non_finite = true;
+      si.max_abs_position = std::max(si.max_abs_position, std::abs(x) * tr.slave_per_master);
+    }
+  }
+  double sum2 = 0, emax = 0;
+  for (double e : err) {
+    sum2 += e * e;
+    emax = std::max(emax, e);
+  }
+  const bool have_err = !err.empty();
+  out["tracking"] = json{{"rms", have_err ? json(std::sqrt(sum2 / static_cast<double>(err.size()))) : json(nullptr)},
+                         {"max", have_err ? json(emax) : json(nullptr)},
+                         {"unit", tr.position_unit},
+                         {"samples", err.size()}};
+  si.error_norm = err;
+  si.motion_amplitude = amp;
+
+  if (tr.has_force) {
+    // Force: what the master renders against the scaled force the slave senses, same instant.
+    std::vector<double> fs_t, fs[3];
+    for (const auto& r : s.rows) {
+      fs_t.push_back(r[st]);
+      for (int a = 0; a < 3; ++a) fs[a].push_back(r[s.col("f" + std::to_string(a))]);
+    }
+    double f2 = 0, fmax = 0;
+    std::size_t nf = 0;
+    for (const auto& r : m.rows) {
+      if (fs_t.empty() || r[mt] < fs_t.front() || r[mt] > fs_t.back()) continue;
+      double e2 = 0;
+      for (int a = 0; a < tr.dof; ++a) {
+        const double e = r[m.col("f" + std::to_string(a))] - interp(fs_t, fs[a], r[mt]) * tr.force_master_per_slave;
+        e2 += e * e;
+      }
+      f2 += e2;
+      fmax = std::max(fmax, std::sqrt(e2));
+      ++nf;
+    }
+    out["force"] = json{{"rms", nf ? json(std::sqrt(f2 / static_cast<double>(nf))) : json(nullptr)},
+                        {"max", nf ? json(fmax) : json(nullptr)},
+                        {"unit", tr.force_unit}};
+  }
+
+  auto pick = [](const json& j, const char* k) { return j.is_object() && j.contains(k) ? j[k] : json(nullptr); };
+  out["rtt_ms"] = pick(ms, "rtt_ms");
+  out["rtt_ms_slave"] = pick(ss, "rtt_ms");
+  out["one_way_ms"] = json{{"m2s", pick(ss, "one_way_ms")}, {"s2m", pick(ms, "one_way_ms")}};
+  out["loss"] = json{{"m2s", loss_from(ss, pick(nj, "m2s"))}, {"s2m", loss_from(ms, pick(nj, "s2m"))}};
+  out["overruns"] = json{{"master", pick(ms, "overruns")}, {"slave", pick(ss, "overruns")}};
+  out["lateness_us"] = json{{"master", pick(ms, "lateness_us")}, {"slave", pick(ss, "lateness_us")}};
+  out["rejected"] = json{{"master", pick(ms, "rejected")}, {"slave", pick(ss, "rejected")}};
+  json faults = json::array();
+  for (const auto* sj : {&ms, &ss}) {
+    if (sj->is_object() && sj->contains("faults")) {
+      for (const auto& f : (*sj)["faults"]) faults.push_back(f);
+    }
+  }
+  out["faults"] = faults;
+  if (nj.is_object()) out["netem"] = nj;
+
+  double channel_J = NAN;
+  if (tr.tracks_energy) {
+    const int me = m.col("energy_J"), se = s.col("energy_J");
+    if (!m.rows.empty() && !s.rows.empty()) channel_J = m.rows.back()[me] + s.rows.back()[se];
+    out["energy"] = json{{"channel_J", std::isfinite(channel_J) ? json(channel_J) : json(nullptr)}};
+  }
+
+  StabilityVerdict v = classify_stability(si);
+  if (v.stable && tr.tracks_energy && std::isfinite(channel_J) && channel_J < -1e-3) {
+    v = {false, "channel generated energy: " + core::fmt_value(channel_J) + " J"};
+  }
+  if (!engaged_seen) v = {false, "slave never engaged (no valid master sample)"};
+  out["stable"] = v.stable;
+  out["stability_reason"] = v.reason;
+  return out;
+}
+
+}  // namespace teleop::node

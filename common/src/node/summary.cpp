@@ -1,0 +1,58 @@
+#include "teleop/node/summary.hpp"
+
+#include <cerrno>
+#include <cstdio>
+#include <cstring>
+#include <fstream>
+
+#include "teleop/core/error.hpp"
+#include "teleop/node/metrics.hpp"
+
+namespace teleop::node {
+
+void SummaryBuilder::finish(const Node& node, const core::LoopStats& loop, const std::string& policy,
+                            std::uint64_t log_dropped, bool stopped_by_peer, bool interrupted) {
+  using nlohmann::json;
+  j_ = json::object();
+  j_["role"] = to_string(role_);
+  j_["cycles"] = node.cycles();
+  j_["sent"] = node.cycles();
+  j_["overruns"] = loop.overruns;
+  j_["lateness_us"] = json{{"p50", static_cast<double>(loop.lateness_p50_ns) * 1e-3},
+                           {"p99", static_cast<double>(loop.lateness_p99_ns) * 1e-3},
+                           {"max", static_cast<double>(loop.lateness_max_ns) * 1e-3}};
+  j_["policy"] = policy;
+  j_["accepted"] = node.accepted();
+  j_["seq_first"] = node.first_seq();
+  j_["seq_last"] = node.last_seq();
+  json rej = json::object();
+  for (int r = 0; r < static_cast<int>(Reject::Count); ++r) rej[to_string(static_cast<Reject>(r))] = node.rejected(static_cast<Reject>(r));
+  j_["rejected"] = rej;
+  j_["device_errors"] = node.device_errors();
+  j_["rtt_ms"] = to_json(percentiles(node.rtt_ms()));
+  j_["one_way_ms"] = to_json(percentiles(node.one_way_ms()));
+  json faults = json::array();
+  for (const auto& f : node.faults()) faults.push_back(json{{"t_s", f.t_s}, {"node", to_string(role_)}, {"cause", f.cause}});
+  j_["faults"] = faults;
+  j_["final_state"] = to_string(node.state());
+  j_["log_dropped_rows"] = log_dropped;
+  j_["stopped_by_peer"] = stopped_by_peer;
+  j_["interrupted"] = interrupted;
+}
+
+void write_file_atomic(const std::string& path, const std::string& text) {
+  const std::string tmp = path + ".tmp";
+  {
+    std::ofstream out(tmp, std::ios::trunc);
+    if (!out) throw core::ConfigError("cannot write '" + tmp + "': " + std::strerror(errno));
+    out << text;
+    if (!out.flush()) throw core::ConfigError("cannot write '" + tmp + "': " + std::strerror(errno));
+  }
+  if (std::rename(tmp.c_str(), path.c_str()) != 0) {
+    throw core::ConfigError("cannot rename '" + tmp + "' to '" + path + "': " + std::strerror(errno));
+  }
+}
+
+void SummaryBuilder::write(const std::string& path) const { write_file_atomic(path, j_.dump(2) + "\n"); }
+
+}  // namespace teleop::node

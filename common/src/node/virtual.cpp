@@ -1,0 +1,179 @@
+// Virtual time: both nodes, their devices and controllers, and the same net::Channel models as the
+// live emulator, on one discrete-event clock. Events: node cycles on each node's own grid and
+// sample releases from the channels; at equal times the master cycles first. Deterministic for a
+// given config and seed (no wall clock, no threads, portable RNG in the channel).
+#include <charconv>
+#include <cmath>
+#include <cstdio>
+#include <limits>
+
+#include "teleop/core/error.hpp"
+#include "teleop/net/channel.hpp"
+#include "teleop/net/delay_line.hpp"
+#include "teleop/node/factory.hpp"
+#include "teleop/node/metrics.hpp"
+#include "teleop/node/run.hpp"
+#include "teleop/node/summary.hpp"
+
+namespace teleop::node {
+namespace {
+
+/// Synchronous CSV writer (virtual runs produce rows far faster than real time, so the loop's
+/// lossy ring would drop them); same format as core::CsvLogger.
+class SyncCsv {
+ public:
+  SyncCsv(const std::string& path, const std::vector<std::string>& cols) : path_(path) {
+    f_ = std::fopen(path.c_str(), "w");
+    if (!f_) throw core::ConfigError("cannot write '" + path + "'");
+    std::string h;
+    for (std::size_t i = 0; i < cols.size(); ++i) h += (i ? "," : "") + cols[i];
+    h += "\n";
+    std::fputs(h.c_str(), f_);
+  }
+  ~SyncCsv() {
+    if (f_) std::fclose(f_);
+  }
+  SyncCsv(const SyncCsv&) = delete;
+  SyncCsv& operator=(const SyncCsv&) = delete;
+  void row(std::span<const double> r) {
+    char buf[64];
+    for (std::size_t i = 0; i < r.size(); ++i) {
+      if (i) std::fputc(',', f_);
+      const double v = r[i];
+      if (std::isnan(v)) {
+        std::fputs("nan", f_);
+      } else if (std::isinf(v)) {
+        std::fputs(v > 0 ? "inf" : "-inf", f_);
+      } else {
+        auto res = std::to_chars(buf, buf + sizeof buf, v);
+        std::fwrite(buf, 1, static_cast<std::size_t>(res.ptr - buf), f_);
+      }
+    }
+    std::fputc('\n', f_);
+  }
+
+ private:
+  std::string path_;
+  std::FILE* f_ = nullptr;
+};
+
+std::uint64_t mix(std::uint64_t x) {
+  x += 0x9e3779b97f4a7c15ull;
+  x = (x ^ (x >> 30)) * 0xbf58476d1ce4e5b9ull;
+  x = (x ^ (x >> 27)) * 0x94d049bb133111ebull;
+  return x ^ (x >> 31);
+}
+
+struct Direction {
+  const char* name;
+  std::unique_ptr<net::Channel> channel;  // null = direct
+  net::DelayLine<core::StateMsg> line;
+  std::vector<double> delay_ms;
+  std::unique_ptr<SyncCsv> trace;
+};
+
+}  // namespace
+
+bool run_virtual(const ExperimentConfig& cfg, const std::string& out_dir, const std::atomic<bool>* stop) {
+  NodeParts mp = build_parts(Role::Master, cfg);
+  NodeParts sp = build_parts(Role::Slave, cfg);
+  auto make_params = [&](Role r, const NodeSettings& s) {
+    NodeParams p;
+    p.role = r;
+    p.session_id = cfg.session_id;
+    p.rate_hz = s.rate_hz;
+    p.stale_timeout_s = s.stale_timeout_ms * 1e-3;
+    return p;
+  };
+  Node master(make_params(Role::Master, cfg.master), std::move(mp.device), std::move(mp.controller));
+  Node slave(make_params(Role::Slave, cfg.slave), std::move(sp.device), std::move(sp.controller));
+  if (mp.reference) master.set_reference(mp.reference);
+  master.reserve(static_cast<std::size_t>(cfg.duration_s * cfg.master.rate_hz) + 16);
+  slave.reserve(static_cast<std::size_t>(cfg.duration_s * cfg.slave.rate_hz) + 16);
+
+  const std::int64_t epoch = core::kNsPerS;  // stamps > 0, as on a real monotonic clock
+  const std::int64_t base_ns = core::s_to_ns(cfg.network.relay_base_latency_us * 1e-6);
+  Direction m2s{"m2s", nullptr, {}, {}, nullptr}, s2m{"s2m", nullptr, {}, {}, nullptr};
+  if (cfg.network.enabled) {
+    m2s.channel = std::make_unique<net::Channel>(net::parse_schedule(cfg.network.m2s), mix(cfg.seed * 2 + 1), epoch);
+    s2m.channel = std::make_unique<net::Channel>(net::parse_schedule(cfg.network.s2m), mix(cfg.seed * 2 + 2), epoch);
+    const std::vector<std::string> tcols = {"seq", "t_recv_s", "t_release_s", "fate"};
+    m2s.trace = std::make_unique<SyncCsv>(out_dir + "/netem_m2s.csv", tcols);
+    s2m.trace = std::make_unique<SyncCsv>(out_dir + "/netem_s2m.csv", tcols);
+  }
+  for (Direction* d : {&m2s, &s2m}) d->line.reserve(1 << 14);
+
+  SyncCsv mlog(out_dir + "/master.csv", Node::columns());
+  SyncCsv slog(out_dir + "/slave.csv", Node::columns());
+
+  const std::int64_t mper = core::s_to_ns(1.0 / cfg.master.rate_hz);
+  const std::int64_t sper = core::s_to_ns(1.0 / cfg.slave.rate_hz);
+  const std::int64_t mcycles = static_cast<std::int64_t>(cfg.duration_s * cfg.master.rate_hz);
+  const std::int64_t scycles = static_cast<std::int64_t>(cfg.duration_s * cfg.slave.rate_hz);
+  std::int64_t mk = 0, sk = 0;
+  std::vector<core::StateMsg> arrivals;
+  arrivals.reserve(256);
+  constexpr std::size_t kSampleBytes = sizeof(core::StateMsg) + 28 + 20 + 8;  // payload + UDP/IP + RTPS, approx.
+
+  auto send = [&](Direction& d, const core::StateMsg& msg, std::int64_t t) {
+    if (!d.channel) {
+      d.line.push(t + base_ns, msg);
+      return;
+    }
+    const net::Decision dec = d.channel->on_send(t, kSampleBytes);
+    if (dec.lost()) {
+      const double row[] = {static_cast<double>(msg.hdr.seq), core::ns_to_s(t - epoch), NAN, 0.0};
+      d.trace->row(row);
+      return;
+    }
+    for (std::int64_t r : dec.releases()) {
+      d.line.push(r + base_ns, msg);
+      d.delay_ms.push_back(static_cast<double>(r - t) * 1e-6);
+      const double row[] = {static_cast<double>(msg.hdr.seq), core::ns_to_s(t - epoch), core::ns_to_s(r + base_ns - epoch),
+                            dec.duplicated() ? 2.0 : (dec.reordered ? 3.0 : 1.0)};
+      d.trace->row(row);
+    }
+  };
+  auto cycle = [&](Node& n, Direction& in, Direction& out, std::int64_t t, SyncCsv& log) {
+    arrivals.clear();
+    core::StateMsg m;
+    while (in.line.pop_due(t, m)) arrivals.push_back(m);
+    const core::StateMsg o = n.cycle(t, t, arrivals, t);
+    log.row(n.last_row());
+    send(out, o, t);
+  };
+
+  std::uint64_t events = 0;
+  while (mk < mcycles || sk < scycles) {
+    if (stop && (++events & 0x3ff) == 0 && stop->load()) return false;
+    const std::int64_t tm = mk < mcycles ? epoch + mk * mper : std::numeric_limits<std::int64_t>::max();
+    const std::int64_t ts = sk < scycles ? epoch + sk * sper : std::numeric_limits<std::int64_t>::max();
+    if (tm <= ts) {
+      cycle(master, s2m, m2s, tm, mlog);
+      ++mk;
+    } else {
+      cycle(slave, m2s, s2m, ts, slog);
+      ++sk;
+    }
+  }
+
+  const core::LoopStats none{};
+  SummaryBuilder ms(Role::Master), ss(Role::Slave);
+  ms.finish(master, none, "virtual", 0, false, false);
+  ss.finish(slave, none, "virtual", 0, false, false);
+  ms.write(out_dir + "/master.json");
+  ss.write(out_dir + "/slave.json");
+  if (cfg.network.enabled) {
+    nlohmann::json nj;
+    for (Direction* d : {&m2s, &s2m}) {
+      const auto& st = d->channel->stats();
+      nj[d->name] = {{"received", st.sent},     {"dropped", st.dropped},     {"duplicated", st.duplicated},
+                     {"reordered", st.reordered}, {"released", st.delivered}, {"delay_ms", to_json(percentiles(d->delay_ms))},
+                     {"netem", d->channel->active_spec().to_string()}};
+    }
+    write_file_atomic(out_dir + "/netem.json", nj.dump(2) + "\n");
+  }
+  return true;
+}
+
+}  // namespace teleop::node

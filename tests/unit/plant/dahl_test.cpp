@@ -1,0 +1,139 @@
+// Path-length Dahl model (plant/dahl.hpp): the loop is steady over many cycles, unlike the printed
+// form of eq. 8 integrated literally; branch equilibria and rate independence.
+#include "teleop/plant/dahl.hpp"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdio>
+#include <numbers>
+
+#include "teleop/core/error.hpp"
+
+namespace teleop::plant {
+namespace {
+
+constexpr double kPi = std::numbers::pi;
+
+// Loop width of output vs x at x = 0: output at the upward crossing minus at the downward one.
+struct LoopProbe {
+  double prev_x = 0.0, prev_h = 0.0;
+  double up = 0.0, down = 0.0;
+  bool have = false;
+  void add(double x, double h) {
+    if (have && prev_x < 0.0 && x >= 0.0) up = prev_h + (h - prev_h) * (-prev_x) / (x - prev_x);
+    if (have && prev_x > 0.0 && x <= 0.0) down = prev_h + (h - prev_h) * (prev_x) / (prev_x - x);
+    prev_x = x;
+    prev_h = h;
+    have = true;
+  }
+  double width() const { return std::abs(up - down); }
+};
+
+// Width of the loop in cycle `c` for a sine of amplitude X at f Hz, stepping dt.
+double width_after_cycles(DahlHysteresis& d, double X, double f, int cycles, double dt) {
+  LoopProbe probe;
+  const int n = static_cast<int>(std::round(cycles / f / dt));
+  for (int k = 1; k <= n; ++k) {
+    const double t = k * dt;
+    const double v = X * 2 * kPi * f * std::cos(2 * kPi * f * (t - 0.5 * dt));  // mid-step velocity
+    d.step(v, dt);
+    probe.add(X * std::sin(2 * kPi * f * t), d.output_m());
+  }
+  return probe.width();
+}
+
+TEST(Dahl, LoopDoesNotDecayOverManyCycles) {
+  DahlParams p;
+  DahlHysteresis d(p);
+  const double w3 = width_after_cycles(d, 60e-6, 1.0, 3, 1e-4);
+  const double w50 = width_after_cycles(d, 60e-6, 1.0, 47, 1e-4);  // cycles 4..50
+  std::printf("[dahl] path-length form: loop width at x=0 after 3 cycles %.3f um, after 50 cycles %.3f um\n",
+              w3 * 1e6, w50 * 1e6);
+  EXPECT_GT(w3, 0.5 * 2 * d.saturated_half_height_m());  // a real loop, near the saturated height
+  EXPECT_NEAR(w50, w3, 0.01 * w3);                        // and it stays
+}
+
+TEST(Dahl, PrintedFormIntegratedLiterallyLosesItsLoop) {
+  // The flagged literal reading of eq. 8: y' = A_h(sgn) y + B_h·1 in x, y2 = dq/dx continuous in time.
+  const DahlParams p;
+  double q = 0.0, y2 = 0.0;
+  LoopProbe first, last;
+  const double X = 60e-6, dt = 1e-4;
+  for (int k = 1; k <= 50 * 10000; ++k) {
+    const double t = k * dt;
+    const double v = X * 2 * kPi * std::cos(2 * kPi * (t - 0.5 * dt));
+    const double sg = v > 0 ? 1.0 : -1.0;
+    const double dx = v * dt / p.length_scale_m;
+    const double dq = y2 * dx;
+    const double dy2 = (-p.a2 * q - p.a1 * sg * y2 + 1.0) * dx;
+    q += dq;
+    y2 += dy2;
+    const double h = p.b1 * q + p.b0 * sg * y2;
+    (k <= 3 * 10000 ? first : last).add(X * std::sin(2 * kPi * t), h);
+  }
+  std::printf("[dahl] printed form: width after 3 cycles %.4f, after 50 cycles %.6f (Dahl units)\n",
+              first.width(), last.width());
+  EXPECT_LT(last.width(), 0.05 * first.width());
+}
+
+TEST(Dahl, BranchEquilibriumIsPlusMinusB1OverA2) {
+  DahlParams p;
+  DahlHysteresis d(p);
+  for (int k = 0; k < 2000; ++k) d.step(1e-4, 1e-3);  // 200 µm = 100 path units forward
+  EXPECT_NEAR(d.output_m(), -p.output_scale_m * p.b1 / p.a2, 1e-3 * p.output_scale_m);
+  for (int k = 0; k < 2000; ++k) d.step(-1e-4, 1e-3);
+  EXPECT_NEAR(d.output_m(), p.output_scale_m * p.b1 / p.a2, 1e-3 * p.output_scale_m);
+}
+
+TEST(Dahl, RateIndependent) {
+  DahlParams p;
+  DahlHysteresis slow(p), fast(p);
+  const double ws = width_after_cycles(slow, 60e-6, 0.1, 4, 1e-3);
+  const double wf = width_after_cycles(fast, 60e-6, 10.0, 4, 1e-6);
+  EXPECT_NEAR(ws, wf, 0.01 * ws);
+}
+
+TEST(Dahl, ExactStepMatchesRk4Rate) {
+  DahlParams p;
+  DahlHysteresis a(p), b(p);
+  Eigen::Vector2d w = Eigen::Vector2d::Zero();
+  const double v = 3e-4, dt = 1e-3;
+  for (int k = 0; k < 100; ++k) {
+    const int n = 100;
+    const double h = dt / n;
+    for (int j = 0; j < n; ++j) {
+      const Eigen::Vector2d k1 = b.rate(w, v), k2 = b.rate(w + 0.5 * h * k1, v), k3 = b.rate(w + 0.5 * h * k2, v),
+                            k4 = b.rate(w + h * k3, v);
+      w += h / 6 * (k1 + 2 * k2 + 2 * k3 + k4);
+    }
+    a.step(v, dt);
+  }
+  EXPECT_NEAR(a.state()(0), w(0), 1e-9);
+  EXPECT_NEAR(a.state()(1), w(1), 1e-9);
+}
+
+TEST(Dahl, DisabledGivesNothing) {
+  DahlParams p;
+  p.enabled = false;
+  DahlHysteresis d(p);
+  d.step(1e-3, 1.0);
+  EXPECT_EQ(d.output_m(), 0.0);
+}
+
+TEST(Dahl, BadParamsNameTheKey) {
+  DahlParams p;
+  p.a2 = -1;
+  try {
+    DahlHysteresis d(p);
+    FAIL();
+  } catch (const core::ParamError& e) {
+    EXPECT_EQ(e.key(), "hysteresis.a2");
+  }
+  p = DahlParams{};
+  p.length_scale_m = 0;
+  EXPECT_THROW(DahlHysteresis{p}, core::ParamError);
+}
+
+}  // namespace
+}  // namespace teleop::plant

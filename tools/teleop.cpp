@@ -1,0 +1,82 @@
+// teleop: the user's front door. `run` one experiment (live processes or virtual time), `sweep` a
+// grid of experiments, `report` plots and a summary. Thin: the work is in teleop/node/.
+#include <CLI/CLI.hpp>
+#include <spdlog/spdlog.h>
+
+#include <filesystem>
+#include <random>
+
+#include "teleop/core/error.hpp"
+#include "teleop/node/report.hpp"
+#include "teleop/node/run.hpp"
+#include "teleop/node/sweep.hpp"
+
+namespace {
+
+std::string fresh_session() {
+  std::random_device rd;
+  const std::uint64_t v = ((static_cast<std::uint64_t>(rd()) << 30) ^ rd()) | 1u;
+  return std::to_string(v & ((1ull << 62) - 1));
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  using namespace teleop::node;
+  CLI::App app{"teleop: bilateral teleoperation over DDS with delay emulation.\n"
+               "  teleop run CONFIG --out DIR [--set key=value]... [--virtual] [--duration S]\n"
+               "  teleop sweep SWEEP.yaml --out DIR [--jobs N] [--live]\n"
+               "  teleop report DIR\n"
+               "Exit codes: 0 success, 1 the experiment ran but faulted or failed its checks, 2 bad usage/config."};
+  app.require_subcommand(1);
+
+  RunRequest rr;
+  double duration = 0;
+  std::string netem_m2s, netem_s2m;
+  auto* run = app.add_subcommand("run", "run one experiment (all processes, or in virtual time)");
+  run->add_option("config", rr.config_path, "experiment YAML file")->required();
+  run->add_option("--out", rr.out_dir, "output directory (config.yaml, CSV logs, metrics.json)")->required();
+  run->add_option("--set", rr.overrides, "override a key: --set scheme.gains.link1.kp=4 (repeatable)");
+  run->add_flag("--virtual", rr.is_virtual, "one process on a discrete-event clock: deterministic, fast");
+  run->add_option("--duration", duration, "experiment.duration_s override, seconds");
+  run->add_option("--netem-m2s", netem_m2s, "netem words for master->slave, e.g. \"delay 100ms 10ms distribution normal\"");
+  run->add_option("--netem-s2m", netem_s2m, "netem words for slave->master, e.g. \"loss 5%\"");
+  run->add_flag("--quiet", rr.quiet, "no summary on stdout");
+
+  SweepRequest sr;
+  auto* sweep = app.add_subcommand("sweep", "run a grid of experiments (virtual time unless --live)");
+  sweep->add_option("sweep", sr.sweep_path, "sweep YAML file (base config + axes)")->required();
+  sweep->add_option("--out", sr.out_dir, "sweep directory (summary.csv + one run directory per point)")->required();
+  sweep->add_option("--jobs", sr.jobs, "points run in parallel (default: number of cores)");
+  sweep->add_flag("--live", sr.live, "run real processes with the emulator instead of virtual time");
+
+  std::string report_dir;
+  auto* report = app.add_subcommand("report", "draw PNG plots and report.md for a run or sweep directory");
+  report->add_option("dir", report_dir, "a run or sweep directory")->required();
+
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    const int rc = app.exit(e);
+    return rc == 0 ? 0 : kExitUsage;
+  }
+  try {
+    if (*run) {
+      if (duration != 0) rr.overrides.push_back("experiment.duration_s=" + std::to_string(duration));
+      if (!netem_m2s.empty()) rr.overrides.push_back("network.m2s=" + netem_m2s);
+      if (!netem_s2m.empty()) rr.overrides.push_back("network.s2m=" + netem_s2m);
+      rr.overrides.push_back("experiment.session_id=" + fresh_session());
+      const auto cfg = load_for_run(rr);  // validates everything before anything is written
+      return run_experiment(rr, cfg);
+    }
+    if (*sweep) return run_sweep(sr);
+    if (*report) return make_report(report_dir);
+  } catch (const teleop::core::ConfigError& e) {
+    spdlog::error("{}", e.what());
+    return kExitUsage;
+  } catch (const std::exception& e) {
+    spdlog::error("teleop failed: {}", e.what());
+    return kExitFailed;
+  }
+  return kExitUsage;
+}
