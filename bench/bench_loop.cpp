@@ -42,8 +42,10 @@ Summary summarize(const std::vector<double>& lat_us) {
 // The "trivial body" both loops run: enough work that the compiler cannot remove it.
 inline void trivial_work(std::uint64_t cycle, volatile std::uint64_t& sink) { sink = sink + cycle * 2654435761u; }
 
-// The baseline: what a user would write by hand, with no statistics, no stop flag, no overrun logic.
-void bare_loop(std::int64_t period_ns, std::uint64_t cycles, std::vector<double>& lat_us, volatile std::uint64_t& sink) {
+// The baseline: what a user would write by hand: no statistics, no stop flag, no Tick, no callable.
+std::uint64_t bare_loop(std::int64_t period_ns, std::uint64_t cycles, std::vector<double>& lat_us,
+                        volatile std::uint64_t& sink) {
+  std::uint64_t overruns = 0;
   std::int64_t deadline = core::mono_ns() + period_ns;
   for (std::uint64_t i = 0; i < cycles; ++i) {
     const timespec ts = core::to_timespec(deadline);
@@ -52,8 +54,16 @@ void bare_loop(std::int64_t period_ns, std::uint64_t cycles, std::vector<double>
     const std::int64_t woke = core::mono_ns();
     lat_us.push_back(static_cast<double>(woke - deadline) * 1e-3);  // capacity reserved: no allocation
     trivial_work(i, sink);
+    // Same skip-ahead as PeriodicLoop, so that after a stall neither loop scores a burst of
+    // "late" catch-up cycles the other does not: the comparison measures overhead only.
+    const std::int64_t done = core::mono_ns();
     deadline += period_ns;
+    if (done > deadline) {
+      deadline += ((done - deadline) / period_ns + 1) * period_ns;
+      ++overruns;
+    }
   }
+  return overruns;
 }
 
 }  // namespace
@@ -90,7 +100,7 @@ int main(int argc, char** argv) {
   lat_project.reserve(total_cycles);
   lat_base.reserve(total_cycles);
   volatile std::uint64_t sink = 0;
-  std::uint64_t overruns = 0;
+  std::uint64_t overruns = 0, base_overruns = 0;
 
   for (std::uint64_t done = 0; done < total_cycles;) {
     const std::uint64_t n = std::min(block_cycles, total_cycles - done);
@@ -100,7 +110,7 @@ int main(int argc, char** argv) {
       return t.cycle + 1 < n;
     });
     overruns += st.overruns;
-    bare_loop(loop.period_ns(), n, lat_base, sink);
+    base_overruns += bare_loop(loop.period_ns(), n, lat_base, sink);
     done += n;
   }
 
@@ -116,16 +126,17 @@ int main(int argc, char** argv) {
   std::printf("%-22s %8s %10s %10s %10s %9s\n", "loop", "cycles", "p50_us", "p99_us", "max_us", "overruns");
   std::printf("%-22s %8zu %10.2f %10.2f %10.2f %9llu\n", "project PeriodicLoop", p.n, p.p50_us, p.p99_us, p.max_us,
               static_cast<unsigned long long>(overruns));
-  std::printf("%-22s %8zu %10.2f %10.2f %10.2f %9s\n", "baseline bare sleep", b.n, b.p50_us, b.p99_us, b.max_us, "-");
+  std::printf("%-22s %8zu %10.2f %10.2f %10.2f %9llu\n", "baseline bare sleep", b.n, b.p50_us, b.p99_us, b.max_us,
+              static_cast<unsigned long long>(base_overruns));
   std::printf("%-22s %8s %10.3f %10.3f\n", "ratio project/base", "", r50, r99);
   std::printf("target p99 ratio <= 1.2: %s\n", r99 <= 1.2 ? "met" : "NOT met");
   if (json) {
     std::printf(
         "{\"bench\":\"loop\",\"project\":{\"p50_us\":%.3f,\"p99_us\":%.3f,\"max_us\":%.3f,\"overruns\":%llu,"
-        "\"policy\":\"%s\"},\"baseline\":{\"p50_us\":%.3f,\"p99_us\":%.3f,\"max_us\":%.3f},"
+        "\"policy\":\"%s\"},\"baseline\":{\"p50_us\":%.3f,\"p99_us\":%.3f,\"max_us\":%.3f,\"overruns\":%llu},"
         "\"ratio\":{\"p50\":%.4f,\"p99\":%.4f}}\n",
         p.p50_us, p.p99_us, p.max_us, static_cast<unsigned long long>(overruns), policy.c_str(), b.p50_us, b.p99_us,
-        b.max_us, r50, r99);
+        b.max_us, static_cast<unsigned long long>(base_overruns), r50, r99);
   }
   return 0;
 }

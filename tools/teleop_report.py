@@ -15,7 +15,6 @@ Only the standard library, numpy and matplotlib (Agg) are used.
 
 import argparse
 import csv
-import io
 import json
 import math
 import os
@@ -45,8 +44,8 @@ class MalformedError(Exception):
 
 def ensure_matplotlib():
     try:
-        import matplotlib  # noqa: F401
         import numpy  # noqa: F401
+        import matplotlib
     except ImportError as e:
         alt = "/usr/bin/python3"
         if (os.environ.get("TELEOP_REPORT_REEXEC") != "1" and os.path.exists(alt)
@@ -57,7 +56,6 @@ def ensure_matplotlib():
             os.execv(alt, [alt, os.path.abspath(__file__)] + sys.argv[1:])
         raise UsageError("%s cannot import %s (install python3-matplotlib: scripts/install-deps.sh)"
                          % (sys.executable, e.name or "matplotlib"))
-    import matplotlib
     matplotlib.use("Agg")
 
 
@@ -164,39 +162,68 @@ def read_log(path):
     """One row per control cycle; an unparsable LAST line (cut by a crash) is dropped."""
     import numpy as np
     try:
-        with open(path, "r", encoding="utf-8", errors="replace") as f:
-            text = f.read()
+        with open(path, "rb") as f:
+            raw = f.read()
     except OSError as e:
         raise UsageError("cannot read %s: %s" % (path, e.strerror))
-    lines = text.replace("\r\n", "\n").split("\n")
-    if lines and lines[-1] == "":
-        lines.pop()
-    if not lines or not lines[0].strip():
+    hdr_end = raw.find(b"\n")
+    header = (raw if hdr_end < 0 else raw[:hdr_end]).decode("utf-8", "replace").strip()
+    if not header:
         raise MalformedError(path, 1, "empty file (expected a header line: %s, ...)" % ",".join(LOG_REQUIRED))
-    columns = [c.strip() for c in lines[0].split(",")]
+    columns = [c.strip() for c in header.split(",")]
     missing = [c for c in LOG_REQUIRED if c not in columns]
     if missing:
         raise MalformedError(path, 1, "header lacks column(s) %s (expected %s, ...)"
                              % (",".join(missing), ",".join(LOG_REQUIRED)))
     n = len(columns)
-    body = lines[1:]
-    dropped_last = False
-    if body and _parse_row(body[-1], n) is None:
-        body = body[:-1]
-        dropped_last = True
-    if not body:
-        return Log(path, columns, np.empty((0, n)), dropped_last)
-    try:
-        data = np.loadtxt(io.StringIO("\n".join(body)), delimiter=",", ndmin=2, dtype=float, comments=None)
-        if data.shape != (len(body), n):
-            raise ValueError("shape")
-    except ValueError:
-        for i, line in enumerate(body):
-            if _parse_row(line, n) is None:
-                raise MalformedError(path, i + 2, "expected %d numeric columns, got %r"
-                                     % (n, line[:80] + ("..." if len(line) > 80 else "")))
-        raise MalformedError(path, "?", "cannot parse as numeric CSV")
+    body_start = len(raw) if hdr_end < 0 else hdr_end + 1
+    body_end = len(raw)
+    while body_end > body_start and raw[body_end - 1:body_end] in (b"\n", b"\r", b" "):
+        body_end -= 1
+    if body_end <= body_start:
+        return Log(path, columns, np.empty((0, n)), False)
+    last_start = raw.rfind(b"\n", body_start, body_end) + 1
+    last_start = max(last_start, body_start)
+    n_lines = raw.count(b"\n", body_start, body_end) + 1
+    dropped_last = _parse_row(raw[last_start:body_end].decode("utf-8", "replace").strip(), n) is None
+    n_good = n_lines - (1 if dropped_last else 0)
+    del raw
+    data = None
+    if n_good > 0:
+        try:
+            data = np.loadtxt(path, delimiter=",", skiprows=1, max_rows=n_good, ndmin=2, dtype=float,
+                              comments=None, encoding="utf-8")
+            if data.shape[1] != n:
+                data = None
+        except ValueError:
+            data = None
+        if data is None:
+            data = _read_log_slow(path, n, dropped_last)
+    else:
+        data = np.empty((0, n))
     return Log(path, columns, data, dropped_last)
+
+
+def _read_log_slow(path, n, dropped_last):
+    """Line by line, to name the first bad line (the fast reader only says that one exists)."""
+    import numpy as np
+    with open(path, "r", encoding="utf-8", errors="replace") as f:
+        lines = f.read().splitlines()
+    while lines and not lines[-1].strip():
+        lines.pop()
+    rows = []
+    for i in range(1, len(lines)):
+        line = lines[i].strip()
+        if not line:
+            continue
+        r = _parse_row(line, n)
+        if r is None:
+            if i == len(lines) - 1 and dropped_last:
+                break
+            raise MalformedError(path, i + 1, "expected %d numeric columns, got %r"
+                                 % (n, line[:80] + ("..." if len(line) > 80 else "")))
+        rows.append(r)
+    return np.array(rows, dtype=float).reshape(-1, n)
 
 
 # --------------------------------------------------------------------------------------------
@@ -260,11 +287,12 @@ def fig_legend_layout(fig, axes_list, title):
     height = fig.get_size_inches()[1]
     ncol = min(len(labels), 4) or 1
     rows = int(math.ceil(len(labels) / float(ncol))) if labels else 0
-    top_in = 0.45 + 0.25 * rows  # title + legend rows, inches
-    fig.suptitle(title, fontsize=12, y=1 - 0.12 / height, va="top")
+    title_in = 0.22 * (title.count("\n") + 1)
+    top_in = title_in + 0.2 * rows  # title + legend rows, inches (tight_layout adds its own pad)
+    fig.suptitle(title, fontsize=12, y=1 - 0.08 / height, va="top")
     if labels:
-        fig.legend(handles, labels, loc="upper center", bbox_to_anchor=(0.5, 1 - 0.42 / height), ncol=ncol,
-                   fontsize=9, frameon=False)
+        fig.legend(handles, labels, loc="upper center", bbox_to_anchor=(0.5, 1 - (0.12 + title_in) / height),
+                   ncol=ncol, fontsize=9, frameon=False)
     fig.tight_layout(rect=(0, 0, 1, 1 - top_in / height))
 
 
@@ -310,6 +338,8 @@ class Run:
         if self.metrics is None:
             self.notes.append("metrics.json is missing: the table shows only what the logs give.")
         for lg in (self.m, self.s):
+            if len(lg) == 0:
+                self.notes.append("%s has no complete data row." % os.path.basename(lg.path))
             if lg.dropped_last:
                 self.notes.append("%s: the last line was incomplete (run cut short) and was ignored."
                                   % os.path.basename(lg.path))
@@ -416,10 +446,12 @@ def plot_tracking(run, out, written):
         else:
             ax.plot(t2, xs, color="C1", lw=1.3, label="slave position")
             ax.set_ylabel("x%d [%s]" % (a, run.unit or "logged units"))
+        if len(run.m) == 0 and len(run.s) == 0:
+            ax.text(0.5, 0.5, "no samples logged", ha="center", va="center", transform=ax.transAxes, fontsize=12)
         ax.set_title("axis %d" % a, fontsize=10)
         ax.grid(True, alpha=0.3)
     axs[-1][0].set_xlabel("time [s] (host monotonic clock, from the first cycle)")
-    scale = (" — slave axis = %g x master axis%s" % (run.k, " (scale assumed)" if run.scale_assumed else "")) if twin else ""
+    scale = ("\nright axis = %g x left axis%s" % (run.k, " (scale assumed)" if run.scale_assumed else "")) if twin else ""
     fig_legend_layout(fig, all_axes, "Position tracking — scheme %s%s" % (run.scheme, scale))
     path = os.path.join(out, "tracking.png")
     save(fig, path, written)
@@ -430,6 +462,8 @@ def plot_error(run, out, written):
     import numpy as np
     import matplotlib.pyplot as plt
     n = len(run.axes) + (1 if len(run.axes) > 1 else 0)
+    if not len(run.err_t):
+        n = 1  # nothing to show per axis: one panel that says why
     fig, axs = plt.subplots(n, 1, figsize=(10, 2.5 * n + 1.3), sharex=True, squeeze=False)
     unit = " [%s]" % run.unit if run.unit else ""
     if not len(run.err_t):
@@ -437,9 +471,12 @@ def plot_error(run, out, written):
         ax.text(0.5, 0.5, "no tracking error: the slave never engaged" if not run.engaged
                 else "no overlap between master and slave logs", ha="center", va="center",
                 transform=ax.transAxes, fontsize=12)
-    rows = [(a, run.err.get(a, np.empty(0)), "axis %d: e%d = slave x%d - master x%d" % (a, a, a, a)) for a in run.axes]
+    ks = "" if run.k == 1.0 else "%g x " % run.k
+    rows = [(a, run.err.get(a, np.empty(0)), "axis %d: e%d = slave x%d - %smaster x%d" % (a, a, a, ks, a))
+            for a in run.axes]
     if len(run.axes) > 1:
         rows.append((None, run.err_norm, "error norm |e| over axes %s" % ", ".join(str(a) for a in run.axes)))
+    rows = rows[:n]
     for i, (a, e, name) in enumerate(rows):
         ax = axs[i][0]
         shade_states(ax, run.ts, run.state_s)
@@ -452,16 +489,22 @@ def plot_error(run, out, written):
                                label="RMS from logs = %.4g%s" % (run.rms_logs, unit))
                 mr = num(get(run.metrics, "tracking", "rms"))
                 if mr is not None:
-                    ax.axhline(mr, color="C2", ls=":", lw=1.8, label="RMS in metrics.json = %.4g%s" % (mr, unit))
+                    # Keep the scale of the data: a disagreeing metrics value must not squash the curve.
+                    lo, hi = ax.get_ylim()
+                    off = not (lo <= mr <= hi + 0.5 * (hi - lo))
+                    ax.axhline(mr, color="C2", ls=":", lw=1.8, label="RMS in metrics.json = %.4g%s%s"
+                               % (mr, unit, " (off scale)" if off else ""))
+                    if off:
+                        ax.set_ylim(lo, hi)
             else:
                 ax.axhline(0, color="k", lw=0.6)
         ax.set_ylabel(("|e|" if a is None else "e%d" % a) + unit)
         ax.set_title(name, fontsize=10)
         ax.grid(True, alpha=0.3)
     axs[-1][0].set_xlabel("time [s]")
-    sc = "" if run.k == 1.0 else " (e = x_slave - %g x_master%s)" % (run.k, ", scale assumed" if run.scale_assumed else "")
+    sc = "" if run.k == 1.0 else "\nmaster scaled by %g%s" % (run.k, " (assumed)" if run.scale_assumed else "")
     fig_legend_layout(fig, [r[0] for r in axs],
-                      "Tracking error, slave - master at the same instant%s — scheme %s" % (sc, run.scheme))
+                      "Tracking error, slave - master at the same instant — scheme %s%s" % (run.scheme, sc))
     path = os.path.join(out, "error.png")
     save(fig, path, written)
     return path
@@ -854,7 +897,7 @@ def plot_rms_vs(sw, axis, out, written):
         ys.append(sw.rms[i])
         sts.append(sw.stable[i])
     order = sorted(range(len(xs)), key=lambda j: xs[j])
-    if xs:
+    if xs and axis.numeric:  # a line between categories would suggest an order that is not there
         ax.plot([xs[j] for j in order], [ys[j] for j in order], color="0.6", lw=1, zorder=1)
     for st, marker, label, kw in ((True, "o", "stable", dict(color="C0", s=55)),
                                   (False, "x", "unstable", dict(color="C3", s=90, linewidths=2.2)),
@@ -872,6 +915,10 @@ def plot_rms_vs(sw, axis, out, written):
     if not axis.numeric:
         ax.set_xticks(range(len(axis.values)))
         ax.set_xticklabels(axis.labels, rotation=30 if len(axis.values) > 6 else 0)
+        ax.set_xlim(-0.5, len(axis.values) - 0.5)
+    elif len(axis.values) > 1:
+        span = axis.values[-1] - axis.values[0]
+        ax.set_xlim(axis.values[0] - 0.05 * span, axis.values[-1] + 0.05 * span)
     if not xs:
         ax.text(0.5, 0.5, "no finished points", ha="center", va="center", transform=ax.transAxes, fontsize=12)
     ax.set_xlabel(axis.name)

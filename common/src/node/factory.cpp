@@ -1,2 +1,221 @@
 #include "teleop/node/factory.hpp"
-// (filled in below once the plant/control APIs land)
+
+#include <cmath>
+
+#include "teleop/control/cascade_p.hpp"
+#include "teleop/control/pid_coupling.hpp"
+#include "teleop/control/zero_controller.hpp"
+#include "teleop/core/config.hpp"
+#include "teleop/hw/sim_device.hpp"
+#include "teleop/plant/environment.hpp"
+#include "teleop/plant/operator.hpp"
+#include "teleop/plant/scara.hpp"
+#include "teleop/node/factory_mms.hpp"
+
+namespace teleop::node {
+namespace {
+
+using core::ConfigError;
+using core::ConfigNode;
+using core::Vec3;
+
+Vec3 vec3(const std::vector<double>& v, double fill = 0.0) {
+  Vec3 out = Vec3::Constant(fill);
+  for (std::size_t i = 0; i < v.size() && i < 3; ++i) out[static_cast<int>(i)] = v[i];
+  if (v.size() == 1) out = Vec3::Constant(v[0]);
+  return out;
+}
+Vec3 vec3_pad(const std::vector<double>& v) {
+  Vec3 out = Vec3::Zero();
+  for (std::size_t i = 0; i < v.size() && i < 3; ++i) out[static_cast<int>(i)] = v[i];
+  return out;
+}
+
+std::string plant_kind(const YAML::Node& device, const std::string& path) {
+  ConfigNode d(YAML::Clone(device), path);
+  return d.get_enum("plant", "scara", {"scara", "phantom", "mms"});
+}
+
+// ---- operator reference (master) ------------------------------------------------------------
+
+plant::ReferenceParams parse_reference(ConfigNode& n, const std::string& unit) {
+  plant::ReferenceParams r;
+  const std::string kind = n.get_enum("kind", "sine", {"sine", "step", "circle", "trace", "hold"});
+  const double big = unit == "rad" ? 10.0 : 1.0;
+  r.amplitude = vec3_pad(n.get_doubles("amplitude_" + unit, {0.5, 0.3}, -big, big));
+  r.offset = vec3_pad(n.get_doubles("offset_" + unit, {0.0}, -big, big));
+  r.phase_rad = vec3_pad(n.get_doubles("phase_rad", {0.0}, -100, 100));
+  r.frequency_hz = n.get_double_gt("frequency_hz", 0.5, 0.0, 1000.0);
+  r.start_s = n.get_double("start_s", 0.0, 0.0, 1e6);
+  r.radius = n.get_double_gt("radius_" + unit, unit == "rad" ? 0.3 : 0.01, 0.0, big);
+  r.trace_path = n.get_string("trace", "");
+  if (kind == "sine") r.kind = plant::ReferenceKind::Sine;
+  if (kind == "step") r.kind = plant::ReferenceKind::Step;
+  if (kind == "circle") r.kind = plant::ReferenceKind::Circle;
+  if (kind == "trace") {
+    r.kind = plant::ReferenceKind::Trace;
+    if (r.trace_path.empty()) throw ConfigError(n.key_path("trace") + ": kind trace needs a CSV file (t_s,x0,x1,x2)");
+  }
+  if (kind == "hold") {
+    r.kind = plant::ReferenceKind::Sine;
+    r.amplitude = Vec3::Zero();
+  }
+  return r;
+}
+
+std::unique_ptr<plant::OperatorHand> make_operator(ConfigNode n, const std::string& unit, double def_k, double def_b) {
+  plant::OperatorHandParams p;
+  p.reference = parse_reference(n, unit);
+  p.stiffness = vec3(n.get_doubles("stiffness", {def_k}, 0.0, 1e9));
+  p.damping = vec3(n.get_doubles("damping", {def_b}, 0.0, 1e9));
+  p.max_effort = n.get_double("max_effort", 0.0, 0.0, 1e9);
+  n.finish();
+  return core::with_prefix(n.path(), [&] { return std::make_unique<plant::OperatorHand>(p); });
+}
+
+// ---- environment (slave) --------------------------------------------------------------------
+
+std::unique_ptr<plant::Environment> make_environment(ConfigNode n, const std::string& unit) {
+  const std::string kind = n.get_enum("kind", "free", {"free", "wall", "contact"});
+  if (kind == "free") {
+    n.finish();
+    return std::make_unique<plant::FreeSpace>();
+  }
+  std::array<plant::WallAxis, 3> axes{};
+  const auto pos = n.get_doubles("position_" + unit, {}, -1e3, 1e3);
+  const auto sides = n.get_strings("side", {"above"});
+  if (pos.empty()) throw ConfigError(n.key_path("position_" + unit) + ": a " + kind + " needs its surface position per axis, e.g. [0.3]");
+  for (std::size_t i = 0; i < pos.size(); ++i) {
+    axes[i].enabled = std::isfinite(pos[i]);
+    axes[i].position = pos[i];
+    const std::string s = sides[std::min(i, sides.size() - 1)];
+    if (s != "above" && s != "below") throw ConfigError(n.key_path("side") + ": unknown value '" + s + "' (allowed: above, below)");
+    axes[i].side = s == "above" ? plant::WallSide::Above : plant::WallSide::Below;
+  }
+  if (kind == "wall") {
+    plant::SpringDamperWallParams p;
+    p.axes = axes;
+    p.stiffness = n.get_double("stiffness", p.stiffness, -1e12, 1e12);
+    p.damping = n.get_double("damping", p.damping, -1e12, 1e12);
+    n.finish();
+    return core::with_prefix(n.path(), [&] { return std::make_unique<plant::SpringDamperWall>(p); });
+  }
+  plant::StiffContactParams p;
+  p.axes = axes;
+  p.stiffness = n.get_double("stiffness", p.stiffness, -1e12, 1e12);
+  p.exponent = n.get_double("exponent", p.exponent, -1e3, 1e3);
+  p.dissipation = n.get_double("dissipation", p.dissipation, -1e6, 1e6);
+  n.finish();
+  return core::with_prefix(n.path(), [&] { return std::make_unique<plant::StiffContact>(p); });
+}
+
+// ---- SCARA ----------------------------------------------------------------------------------
+
+std::unique_ptr<plant::ScaraPlant> make_scara(ConfigNode d, std::uint64_t seed) {
+  plant::ScaraParams p;
+  d.get_enum("kind", "sim", {"sim"});
+  d.get_string("plant", "scara");
+  p.supply_V = d.get_double_gt("supply_V", p.supply_V, 0.0, 48.0);
+  p.pot_noise_V = d.get_double("pot_noise_V", p.pot_noise_V, 0.0, 1.0);
+  p.pot_filter_hz = d.get_double_gt("pot_filter_hz", p.pot_filter_hz, 0.0, 1e4);
+  p.adc_bits = static_cast<int>(d.get_int("adc_bits", p.adc_bits, 0, 24));
+  const auto init = d.get_doubles("initial_position_rad", {0.0, 0.0}, -10, 10, 2);
+  p.initial_position_rad = {init[0], init.size() > 1 ? init[1] : init[0]};
+  p.p1_kg_m2 = d.get_double("p1_kg_m2", p.p1_kg_m2, -1e3, 1e3);
+  p.p2_kg_m2 = d.get_double("p2_kg_m2", p.p2_kg_m2, -1e3, 1e3);
+  p.p3_kg_m2 = d.get_double("p3_kg_m2", p.p3_kg_m2, -1e3, 1e3);
+  p.seed = seed;
+  d.finish();
+  return core::with_prefix(d.path(), [&] { return std::make_unique<plant::ScaraPlant>(p); });
+}
+
+std::unique_ptr<control::Controller> make_scara_controller(Role role, ConfigNode s) {
+  const std::string kind = s.get_enum("kind", "pid_coupling", {"pid_coupling", "position_forward", "passivity"});
+  if (kind == "pid_coupling") {
+    control::PidCouplingParams p;
+    auto g = s.child("gains");
+    for (const char* link : {"link1", "link2"}) {
+      auto l = g.child(link);
+      control::PidGains& pg = std::string(link) == "link1" ? p.gains.link1 : p.gains.link2;
+      pg.kp = l.get_double("kp", pg.kp, 0.0, 1e4);
+      pg.ki = l.get_double("ki", pg.ki, 0.0, 1e4);
+      pg.kd = l.get_double("kd", pg.kd, 0.0, 1e4);
+      l.finish();
+    }
+    g.finish();
+    p.integral_limit_V = s.get_double("integral_limit_V", p.integral_limit_V, 0.0, 1e3);
+    p.output_limit_V = s.get_double_gt("output_limit_V", p.output_limit_V, 0.0, 1e3);
+    const std::string sign = s.get_enum("sign", "stabilizing", {"stabilizing", "as_printed"});
+    p.sign = sign == "stabilizing" ? control::CouplingSign::Stabilizing : control::CouplingSign::AsPrinted;
+    s.finish();
+    return core::with_prefix(s.path(), [&] { return std::make_unique<control::PidCoupling>(p); });
+  }
+  if (kind == "position_forward") {
+    // Unilateral baseline: the slave's cascade P loop follows the received master position; the
+    // master renders nothing.
+    control::CascadePParams p;
+    p.position_gain_A_per_rad = s.get_double("position_gain_A_per_rad", p.position_gain_A_per_rad, 0.0, 1e3);
+    p.current_gain_V_per_A = s.get_double("current_gain_V_per_A", p.current_gain_V_per_A, 0.0, 1e3);
+    p.output_limit_V = s.get_double_gt("output_limit_V", p.output_limit_V, 0.0, 1e3);
+    p.follow_remote = role == Role::Slave;
+    s.finish();
+    if (role == Role::Master) return std::make_unique<control::ZeroController>();
+    return core::with_prefix(s.path(), [&] { return std::make_unique<control::CascadeP>(p); });
+  }
+  throw ConfigError(s.key_path("kind") + ": scheme '" + kind + "' is not available for the scara plant (use pid_coupling or position_forward)");
+}
+
+}  // namespace
+
+NodeParts build_parts(Role role, const ExperimentConfig& cfg) {
+  const bool master = role == Role::Master;
+  const NodeSettings& ns = master ? cfg.master : cfg.slave;
+  const std::string dpath = std::string(to_string(role)) + ".device";
+  const std::string kind = plant_kind(ns.device, dpath);
+  const std::uint64_t seed = cfg.seed * 1000003u + (master ? 1u : 2u);
+  NodeParts parts;
+  if (kind == "scara") {
+    auto plant = make_scara(ConfigNode(YAML::Clone(ns.device), dpath), seed);
+    std::unique_ptr<plant::Environment> world;
+    if (master) {
+      auto hand = make_operator(ConfigNode(YAML::Clone(ns.world), "master.operator"), "rad", 2.0, 0.05);
+      const plant::ReferenceTrajectory ref = hand->reference();
+      parts.reference = [ref](double t) { return ref.sample(t).position; };
+      world = std::move(hand);
+    } else {
+      world = make_environment(ConfigNode(YAML::Clone(ns.world), "slave.environment"), "rad");
+    }
+    parts.device = std::make_unique<hw::SimDevice>(std::move(plant), std::move(world));
+    parts.controller = make_scara_controller(role, ConfigNode(YAML::Clone(cfg.scheme), "scheme"));
+    return parts;
+  }
+  return build_mms_parts(role, cfg, kind, seed);
+}
+
+SetupTraits setup_traits(const ExperimentConfig& cfg) {
+  SetupTraits t;
+  ConfigNode s(YAML::Clone(cfg.scheme), "scheme");
+  const std::string kind = plant_kind(cfg.slave.device, "slave.device");
+  if (kind == "scara") {
+    t.scheme = s.get_string("kind", "pid_coupling");
+    t.dof = 2;
+    t.position_unit = "rad";
+    t.force_unit = "N*m";
+    t.divergence_bound = 50.0;  // rad: several turns means the coupling ran away
+    return t;
+  }
+  return mms_traits(cfg, kind);
+}
+
+void validate_parts(const ExperimentConfig& cfg) {
+  const std::string mk = plant_kind(cfg.master.device, "master.device");
+  const std::string sk = plant_kind(cfg.slave.device, "slave.device");
+  if ((mk == "scara") != (sk == "scara")) {
+    throw ConfigError("master.device.plant: '" + mk + "' cannot be paired with slave.device.plant '" + sk +
+                      "' (scara pairs with scara; phantom with mms)");
+  }
+  (void)build_parts(Role::Master, cfg);
+  (void)build_parts(Role::Slave, cfg);
+}
+
+}  // namespace teleop::node

@@ -96,6 +96,9 @@ TEST(Channel, CorrelatedLossClusters) {
   const double p = static_cast<double>(losses) / n;
   const double p_after_loss = static_cast<double>(pairs) / losses;
   EXPECT_GT(p_after_loss, 2.0 * p);
+  // The kernel's correlated draw is not uniform any more: far fewer losses than nominal
+  // (docs/netem.md); this pins that fidelity, it is not a feature.
+  EXPECT_LT(p, 0.02);
 }
 
 TEST(Channel, GilbertElliottStationaryLoss) {
@@ -387,7 +390,8 @@ TEST(Channel, WorksWithDelayLine) {
   std::vector<int> got;
   for (int i = 0; i < 1000; ++i) {
     const std::int64_t now = i * kPeriod;
-    for (const auto r : ch.on_send(now, 10).releases()) dl.push(r, i);
+    const Decision d = ch.on_send(now, 10);
+    for (const auto r : d.releases()) dl.push(r, i);
     int v = 0;
     while (dl.pop_due(now, v)) got.push_back(v);
   }

@@ -46,12 +46,15 @@ double width_after_cycles(DahlHysteresis& d, double X, double f, int cycles, dou
 TEST(Dahl, LoopDoesNotDecayOverManyCycles) {
   DahlParams p;
   DahlHysteresis d(p);
-  const double w3 = width_after_cycles(d, 60e-6, 1.0, 3, 1e-4);
-  const double w50 = width_after_cycles(d, 60e-6, 1.0, 47, 1e-4);  // cycles 4..50
-  std::printf("[dahl] path-length form: loop width at x=0 after 3 cycles %.3f um, after 50 cycles %.3f um\n",
-              w3 * 1e6, w50 * 1e6);
-  EXPECT_GT(w3, 0.5 * 2 * d.saturated_half_height_m());  // a real loop, near the saturated height
-  EXPECT_NEAR(w50, w3, 0.01 * w3);                        // and it stays
+  // Per cycle the transient contracts by e^{-a1/2 · 240 µm/ℓ} = 0.61; by cycle 10 it is < 1 %.
+  const double w10 = width_after_cycles(d, 60e-6, 1.0, 10, 1e-4);
+  const double w50 = width_after_cycles(d, 60e-6, 1.0, 40, 1e-4);  // cycles 11..50
+  const double w200 = width_after_cycles(d, 60e-6, 1.0, 150, 1e-4);  // cycles 51..200
+  std::printf("[dahl] path-length form: loop width at x=0 after 10 cycles %.3f um, 50: %.3f um, 200: %.3f um\n",
+              w10 * 1e6, w50 * 1e6, w200 * 1e6);
+  EXPECT_GT(w10, 2 * d.saturated_half_height_m());  // a real loop
+  EXPECT_NEAR(w50, w10, 0.01 * w10);                // and it stays
+  EXPECT_NEAR(w200, w10, 0.01 * w10);
 }
 
 TEST(Dahl, PrintedFormIntegratedLiterallyLosesItsLoop) {
@@ -80,9 +83,9 @@ TEST(Dahl, PrintedFormIntegratedLiterallyLosesItsLoop) {
 TEST(Dahl, BranchEquilibriumIsPlusMinusB1OverA2) {
   DahlParams p;
   DahlHysteresis d(p);
-  for (int k = 0; k < 2000; ++k) d.step(1e-4, 1e-3);  // 200 µm = 100 path units forward
+  for (int k = 0; k < 80000; ++k) d.step(1e-4, 1e-3);  // 8 mm = 400 path units: e^-16 residual
   EXPECT_NEAR(d.output_m(), -p.output_scale_m * p.b1 / p.a2, 1e-3 * p.output_scale_m);
-  for (int k = 0; k < 2000; ++k) d.step(-1e-4, 1e-3);
+  for (int k = 0; k < 80000; ++k) d.step(-1e-4, 1e-3);
   EXPECT_NEAR(d.output_m(), p.output_scale_m * p.b1 / p.a2, 1e-3 * p.output_scale_m);
 }
 

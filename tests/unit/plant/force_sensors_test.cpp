@@ -108,12 +108,22 @@ TEST(ForceSensor, FaultsAtTheirTime) {
     const double t = k * dt;
     const double f_true = 1e-4 * t;  // a ramp so that "stuck" is visible
     const double f = s.sample(Vec3(f_true, 0, 0), t, dt)(0);
-    if (t < 0.499) EXPECT_NEAR(f, f_true, 1e-5);
-    if (t > 0.5005 && t < 0.699) EXPECT_NEAR(f, f_true + 1e-3, 1e-5);
-    if (t > 0.7005 && t < 0.999) EXPECT_NEAR(f, f_true, 1e-5);
+    if (t < 0.499) {
+      EXPECT_NEAR(f, f_true, 1e-5);
+    }
+    if (t > 0.5005 && t < 0.699) {
+      EXPECT_NEAR(f, f_true + 1e-3, 1e-5);
+    }
+    if (t > 0.7005 && t < 0.999) {
+      EXPECT_NEAR(f, f_true, 1e-5);
+    }
     if (k == 1000) stuck_val = f;
-    if (t > 1.0005 && t < 1.099) EXPECT_EQ(f, stuck_val);
-    if (t > 1.1005 && t < 1.499) EXPECT_NEAR(f, f_true, 1e-5);
+    if (t > 1.0005 && t < 1.099) {
+      EXPECT_EQ(f, stuck_val);
+    }
+    if (t > 1.1005 && t < 1.499) {
+      EXPECT_NEAR(f, f_true, 1e-5);
+    }
     if (t > 1.5005 && t < 1.599) burst_ss += (f - f_true) * (f - f_true);
   }
   EXPECT_NEAR(std::sqrt(burst_ss / 99), 1e-3, 3e-4);

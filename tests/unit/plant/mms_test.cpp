@@ -32,7 +32,7 @@ MmsParams linear_params() {
 TEST(Mms, RestsAtZeroAtMidCommand) {
   MmsPlant m(MmsParams{});
   for (int k = 0; k < 100; ++k) m.step(volts(5.0), core::Vec3::Zero(), 1e-3);
-  EXPECT_NEAR(m.true_position()(0), 0.0, 1e-12);
+  EXPECT_NEAR(m.true_position()(0), 0.0, 2e-9);  // half a D/A LSB of stroke
   EXPECT_NEAR(m.measure().effort(0), 5.0, 10.0 / 65535);
 }
 
@@ -113,7 +113,7 @@ TEST(Mms, HysteresisLoopIsSteadyUnderVoltageSine) {
   MmsPlant m(MmsParams{});
   const double dt = 1e-3;
   // width of x at the mid voltage crossing, cycles 3 and 20
-  double up = 0, down = 0, pv = 0, px = 0, w3 = 0, w20 = 0;
+  double up = 0, down = 0, pv = 0, px = 0, w3 = 0, w10 = 0, w20 = 0;
   for (int k = 1; k <= 20000; ++k) {
     const double t = k * dt;
     const double v = 3.0 * std::sin(2 * kPi * 1.0 * t);
@@ -122,14 +122,16 @@ TEST(Mms, HysteresisLoopIsSteadyUnderVoltageSine) {
     if (pv < 0 && v >= 0) up = px + (x - px) * (-pv) / (v - pv);
     if (pv > 0 && v <= 0) down = px + (x - px) * pv / (pv - v);
     if (k == 3000) w3 = std::abs(up - down);
+    if (k == 10000) w10 = std::abs(up - down);
     if (k == 20000) w20 = std::abs(up - down);
     pv = v;
     px = x;
   }
-  std::printf("[mms] open-loop loop width at mid voltage: cycle 3 %.2f um, cycle 20 %.2f um\n", w3 * 1e6,
-              w20 * 1e6);
+  std::printf("[mms] open-loop loop width at mid voltage: cycle 3 %.2f um, cycle 10 %.2f, cycle 20 %.2f um\n",
+              w3 * 1e6, w10 * 1e6, w20 * 1e6);
+  // Cycle 3 still carries the decaying 6 Hz ringing (τ = 1/ζω = 2.7 s); from cycle 10 the loop is steady.
   EXPECT_GT(w20, 10e-6);
-  EXPECT_NEAR(w20, w3, 0.1 * w3);
+  EXPECT_NEAR(w20, w10, 0.02 * w10);
 }
 
 TEST(Mms, ParamErrorsNameTheKey) {

@@ -9,7 +9,7 @@
 // observer's noise: at rest x̂₂ dithers around 0 and every dither adds path length, which relaxes ŵ
 // toward zero. A velocity deadband removes that: |x̂₂| < deadband_mps advances nothing. The path
 // lost in the deadband at a reversal is ≈ deadband²/|ẍ| — 0.04 µm for 5 µm/s at the ±60 µm, 0.5 Hz
-// stroke, against a 2 µm path-length unit — so the deadband costs no accuracy.
+// stroke, against a 20 µm path-length unit — so the deadband costs no accuracy.
 #include "teleop/core/types.hpp"
 #include "teleop/plant/dahl.hpp"
 

@@ -32,6 +32,13 @@ struct PidCouplingGains {
   PidGains link2{8.0, 2.0, 3.0};
 };
 
+/// FINDING (docs/scara.md §6): on the identified plant (eq. 9 with its 0.049 s dead time in the loop,
+/// 15.9 Hz pot filter) the printed gains read in V/rad make joint 2 oscillate (kd = 3 V·s/rad is
+/// ~5× the velocity-loop limit ≈ 0.65 set by the dead time). This set, found by a grid search on
+/// the same plant for a 0.5 Hz tracking task, is stable on both joints: link 1 (5, 1, 0.8),
+/// link 2 (3, 0.6, 0.2). The printed set stays the default (DESIGN.md: "gains as printed").
+inline PidCouplingGains scara_retuned_gains() { return {{5.0, 1.0, 0.8}, {3.0, 0.6, 0.2}}; }
+
 enum class CouplingSign { Stabilizing, AsPrinted };
 
 struct PidCouplingParams {

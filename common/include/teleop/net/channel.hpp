@@ -38,7 +38,9 @@ struct Decision {
 
   bool lost() const noexcept { return copies == 0; }
   bool duplicated() const noexcept { return copies == 2; }
-  std::span<const std::int64_t> releases() const noexcept { return {release_ns.data(), copies}; }
+  std::span<const std::int64_t> releases() const& noexcept { return {release_ns.data(), copies}; }
+  /// Deleted: `for (t : ch.on_send(...).releases())` would iterate a destroyed temporary.
+  std::span<const std::int64_t> releases() const&& = delete;
 };
 
 struct ChannelStats {

@@ -35,12 +35,16 @@ struct DahlParams {
   double a2 = 0.95;
   double b0 = 0.80;
   double b1 = 2.32;
-  /// Path-length unit ℓ. Chosen 2 µm: the oscillatory branch transient (wavelength 2π/0.97·ℓ ≈ 13 µm,
-  /// decay length ℓ/0.041 ≈ 50 µm) settles within one ±60 µm stroke, giving the loop of fig. 5.
-  double length_scale_m = 2e-6;
-  /// Equivalent displacement per unit Dahl output; saturated loop half-height = output_scale·b1/a2.
-  /// 7.4 µm gives ±18 µm (≈15 % of a 250 µm stroke, the width seen in fig. 5).
-  double output_scale_m = 7.4e-6;
+  /// Path-length unit ℓ (the paper gives none). With the printed a1, a2 the model is a lightly damped
+  /// resonator in path (poles −0.041 ± 0.97j per unit, Q ≈ 12), driven by the square wave sgn(ẋ).
+  /// ℓ = 20 µm keeps that square wave's fundamental (π ℓ / 2X = 0.52 rad/unit for a ±60 µm stroke)
+  /// below the resonance: a smooth loop whose width grows with amplitude (±20/60/100 µm strokes give
+  /// 9/25/28 µm widths at x = 0), as fig. 5. With ℓ = 2 µm every reversal rings in path (overshoot
+  /// ×2.9) and the force steps excite the stage's own 6 Hz, ζ 0.01 resonance.
+  double length_scale_m = 20e-6;
+  /// Equivalent displacement per unit Dahl output: 2.5 µm gives a 25 µm wide loop at ±60 µm
+  /// (≈ 20 % of the stroke, the proportion of fig. 5).
+  double output_scale_m = 2.5e-6;
 };
 
 /// Validates (throws core::ParamError naming `prefix + key`).

@@ -1,0 +1,100 @@
+#pragma once
+// Runs the project's executables as a user would and reads what they wrote.
+#include <fcntl.h>
+#include <signal.h>
+#include <spawn.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <filesystem>
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <sstream>
+#include <string>
+#include <thread>
+#include <vector>
+
+extern char** environ;
+
+namespace harness {
+
+inline std::string bin(const std::string& name) { return std::string(TELEOP_BIN_DIR) + "/" + name; }
+inline std::string src(const std::string& rel) { return std::string(TELEOP_SOURCE_DIR) + "/" + rel; }
+
+struct Result {
+  int exit_code = -1;
+  std::string output;  ///< stdout + stderr
+};
+
+/// A fresh directory under /tmp, removed by the destructor.
+struct TempDir {
+  std::filesystem::path path;
+  TempDir() {
+    char tmpl[] = "/tmp/teleop-test-XXXXXX";
+    path = mkdtemp(tmpl);
+  }
+  ~TempDir() {
+    std::error_code ec;
+    std::filesystem::remove_all(path, ec);
+  }
+  std::string str(const std::string& sub = "") const { return sub.empty() ? path.string() : (path / sub).string(); }
+};
+
+inline pid_t start(const std::vector<std::string>& argv_s, const std::string& out_file) {
+  posix_spawn_file_actions_t fa;
+  posix_spawn_file_actions_init(&fa);
+  posix_spawn_file_actions_addopen(&fa, STDOUT_FILENO, out_file.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+  posix_spawn_file_actions_adddup2(&fa, STDOUT_FILENO, STDERR_FILENO);
+  posix_spawn_file_actions_addopen(&fa, STDIN_FILENO, "/dev/null", O_RDONLY, 0);
+  std::vector<char*> argv;
+  for (const auto& a : argv_s) argv.push_back(const_cast<char*>(a.c_str()));
+  argv.push_back(nullptr);
+  pid_t pid = -1;
+  if (posix_spawn(&pid, argv[0], &fa, nullptr, argv.data(), environ) != 0) pid = -1;
+  posix_spawn_file_actions_destroy(&fa);
+  return pid;
+}
+
+inline std::string slurp(const std::string& path) {
+  std::ifstream in(path);
+  std::stringstream ss;
+  ss << in.rdbuf();
+  return ss.str();
+}
+
+/// Waits for pid up to timeout; kills it (by PID) if it overruns. Returns the exit code or 128+sig.
+inline int wait_for(pid_t pid, double timeout_s) {
+  const auto t0 = std::chrono::steady_clock::now();
+  for (;;) {
+    int st = 0;
+    const pid_t r = waitpid(pid, &st, WNOHANG);
+    if (r == pid) return WIFEXITED(st) ? WEXITSTATUS(st) : 128 + WTERMSIG(st);
+    if (std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count() > timeout_s) {
+      kill(pid, SIGKILL);
+      waitpid(pid, &st, 0);
+      return -9;
+    }
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  }
+}
+
+inline Result run(const std::vector<std::string>& argv, double timeout_s = 120) {
+  char tmpl[] = "/tmp/teleop-out-XXXXXX";
+  const int fd = mkstemp(tmpl);
+  close(fd);
+  Result r;
+  const pid_t pid = start(argv, tmpl);
+  r.exit_code = pid < 0 ? -1 : wait_for(pid, timeout_s);
+  r.output = slurp(tmpl);
+  unlink(tmpl);
+  return r;
+}
+
+inline nlohmann::json read_json(const std::string& path) {
+  std::ifstream in(path);
+  if (!in) return nlohmann::json();
+  return nlohmann::json::parse(in, nullptr, false);
+}
+
+}  // namespace harness
