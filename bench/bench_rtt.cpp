@@ -17,12 +17,14 @@
 
 #include <CLI/CLI.hpp>
 #include <algorithm>
+#include <atomic>
 #include <chrono>
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
 #include <fstream>
 #include <iostream>
+#include <mutex>
 #include <nlohmann/json.hpp>
 #include <optional>
 #include <regex>
@@ -135,7 +137,7 @@ struct Baseline {
 };
 
 Baseline run_ddsperf(std::uint32_t domain, const std::string& uri_file, bool best_effort, std::size_t size,
-                     int seconds, const std::string& tmp_prefix) {
+                     int seconds, double rate_hz, const std::string& tmp_prefix) {
   Baseline b;
   if (access(kDdsperf, X_OK) != 0) {
     b.error = std::string(kDdsperf) + " not found (package cyclonedds-tools)";
@@ -150,8 +152,9 @@ Baseline run_ddsperf(std::uint32_t domain, const std::string& uri_file, bool bes
   pong.insert(pong.end(), {"-D", std::to_string(seconds + 8), "pong"});
   // -W is rejected by 0.10.2: -Qinitwait/-Qminmatch make ping wait for pong before starting.
   std::vector<std::string> ping = common;
-  ping.insert(ping.end(), {"-D", std::to_string(seconds + 1), "-Qminmatch:1", "-Qinitwait:5", "ping", "size",
-                           std::to_string(size)});
+  ping.insert(ping.end(), {"-D", std::to_string(seconds + 1), "-Qminmatch:1", "-Qinitwait:5", "ping"});
+  if (rate_hz > 0) ping.push_back(std::to_string(static_cast<long>(rate_hz)) + "Hz");
+  ping.insert(ping.end(), {"size", std::to_string(size)});
   Child pong_p = spawn(pong, env, tmp_prefix + "-pong.log");
   Child ping_p = spawn(ping, env, tmp_prefix + "-ping.log");
   const bool ok = ping_p.wait_exit(std::chrono::seconds(seconds + 10));
@@ -195,35 +198,57 @@ Baseline run_ddsperf(std::uint32_t domain, const std::string& uri_file, bool bes
 }
 
 // ---------------------------------------------------------------------------------------------
-// Project: master (this process) and slave echo (forked child).
+// Project: master (this process) and slave echo (forked child). Two receive paths, each with
+// its own pair of partitions in the same domain:
+//  - listener: Reader::on_data, the sample handled on Cyclone's delivery thread (as ddsperf's
+//    default mode does) - what a relay or an event-driven node gets;
+//  - waitset:  Reader::wait + take on an application thread - one more thread wake-up per hop.
 
-constexpr const char* kM2S = "m2s";
-constexpr const char* kS2M = "s2m";
+enum class Mode { Listener, Waitset };
+std::string m2s_of(Mode m) { return m == Mode::Listener ? "m2s" : "m2s.ws"; }
+std::string s2m_of(Mode m) { return m == Mode::Listener ? "s2m" : "s2m.ws"; }
+
+// The slave's answer: its own header, the echo of the master's stamp and how long it held it.
+void fill_echo(const teleop_msg_State& in, std::uint64_t seq, std::int64_t t_rx, teleop_msg_State& out) {
+  out = in;  // a real slave would put its own state here; the echo is what is measured
+  out.hdr.seq = seq;
+  out.hdr.echo_seq = in.hdr.seq;
+  out.hdr.echo_t_mono_ns = in.hdr.t_mono_ns;
+  const std::int64_t t_tx = mono_ns();
+  out.hdr.t_mono_ns = t_tx;
+  out.hdr.echo_hold_ns = t_tx - t_rx;
+}
 
 [[noreturn]] void run_echo(std::uint32_t domain, const std::string& xml, const tdds::QosProfile& qos,
                            double max_runtime_s) {
-  // Dies with the master, whatever happens to it.
-  prctl(PR_SET_PDEATHSIG, SIGKILL);
+  prctl(PR_SET_PDEATHSIG, SIGKILL);  // dies with the master, whatever happens to it
   try {
     tdds::Participant pp(domain, xml);
     tdds::Topic<teleop_msg_State> topic(pp);
-    tdds::Reader<teleop_msg_State> rd(pp, topic, qos, kM2S);
-    tdds::Writer<teleop_msg_State> wr(pp, topic, qos, kS2M);
+    // Listener echo. Everything the callback uses is declared before the reader, so it outlives
+    // the reader (whose deletion waits for a running callback).
+    tdds::Writer<teleop_msg_State> wr_l(pp, topic, qos, s2m_of(Mode::Listener));
+    std::uint64_t seq_l = 0;
+    tdds::Reader<teleop_msg_State> rd_l(pp, topic, qos, m2s_of(Mode::Listener));
+    rd_l.on_data([&] {
+      const std::int64_t t_rx = mono_ns();
+      teleop_msg_State in{}, out{};
+      if (!rd_l.take_latest(in)) return;
+      fill_echo(in, ++seq_l, t_rx, out);
+      (void)wr_l.write(out);
+    });
+    // Waitset echo, on this thread.
+    tdds::Reader<teleop_msg_State> rd_w(pp, topic, qos, m2s_of(Mode::Waitset));
+    tdds::Writer<teleop_msg_State> wr_w(pp, topic, qos, s2m_of(Mode::Waitset));
     teleop_msg_State in{}, out{};
-    std::uint64_t seq = 0;
+    std::uint64_t seq_w = 0;
     const std::int64_t end = mono_ns() + teleop::core::s_to_ns(max_runtime_s);
     while (mono_ns() < end) {
-      if (!rd.wait(100ms)) continue;
+      if (!rd_w.wait(100ms)) continue;
       const std::int64_t t_rx = mono_ns();
-      if (!rd.take_latest(in)) continue;
-      out = in;  // the slave's own state would go here; the echo is what the bench measures
-      out.hdr.seq = ++seq;
-      out.hdr.echo_seq = in.hdr.seq;
-      out.hdr.echo_t_mono_ns = in.hdr.t_mono_ns;
-      const std::int64_t t_tx = mono_ns();
-      out.hdr.t_mono_ns = t_tx;
-      out.hdr.echo_hold_ns = t_tx - t_rx;
-      (void)wr.write(out);
+      if (!rd_w.take_latest(in)) continue;
+      fill_echo(in, ++seq_w, t_rx, out);
+      (void)wr_w.write(out);
     }
   } catch (const std::exception& e) {
     std::fprintf(stderr, "bench-rtt echo: %s\n", e.what());
@@ -238,46 +263,126 @@ struct ProjectResult {
   std::string error;
 };
 
-ProjectResult run_project(std::uint32_t domain, const std::string& xml, const tdds::QosProfile& qos,
-                          std::size_t samples, std::size_t warmup, double budget_s) {
+ProjectResult summarize(std::vector<double>& rtt_us, std::size_t lost, std::size_t wanted) {
   ProjectResult res;
-  Child echo;
-  std::fflush(nullptr);
-  // Fork before this process touches DDS: the child starts Cyclone from scratch.
-  echo.pid = fork();
-  if (echo.pid < 0) {
-    res.error = "fork failed";
-    return res;
-  }
-  if (echo.pid == 0) run_echo(domain, xml, qos, budget_s + 5.0);
+  std::sort(rtt_us.begin(), rtt_us.end());
+  res.rtt.samples = rtt_us.size();
+  res.rtt.p50_us = percentile(rtt_us, 0.50);
+  res.rtt.p99_us = percentile(rtt_us, 0.99);
+  res.rtt.max_us = rtt_us.empty() ? 0.0 : rtt_us.back();
+  res.lost = lost;
+  if (rtt_us.size() < wanted) res.error = "only " + std::to_string(rtt_us.size()) + " round trips within the budget";
+  return res;
+}
 
-  tdds::Participant pp(domain, xml);
-  tdds::Topic<teleop_msg_State> topic(pp);
-  tdds::Writer<teleop_msg_State> wr(pp, topic, qos, kM2S);
-  tdds::Reader<teleop_msg_State> rd(pp, topic, qos, kS2M);
-  if (!wr.wait_matched(1, 10s) || !rd.wait_matched(1, 10s)) {
-    res.error = "the echo process did not match within 10 s";
-    return res;
+double rtt_of(const teleop_msg_State& echo, std::int64_t t_rx) {
+  return static_cast<double>(t_rx - echo.hdr.echo_t_mono_ns - echo.hdr.echo_hold_ns) * 1e-3;
+}
+
+// One ping in flight; the next one is sent from the listener on the echo's arrival (ddsperf's
+// ping does the same). This thread only watches: a best-effort loss stalls the chain, and after
+// 100 ms without progress it sends a new ping and counts the loss.
+// With period_ns > 0 this thread sends instead, one ping per period (absolute-time sleeps), and a
+// ping whose echo has not come by the next one counts as lost.
+ProjectResult ping_listener(tdds::Participant& pp, tdds::Topic<teleop_msg_State>& topic, const tdds::QosProfile& qos,
+                            std::size_t samples, std::size_t warmup, std::int64_t t_end, std::int64_t period_ns) {
+  // Everything the listener uses is declared before the reader: the reader goes first, and its
+  // deletion waits for a callback in progress.
+  const std::size_t total = samples + warmup;
+  std::vector<double> rtt_us;
+  rtt_us.reserve(total);
+  std::mutex mu;  // uncontended except when the watcher re-pings
+  std::uint64_t seq = 0;
+  std::size_t done = 0;
+  std::uint64_t last_echo = 0;
+  std::atomic<std::size_t> progress{0};
+  teleop_msg_State out{};
+  out.hdr.session_id = static_cast<std::uint64_t>(getpid());
+  tdds::Writer<teleop_msg_State> wr(pp, topic, qos, m2s_of(Mode::Listener));
+  tdds::Reader<teleop_msg_State> rd(pp, topic, qos, s2m_of(Mode::Listener));
+  if (!wr.wait_matched(1, 10s) || !rd.wait_matched(1, 10s)) return {{}, 0, "the echo process did not match within 10 s"};
+  auto send_next = [&] {  // with mu held
+    out.hdr.seq = ++seq;
+    out.hdr.t_mono_ns = mono_ns();
+    out.hdr.t_wall_ns = teleop::core::wall_ns();
+    (void)wr.write(out);
+  };
+  rd.on_data([&] {
+    teleop_msg_State in{};
+    if (!rd.take_latest(in)) return;
+    const std::int64_t t_rx = mono_ns();
+    std::lock_guard<std::mutex> lock(mu);
+    // Back-to-back: only the echo of the ping in flight (a late echo of a lost round is skipped).
+    // Paced: every echo newer than the last counts; its own stamps make a late one still exact.
+    if (done >= total || (period_ns == 0 ? in.hdr.echo_seq != seq : in.hdr.echo_seq <= last_echo)) return;
+    last_echo = in.hdr.echo_seq;
+    if (done++ >= warmup) rtt_us.push_back(rtt_of(in, t_rx));
+    progress.store(done, std::memory_order_relaxed);
+    if (done < total && period_ns == 0) send_next();
+  });
+  std::size_t lost = 0, seen = 0;
+  if (period_ns > 0) {
+    const std::int64_t t0 = mono_ns();
+    for (std::int64_t i = 0; progress.load(std::memory_order_relaxed) < total && mono_ns() < t_end; ++i) {
+      const timespec at = teleop::core::to_timespec(t0 + i * period_ns);
+      clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &at, nullptr);
+      std::lock_guard<std::mutex> lock(mu);
+      send_next();
+    }
+    std::this_thread::sleep_for(20ms);  // the last echo
+    std::lock_guard<std::mutex> lock(mu);
+    lost = static_cast<std::size_t>(seq) - done;
+    done = total;
+    std::vector<double> copy = rtt_us;
+    return summarize(copy, lost, samples);
   }
-  const std::int64_t t_end = mono_ns() + teleop::core::s_to_ns(budget_s);
+  {
+    std::lock_guard<std::mutex> lock(mu);
+    send_next();
+  }
+  while (mono_ns() < t_end) {
+    std::this_thread::sleep_for(100ms);
+    const std::size_t p = progress.load(std::memory_order_relaxed);
+    if (p >= total) break;
+    if (p == seen) {
+      std::lock_guard<std::mutex> lock(mu);
+      ++lost;
+      send_next();
+    }
+    seen = p;
+  }
+  std::lock_guard<std::mutex> lock(mu);
+  done = total;  // stops the listener from sending while the reader goes away
+  std::vector<double> copy = rtt_us;
+  return summarize(copy, lost, samples);
+}
+
+ProjectResult ping_waitset(tdds::Participant& pp, tdds::Topic<teleop_msg_State>& topic, const tdds::QosProfile& qos,
+                           std::size_t samples, std::size_t warmup, std::int64_t t_end, std::int64_t period_ns) {
+  tdds::Writer<teleop_msg_State> wr(pp, topic, qos, m2s_of(Mode::Waitset));
+  tdds::Reader<teleop_msg_State> rd(pp, topic, qos, s2m_of(Mode::Waitset));
+  if (!wr.wait_matched(1, 10s) || !rd.wait_matched(1, 10s)) return {{}, 0, "the echo process did not match within 10 s"};
   std::vector<double> rtt_us;
   rtt_us.reserve(samples);
   teleop_msg_State out{}, in{};
   out.hdr.session_id = static_cast<std::uint64_t>(getpid());
   std::uint64_t seq = 0;
-  const std::size_t total = samples + warmup;
-  for (std::size_t i = 0; i < total && mono_ns() < t_end; ++i) {
+  std::size_t lost = 0;
+  const std::int64_t t0 = mono_ns();
+  for (std::size_t i = 0; i < samples + warmup && mono_ns() < t_end; ++i) {
+    if (period_ns > 0) {
+      const timespec at = teleop::core::to_timespec(t0 + static_cast<std::int64_t>(i) * period_ns);
+      clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &at, nullptr);
+    }
     out.hdr.seq = ++seq;
     out.hdr.t_mono_ns = mono_ns();
     out.hdr.t_wall_ns = teleop::core::wall_ns();
-    out.position[0] = static_cast<double>(i);
     if (!wr.write(out)) {
-      ++res.lost;
+      ++lost;
       continue;
     }
-    // Wait for this sample's echo (older echoes of a lost round are skipped); a best-effort loss
-    // costs one 100 ms timeout.
-    const std::int64_t give_up = mono_ns() + 100'000'000;
+    // Wait for this sample's echo (late echoes of a lost round are skipped); a loss costs 100 ms.
+    const std::int64_t give_up = mono_ns() + (period_ns > 0 ? period_ns : 100'000'000);
     bool got = false;
     while (!got) {
       const std::int64_t left = give_up - mono_ns();
@@ -285,21 +390,39 @@ ProjectResult run_project(std::uint32_t domain, const std::string& xml, const td
       if (!rd.wait(std::chrono::nanoseconds(left))) continue;
       if (rd.take_latest(in) && in.hdr.echo_seq == seq) got = true;
     }
-    const std::int64_t now = mono_ns();
+    const std::int64_t t_rx = mono_ns();
     if (!got) {
-      ++res.lost;
+      ++lost;
       continue;
     }
-    if (i >= warmup) rtt_us.push_back(static_cast<double>(now - in.hdr.echo_t_mono_ns - in.hdr.echo_hold_ns) * 1e-3);
+    if (i >= warmup) rtt_us.push_back(rtt_of(in, t_rx));
+  }
+  return summarize(rtt_us, lost, samples);
+}
+
+struct ProjectRuns {
+  ProjectResult listener, waitset;
+};
+
+ProjectRuns run_project(std::uint32_t domain, const std::string& xml, const tdds::QosProfile& qos,
+                        std::size_t samples, std::size_t warmup, double budget_s, std::int64_t period_ns) {
+  ProjectRuns runs;
+  Child echo;
+  std::fflush(nullptr);
+  // Fork before this process touches DDS: the child starts Cyclone from scratch.
+  echo.pid = fork();
+  if (echo.pid < 0) throw std::runtime_error("fork failed");
+  if (echo.pid == 0) run_echo(domain, xml, qos, budget_s + 10.0);
+  {
+    tdds::Participant pp(domain, xml);
+    tdds::Topic<teleop_msg_State> topic(pp);
+    const std::int64_t t0 = mono_ns();
+    const std::int64_t half = teleop::core::s_to_ns(budget_s / 2.0);
+    runs.listener = ping_listener(pp, topic, qos, samples, warmup, t0 + half, period_ns);
+    runs.waitset = ping_waitset(pp, topic, qos, samples, warmup, mono_ns() + half, period_ns);
   }
   echo.stop();
-  std::sort(rtt_us.begin(), rtt_us.end());
-  res.rtt.samples = rtt_us.size();
-  res.rtt.p50_us = percentile(rtt_us, 0.50);
-  res.rtt.p99_us = percentile(rtt_us, 0.99);
-  res.rtt.max_us = rtt_us.empty() ? 0.0 : rtt_us.back();
-  if (rtt_us.size() < samples) res.error = "only " + std::to_string(rtt_us.size()) + " round trips within the budget";
-  return res;
+  return runs;
 }
 
 double ratio(double a, double b) { return b > 0 ? a / b : 0.0; }
@@ -317,12 +440,16 @@ int main(int argc, char** argv) {
   int baseline_s = 3;
   double budget_s = 15.0;
   long long domain_opt = -1;
+  double rate_hz = 0.0;
   app.add_option("--samples", samples, "round trips measured (after the warm-up)")->check(CLI::Range(1, 1000000));
   app.add_option("--warmup", warmup, "round trips discarded first")->check(CLI::Range(0, 100000));
   app.add_option("--qos", qos_name, "QoS profile: udp | reliable");
   app.add_option("--baseline-s", baseline_s, "seconds of ddsperf ping-pong")->check(CLI::Range(1, 10));
   app.add_option("--budget-s", budget_s, "time bound of the project's run (s)")->check(CLI::Range(1.0, 120.0));
   app.add_option("--domain", domain_opt, "DDS domain id (default: a private one from the pid)");
+  app.add_option("--rate-hz", rate_hz,
+                 "ping rate for both sides, e.g. 1000 as a teleop loop (0 = next ping on each echo, ddsperf's default)")
+      ->check(CLI::Range(0.0, 20000.0));
   app.add_flag("--json", json, "end with one JSON line");
   app.add_flag("--security", security, "DDS Security (not built yet)");
   app.add_flag("--skip-baseline", skip_baseline, "do not run ddsperf (ratios are then 0)");
@@ -363,14 +490,15 @@ int main(int argc, char** argv) {
   close(fd);
 
   Baseline base;
-  ProjectResult proj;
+  ProjectRuns runs;
   try {
     if (!skip_baseline) {
-      base = run_ddsperf(domain, prefix, qos.kind == tdds::QosKind::Udp, payload, baseline_s, prefix);
+      base = run_ddsperf(domain, prefix, qos.kind == tdds::QosKind::Udp, payload, baseline_s, rate_hz, prefix);
     } else {
       base.error = "skipped";
     }
-    proj = run_project(domain, xml, qos, samples, warmup, budget_s);
+    const auto period_ns = rate_hz > 0 ? static_cast<std::int64_t>(1e9 / rate_hz) : std::int64_t{0};
+    runs = run_project(domain, xml, qos, samples, warmup, budget_s, period_ns);
   } catch (const std::exception& e) {
     std::remove(prefix.c_str());
     std::cerr << "bench-rtt: " << e.what() << "\n";
@@ -378,32 +506,52 @@ int main(int argc, char** argv) {
   }
   std::remove(prefix.c_str());
 
-  std::printf("bench-rtt  qos=%s  payload=%zu B  domain=%u  profile=localhost\n", qos_name.c_str(), payload, domain);
-  std::printf("%-26s %10s %10s %10s %10s\n", "round trip (us)", "p50", "p99", "max", "samples");
-  std::printf("%-26s %10.1f %10.1f %10.1f %10zu\n", "teleop State (waitset)", proj.rtt.p50_us, proj.rtt.p99_us,
-              proj.rtt.max_us, proj.rtt.samples);
+  const ProjectResult& proj = runs.listener;  // the headline: the path ddsperf's default uses too
+  std::printf("bench-rtt  qos=%s  payload=%zu B  domain=%u  profile=localhost  rate=%s  (two processes each)\n",
+              qos_name.c_str(), payload, domain,
+              rate_hz > 0 ? (std::to_string(static_cast<long>(rate_hz)) + " Hz").c_str() : "back-to-back");
+  std::printf("%-28s %10s %10s %10s %10s\n", "round trip (us)", "p50", "p99", "max", "samples");
+  for (const auto* r : {&runs.listener, &runs.waitset}) {
+    const std::string label = std::string("teleop State (") + (r == &runs.listener ? "listener" : "waitset") + ")";
+    std::printf("%-28s %10.1f %10.1f %10.1f %10zu\n", label.c_str(), r->rtt.p50_us, r->rtt.p99_us, r->rtt.max_us,
+                r->rtt.samples);
+  }
   if (base.error.empty()) {
-    std::printf("%-26s %10.1f %10.1f %10.1f %10zu\n", "ddsperf ping-pong (x2)", base.rtt.p50_us, base.rtt.p99_us,
-                base.rtt.max_us, base.rtt.samples);
-    std::printf("%-26s %10.2f %10.2f   (targets: p50 <= 1.2, p99 <= 1.5)\n", "ratio project/baseline",
+    std::printf("%-28s %10.1f %10.1f %10.1f %10zu\n", "ddsperf ping-pong (2 x half)", base.rtt.p50_us,
+                base.rtt.p99_us, base.rtt.max_us, base.rtt.samples);
+    std::printf("%-28s %10.2f %10.2f   (targets: p50 <= 1.2, p99 <= 1.5)\n", "ratio listener/ddsperf",
                 ratio(proj.rtt.p50_us, base.rtt.p50_us), ratio(proj.rtt.p99_us, base.rtt.p99_us));
   } else {
     std::printf("baseline: %s\n", base.error.c_str());
   }
-  if (proj.lost) std::printf("lost or timed-out round trips: %zu\n", proj.lost);
-  if (!proj.error.empty()) std::printf("project: %s\n", proj.error.c_str());
+  for (const auto* r : {&runs.listener, &runs.waitset}) {
+    const char* m = r == &runs.listener ? "listener" : "waitset";
+    if (r->lost) std::printf("%s: lost or timed-out round trips: %zu\n", m, r->lost);
+    if (!r->error.empty()) std::printf("%s: %s\n", m, r->error.c_str());
+  }
 
   if (json) {
     nlohmann::json j;
     j["bench"] = "rtt";
-    j["project"] = {{"p50_us", proj.rtt.p50_us}, {"p99_us", proj.rtt.p99_us}, {"max_us", proj.rtt.max_us},
-                    {"samples", proj.rtt.samples}, {"qos", qos_name},        {"lost", proj.lost},
-                    {"payload_bytes", payload}};
+    j["project"] = {{"p50_us", proj.rtt.p50_us},
+                    {"p99_us", proj.rtt.p99_us},
+                    {"max_us", proj.rtt.max_us},
+                    {"samples", proj.rtt.samples},
+                    {"qos", qos_name},
+                    {"mode", "listener"},
+                    {"rate_hz", rate_hz},
+                    {"lost", proj.lost},
+                    {"payload_bytes", payload},
+                    {"waitset", {{"p50_us", runs.waitset.rtt.p50_us},
+                                 {"p99_us", runs.waitset.rtt.p99_us},
+                                 {"max_us", runs.waitset.rtt.max_us},
+                                 {"samples", runs.waitset.rtt.samples}}}};
     j["baseline"] = {{"p50_us", base.rtt.p50_us}, {"p99_us", base.rtt.p99_us}, {"max_us", base.rtt.max_us},
                      {"samples", base.rtt.samples}, {"tool", "ddsperf"}};
     if (!base.error.empty()) j["baseline"]["error"] = base.error;
-    j["ratio"] = {{"p50", ratio(proj.rtt.p50_us, base.rtt.p50_us)}, {"p99", ratio(proj.rtt.p99_us, base.rtt.p99_us)}};
+    j["ratio"] = {{"p50", ratio(proj.rtt.p50_us, base.rtt.p50_us)}, {"p99", ratio(proj.rtt.p99_us, base.rtt.p99_us)},
+                  {"waitset_p50", ratio(runs.waitset.rtt.p50_us, base.rtt.p50_us)}};
     std::cout << j.dump() << std::endl;
   }
-  return proj.error.empty() ? 0 : 1;
+  return runs.listener.error.empty() && runs.waitset.error.empty() ? 0 : 1;
 }

@@ -1,5 +1,5 @@
 # The SCARA experiment of Cahyadi et al. (IJRA 2012): two 2-link SCARA arms, PID position-position
-# coupling (eq. 14-15, stabilizing sign, the paper's gains), master moved by an operator hand that
+# coupling (eq. 14-15, stabilizing sign; gains see below), master moved by an operator hand that
 # follows a 0.5 Hz sine. Run:  build/bin/teleop run examples/scara_pid.yaml --out runs/scara_pid
 experiment: {name: scara_pid, duration_s: 20, seed: 1}
 dds: {domain_id: auto, qos: udp, deadline_ms: 20, lease_ms: 50, profile: localhost}
@@ -13,5 +13,10 @@ slave:
   environment: {kind: free}
 scheme:
   kind: pid_coupling
-  gains: {link1: {kp: 5, ki: 1, kd: 2}, link2: {kp: 8, ki: 2, kd: 3}}
+  # The paper's printed gains are link1 (5, 1, 2), link2 (8, 2, 3) and are the library default, but
+  # on the identified motor model (0.049 s dead time inside the loop, 15.9 Hz pot filter) joint 2
+  # oscillates with them (RMS 0.85 rad, docs/scara.md). This set keeps link 1's kp/ki and lowers the
+  # derivative gains below the dead-time limit. Try the printed ones with:
+  #   --set scheme.gains.link1.kd=2 --set scheme.gains.link2.kp=8 --set scheme.gains.link2.ki=2 --set scheme.gains.link2.kd=3
+  gains: {link1: {kp: 5, ki: 1, kd: 0.8}, link2: {kp: 3, ki: 0.6, kd: 0.2}}
 log: {flush_ms: 100}

@@ -1,5 +1,6 @@
 #include "teleop/control/passivity.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <numbers>
 
@@ -55,8 +56,8 @@ DahlCompensatorParams comp_params(const plant::MmsParams& m, const MmsEstimatorP
   DahlCompensatorParams c;
   c.hysteresis = m.hysteresis;
   c.stiffness_N_per_m = m.stiffness_N_per_m();
-  c.deadband_mps = p.deadband_mps;
-  c.enabled = p.hysteresis_compensation && m.hysteresis.enabled;
+  c.deadband_mps = p.compensator_drive == DahlDrive::ObservedVelocity ? p.deadband_mps : 0.0;  // exact input path: no noise to reject
+  c.enabled = m.hysteresis.enabled;  // the model runs for the observer even when not compensating
   return c;
 }
 const plant::MmsParams& checked(const plant::MmsParams& m) {
@@ -80,6 +81,8 @@ void MmsEstimator::reset() {
   comp_.reset();
   f_s_.setZero();
   fhat_prev_.setZero();
+  u_prev_m_.setZero();
+  have_u_ = false;
 }
 
 void MmsEstimator::update(const core::Measurement& local, double dt_s) {
@@ -90,14 +93,29 @@ void MmsEstimator::update(const core::Measurement& local, double dt_s) {
   for (int i = 0; i < 3; ++i) {
     const double fs_applied = plant::actuator_force_N(model_, local.effort(i));
     // The contact force over the last interval: mean of its two ends (the sensors sample at ends).
+    // The observer's model includes the modelled hysteresis whether or not it is compensated.
     U(i) = (fs_applied + fhat_prev_(i) - 0.5 * (f_s_(i) + fe_prev(i))) / model_.mass_kg;
   }
   const core::Vec3& v = obs_.update(local.position, U, dt_s);
-  fhat_prev_ = comp_.step(v, dt_s);
+  if (p_.compensator_drive == DahlDrive::ObservedVelocity) {
+    fhat_prev_ = comp_.step(v, dt_s);
+  } else {
+    core::Vec3 u;
+    for (int i = 0; i < 3; ++i) {
+      const double amp = std::clamp(model_.amplifier.gain * local.effort(i), model_.amplifier.min_V, model_.amplifier.max_V);
+      u(i) = model_.stroke_m_per_V * (amp - model_.amplifier.bias_V);
+    }
+    if (!have_u_) u_prev_m_ = u;  // the plant starts with its state at this input
+    have_u_ = true;
+    // The input path is exact, so no deadband is needed: pass the increment as a velocity over dt.
+    fhat_prev_ = comp_.step(dt_s > 0.0 ? core::Vec3((u - u_prev_m_) / dt_s) : core::Vec3::Zero(), dt_s);
+    u_prev_m_ = u;
+  }
 }
 
 double MmsEstimator::command_V(int axis, double force_N) const {
-  return plant::dac_command_V(model_, force_N - comp_.estimate_N()(axis));
+  const double comp = p_.hysteresis_compensation ? comp_.estimate_N()(axis) : 0.0;
+  return plant::dac_command_V(model_, force_N - comp);
 }
 
 // ---------------------------------------------------------------- slave

@@ -77,6 +77,18 @@ bool wait_count(std::uint32_t (*count)(dds_entity_t) noexcept, dds_entity_t e, s
   return true;
 }
 
+namespace {
+void on_data_available(dds_entity_t /*reader*/, void* arg) { (*static_cast<std::function<void()>*>(arg))(); }
+}  // namespace
+
+void set_data_listener(dds_entity_t reader, std::function<void()>* fn) {
+  dds_listener_t* l = dds_create_listener(fn);
+  dds_lset_data_available(l, fn ? &on_data_available : nullptr);
+  const dds_return_t rc = dds_set_listener(reader, l);
+  dds_delete_listener(l);
+  check_ret(rc, "dds_set_listener");
+}
+
 ReaderWait::ReaderWait(const Participant& pp, dds_entity_t reader)
     : waitset(check_entity(dds_create_waitset(pp.handle()), "dds_create_waitset")) {
   // The read condition is the reader's child: it goes with the reader's subscriber.

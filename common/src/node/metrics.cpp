@@ -218,6 +218,35 @@ json compute_metrics(const std::string& dir, const ExperimentConfig& cfg, bool i
   si.error_norm = err;
   si.motion_amplitude = amp;
 
+  // The same against the master delayed by the realised m2s one-way delay (p50): what the slave
+  // could at best do given the network, so schemes can be compared apart from the delay itself.
+  {
+    double d_s = 0;
+    if (ss.is_object() && ss.contains("one_way_ms") && ss["one_way_ms"].contains("p50") && ss["one_way_ms"]["p50"].is_number()) {
+      d_s = ss["one_way_ms"]["p50"].get<double>() * 1e-3;
+    }
+    double c2 = 0, cmax = 0;
+    std::size_t nc = 0;
+    bool seen = false;
+    for (const auto& r : s.rows) {
+      if (!seen && r[sst] == static_cast<double>(NodeState::Engaged)) seen = true;
+      if (!seen || tm.empty() || r[st] - d_s > tm.back() || r[st] - d_s < tm.front()) continue;
+      double e2 = 0;
+      for (int a = 0; a < tr.dof; ++a) {
+        const double e = r[s.col("x" + std::to_string(a))] - interp(tm, xm[a], r[st] - d_s);
+        e2 += e * e;
+      }
+      c2 += e2;
+      cmax = std::max(cmax, std::sqrt(e2));
+      ++nc;
+    }
+    out["tracking_delay_compensated"] = json{{"rms", nc ? json(std::sqrt(c2 / static_cast<double>(nc))) : json(nullptr)},
+                                             {"max", nc ? json(cmax) : json(nullptr)},
+                                             {"unit", tr.position_unit},
+                                             {"delay_ms", d_s * 1e3}};
+  }
+  out["tracking"]["slave_per_master"] = tr.slave_per_master;
+
   if (tr.has_force) {
     // Force: what the master renders against the scaled force the slave senses, same instant.
     std::vector<double> fs_t, fs[3];

@@ -134,6 +134,7 @@ int run_live(const RunRequest& req, const ExperimentConfig& cfg) {
 
 std::string fmt(const nlohmann::json& v, int prec = 4) {
   if (v.is_null()) return "n/a";
+  if (v.is_number_integer()) return std::to_string(v.get<long long>());
   if (v.is_number()) {
     std::ostringstream os;
     os.precision(prec);
@@ -151,7 +152,12 @@ std::string format_summary(const nlohmann::json& m, const std::string& out_dir) 
      << fmt(m["duration_s"]) << " s, " << fmt(m["cycles"]["master"]) << "/" << fmt(m["cycles"]["slave"])
      << " cycles (master/slave)\n";
   os << "  tracking  rms " << fmt(m["tracking"]["rms"]) << " " << m["tracking"].value("unit", "")
-     << ", max " << fmt(m["tracking"]["max"]) << "\n";
+     << ", max " << fmt(m["tracking"]["max"]) << "  (slave vs master, same instant)\n";
+  if (m.contains("tracking_delay_compensated")) {
+    const auto& c = m["tracking_delay_compensated"];
+    os << "            rms " << fmt(c["rms"]) << " " << c.value("unit", "") << " against the master delayed by "
+       << fmt(c["delay_ms"]) << " ms (m2s p50)\n";
+  }
   if (m.contains("force")) {
     os << "  force     rms " << fmt(m["force"]["rms"]) << " " << m["force"].value("unit", "") << ", max "
        << fmt(m["force"]["max"]) << "\n";

@@ -34,8 +34,8 @@ double DahlHysteresis::output_m(const Eigen::Vector2d& w) const {
   return -p_.output_scale_m * (p_.b1 * w(0) + p_.b0 * w(1));
 }
 
-void DahlHysteresis::step(double v_mps, double dt_s) {
-  if (!p_.enabled || v_mps == 0.0 || dt_s <= 0.0) return;
+Eigen::Vector2d DahlHysteresis::advance(const Eigen::Vector2d& w, double v_mps, double dt_s) const {
+  if (!p_.enabled || v_mps == 0.0 || !(dt_s > 0.0) || !std::isfinite(v_mps)) return w;
   // In σ the model is dw/dσ = A w + B sgn: w(σ) = w* + e^{Aσ}(w0 − w*), w* = [sgn/a2, 0].
   const double sg = v_mps > 0.0 ? 1.0 : -1.0;
   const double sigma = std::abs(v_mps) * dt_s / p_.length_scale_m;
@@ -57,7 +57,7 @@ void DahlHysteresis::step(double v_mps, double dt_s) {
     sdiv = std::sinh(beta * sigma) / beta;
   }
   const Eigen::Matrix2d E = std::exp(alpha * sigma) * (c * Eigen::Matrix2d::Identity() + sdiv * N);
-  w_ = ws + E * (w_ - ws);
+  return ws + E * (w - ws);
 }
 
 double DahlHysteresis::saturated_half_height_m() const {

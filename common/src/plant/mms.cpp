@@ -74,7 +74,10 @@ MmsPlant::MmsPlant(const MmsParams& p)
   D_ = p_.damping_Ns_per_m();
   // Rest at x = 0 with the amplifier at its bias voltage.
   dac_V_.setConstant(applied_dac_V(p_, p_.amplifier.bias_V / p_.amplifier.gain));
-  for (int i = 0; i < 3; ++i) amp_V_(i) = std::clamp(p_.amplifier.gain * dac_V_(i), p_.amplifier.min_V, p_.amplifier.max_V);
+  for (int i = 0; i < 3; ++i) {
+    amp_V_(i) = std::clamp(p_.amplifier.gain * dac_V_(i), p_.amplifier.min_V, p_.amplifier.max_V);
+    u_eq_m_(i) = p_.stroke_m_per_V * (amp_V_(i) - p_.amplifier.bias_V);
+  }
   update_measurement(0.0);
 }
 
@@ -94,6 +97,14 @@ void MmsPlant::step(const core::Command& u, const core::Vec3& external, double d
     fs(i) = actuator_force_N(p_, dac_V_(i));
   }
   fe_ = -external;
+  const bool input_drive = p_.hysteresis_drive == HysteresisDrive::Input;
+  if (input_drive) {
+    for (int i = 0; i < 3; ++i) {
+      const double ueq = p_.stroke_m_per_V * (amp_V_(i) - p_.amplifier.bias_V);
+      w_.col(i) = dahl_.advance(w_.col(i), (ueq - u_eq_m_(i)) / dt_s, dt_s);
+      u_eq_m_(i) = ueq;
+    }
+  }
   const int n = std::max(1, static_cast<int>(std::ceil(dt_s / p_.max_substep_s - 1e-9)));
   const double h = dt_s / n;
   const double half = 0.5 * p_.travel_m;
@@ -102,7 +113,7 @@ void MmsPlant::step(const core::Command& u, const core::Vec3& external, double d
     const double f_in = fs(i) + external(i);
     auto f = [&](const S& s) {
       const Eigen::Vector2d w(s(2), s(3));
-      const Eigen::Vector2d dw = dahl_.rate(w, s(1));
+      const Eigen::Vector2d dw = input_drive ? Eigen::Vector2d::Zero() : dahl_.rate(w, s(1));
       const double fh = K_ * dahl_.output_m(w);
       return S(s(1), (f_in + fh - D_ * s(1) - K_ * s(0)) / p_.mass_kg, dw(0), dw(1));
     };

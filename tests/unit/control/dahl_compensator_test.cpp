@@ -24,9 +24,10 @@ struct LoopResult {
 };
 
 // Joystick sine of ±2.4 mm (-> ±60 µm reference) at 1 Hz for `cycles`; loop measured on the last 3.
-LoopResult run_loop(bool compensate, int cycles = 10) {
+LoopResult run_loop(bool compensate, DahlDrive drive = DahlDrive::Command, int cycles = 10) {
   JoystickParams jp;
   jp.estimator.hysteresis_compensation = compensate;
+  jp.estimator.compensator_drive = drive;
   JoystickController ctl(jp);
   plant::MmsPlant mms(jp.model);
   const double dt = 1e-3;
@@ -63,12 +64,19 @@ LoopResult run_loop(bool compensate, int cycles = 10) {
 
 TEST(DahlCompensator, ShrinksTheLoopUnderOneHertzSine) {
   const LoopResult off = run_loop(false);
-  const LoopResult on = run_loop(true);
-  std::printf("[dahl-comp] 1 Hz, ±60 um: loop width without compensation %.3f um, with %.3f um (factor %.1f)\n",
-              off.width_m * 1e6, on.width_m * 1e6, off.width_m / on.width_m);
-  std::printf("[dahl-comp] max |x - x_ref|: without %.3f um, with %.3f um\n", off.max_dev_m * 1e6, on.max_dev_m * 1e6);
+  const LoopResult on = run_loop(true, DahlDrive::Command);
+  const LoopResult obs = run_loop(true, DahlDrive::ObservedVelocity);
+  std::printf("[dahl-comp] 1 Hz, ±60 um joystick steering: loop width at mid input: none %.3f um, "
+              "command-driven %.3f um (factor %.1f), observed-velocity-driven %.3f um (factor %.1f)\n",
+              off.width_m * 1e6, on.width_m * 1e6, off.width_m / on.width_m, obs.width_m * 1e6,
+              off.width_m / obs.width_m);
+  std::printf("[dahl-comp] max |x - x_ref|: none %.3f um, command-driven %.3f um, observed-velocity-driven %.3f um\n",
+              off.max_dev_m * 1e6, on.max_dev_m * 1e6, obs.max_dev_m * 1e6);
   EXPECT_GT(off.width_m, 10e-6);
   EXPECT_LT(on.width_m, off.width_m / 5.0);
+  EXPECT_LT(on.max_dev_m, off.max_dev_m);
+  // Observed-velocity drive is reported, not asserted: in open-loop steering it is a feedback of the
+  // measured motion through a model that is resonant in path, and it excites the ζ = 0.01 stage.
 }
 
 TEST(DahlCompensator, DeadbandStopsNoiseFromWanderingTheEstimate) {

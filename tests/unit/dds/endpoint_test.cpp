@@ -2,6 +2,7 @@
 
 #include <gtest/gtest.h>
 
+#include <atomic>
 #include <chrono>
 #include <optional>
 #include <thread>
@@ -143,6 +144,33 @@ TEST_F(EndpointTest, LivelinessSeesTheWriterComeAndGo) {
   }
   EXPECT_TRUE(eventually([&] { return r.liveliness().alive == 0; }));
   EXPECT_TRUE(eventually([&] { return r.matched_count() == 0; }));
+}
+
+TEST_F(EndpointTest, OnDataRunsTheCallbackWhichMayTakeAndWrite) {
+  // The echo pattern of bench-rtt: a listener takes on one partition and answers on another.
+  const std::string p_in = test::private_partition("in"), p_out = test::private_partition("out");
+  const QosProfile q = parse_qos_profile("reliable");
+  Writer<teleop_msg_State> w_in(pp, topic, q, p_in);
+  Reader<teleop_msg_State> r_in(pp, topic, q, p_in);
+  Writer<teleop_msg_State> w_out(pp, topic, q, p_out);
+  Reader<teleop_msg_State> r_out(pp, topic, q, p_out);
+  std::atomic<int> calls{0};
+  r_in.on_data([&] {
+    teleop_msg_State s{};
+    if (r_in.take_latest(s)) {
+      s.hdr.echo_seq = s.hdr.seq;
+      (void)w_out.write(s);
+    }
+    calls.fetch_add(1);
+  });
+  ASSERT_TRUE(w_in.wait_matched(1, 3s));
+  ASSERT_TRUE(w_out.wait_matched(1, 3s));
+  ASSERT_TRUE(w_in.write(state_with_seq(42)));
+  ASSERT_TRUE(r_out.wait(3s));
+  teleop_msg_State got{};
+  ASSERT_TRUE(r_out.take_latest(got));
+  EXPECT_EQ(got.hdr.echo_seq, 42u);
+  EXPECT_GE(calls.load(), 1);
 }
 
 TEST_F(EndpointTest, WaitTimesOutWithoutData) {

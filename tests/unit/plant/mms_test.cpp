@@ -32,7 +32,7 @@ MmsParams linear_params() {
 TEST(Mms, RestsAtZeroAtMidCommand) {
   MmsPlant m(MmsParams{});
   for (int k = 0; k < 100; ++k) m.step(volts(5.0), core::Vec3::Zero(), 1e-3);
-  EXPECT_NEAR(m.true_position()(0), 0.0, 2e-9);  // half a D/A LSB of stroke
+  EXPECT_NEAR(m.true_position()(0), 0.0, 3.2e-9);  // ≤ 2 × half a D/A LSB of stroke (5 V is not a code; ζ = 0.01 overshoot)
   EXPECT_NEAR(m.measure().effort(0), 5.0, 10.0 / 65535);
 }
 
@@ -132,6 +132,26 @@ TEST(Mms, HysteresisLoopIsSteadyUnderVoltageSine) {
   // Cycle 3 still carries the decaying 6 Hz ringing (τ = 1/ζω = 2.7 s); from cycle 10 the loop is steady.
   EXPECT_GT(w20, 10e-6);
   EXPECT_NEAR(w20, w10, 0.02 * w10);
+}
+
+TEST(Mms, OutputDrivenHysteresisSelfExcitesTheStage) {
+  // Documents why hysteresis_drive defaults to input: eq. 8 driven by ẋ_s, fed back through the
+  // ζ = 0.01 stage, sustains a 6 Hz oscillation under a constant command after one kick.
+  double amp[2] = {0, 0};
+  for (int mode = 0; mode < 2; ++mode) {
+    MmsParams p;
+    p.hysteresis_drive = mode == 0 ? HysteresisDrive::Input : HysteresisDrive::Output;
+    MmsPlant m(p);
+    for (int k = 0; k < 50; ++k) m.step(volts(7.0), core::Vec3::Zero(), 1e-3);  // kick
+    for (int k = 0; k < 20000; ++k) {
+      m.step(volts(5.0), core::Vec3::Zero(), 1e-3);
+      if (k >= 19000) amp[mode] = std::max(amp[mode], std::abs(m.true_velocity()(0)));
+    }
+  }
+  std::printf("[mms] peak velocity 19-20 s after a kick, constant command: input drive %.3e m/s, output drive %.3e m/s\n",
+              amp[0], amp[1]);
+  EXPECT_LT(amp[0], 2e-5);   // rings down with ζ = 0.01 (τ = 2.7 s)
+  EXPECT_GT(amp[1], 2e-4);   // limit cycle
 }
 
 TEST(Mms, ParamErrorsNameTheKey) {

@@ -25,7 +25,8 @@
 //   1. f_s = redundant fusion of the primary/secondary sensors (eq. 13, control/redundant_force.hpp)
 //   2. x̂̇_s = reduced-order observer (eq. 11–12, pole −10) fed with U = (Fs + F̂hs − f_s)/M of the
 //      last interval (Fs from the D/A voltage actually applied, reported in Measurement.effort)
-//   3. F̂hs = Dahl compensator driven by x̂̇_s (eq. 8, control/dahl_compensator.hpp)
+//   3. F̂hs = Dahl compensator (eq. 8, control/dahl_compensator.hpp) driven by x̂̇_s (the paper) or by
+//      the path of the applied input (default, see DahlDrive below and docs/schemes.md) [R]
 //   4. r_md = λ x_md + ẋ_md with x_md = x_m/a_x, ẋ_md = ẋ_m/a_x    (fig. 10: 1/a_x on r_m) [R]
 //      [R] we scale the received x_m, ẋ_m rather than r_m itself: identical (r is linear) and the
 //          slave also needs ẋ_md for the feed-forward below.
@@ -87,7 +88,17 @@ class PassivityMaster : public Controller {
 /// velocity observer, Dahl compensator, all built from the slave model.
 /// YAML: {observer_pole_rad_s, observer_substeps, hysteresis_compensation, deadband_mps,
 ///        redundant_sensing, redundant_force: {...}}
+/// What drives the compensator's Dahl copy (docs/schemes.md, dahl_compensator.hpp):
+/// ObservedVelocity — the paper's way: the path of x̂̇_s. A feedback of the measured motion through a
+///   resonant (in path) model: with the printed a1, a2 it self-excites the ζ = 0.01 stage in open-loop
+///   voltage steering (measured in dahl_compensator_test), like the output-driven plant does.
+/// Command — the path of the input-equivalent displacement stroke·(V_amp − bias) of the voltage
+///   actually applied (Measurement.effort): a feed-forward replica of the piezo's own hysteresis
+///   state, exact for the input-driven plant (one-sample lag), no feedback loop. Default.
+enum class DahlDrive { ObservedVelocity, Command };
+
 struct MmsEstimatorParams {
+  DahlDrive compensator_drive = DahlDrive::Command;  ///< YAML: command | observed_velocity
   double observer_pole_rad_s = 10.0;
   int observer_substeps = 4;
   bool hysteresis_compensation = true;
@@ -122,6 +133,8 @@ class MmsEstimator {
   DahlCompensator comp_;
   core::Vec3 f_s_ = core::Vec3::Zero();
   core::Vec3 fhat_prev_ = core::Vec3::Zero();
+  core::Vec3 u_prev_m_ = core::Vec3::Zero();
+  bool have_u_ = false;
 };
 
 /// YAML: scheme.slave: {lambda, a_x, K_s, feedforward_hz, estimator: {...}}; the model is the

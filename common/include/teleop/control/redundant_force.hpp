@@ -26,9 +26,9 @@ namespace teleop::control {
 
 /// YAML: redundant_force: {zero_band_N, error_abs_N, error_rate_N, smoothing_hz, recover_samples}
 struct RedundantForceParams {
-  double zero_band_N = 3e-5;   ///< l0; above the filtered capacitive noise (≈1.1e-5 N rms)
-  double error_abs_N = 2e-4;   ///< above the strain gauge drift over a 10 s run (≈1e-4 N)
-  double error_rate_N = 1e-4;  ///< per sample; contact transients change fp by ≈1e-5 N per ms
+  double zero_band_N = 3e-5;   ///< l0; ≈3σ of the filtered capacitive noise (≈1.1e-5 N rms)
+  double error_abs_N = 1e-4;   ///< above drift (2.5e-6 N/s + walk) over tens of seconds plus noise
+  double error_rate_N = 8e-5;  ///< per sample; ≈5σ of the sample-to-sample noise of fp − fs
   double smoothing_hz = 30.0;  ///< 0 = no smoothing
   int recover_samples = 200;   ///< clean samples before returning to the primary; 0 = latch
 };

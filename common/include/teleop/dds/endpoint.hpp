@@ -6,6 +6,8 @@
 #include <chrono>
 #include <cstddef>
 #include <cstdint>
+#include <functional>
+#include <memory>
 #include <string>
 #include <string_view>
 #include <vector>
@@ -49,6 +51,9 @@ void liveliness_changed(dds_entity_t reader, LivelinessCounts& counts) noexcept;
 /// Polls `count()` every millisecond until it is >= n or `timeout` passed.
 bool wait_count(std::uint32_t (*count)(dds_entity_t) noexcept, dds_entity_t e, std::uint32_t n,
                 std::chrono::nanoseconds timeout);
+
+/// Installs (fn non-null) a DATA_AVAILABLE listener calling (*fn)() on Cyclone's delivery thread.
+void set_data_listener(dds_entity_t reader, std::function<void()>* fn);
 
 /// Blocks on a per-reader waitset with a read condition until data is present or timeout.
 struct ReaderWait {
@@ -98,15 +103,16 @@ class Reader {
         partition_(partition) {}
 
   /// Appends every valid sample waiting in the reader (oldest first) to `out`; returns how many.
-  /// Reserve `out` beforehand to keep the loop allocation-free.
+  /// Reserve `out` beforehand to keep the loop allocation-free. Thread-safe (stack buffers).
   std::size_t take_all(std::vector<T>& out) {
     std::size_t added = 0;
+    Batch b;
     // Bounded: the reader cache holds at most `depth` samples per writer, so a few rounds drain it.
     for (int round = 0; round < kMaxRounds; ++round) {
-      const int n = take_batch();
+      const int n = take_batch(b);
       for (int i = 0; i < n; ++i) {
-        if (info_[i].valid_data) {
-          out.push_back(buf_[i]);
+        if (b.info[static_cast<std::size_t>(i)].valid_data) {
+          out.push_back(b.buf[static_cast<std::size_t>(i)]);
           ++added;
         }
       }
@@ -116,15 +122,17 @@ class Reader {
   }
 
   /// Takes everything waiting and keeps only the newest valid sample in `out`; false (and `out`
-  /// untouched) if there was none.
+  /// untouched) if there was none. Thread-safe (stack buffers).
   bool take_latest(T& out) noexcept {
     bool got = false;
+    Batch b;
     for (int round = 0; round < kMaxRounds; ++round) {
-      const int n = take_batch();
-      for (int i = 0; i < n; ++i) {
-        if (info_[i].valid_data) {
-          out = buf_[i];
+      const int n = take_batch(b);
+      for (int i = n - 1; i >= 0; --i) {
+        if (b.info[static_cast<std::size_t>(i)].valid_data) {
+          out = b.buf[static_cast<std::size_t>(i)];
           got = true;
+          break;
         }
       }
       if (n < static_cast<int>(kBatch)) break;
@@ -135,6 +143,16 @@ class Reader {
   /// Blocks until a sample is waiting or `timeout` passes; true if data is there.
   bool wait(std::chrono::nanoseconds timeout) const noexcept { return wait_.wait(timeout); }
 
+  /// Runs `fn` on Cyclone's delivery thread whenever data arrives: no thread wake-up between the
+  /// network and the application, which halves the round trip against wait() (bench-rtt). `fn`
+  /// must be short, must not block and must not throw (it runs inside the C library); take and
+  /// write from inside it are fine. Set it once; it stays until the reader is destroyed, and the
+  /// reader must not be moved after it is set (the callback may refer to it).
+  void on_data(std::function<void()> fn) {
+    on_data_ = std::make_unique<std::function<void()>>(std::move(fn));
+    detail::set_data_listener(h_.endpoint, on_data_.get());
+  }
+
   std::uint32_t matched_count() const noexcept { return detail::subscription_matched(h_.endpoint); }
   bool wait_matched(std::uint32_t n, std::chrono::nanoseconds timeout) const {
     return detail::wait_count(&detail::subscription_matched, h_.endpoint, n, timeout);
@@ -144,6 +162,7 @@ class Reader {
     return detail::requested_deadline_missed_total(h_.endpoint);
   }
   /// Current alive/not-alive writer counts, plus the lost transitions accumulated by this object.
+  /// Call from one thread (it keeps the running total).
   LivelinessCounts liveliness() noexcept {
     detail::liveliness_changed(h_.endpoint, live_);
     return live_;
@@ -153,23 +172,26 @@ class Reader {
   const std::string& partition() const noexcept { return partition_; }
 
  private:
-  static constexpr std::size_t kBatch = 16;
-  static constexpr int kMaxRounds = 64;
+  static constexpr std::size_t kBatch = 8;
+  static constexpr int kMaxRounds = 128;
+  struct Batch {
+    std::array<T, kBatch> buf;
+    std::array<dds_sample_info_t, kBatch> info;
+  };
 
-  int take_batch() noexcept {
+  int take_batch(Batch& b) noexcept {
     void* ptrs[kBatch];
-    for (std::size_t i = 0; i < kBatch; ++i) ptrs[i] = &buf_[i];
+    for (std::size_t i = 0; i < kBatch; ++i) ptrs[i] = &b.buf[i];
     // Caller-owned buffers: Cyclone deserializes into them (fixed-size types, no loans, no heap).
-    const dds_return_t n = dds_take(h_.endpoint, ptrs, info_.data(), kBatch, kBatch);
+    const dds_return_t n = dds_take(h_.endpoint, ptrs, b.info.data(), kBatch, kBatch);
     return n < 0 ? 0 : static_cast<int>(n);
   }
 
+  std::unique_ptr<std::function<void()>> on_data_;  // outlives the reader entity (declared first)
   detail::EndpointHandles h_;
   detail::ReaderWait wait_;  // destroyed before h_ (declared after it)
   std::string partition_;
   LivelinessCounts live_;
-  std::array<T, kBatch> buf_{};
-  std::array<dds_sample_info_t, kBatch> info_{};
 };
 
 }  // namespace teleop::dds

@@ -60,8 +60,10 @@ class DahlHysteresis {
   /// Equivalent displacement x_h = −output_scale·(b1 q + b0 q') in m for state w.
   double output_m(const Eigen::Vector2d& w) const;
 
-  /// Advance the internal state over dt at constant velocity v (exact: the model is LTI in σ).
-  void step(double v_mps, double dt_s);
+  /// State w advanced over dt at constant velocity v (exact: the model is LTI in σ).
+  Eigen::Vector2d advance(const Eigen::Vector2d& w, double v_mps, double dt_s) const;
+  /// Advance the internal state over dt at constant velocity v.
+  void step(double v_mps, double dt_s) { w_ = advance(w_, v_mps, dt_s); }
   double output_m() const { return output_m(w_); }
   const Eigen::Vector2d& state() const { return w_; }
   void set_state(const Eigen::Vector2d& w) { w_ = w; }

@@ -4,7 +4,16 @@
 //     M ẍ + D ẋ + K x = Fs(v) + Fhs + F_ext,      K = M ω²,  D = 2 ζ ω M,   F_ext = −Fe
 //     Fs(v)  = K · stroke_m_per_V · (V_amp − bias_V)        (linear in the amplifier voltage)
 //     V_amp  = clamp(gain · DA16(clamp(u, 0, 10 V)), 0, 150 V)
-//     Fhs    = K · x_h,  x_h from the path-length Dahl model (plant/dahl.hpp, eq. 8 corrected)
+//     Fhs    = K · x_h,  x_h from the path-length Dahl model (plant/dahl.hpp, eq. 8 corrected),
+//              driven by the path of the piezo input (hysteresis_drive = input, default) or, as eq. 8
+//              prints it, by ẋ_s (hysteresis_drive = output).
+// Why the input by default: the piezo's strain is hysteretic in its own voltage, and quasi-statically
+// (1 Hz ≪ 6 Hz) the input path and the x_s path coincide. Driven by ẋ_s, the second-order Dahl
+// model with the printed a1, a2 is itself a lightly damped resonator in path (Q ≈ 12): fed back
+// through the ζ = 0.01 stage it self-excites a 6 Hz limit cycle of about ±40 µm under a constant or
+// slow voltage (measured; mms_test prints it) — no real stage does that. Input drive: the input-
+// equivalent displacement u = stroke·(V_amp − bias) jumps when the D/A updates, and the Dahl state
+// takes that path increment at the start of the step (exact: the model is rate-independent).
 // ω = 2π·6 Hz and ζ = 0.01 (§4.1, open-loop FFT). The flexure amplification (eq. 1–3) is folded into
 // stroke_m_per_V: 100 µm per 75 V, i.e. the 0–150 V amplifier spans the 200 µm fine travel
 // (Table I), centred on x = 0 at the 5 V (75 V) mid command. Hard stops at ±travel/2: the position is
@@ -45,8 +54,11 @@ struct PositionSensorParams {
   std::uint64_t seed = 13;
 };
 
+enum class HysteresisDrive { Input, Output };
+
 /// YAML: slave.device.plant (kind: mms): the keys below, nested as the structs.
 struct MmsParams {
+  HysteresisDrive hysteresis_drive = HysteresisDrive::Input;  ///< YAML: input | output
   double natural_frequency_hz = 6.0;
   double damping_ratio = 0.01;
   double mass_kg = 0.05;
@@ -110,6 +122,7 @@ class MmsPlant : public Plant {
   Eigen::Matrix<double, 2, 3> w_ = Eigen::Matrix<double, 2, 3>::Zero();  ///< Dahl state per axis
   core::Vec3 fe_ = core::Vec3::Zero();
   core::Vec3 amp_V_ = core::Vec3::Zero();
+  core::Vec3 u_eq_m_ = core::Vec3::Zero();  ///< input-equivalent displacement stroke·(V_amp − bias)
   core::Vec3 dac_V_ = core::Vec3::Zero();
   core::Measurement meas_{};
 };
