@@ -5,9 +5,16 @@
 // child, so two processes as in a real run) takes it and republishes on s2m with the echo fields
 // filled; the master computes RTT = now - echo_t_mono_ns - echo_hold_ns (DESIGN.md: the header's
 // echo lets each side measure round trip without synchronized clocks). One sample in flight at a
-// time, as ddsperf's ping does.
-// Baseline: `ddsperf ping size S` + `ddsperf pong` (two processes). ddsperf reports half the
-// round trip per second of run; we double it and weight the per-second percentiles by count.
+// time, as ddsperf's ping does. Measured twice: with Reader::on_data (the sample handled on
+// Cyclone's delivery thread, ddsperf's default "listener" mode: the headline and the ratio) and
+// with Reader::wait + take on an application thread (one extra thread wake-up per hop; measured
+// here at about 2x the listener's median, as `ddsperf ping waitset` is against its listener).
+// Baseline: `ddsperf [-u] ping size 168` + `ddsperf pong` (two processes), same Cyclone XML via
+// CYCLONEDDS_URI. ddsperf reports half the round trip per second of run; we double it, drop the
+// first second (discovery, warm-up) and weight the per-second percentiles by their counts.
+// --rate-hz paces both sides (e.g. 1000, a teleop loop) instead of pinging back-to-back.
+// Bounded: ddsperf <= baseline-s + 6 s, the project <= budget-s plus matching; children are
+// ended by PID (and the echo also dies with us through PR_SET_PDEATHSIG).
 #include <fcntl.h>
 #include <signal.h>
 #include <spawn.h>
@@ -157,7 +164,7 @@ Baseline run_ddsperf(std::uint32_t domain, const std::string& uri_file, bool bes
   ping.insert(ping.end(), {"size", std::to_string(size)});
   Child pong_p = spawn(pong, env, tmp_prefix + "-pong.log");
   Child ping_p = spawn(ping, env, tmp_prefix + "-ping.log");
-  const bool ok = ping_p.wait_exit(std::chrono::seconds(seconds + 10));
+  const bool ok = ping_p.wait_exit(std::chrono::seconds(seconds + 6));
   pong_p.stop();
   std::ifstream in(tmp_prefix + "-ping.log");
   std::string line;
@@ -300,7 +307,7 @@ ProjectResult ping_listener(tdds::Participant& pp, tdds::Topic<teleop_msg_State>
   out.hdr.session_id = static_cast<std::uint64_t>(getpid());
   tdds::Writer<teleop_msg_State> wr(pp, topic, qos, m2s_of(Mode::Listener));
   tdds::Reader<teleop_msg_State> rd(pp, topic, qos, s2m_of(Mode::Listener));
-  if (!wr.wait_matched(1, 10s) || !rd.wait_matched(1, 10s)) return {{}, 0, "the echo process did not match within 10 s"};
+  if (!wr.wait_matched(1, 5s) || !rd.wait_matched(1, 5s)) return {{}, 0, "the echo process did not match within 5 s"};
   auto send_next = [&] {  // with mu held
     out.hdr.seq = ++seq;
     out.hdr.t_mono_ns = mono_ns();
@@ -361,7 +368,7 @@ ProjectResult ping_waitset(tdds::Participant& pp, tdds::Topic<teleop_msg_State>&
                            std::size_t samples, std::size_t warmup, std::int64_t t_end, std::int64_t period_ns) {
   tdds::Writer<teleop_msg_State> wr(pp, topic, qos, m2s_of(Mode::Waitset));
   tdds::Reader<teleop_msg_State> rd(pp, topic, qos, s2m_of(Mode::Waitset));
-  if (!wr.wait_matched(1, 10s) || !rd.wait_matched(1, 10s)) return {{}, 0, "the echo process did not match within 10 s"};
+  if (!wr.wait_matched(1, 5s) || !rd.wait_matched(1, 5s)) return {{}, 0, "the echo process did not match within 5 s"};
   std::vector<double> rtt_us;
   rtt_us.reserve(samples);
   teleop_msg_State out{}, in{};
@@ -369,7 +376,8 @@ ProjectResult ping_waitset(tdds::Participant& pp, tdds::Topic<teleop_msg_State>&
   std::uint64_t seq = 0;
   std::size_t lost = 0;
   const std::int64_t t0 = mono_ns();
-  for (std::size_t i = 0; i < samples + warmup && mono_ns() < t_end; ++i) {
+  std::size_t collected = 0;
+  for (std::int64_t i = 0; collected < samples + warmup && mono_ns() < t_end; ++i) {
     if (period_ns > 0) {
       const timespec at = teleop::core::to_timespec(t0 + static_cast<std::int64_t>(i) * period_ns);
       clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &at, nullptr);
@@ -395,7 +403,7 @@ ProjectResult ping_waitset(tdds::Participant& pp, tdds::Topic<teleop_msg_State>&
       ++lost;
       continue;
     }
-    if (i >= warmup) rtt_us.push_back(rtt_of(in, t_rx));
+    if (collected++ >= warmup) rtt_us.push_back(rtt_of(in, t_rx));
   }
   return summarize(rtt_us, lost, samples);
 }
@@ -438,7 +446,7 @@ int main(int argc, char** argv) {
   bool security = false;
   bool skip_baseline = false;
   int baseline_s = 3;
-  double budget_s = 15.0;
+  double budget_s = 12.0;  // with ddsperf (<= 9 s) and matching, the whole run stays < 30 s
   long long domain_opt = -1;
   double rate_hz = 0.0;
   app.add_option("--samples", samples, "round trips measured (after the warm-up)")->check(CLI::Range(1, 1000000));

@@ -17,12 +17,15 @@ int main(int argc, char** argv) {
   std::string config, out = ".", m2s, s2m;
   std::vector<std::string> sets;
   bool arrival_anchor = false;
+  double spin_us = teleop::node::RelayOptions{}.spin_us;
   app.add_option("--config", config, "experiment YAML file")->required();
   app.add_option("--out", out, "directory for netem_m2s.csv, netem_s2m.csv and netem.json");
   app.add_option("--set", sets, "override a config key (repeatable)");
   app.add_option("--netem-m2s", m2s, "netem words for master->slave (overrides network.m2s)");
   app.add_option("--netem-s2m", s2m, "netem words for slave->master (overrides network.s2m)");
   app.add_flag("--anchor-arrival", arrival_anchor, "count delay from arrival at the emulator, not from the sender's stamp");
+  app.add_option("--spin-us", spin_us, "busy-wait this long before each release (0 = sleep to it)")
+      ->check(CLI::Range(0.0, 1000.0));
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
@@ -39,6 +42,7 @@ int main(int argc, char** argv) {
     teleop::node::RelayOptions opt;
     opt.out_dir = out;
     opt.anchor_sender_stamp = !arrival_anchor;
+    opt.spin_us = spin_us;
     auto& stop = teleop::node::install_stop_signals();
     return teleop::node::run_relay(cfg, opt, stop);
   } catch (const teleop::core::ConfigError& e) {

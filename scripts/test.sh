@@ -3,18 +3,18 @@
 # unit tests) and run the whole suite with ctest. Ends with ctest's summary line.
 set -euo pipefail
 cd "$(dirname "$0")/.."
-bash scripts/install-deps.sh --with-vm
+bash scripts/install-deps.sh
 jobs=$(nproc)
 cmake --preset ci >/dev/null
 cmake --build --preset ci -j "$jobs"
 if [[ "${TELEOP_SKIP_ASAN:-0}" != 1 ]]; then
   cmake --preset asan >/dev/null
-  cmake --build --preset asan -j "$jobs" --target $(cd build-asan && ninja -t targets all | sed -n 's/^\(test-[a-z0-9_-]*\): phony$/\1/p' | sort -u)
+  cmake --build --preset asan -j "$jobs"
 fi
 status=0
 echo "== ASan/UBSan unit tests =="
 if [[ "${TELEOP_SKIP_ASAN:-0}" != 1 ]]; then
-  (cd build-asan && ctest -L unit -j "$jobs" --output-on-failure --timeout 300) || status=1
+  (cd build-asan && ctest -L unit -LE python -j "$jobs" --output-on-failure --timeout 300) || status=1
 fi
 echo "== full suite (release) =="
 (cd build && ctest -j "$jobs" --output-on-failure --timeout 900) || status=1

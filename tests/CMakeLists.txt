@@ -23,4 +23,4 @@ endif()
 # The plotting back end of `teleop report` (matplotlib), tested on synthetic run and sweep dirs.
 find_package(Python3 COMPONENTS Interpreter)
 add_test(NAME report-selftest COMMAND /usr/bin/python3 ${PROJECT_SOURCE_DIR}/tools/test_teleop_report.py)
-set_tests_properties(report-selftest PROPERTIES LABELS "unit" TIMEOUT 180)
+set_tests_properties(report-selftest PROPERTIES LABELS "unit;python" TIMEOUT 180)

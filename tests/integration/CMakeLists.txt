@@ -5,4 +5,4 @@ target_link_libraries(test-integration PRIVATE teleop::node GTest::gtest GTest::
 target_compile_definitions(test-integration PRIVATE TELEOP_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
                                                     TELEOP_BIN_DIR="${CMAKE_BINARY_DIR}/bin")
 add_dependencies(test-integration teleop teleop-master teleop-slave teleop-netem)
-gtest_discover_tests(test-integration DISCOVERY_MODE PRE_TEST PROPERTIES LABELS integration TIMEOUT 600)
+gtest_discover_tests(test-integration DISCOVERY_MODE PRE_TEST PROPERTIES LABELS integration TIMEOUT 600 RUN_SERIAL TRUE)

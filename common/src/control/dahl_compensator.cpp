@@ -33,6 +33,30 @@ const core::Vec3& DahlCompensator::step(const core::Vec3& v_hat_mps, double dt_s
   return f_hat_;
 }
 
+double DahlCompensator::inverse_input_m(int axis, double u_prev_m, double target_m) const {
+  if (!p_.enabled) return target_m;
+  const plant::DahlHysteresis& d = axes_[axis];
+  const Eigen::Vector2d w = d.state();
+  auto resid = [&](double u) { return u + d.output_m(d.advance(w, u - u_prev_m, 1.0)) - target_m; };
+  // Start from the lagged inverse (x_h held at its present value) and refine by fixed-point steps
+  // u <- target − x_h(u). Local on purpose: the second-order model can make u + x_h(u) non-monotone
+  // just after a reversal, and a global root search then jumps between branches (measured: it
+  // destabilises open-loop steering). Keep the best iterate.
+  double u = target_m - d.output_m(w);
+  double best = u, best_r = std::abs(resid(u));
+  for (int it = 0; it < 4 && best_r > 1e-12; ++it) {
+    u = target_m - d.output_m(d.advance(w, u - u_prev_m, 1.0));
+    const double r = std::abs(resid(u));
+    if (r < best_r) {
+      best = u;
+      best_r = r;
+    } else {
+      break;  // not contracting here: stay with the best so far
+    }
+  }
+  return best;
+}
+
 void DahlCompensator::reset() {
   for (auto& a : axes_) a.reset();
   f_hat_.setZero();

@@ -89,33 +89,42 @@ void MmsEstimator::update(const core::Measurement& local, double dt_s) {
   const core::Vec3 fe_prev = f_s_;
   f_s_ = p_.redundant_sensing ? rf_.step(local.force, local.force_aux, dt_s) : local.force;
   if (!f_s_.allFinite()) f_s_ = fe_prev;
-  core::Vec3 U;
-  for (int i = 0; i < 3; ++i) {
-    const double fs_applied = plant::actuator_force_N(model_, local.effort(i));
-    // The contact force over the last interval: mean of its two ends (the sensors sample at ends).
-    // The observer's model includes the modelled hysteresis whether or not it is compensated.
-    U(i) = (fs_applied + fhat_prev_(i) - 0.5 * (f_s_(i) + fe_prev(i))) / model_.mass_kg;
-  }
-  const core::Vec3& v = obs_.update(local.position, U, dt_s);
-  if (p_.compensator_drive == DahlDrive::ObservedVelocity) {
-    fhat_prev_ = comp_.step(v, dt_s);
-  } else {
+  const bool by_command = p_.compensator_drive == DahlDrive::Command;
+  if (by_command) {
+    // Replay the input path the stage saw over the last interval: the copy's state is then the
+    // stage's own during that interval (what the observer's U needs).
     core::Vec3 u;
-    for (int i = 0; i < 3; ++i) {
-      const double amp = std::clamp(model_.amplifier.gain * local.effort(i), model_.amplifier.min_V, model_.amplifier.max_V);
-      u(i) = model_.stroke_m_per_V * (amp - model_.amplifier.bias_V);
-    }
+    for (int i = 0; i < 3; ++i) u(i) = input_m(local.effort(i));
     if (!have_u_) u_prev_m_ = u;  // the plant starts with its state at this input
     have_u_ = true;
-    // The input path is exact, so no deadband is needed: pass the increment as a velocity over dt.
     fhat_prev_ = comp_.step(dt_s > 0.0 ? core::Vec3((u - u_prev_m_) / dt_s) : core::Vec3::Zero(), dt_s);
     u_prev_m_ = u;
   }
+  core::Vec3 U;
+  for (int i = 0; i < 3; ++i) {
+    const double fs_applied = plant::actuator_force_N(model_, local.effort(i));
+    // The observer's model includes the modelled hysteresis whether or not it is compensated; the
+    // contact force over the interval is the mean of its two ends (the sensors sample at ends).
+    U(i) = (fs_applied + fhat_prev_(i) - 0.5 * (f_s_(i) + fe_prev(i))) / model_.mass_kg;
+  }
+  const core::Vec3& v = obs_.update(local.position, U, dt_s);
+  if (!by_command) fhat_prev_ = comp_.step(v, dt_s);
+}
+
+double MmsEstimator::input_m(double dac_V) const {
+  const double amp = std::clamp(model_.amplifier.gain * dac_V, model_.amplifier.min_V, model_.amplifier.max_V);
+  return model_.stroke_m_per_V * (amp - model_.amplifier.bias_V);
 }
 
 double MmsEstimator::command_V(int axis, double force_N) const {
-  const double comp = p_.hysteresis_compensation ? comp_.estimate_N()(axis) : 0.0;
-  return plant::dac_command_V(model_, force_N - comp);
+  if (!p_.hysteresis_compensation) return plant::dac_command_V(model_, force_N);
+  if (p_.compensator_drive == DahlDrive::Command && have_u_ && p_.invert_along_step) {
+    // Invert the hysteresis along the step the new command will take (no one-sample lag).
+    const double u = comp_.inverse_input_m(axis, u_prev_m_(axis), force_N / K_);
+    return std::clamp((model_.amplifier.bias_V + u / model_.stroke_m_per_V) / model_.amplifier.gain,
+                      model_.dac.min_V, model_.dac.max_V);
+  }
+  return plant::dac_command_V(model_, force_N - comp_.estimate_N()(axis));
 }
 
 // ---------------------------------------------------------------- slave

@@ -12,12 +12,14 @@ RedundantForce::RedundantForce(const RedundantForceParams& p) : p_(p) {
   core::require_positive("error_abs_N", p_.error_abs_N);
   core::require_positive("error_rate_N", p_.error_rate_N);
   core::require_nonnegative("smoothing_hz", p_.smoothing_hz);
+  core::require_nonnegative("match_lowpass_hz", p_.match_lowpass_hz);
   core::require_range("recover_samples", p_.recover_samples, 0, 1e9);
 }
 
 void RedundantForce::reset() {
   k_ = 0;
   have_prev_ = false;
+  fp_matched_.setZero();
   out_.setZero();
   out_init_ = false;
   source_ = ForceSource::Primary;
@@ -32,7 +34,12 @@ const core::Vec3& RedundantForce::step(const core::Vec3& fp, const core::Vec3& f
   const bool finite = fp.allFinite();
   bool a = !finite, b = false;
   if (finite) {
-    a = ((fp - fs).cwiseAbs().array() > p_.error_abs_N).any();
+    if (!have_prev_ || p_.match_lowpass_hz <= 0.0 || !(dt_s > 0.0)) {
+      fp_matched_ = fp;
+    } else {
+      fp_matched_ += (1.0 - std::exp(-2.0 * std::numbers::pi * p_.match_lowpass_hz * dt_s)) * (fp - fp_matched_);
+    }
+    a = ((fp_matched_ - fs).cwiseAbs().array() > p_.error_abs_N).any();
     if (have_prev_) b = (((fp - fp_prev_) - (fs - fs_prev_)).cwiseAbs().array() > p_.error_rate_N).any();
   }
   const bool err = a || b;
@@ -54,8 +61,10 @@ const core::Vec3& RedundantForce::step(const core::Vec3& fp, const core::Vec3& f
   for (int i = 0; i < 3; ++i) {
     if (source_ == ForceSource::Secondary) {
       sel(i) = fs(i);
-    } else if (std::abs(fp(i)) > std::abs(fs(i)) && std::abs(fs(i)) < p_.zero_band_N) {
-      sel(i) = 0.0;  // eq. 13 line 1: drift of the primary while the secondary sees no contact
+    } else if (std::abs(fs(i)) < p_.zero_band_N) {
+      // eq. 13 line 1 (|fp| > |fs|, |fs| < l0: primary drift, no contact) and the case eq. 13 leaves
+      // open (|fp| ≤ |fs| < l0: both in the zero band, line 2 needs |fp| > l0): zero either way.
+      sel(i) = 0.0;
     } else {
       sel(i) = fp(i);
     }

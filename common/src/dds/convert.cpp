@@ -1,5 +1,8 @@
 #include "teleop/dds/convert.hpp"
 
+#include <cstdint>
+#include <cstring>
+
 namespace teleop::dds {
 
 namespace {
@@ -67,7 +70,12 @@ core::ControlMsg from_dds(const teleop_msg_Control& s) noexcept {
   m.seq = s.seq;
   m.session_id = s.session_id;
   m.t_mono_ns = s.t_mono_ns;
-  switch (s.command) {
+  // Read the wire value as an integer: a C enum holding a value outside its enumerators (a
+  // broken or newer peer) must not be loaded as the enum type (undefined behaviour in C++).
+  std::int32_t raw = 0;
+  static_assert(sizeof raw == sizeof s.command);
+  std::memcpy(&raw, &s.command, sizeof raw);
+  switch (raw) {
     case teleop_msg_CMD_START: m.command = core::ControlCommand::Start; break;
     case teleop_msg_CMD_STOP: m.command = core::ControlCommand::Stop; break;
     default: m.command = core::ControlCommand::Estop; break;

@@ -17,6 +17,7 @@ void parse_node(core::ConfigNode n, NodeSettings& s, const char* world_key) {
   rt.finish();
   s.device = YAML::Clone(n.child("device").raw());
   s.world = YAML::Clone(n.child(world_key).raw());
+  s.safety = YAML::Clone(n.child("safety").raw());
   n.finish();
 }
 

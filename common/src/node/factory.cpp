@@ -216,6 +216,75 @@ void validate_parts(const ExperimentConfig& cfg) {
   }
   (void)build_parts(Role::Master, cfg);
   (void)build_parts(Role::Slave, cfg);
+  (void)node_params(Role::Master, cfg);
+  (void)node_params(Role::Slave, cfg);
+}
+
+}  // namespace teleop::node
+
+namespace teleop::node {
+namespace {
+
+struct SafetyDefaults {
+  double effort_limit, velocity_limit, align_speed, align_tolerance, hold_kp, hold_kd, hold_effort;
+  double max_abs_position;
+};
+
+SafetyDefaults safety_defaults(const std::string& plant, Role role) {
+  if (plant == "scara") {
+    // V, rad/s, rad/s, rad, V/rad, V*s/rad, V, rad
+    return {12.0, 20.0, 2.0, 0.05, role == Role::Slave ? 3.0 : 0.0, role == Role::Slave ? 0.3 : 0.0, 6.0, 100.0};
+  }
+  if (plant == "mms") return {10.0, 1.0, 5e-3, 5e-3, 0.0, 0.0, 10.0, 1.0};   // piezo drive: V; metres
+  return {10.0, 5.0, 0.05, 2e-3, 0.0, 0.0, 10.0, 1.0};                       // phantom: N; metres
+}
+
+}  // namespace
+
+NodeParams node_params(Role role, const ExperimentConfig& cfg) {
+  const bool master = role == Role::Master;
+  const NodeSettings& ns = master ? cfg.master : cfg.slave;
+  const std::string plant = plant_kind(ns.device, std::string(to_string(role)) + ".device");
+  const SetupTraits tr = setup_traits(cfg);
+  const SafetyDefaults d = safety_defaults(plant, role);
+  NodeParams p;
+  p.role = role;
+  p.session_id = cfg.session_id;
+  p.rate_hz = ns.rate_hz;
+  p.slave_per_master = tr.slave_per_master;
+  p.watchdog.stale_timeout_s = ns.stale_timeout_ms * 1e-3;
+  // With an emulated delay longer than the DDS deadline the reader misses deadlines by design: only
+  // the staleness timeout (which the user sizes for the delay) then judges the link.
+  p.watchdog.deadline_s = cfg.network.enabled ? 0.0 : cfg.dds.deadline_ms * 1e-3;
+  p.watchdog.lease_s = cfg.dds.lease_ms * 1e-3;
+  ConfigNode s(YAML::Clone(ns.safety), std::string(to_string(role)) + ".safety");
+  const Vec3 effort = vec3(s.get_doubles("effort_limit", {d.effort_limit}, 0.0, 1e6));
+  p.limits.effort_min = -effort;
+  p.limits.effort_max = effort;
+  p.limits.velocity_max = vec3(s.get_doubles("velocity_limit", {d.velocity_limit}, 1e-12, 1e6));
+  p.limits.workspace_min = vec3(s.get_doubles("workspace_min", {-1e300}, -1e300, 1e300));
+  p.limits.workspace_max = vec3(s.get_doubles("workspace_max", {1e300}, -1e300, 1e300));
+  for (int i = 0; i < 3; ++i) {
+    if (p.limits.workspace_min[i] > p.limits.workspace_max[i]) {
+      throw ConfigError(s.key_path("workspace_min") + ": [" + std::to_string(i) + "] = " + core::fmt_value(p.limits.workspace_min[i]) +
+                        " is above workspace_max[" + std::to_string(i) + "] = " + core::fmt_value(p.limits.workspace_max[i]));
+    }
+  }
+  p.aligner.max_speed = vec3(s.get_doubles("align_speed", {d.align_speed}, 1e-12, 1e6));
+  p.aligner.tolerance = vec3(s.get_doubles("align_tolerance", {d.align_tolerance}, 1e-12, 1e6));
+  p.hold.kp = vec3(s.get_doubles("hold_kp", {d.hold_kp}, 0.0, 1e9));
+  p.hold.kd = vec3(s.get_doubles("hold_kd", {d.hold_kd}, 0.0, 1e9));
+  p.hold.effort_limit = vec3(s.get_doubles("hold_effort_limit", {d.hold_effort}, 1e-12, 1e6));
+  const double maxpos = s.get_double_gt("max_abs_remote_position", d.max_abs_position / (master ? tr.slave_per_master : 1.0) * 1.0, 0.0, 1e12);
+  p.validator.max_abs_position = maxpos;
+  s.finish();
+  return core::with_prefix(std::string(to_string(role)) + ".safety", [&] {
+    // Construct once here so a bad combination fails at validation, not in the loop.
+    safety::CommandLimiter check(p.limits);
+    safety::SafeHold hold(p.hold);
+    safety::Aligner al(p.aligner);
+    return p;
+  });
 }
 
 }  // namespace teleop::node

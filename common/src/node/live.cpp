@@ -69,12 +69,7 @@ int run_live_node(Role role, const ExperimentConfig& cfg, const std::string& out
   const bool is_master = role == Role::Master;
   const NodeSettings& ns = is_master ? cfg.master : cfg.slave;
   NodeParts parts = build_parts(role, cfg);
-  NodeParams np;
-  np.role = role;
-  np.session_id = cfg.session_id;
-  np.rate_hz = ns.rate_hz;
-  np.stale_timeout_s = ns.stale_timeout_ms * 1e-3;
-  Node node(np, std::move(parts.device), std::move(parts.controller));
+  Node node(node_params(role, cfg), std::move(parts.device), std::move(parts.controller));
   if (parts.reference) node.set_reference(parts.reference);
   const auto expected_cycles = static_cast<std::size_t>(cfg.duration_s * ns.rate_hz) + 16;
   node.reserve(expected_cycles);
@@ -123,6 +118,8 @@ int run_live_node(Role role, const ExperimentConfig& cfg, const std::string& out
     arrivals.clear();
     reader.take_all(raw);
     for (const auto& r : raw) arrivals.push_back(dds::from_dds(r));
+    const dds::LivelinessCounts lc = reader.liveliness();
+    node.set_link_counters({reader.deadline_missed_total(), lc.not_alive, lc.lost_total});
     const core::StateMsg out = node.cycle(t.woke_ns, core::wall_ns(), arrivals, t.woke_ns);
     writer.write(dds::to_dds(out));
     log.log(node.last_row());
@@ -130,9 +127,9 @@ int run_live_node(Role role, const ExperimentConfig& cfg, const std::string& out
       ctl.clear();
       ctl_reader.take_all(ctl);
       for (const auto& c : ctl) {
-        if (c.session_id == cfg.session_id && (c.command == teleop_msg_CMD_STOP || c.command == teleop_msg_CMD_ESTOP)) {
-          stopped_by_peer = true;
-        }
+        if (c.session_id != cfg.session_id) continue;
+        if (c.command == teleop_msg_CMD_ESTOP) node.estop(t.woke_ns, "e-stop message");
+        if (c.command == teleop_msg_CMD_STOP || c.command == teleop_msg_CMD_ESTOP) stopped_by_peer = true;
       }
       if (stopped_by_peer) return false;
     }

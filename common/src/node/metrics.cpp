@@ -4,6 +4,8 @@
 #include <charconv>
 #include <cmath>
 #include <fstream>
+#include <iterator>
+#include <string_view>
 #include <sstream>
 
 #include "teleop/core/error.hpp"
@@ -20,31 +22,42 @@ int CsvTable::col(const std::string& name) const {
 }
 
 CsvTable read_csv(const std::string& path) {
-  std::ifstream in(path);
+  // The whole file at once, parsed in place (a 30 s run is 30000 rows a node; line-by-line
+  // streams cost more than the number parsing).
+  std::ifstream in(path, std::ios::binary);
   if (!in) throw core::ConfigError("log file '" + path + "': cannot be opened");
+  const std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
   CsvTable t;
-  std::string line;
-  if (!std::getline(in, line)) throw core::ConfigError("log file '" + path + "': empty (no header line)");
+  const char* p = text.data();
+  const char* const eof = p + text.size();
+  auto line_end = [&](const char* from) { return std::find(from, eof, '\n'); };
+  if (p == eof) throw core::ConfigError("log file '" + path + "': empty (no header line)");
   {
-    std::stringstream ss(line);
-    std::string c;
-    while (std::getline(ss, c, ',')) t.columns.push_back(c);
+    const char* e = line_end(p);
+    std::string_view hdr(p, static_cast<std::size_t>(e - p));
+    if (!hdr.empty() && hdr.back() == '\r') hdr.remove_suffix(1);
+    for (std::size_t s0 = 0;;) {
+      const std::size_t c = hdr.find(',', s0);
+      t.columns.emplace_back(hdr.substr(s0, c == std::string_view::npos ? std::string_view::npos : c - s0));
+      if (c == std::string_view::npos) break;
+      s0 = c + 1;
+    }
+    p = e == eof ? eof : e + 1;
   }
+  const std::size_t ncol = t.columns.size();
+  t.rows.reserve(static_cast<std::size_t>(std::count(p, eof, '\n')) + 1);
   std::size_t lineno = 1;
-  std::string next;
-  bool have = static_cast<bool>(std::getline(in, line));
-  while (have) {
+  while (p < eof) {
     ++lineno;
-    bool more = static_cast<bool>(std::getline(in, next));
-    const bool last = !more;
+    const char* e = line_end(p);
+    const bool last = e == eof || e + 1 == eof;  // the file's final line (with or without newline)
+    const char* le = (e > p && e[-1] == '\r') ? e - 1 : e;
     std::vector<double> row;
-    row.reserve(t.columns.size());
-    const char* p = line.data();
-    const char* end = p + line.size();
+    row.reserve(ncol);
     bool ok = true;
-    while (p <= end) {
-      const char* comma = std::find(p, end, ',');
-      std::string_view cell(p, static_cast<std::size_t>(comma - p));
+    for (const char* q = p;;) {
+      const char* comma = std::find(q, le, ',');
+      const std::string_view cell(q, static_cast<std::size_t>(comma - q));
       double v = NAN;
       if (cell == "nan" || cell == "-nan" || cell == "NaN") {
         v = NAN;
@@ -55,20 +68,19 @@ CsvTable read_csv(const std::string& path) {
         if (r.ec != std::errc() || r.ptr != cell.data() + cell.size()) ok = false;
       }
       row.push_back(v);
-      p = comma + 1;
-      if (comma == end) break;
+      if (comma == le) break;
+      q = comma + 1;
     }
-    if (!ok || row.size() != t.columns.size()) {
+    if (!ok || row.size() != ncol) {
       // The last line of a log cut by a crash may be partial; anything else is corruption.
       if (!last) {
         throw core::ConfigError("log file '" + path + "', line " + std::to_string(lineno) + ": expected " +
-                                std::to_string(t.columns.size()) + " numeric columns");
+                                std::to_string(ncol) + " numeric columns");
       }
     } else {
       t.rows.push_back(std::move(row));
     }
-    line = next;
-    have = more;
+    p = e == eof ? eof : e + 1;
   }
   return t;
 }
@@ -163,12 +175,26 @@ json compute_metrics(const std::string& dir, const ExperimentConfig& cfg, bool i
 
   // Tracking: slave position against the (scaled) master position at the same instant, both on
   // CLOCK_MONOTONIC of one host (or the virtual clock). Only from the slave's first engaged cycle.
-  const int mt = m.col("t_mono_s"), st = s.col("t_mono_s"), sst = s.col("state");
+  // Column indices once (not a string lookup per row: this runs over every logged cycle); a log
+  // without a needed column is malformed, named here rather than read out of bounds.
+  auto need = [&](const CsvTable& t, const char* role, const std::string& name) {
+    const int c = t.col(name);
+    if (c < 0) throw core::ConfigError("log file '" + dir + "/" + role + ".csv': no column '" + name + "'");
+    return c;
+  };
+  const int mt = need(m, "master", "t_mono_s"), st = need(s, "slave", "t_mono_s"), sst = need(s, "slave", "state");
+  int mxc[3], mfc[3], sxc[3], sfc[3];
+  for (int a = 0; a < 3; ++a) {
+    mxc[a] = need(m, "master", "x" + std::to_string(a));
+    mfc[a] = need(m, "master", "f" + std::to_string(a));
+    sxc[a] = need(s, "slave", "x" + std::to_string(a));
+    sfc[a] = need(s, "slave", "f" + std::to_string(a));
+  }
   std::vector<double> tm, ts_all;
   std::vector<std::vector<double>> xm(3);
   for (const auto& r : m.rows) {
     tm.push_back(r[mt]);
-    for (int a = 0; a < 3; ++a) xm[a].push_back(r[m.col("x" + std::to_string(a))] * tr.slave_per_master);
+    for (int a = 0; a < 3; ++a) xm[a].push_back(r[mxc[a]] * tr.slave_per_master);
   }
   StabilityInput si;
   si.divergence_bound = tr.divergence_bound;
@@ -178,8 +204,8 @@ json compute_metrics(const std::string& dir, const ExperimentConfig& cfg, bool i
   double t0 = NAN;
   for (const auto& r : s.rows) {
     for (int a = 0; a < 3; ++a) {
-      const double x = r[s.col("x" + std::to_string(a))];
-      const double f = r[s.col("f" + std::to_string(a))];
+      const double x = r[sxc[a]];
+      const double f = r[sfc[a]];
       if (!std::isfinite(x) || !std::isfinite(f)) si.non_finite = true;
       si.max_abs_position = std::max(si.max_abs_position, std::abs(x));
     }
@@ -192,7 +218,7 @@ json compute_metrics(const std::string& dir, const ExperimentConfig& cfg, bool i
     for (int a = 0; a < tr.dof; ++a) {
       const double xmi = interp(tm, xm[a], r[st]);
       amp = std::max(amp, std::abs(xmi));
-      const double e = r[s.col("x" + std::to_string(a))] - xmi;
+      const double e = r[sxc[a]] - xmi;
       e2 += e * e;
     }
     err.push_back(std::sqrt(e2));
@@ -200,7 +226,7 @@ json compute_metrics(const std::string& dir, const ExperimentConfig& cfg, bool i
   }
   for (const auto& r : m.rows) {
     for (int a = 0; a < 3; ++a) {
-      const double x = r[m.col("x" + std::to_string(a))];
+      const double x = r[mxc[a]];
       if (!std::isfinite(x)) si.non_finite = true;
       si.max_abs_position = std::max(si.max_abs_position, std::abs(x) * tr.slave_per_master);
     }
@@ -233,7 +259,7 @@ json compute_metrics(const std::string& dir, const ExperimentConfig& cfg, bool i
       if (!seen || tm.empty() || r[st] - d_s > tm.back() || r[st] - d_s < tm.front()) continue;
       double e2 = 0;
       for (int a = 0; a < tr.dof; ++a) {
-        const double e = r[s.col("x" + std::to_string(a))] - interp(tm, xm[a], r[st] - d_s);
+        const double e = r[sxc[a]] - interp(tm, xm[a], r[st] - d_s);
         e2 += e * e;
       }
       c2 += e2;
@@ -252,7 +278,7 @@ json compute_metrics(const std::string& dir, const ExperimentConfig& cfg, bool i
     std::vector<double> fs_t, fs[3];
     for (const auto& r : s.rows) {
       fs_t.push_back(r[st]);
-      for (int a = 0; a < 3; ++a) fs[a].push_back(r[s.col("f" + std::to_string(a))]);
+      for (int a = 0; a < 3; ++a) fs[a].push_back(r[sfc[a]]);
     }
     double f2 = 0, fmax = 0;
     std::size_t nf = 0;
@@ -260,7 +286,7 @@ json compute_metrics(const std::string& dir, const ExperimentConfig& cfg, bool i
       if (fs_t.empty() || r[mt] < fs_t.front() || r[mt] > fs_t.back()) continue;
       double e2 = 0;
       for (int a = 0; a < tr.dof; ++a) {
-        const double e = r[m.col("f" + std::to_string(a))] - interp(fs_t, fs[a], r[mt]) * tr.force_master_per_slave;
+        const double e = r[mfc[a]] - interp(fs_t, fs[a], r[mt]) * tr.force_master_per_slave;
         e2 += e * e;
       }
       f2 += e2;

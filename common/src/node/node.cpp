@@ -6,29 +6,6 @@
 
 namespace teleop::node {
 
-const char* to_string(NodeState s) {
-  switch (s) {
-    case NodeState::Idle: return "idle";
-    case NodeState::Aligning: return "aligning";
-    case NodeState::Engaged: return "engaged";
-    case NodeState::Fault: return "fault";
-    case NodeState::Safe: return "safe";
-  }
-  return "?";
-}
-
-const char* to_string(Reject r) {
-  switch (r) {
-    case Reject::WrongSession: return "wrong_session";
-    case Reject::NotFinite: return "not_finite";
-    case Reject::OutOfRange: return "out_of_range";
-    case Reject::OldSequence: return "old_sequence";
-    case Reject::TooOld: return "too_old";
-    case Reject::Count: break;
-  }
-  return "?";
-}
-
 const std::vector<std::string>& Node::columns() {
   static const std::vector<std::string> cols = {
       "t_s", "t_mono_s", "state", "x0", "x1", "x2", "v0", "v1", "v2", "f0", "f1", "f2", "u0", "u1", "u2",
@@ -37,16 +14,32 @@ const std::vector<std::string>& Node::columns() {
   return cols;
 }
 
+namespace {
+safety::ValidatorParams validator_params(const NodeParams& p) {
+  safety::ValidatorParams v = p.validator;
+  v.session_id = p.session_id;
+  v.check_age = p.same_host_clock;
+  return v;
+}
+}  // namespace
+
 Node::Node(NodeParams p, std::unique_ptr<hw::Device> device, std::unique_ptr<control::Controller> controller)
-    : p_(p), device_(std::move(device)), controller_(std::move(controller)) {
+    : p_(p),
+      device_(std::move(device)),
+      controller_(std::move(controller)),
+      dt_s_(1.0 / p.rate_hz),
+      validator_(validator_params(p)),
+      watchdog_(p.watchdog),
+      sm_(),
+      aligner_(p.aligner),
+      limiter_(p.limits),
+      hold_(p.hold) {
   core::require_range("rate_hz", p_.rate_hz, 1e-3, 1e5);
-  core::require_positive("stale_timeout_s", p_.stale_timeout_s);
-  core::require_positive("max_sample_age_s", p_.max_sample_age_s);
-  core::require_positive("max_abs_value", p_.max_abs_value);
+  core::require_positive("slave_per_master", p_.slave_per_master);
   if (!device_) throw core::ParamError("device", "is required");
   if (!controller_) throw core::ParamError("scheme", "is required");
-  dt_s_ = 1.0 / p_.rate_hz;
   row_.assign(columns().size(), 0.0);
+  faults_.reserve(64);
 }
 
 void Node::reserve(std::size_t samples) {
@@ -54,66 +47,53 @@ void Node::reserve(std::size_t samples) {
   one_way_ms_.reserve(samples);
 }
 
-void Node::transition(NodeState to, std::int64_t now_ns, const std::string& cause) {
-  if (to == state_) return;
-  if (to == NodeState::Fault || to == NodeState::Safe) {
-    faults_.push_back({rel_s(now_ns), std::string(to_string(state_)) + "->" + to_string(to) + ": " + cause});
-  }
-  state_ = to;
-}
-
-void Node::force_safe(std::int64_t now_ns, const std::string& cause) {
+void Node::estop(std::int64_t now_ns, const char* cause) {
   if (start_ns_ < 0) start_ns_ = now_ns;
-  transition(NodeState::Safe, now_ns, cause);
+  sm_.estop(rel_s(now_ns), cause);
+  collect_faults();
 }
 
-bool Node::validate(const core::StateMsg& m, std::int64_t recv_ns) {
-  auto bad = [&](Reject r) {
-    ++rejected_[static_cast<int>(r)];
-    return false;
-  };
-  if (m.hdr.session_id != p_.session_id) return bad(Reject::WrongSession);
-  for (int i = 0; i < 3; ++i) {
-    const double v[] = {m.position[i], m.velocity[i], m.force[i], m.wave[i]};
-    for (double x : v) {
-      if (!std::isfinite(x)) return bad(Reject::NotFinite);
-      if (std::abs(x) > p_.max_abs_value) return bad(Reject::OutOfRange);
+void Node::collect_faults() {
+  const safety::TransitionLog& log = sm_.log();
+  for (; log_seen_ < log.total(); ++log_seen_) {
+    const safety::Transition* t = log.at(log_seen_);
+    if (!t) continue;
+    if (t->to == NodeState::Fault || t->to == NodeState::Safe || t->cause == safety::Cause::Estop) {
+      faults_.push_back({t->t_s, std::string(safety::to_string(t->from)) + "->" + safety::to_string(t->to) + ": " +
+                                     safety::to_string(t->cause) + (t->detail && *t->detail ? std::string(" (") + t->detail + ")" : "")});
     }
   }
-  if (!std::isfinite(m.energy_J)) return bad(Reject::NotFinite);
-  if (have_remote_ && m.hdr.seq <= remote_.hdr.seq) return bad(Reject::OldSequence);
-  if (p_.same_host_clock && static_cast<double>(recv_ns - m.hdr.t_mono_ns) * 1e-9 > p_.max_sample_age_s) {
-    return bad(Reject::TooOld);
-  }
-  return true;
 }
 
 core::StateMsg Node::cycle(std::int64_t now_ns, std::int64_t wall_ns, std::span<const core::StateMsg> arrivals,
                            std::int64_t recv_ns) {
   if (start_ns_ < 0) start_ns_ = now_ns;
   ++cycles_;
+  const double t = rel_s(now_ns);
   double rtt = NAN, one_way = NAN;
   for (const auto& m : arrivals) {
-    if (!validate(m, recv_ns)) continue;
-    ++accepted_;
+    if (!validator_.accept(m, recv_ns)) continue;
     if (!have_remote_) first_seq_ = m.hdr.seq;
     remote_ = m;
     remote_recv_ns_ = recv_ns;
     have_remote_ = true;
     if (m.hdr.echo_seq > 0 && m.hdr.echo_t_mono_ns > 0) {
       rtt = static_cast<double>(recv_ns - m.hdr.echo_t_mono_ns - m.hdr.echo_hold_ns) * 1e-6;
-      rtt_ms_.push_back(rtt);
+      if (rtt_ms_.size() < rtt_ms_.capacity() || rtt_ms_.capacity() == 0) rtt_ms_.push_back(rtt);
     }
     if (p_.same_host_clock) {
       one_way = static_cast<double>(recv_ns - m.hdr.t_mono_ns) * 1e-6;
-      one_way_ms_.push_back(one_way);
+      if (one_way_ms_.size() < one_way_ms_.capacity() || one_way_ms_.capacity() == 0) one_way_ms_.push_back(one_way);
     }
   }
 
+  // Link health: staleness of valid samples, DDS deadline and liveliness.
+  watchdog_.step(now_ns, have_remote_ ? remote_recv_ns_ : safety::Watchdog::kNoSample, counters_);
+  const bool link_ok = have_remote_ && watchdog_.link_ok();
+
   core::RemoteView view;
-  const bool fresh = have_remote_ && static_cast<double>(now_ns - remote_recv_ns_) * 1e-9 < p_.stale_timeout_s;
   if (have_remote_) {
-    view.valid = fresh;
+    view.valid = link_ok;
     view.age_s = p_.same_host_clock ? static_cast<double>(now_ns - remote_.hdr.t_mono_ns) * 1e-9
                                     : static_cast<double>(now_ns - remote_recv_ns_) * 1e-9;
     for (int i = 0; i < 3; ++i) {
@@ -127,44 +107,57 @@ core::StateMsg Node::cycle(std::int64_t now_ns, std::int64_t wall_ns, std::span<
   }
 
   const hw::Status rs = device_->read(meas_);
-  if (rs != hw::Status::Ok) {
-    ++device_errors_;
-    transition(NodeState::Fault, now_ns, std::string("device read: ") + std::string(hw::to_string(rs)));
+  if (rs != hw::Status::Ok) ++device_errors_;
+
+  // Slave alignment: a reference in the master's units that starts at the slave's own pose and
+  // moves to the master's at a bounded speed; aligned when it got there and the slave followed.
+  const bool is_slave = p_.role == Role::Slave;
+  bool aligned = !is_slave;
+  if (is_slave && sm_.state() == NodeState::Aligning && link_ok) {
+    const core::Vec3 slave_in_master = meas_.position / p_.slave_per_master;
+    if (!aligner_.started()) aligner_.start(slave_in_master);
+    aligner_.step(slave_in_master, view.position, dt_s_);
+    aligned = aligner_.aligned();
   }
 
-  // State machine. Engage on the first valid remote sample; a stale link drives to safe; a fresh
-  // link after safe re-engages (the controller is reset so integrators do not kick).
-  switch (state_) {
-    case NodeState::Idle:
-    case NodeState::Aligning:
-      if (fresh) {
-        controller_->reset();
-        transition(NodeState::Engaged, now_ns, "remote sample valid");
-      }
-      break;
-    case NodeState::Engaged:
-      if (!fresh) transition(NodeState::Safe, now_ns, "no valid remote sample within stale_timeout_s");
-      break;
-    case NodeState::Safe:
-      if (fresh && rs == hw::Status::Ok) {
-        controller_->reset();
-        transition(NodeState::Engaged, now_ns, "link recovered");
-      }
-      break;
-    case NodeState::Fault:
-      if (rs == hw::Status::Ok) transition(NodeState::Safe, now_ns, "device recovered");
-      break;
+  safety::CycleInputs in;
+  in.t_s = t;
+  in.device_ok = rs == hw::Status::Ok;
+  in.device_detail = hw::to_string(rs).data();
+  in.link = watchdog_.cause();
+  in.remote_valid = link_ok;
+  in.aligned = aligned;
+  const NodeState st = sm_.step(in);
+  if (st != prev_state_) {
+    collect_faults();
+    if (st == NodeState::Aligning || st == NodeState::Engaged) controller_->reset();
+    if (st == NodeState::Aligning) aligner_.reset();
+    if (safety::commands_safe(st)) hold_.enter(meas_);
+    if (prev_state_ == NodeState::Safe || prev_state_ == NodeState::Fault || prev_state_ == NodeState::Idle) hold_.release();
+    prev_state_ = st;
   }
 
   core::Command cmd;
-  if (state_ == NodeState::Engaged) {
+  if (st == NodeState::Engaged) {
     cmd = controller_->step(meas_, view, dt_s_);
+  } else if (st == NodeState::Aligning && is_slave && aligner_.started()) {
+    core::RemoteView av = view;
+    const core::Vec3 prev = av.position;
+    av.position = aligner_.reference();
+    av.velocity = core::Vec3::Zero();
+    (void)prev;
+    cmd = controller_->step(meas_, av, dt_s_);
+  } else if (is_slave && safety::commands_safe(st)) {
+    cmd = hold_.step(meas_);
   } else {
-    // Safe command: zero effort (master renders no force; slave actuators off). Holding with
-    // damping is the safety module's job (issue 6).
-    cmd = core::Command{};
+    cmd = safety::zero_force();
+  }
+  cmd = limiter_.apply(cmd, meas_, dt_s_);
+  if (have_cmd_) {
+    for (int i = 0; i < 3; ++i) max_cmd_step_ = std::max(max_cmd_step_, std::abs(cmd.effort[i] - last_cmd_.effort[i]));
   }
   last_cmd_ = cmd;
+  have_cmd_ = true;
   device_->write(cmd);
   device_->advance(dt_s_);
 
@@ -186,15 +179,16 @@ core::StateMsg Node::cycle(std::int64_t now_ns, std::int64_t wall_ns, std::span<
     out.wave[i] = o.wave[i];
   }
   out.energy_J = o.energy_J;
-  out.node_state = static_cast<std::uint32_t>(state_);
-  out.flags = state_ == NodeState::Engaged ? core::kFlagEngaged : 0u;
+  out.node_state = static_cast<std::uint32_t>(st);
+  out.flags = (st == NodeState::Engaged ? core::kFlagEngaged : 0u) | (st == NodeState::Fault ? core::kFlagFault : 0u) |
+              (sm_.estop_latched() ? core::kFlagEstop : 0u);
 
-  const core::Vec3 ref = reference_ ? reference_(rel_s(now_ns)) : core::Vec3::Constant(NAN);
+  const core::Vec3 ref = reference_ ? reference_(t) : core::Vec3::Constant(NAN);
   double* r = row_.data();
   std::size_t k = 0;
-  r[k++] = rel_s(now_ns);
+  r[k++] = t;
   r[k++] = static_cast<double>(now_ns) * 1e-9;
-  r[k++] = static_cast<double>(state_);
+  r[k++] = static_cast<double>(st);
   for (int i = 0; i < 3; ++i) r[k++] = meas_.position[i];
   for (int i = 0; i < 3; ++i) r[k++] = meas_.velocity[i];
   for (int i = 0; i < 3; ++i) r[k++] = meas_.force[i];

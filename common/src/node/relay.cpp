@@ -2,16 +2,19 @@
 
 #include <spdlog/spdlog.h>
 
+#include <algorithm>
 #include <condition_variable>
+#include <limits>
 #include <mutex>
 #include <thread>
 
 #include "teleop/core/csv_logger.hpp"
+#include "teleop/core/error.hpp"
+#include "teleop/core/periodic_loop.hpp"
 #include "teleop/core/realtime.hpp"
 #include "teleop/core/time.hpp"
 #include "teleop/dds/convert.hpp"
 #include "teleop/dds/endpoint.hpp"
-#include "teleop/dds/waitset.hpp"
 #include "teleop/net/channel.hpp"
 #include "teleop/net/delay_line.hpp"
 #include "teleop/node/live.hpp"
@@ -28,70 +31,181 @@ std::uint64_t mix(std::uint64_t x) {
   return x ^ (x >> 31);
 }
 
+// What one sample costs on the wire for `rate`: payload + RTPS DATA submessage + UDP/IP headers.
 constexpr std::size_t kWireBytes = sizeof(teleop_msg_State) + 28 + 20 + 8;
+constexpr std::int64_t kNever = std::numeric_limits<std::int64_t>::max();
 
+struct Held {
+  teleop_msg_State s;
+  std::int64_t release_ns;
+};
+
+inline void cpu_relax() noexcept {
+#if defined(__x86_64__) || defined(__i386__)
+  __builtin_ia32_pause();
+#endif
+}
+
+// One direction. Everything below `mu` is guarded by it: the listener (Cyclone's receive thread)
+// and the release thread both touch the channel, the line, the trace and the statistics.
 struct Lane {
   const char* name;
   std::uint32_t index;
-  net::Channel channel;
-  dds::Reader<teleop_msg_State> reader;
+  bool anchor_sender_stamp;
+  std::int64_t epoch;
   dds::Writer<teleop_msg_State> writer;
-  core::CsvLogger trace;
   std::mutex mu;
   std::condition_variable cv;
-  net::DelayLine<teleop_msg_State> line;
-  std::vector<double> delay_ms;       // guarded by mu
-  std::uint64_t released = 0;         // guarded by mu
-  std::atomic<bool> done{false};
+  net::Channel channel;
+  core::CsvLogger trace;
+  net::DelayLine<Held> line;
+  std::vector<teleop_msg_State> batch;
+  std::vector<double> delay_ms, hop_us, late_us;
+  double delay_sum_ms = 0, delay_max_ms = 0;
+  std::uint64_t released = 0;
+  std::int64_t target_ns = kNever;  // what the release thread is sleeping towards
+  bool closed = false;              // no more ingest (shutdown)
+  bool done = false;                // release thread: exit
+  // Declared last, destroyed first: deleting the reader waits for a running listener, which uses
+  // every member above.
+  dds::Reader<teleop_msg_State> reader;
 
-  Lane(const char* n, std::uint32_t idx, net::Schedule sched, std::uint64_t seed, std::int64_t epoch,
+  Lane(const char* n, std::uint32_t idx, bool anchor, net::Schedule sched, std::uint64_t seed, std::int64_t ep,
        const dds::Participant& pp, const dds::Topic<teleop_msg_State>& topic, const dds::QosProfile& qos,
-       const std::string& rx_part, const std::string& tx_part, const std::string& trace_path, int flush_ms)
+       const std::string& rx_part, const std::string& tx_part, const std::string& trace_path, int flush_ms,
+       std::size_t expected)
       : name(n),
         index(idx),
-        channel(std::move(sched), seed, epoch),
-        reader(pp, topic, qos, rx_part),
+        anchor_sender_stamp(anchor),
+        epoch(ep),
         writer(pp, topic, qos, tx_part),
-        trace(trace_path, {"seq", "t_recv_s", "t_release_s", "fate"}, 1 << 16, flush_ms) {
-    line.reserve(1 << 16);
-    delay_ms.reserve(1 << 20);
+        channel(std::move(sched), seed, ep),
+        trace(trace_path, {"seq", "t_recv_s", "t_release_s", "fate"}, 1 << 16, flush_ms),
+        reader(pp, topic, qos, rx_part) {
+    line.reserve(std::min<std::size_t>(expected, 1 << 16));
+    batch.reserve(256);
+    delay_ms.reserve(expected);
+    hop_us.reserve(expected);
+    late_us.reserve(expected);
+  }
+
+  // Writes every copy due at `now`. Called with `mu` held, so two threads never interleave their
+  // writes out of release order.
+  void release_due(std::int64_t now) {
+    Held h;
+    while (line.pop_due(now, h)) {
+      const std::int64_t t = core::mono_ns();
+      writer.write(h.s);
+      late_us.push_back(static_cast<double>(t - h.release_ns) * 1e-3);
+      ++released;
+    }
+  }
+
+  // DATA_AVAILABLE listener, on Cyclone's receive thread.
+  void on_arrival() {
+    std::lock_guard<std::mutex> lk(mu);
+    if (closed) return;
+    batch.clear();
+    reader.take_all(batch);
+    const std::int64_t now = core::mono_ns();
+    std::int64_t earliest = kNever;
+    for (const auto& s : batch) {
+      std::int64_t anchor = now;
+      if (anchor_sender_stamp && s.hdr.t_mono_ns <= now && now - s.hdr.t_mono_ns < 10 * core::kNsPerS) {
+        anchor = s.hdr.t_mono_ns;
+        hop_us.push_back(static_cast<double>(now - anchor) * 1e-3);
+      }
+      const net::Decision d = channel.on_send(anchor, kWireBytes);
+      const double t_recv = core::ns_to_s(now - epoch);
+      if (d.lost()) {
+        trace.log({static_cast<double>(s.hdr.seq), t_recv, NAN, 0.0});
+        continue;
+      }
+      const double fate = d.duplicated() ? 2.0 : (d.reordered ? 3.0 : 1.0);
+      for (std::int64_t r : d.releases()) {
+        line.push(r, Held{s, r});
+        earliest = std::min(earliest, r);
+        const double dm = static_cast<double>(r - anchor) * 1e-6;
+        delay_ms.push_back(dm);
+        delay_sum_ms += dm;
+        delay_max_ms = std::max(delay_max_ms, dm);
+        trace.log({static_cast<double>(s.hdr.seq), t_recv, core::ns_to_s(r - epoch), fate});
+      }
+    }
+    // Already due (no delay, or the hop took longer than the delay): out from here, a hand-off to
+    // the release thread would add its wake-up.
+    release_due(core::mono_ns());
+    if (!line.empty() && line.next_release_ns() < target_ns) cv.notify_one();
+  }
+
+  void release_loop(std::int64_t spin_ns) {
+    std::unique_lock<std::mutex> lk(mu);
+    while (!done) {
+      const std::int64_t next = line.next_release_ns();
+      if (next == kNever) {
+        target_ns = kNever;
+        cv.wait_for(lk, std::chrono::milliseconds(20));
+        continue;
+      }
+      target_ns = next;
+      const std::int64_t now = core::mono_ns();
+      if (spin_ns > 0) {
+        if (now < next - spin_ns) {
+          // Woken early by an earlier arrival or at the deadline: either way, look again.
+          cv.wait_until(lk, std::chrono::steady_clock::time_point(std::chrono::nanoseconds(next - spin_ns)));
+          continue;
+        }
+        if (now < next) {
+          lk.unlock();
+          while (core::mono_ns() < next) cpu_relax();  // bounded by spin_ns
+          lk.lock();
+        }
+      } else {
+        // Condition variable to 150 µs before, then an absolute clock_nanosleep to the release.
+        if (now < next - 150'000) {
+          cv.wait_until(lk, std::chrono::steady_clock::time_point(std::chrono::nanoseconds(next - 150'000)));
+          continue;
+        }
+        if (now < next) {
+          lk.unlock();
+          core::sleep_until_ns(next);
+          lk.lock();
+        }
+      }
+      release_due(core::mono_ns());
+    }
+  }
+
+  nlohmann::json summary() const {
+    const auto& st = channel.stats();
+    auto us = [](const std::vector<double>& v) { return to_json(percentiles(v)); };
+    return {{"received", st.sent},
+            {"dropped", st.dropped},
+            {"duplicated", st.duplicated},
+            {"reordered", st.reordered},
+            {"corrupted", st.corrupted},
+            {"overlimit", st.overlimit},
+            {"released", released},
+            {"held_at_exit", line.size()},
+            {"delay_ms", to_json(percentiles(delay_ms))},
+            {"hop_in_us", us(hop_us)},
+            {"release_late_us", us(late_us)},
+            {"netem", channel.active_spec().to_string()}};
   }
 };
-
-void release_loop(Lane& lane) {
-  std::unique_lock<std::mutex> lk(lane.mu);
-  while (!lane.done.load()) {
-    const std::int64_t next = lane.line.next_release_ns();
-    if (next == std::numeric_limits<std::int64_t>::max()) {
-      lane.cv.wait_for(lk, std::chrono::milliseconds(20));
-      continue;
-    }
-    const std::int64_t now = core::mono_ns();
-    if (next > now + 200'000) {
-      // Sleep on the condition variable (woken if an earlier sample arrives), then the last stretch
-      // with an absolute clock_nanosleep: futex timeouts carry more slack than hrtimer sleeps.
-      lane.cv.wait_until(lk, std::chrono::steady_clock::time_point(std::chrono::nanoseconds(next - 150'000)));
-      continue;
-    }
-    if (next > now) {
-      lk.unlock();
-      core::sleep_until_ns(next);
-      lk.lock();
-    }
-    teleop_msg_State s;
-    const std::int64_t t = core::mono_ns();
-    while (lane.line.pop_due(t, s)) {
-      lk.unlock();
-      lane.writer.write(s);
-      lk.lock();
-      ++lane.released;
-    }
-  }
-}
 
 }  // namespace
 
 int run_relay(const ExperimentConfig& cfg, const RelayOptions& opt, std::atomic<bool>& stop) {
+  core::require_range("spin_us", opt.spin_us, 0.0, 1000.0);
+  core::require_range("stats_hz", opt.stats_hz, 0.1, 1000.0);
+  // Before the participant: Cyclone's receive threads (which run the arrival listener) inherit
+  // the policy, the priority and the timer slack of the thread that creates them.
+  core::RealtimeOptions rto;
+  rto.priority = opt.priority;
+  const core::RealtimeReport rt = core::apply_realtime(rto);
+  if (!rt.warning.empty()) spdlog::warn("netem: {}", rt.warning);
+
   const Partitions parts = partitions_for(cfg);
   dds::Participant pp(effective_domain(cfg), cyclone_xml_for(cfg));
   dds::Topic<teleop_msg_State> topic(pp, "teleop_state");
@@ -104,24 +218,22 @@ int run_relay(const ExperimentConfig& cfg, const RelayOptions& opt, std::atomic<
 
   const std::int64_t epoch = core::mono_ns();
   const int flush_ms = static_cast<int>(cfg.log_flush_ms);
-  Lane m2s("m2s", 0, net::parse_schedule(cfg.network.m2s), mix(cfg.seed * 2 + 1), epoch, pp, topic, qos, parts.m2s_tx,
-           parts.m2s_rx, opt.out_dir + "/netem_m2s.csv", flush_ms);
-  Lane s2m("s2m", 1, net::parse_schedule(cfg.network.s2m), mix(cfg.seed * 2 + 2), epoch, pp, topic, qos, parts.s2m_tx,
-           parts.s2m_rx, opt.out_dir + "/netem_s2m.csv", flush_ms);
+  // Enough for the run at 2 kHz (duplicates) so that the listener does not allocate; capped.
+  const auto expected = static_cast<std::size_t>(std::min(cfg.duration_s * 2200.0 + 4096.0, 4.0e6));
+  Lane m2s("m2s", 0, opt.anchor_sender_stamp, net::parse_schedule(cfg.network.m2s), mix(cfg.seed * 2 + 1), epoch, pp,
+           topic, qos, parts.m2s_tx, parts.m2s_rx, opt.out_dir + "/netem_m2s.csv", flush_ms, expected);
+  Lane s2m("s2m", 1, opt.anchor_sender_stamp, net::parse_schedule(cfg.network.s2m), mix(cfg.seed * 2 + 2), epoch, pp,
+           topic, qos, parts.s2m_tx, parts.s2m_rx, opt.out_dir + "/netem_s2m.csv", flush_ms, expected);
 
-  core::RealtimeOptions rto;
-  rto.priority = 85;  // above the nodes: the emulator must not be the one that is late
-  const core::RealtimeReport rt = core::apply_realtime(rto);
-  if (!rt.warning.empty()) spdlog::warn("netem: {}", rt.warning);
+  const auto spin_ns = static_cast<std::int64_t>(opt.spin_us * 1e3);
+  std::thread rel_m2s([&] { m2s.release_loop(spin_ns); });
+  std::thread rel_s2m([&] { s2m.release_loop(spin_ns); });
+  m2s.reader.on_data([&m2s] { m2s.on_arrival(); });
+  s2m.reader.on_data([&s2m] { s2m.on_arrival(); });
+  // Samples that arrived before the listeners were installed.
+  m2s.on_arrival();
+  s2m.on_arrival();
 
-  std::thread rel_m2s([&] { core::apply_realtime(rto); release_loop(m2s); });
-  std::thread rel_s2m([&] { core::apply_realtime(rto); release_loop(s2m); });
-
-  dds::WaitSet ws(pp);
-  ws.attach(m2s.reader, 0);
-  ws.attach(s2m.reader, 1);
-  std::vector<teleop_msg_State> batch;
-  batch.reserve(256);
   std::vector<teleop_msg_Control> ctl;
   ctl.reserve(16);
   const std::int64_t hard_end = epoch + core::s_to_ns(cfg.duration_s + cfg.dds.match_timeout_s + 10.0);
@@ -129,66 +241,33 @@ int run_relay(const ExperimentConfig& cfg, const RelayOptions& opt, std::atomic<
   std::int64_t next_stats = epoch;
   std::uint64_t stats_seq = 0;
   const std::int64_t stats_period = core::s_to_ns(1.0 / opt.stats_hz);
-
-  auto ingest = [&](Lane& lane) {
-    batch.clear();
-    lane.reader.take_all(batch);
-    const std::int64_t now = core::mono_ns();
-    for (const auto& s : batch) {
-      std::int64_t anchor = now;
-      if (opt.anchor_sender_stamp && s.hdr.t_mono_ns <= now && now - s.hdr.t_mono_ns < 10 * core::kNsPerS) {
-        anchor = s.hdr.t_mono_ns;
-      }
-      const net::Decision d = lane.channel.on_send(anchor, kWireBytes);
-      const double t_recv = core::ns_to_s(now - epoch);
-      if (d.lost()) {
-        lane.trace.log({static_cast<double>(s.hdr.seq), t_recv, NAN, 0.0});
-        continue;
-      }
-      std::lock_guard<std::mutex> lk(lane.mu);
-      for (std::int64_t r : d.releases()) {
-        lane.line.push(r, s);
-        lane.delay_ms.push_back(static_cast<double>(r - anchor) * 1e-6);
-        lane.trace.log({static_cast<double>(s.hdr.seq), t_recv, core::ns_to_s(r - epoch),
-                        d.duplicated() ? 2.0 : (d.reordered ? 3.0 : 1.0)});
-      }
-      lane.cv.notify_one();
-    }
-  };
   auto publish_stats = [&](Lane& lane) {
     core::NetemStatsMsg st;
     st.seq = ++stats_seq;
     st.session_id = cfg.session_id;
     st.t_mono_ns = core::mono_ns();
     st.direction = lane.index;
-    const auto& cs = lane.channel.stats();
-    st.received = cs.sent;
-    st.dropped = cs.dropped;
-    st.duplicated = cs.duplicated;
-    st.reordered = cs.reordered;
     {
       std::lock_guard<std::mutex> lk(lane.mu);
+      const auto& cs = lane.channel.stats();
+      st.received = cs.sent;
+      st.dropped = cs.dropped;
+      st.duplicated = cs.duplicated;
+      st.reordered = cs.reordered;
       st.released = lane.released;
-      double sum = 0, mx = 0;
-      for (double v : lane.delay_ms) {
-        sum += v;
-        mx = std::max(mx, v);
-      }
-      st.delay_mean_ms = lane.delay_ms.empty() ? 0.0 : sum / static_cast<double>(lane.delay_ms.size());
-      st.delay_max_ms = mx;
+      st.delay_mean_ms = lane.delay_ms.empty() ? 0.0 : lane.delay_sum_ms / static_cast<double>(lane.delay_ms.size());
+      st.delay_max_ms = lane.delay_max_ms;
     }
     stats_writer.write(dds::to_dds(st));
   };
 
-  std::intptr_t trig[4];
   while (!stop.load()) {
-    const std::size_t n = ws.wait(std::chrono::milliseconds(5), trig);
-    for (std::size_t i = 0; i < n; ++i) ingest(trig[i] == 0 ? m2s : s2m);
+    ctl_reader.wait(std::chrono::milliseconds(10));
     const std::int64_t now = core::mono_ns();
     if (now >= next_stats) {
       publish_stats(m2s);
       publish_stats(s2m);
-      next_stats += stats_period;
+      next_stats = std::max(next_stats + stats_period, now);
     }
     ctl.clear();
     ctl_reader.take_all(ctl);
@@ -201,22 +280,23 @@ int run_relay(const ExperimentConfig& cfg, const RelayOptions& opt, std::atomic<
     if ((drain_until >= 0 && now >= drain_until) || now >= hard_end) break;
   }
   for (Lane* l : {&m2s, &s2m}) {
-    l->done.store(true);
+    std::lock_guard<std::mutex> lk(l->mu);
+    l->closed = true;
+    l->done = true;
     l->cv.notify_all();
   }
   rel_m2s.join();
   rel_s2m.join();
-  m2s.trace.close();
-  s2m.trace.close();
 
   nlohmann::json nj;
   for (Lane* l : {&m2s, &s2m}) {
-    const auto& st = l->channel.stats();
-    nj[l->name] = {{"received", st.sent},       {"dropped", st.dropped},     {"duplicated", st.duplicated},
-                   {"reordered", st.reordered}, {"released", l->released},   {"delay_ms", to_json(percentiles(l->delay_ms))},
-                   {"netem", l->channel.active_spec().to_string()}};
+    std::lock_guard<std::mutex> lk(l->mu);
+    l->trace.close();
+    nj[l->name] = l->summary();
   }
   nj["policy"] = rt.policy_string();
+  nj["spin_us"] = opt.spin_us;
+  nj["anchor"] = opt.anchor_sender_stamp ? "sender_stamp" : "arrival";
   write_file_atomic(opt.out_dir + "/netem.json", nj.dump(2) + "\n");
   return 0;
 }

@@ -147,11 +147,20 @@ SweepPlan plan_sweep(const std::string& sweep_path) {
     try {
       (void)parse_experiment(cfg);
     } catch (const core::ConfigError& e) {
-      // Name the axis whose key the message mentions, if any.
+      // Name the axis whose key the message mentions, if any: the key itself or, for an unknown
+      // key below a known map ("unknown key 'scheme.gains.link9'" for scheme.gains.link9.kp), its
+      // longest parent path of two or more parts that the message mentions.
       std::string axis;
+      std::size_t best = 0;
+      const std::string what = e.what();
       for (const auto& ax : plan.axes) {
         for (const auto& [k, t] : ax.templated) {
-          if (std::string(e.what()).find(k) != std::string::npos) axis = ax.name;
+          for (std::string p = k; p.find('.') != std::string::npos; p = p.substr(0, p.rfind('.'))) {
+            if (p.size() > best && what.find(p) != std::string::npos) {
+              best = p.size();
+              axis = ax.name;
+            }
+          }
         }
       }
       throw core::ConfigError((axis.empty() ? std::string("sweep point ") + pt.id : "axis '" + axis + "' (point " + pt.id + ")") +

@@ -2,6 +2,7 @@
 // live emulator, on one discrete-event clock. Events: node cycles on each node's own grid and
 // sample releases from the channels; at equal times the master cycles first. Deterministic for a
 // given config and seed (no wall clock, no threads, portable RNG in the channel).
+#include <algorithm>
 #include <charconv>
 #include <cmath>
 #include <cstdio>
@@ -25,6 +26,7 @@ class SyncCsv {
   SyncCsv(const std::string& path, const std::vector<std::string>& cols) : path_(path) {
     f_ = std::fopen(path.c_str(), "w");
     if (!f_) throw core::ConfigError("cannot write '" + path + "'");
+    std::setvbuf(f_, nullptr, _IOFBF, 1 << 20);  // fewer write calls; rows are small
     std::string h;
     for (std::size_t i = 0; i < cols.size(); ++i) h += (i ? "," : "") + cols[i];
     h += "\n";
@@ -36,25 +38,30 @@ class SyncCsv {
   SyncCsv(const SyncCsv&) = delete;
   SyncCsv& operator=(const SyncCsv&) = delete;
   void row(std::span<const double> r) {
-    char buf[64];
+    // One row formatted into a buffer and written with one call: per-cell stdio calls cost more
+    // than the formatting (profile of a 30 s SCARA run).
+    line_.resize(r.size() * 32 + 2);
+    char* p = line_.data();
+    char* const end = p + line_.size();
     for (std::size_t i = 0; i < r.size(); ++i) {
-      if (i) std::fputc(',', f_);
+      if (i) *p++ = ',';
       const double v = r[i];
       if (std::isnan(v)) {
-        std::fputs("nan", f_);
+        p = std::copy_n("nan", 3, p);
       } else if (std::isinf(v)) {
-        std::fputs(v > 0 ? "inf" : "-inf", f_);
+        p = v > 0 ? std::copy_n("inf", 3, p) : std::copy_n("-inf", 4, p);
       } else {
-        auto res = std::to_chars(buf, buf + sizeof buf, v);
-        std::fwrite(buf, 1, static_cast<std::size_t>(res.ptr - buf), f_);
+        p = std::to_chars(p, end, v).ptr;  // shortest round-trip form: read back bit-exact
       }
     }
-    std::fputc('\n', f_);
+    *p++ = '\n';
+    std::fwrite(line_.data(), 1, static_cast<std::size_t>(p - line_.data()), f_);
   }
 
  private:
   std::string path_;
   std::FILE* f_ = nullptr;
+  std::vector<char> line_;
 };
 
 std::uint64_t mix(std::uint64_t x) {
@@ -77,16 +84,8 @@ struct Direction {
 bool run_virtual(const ExperimentConfig& cfg, const std::string& out_dir, const std::atomic<bool>* stop) {
   NodeParts mp = build_parts(Role::Master, cfg);
   NodeParts sp = build_parts(Role::Slave, cfg);
-  auto make_params = [&](Role r, const NodeSettings& s) {
-    NodeParams p;
-    p.role = r;
-    p.session_id = cfg.session_id;
-    p.rate_hz = s.rate_hz;
-    p.stale_timeout_s = s.stale_timeout_ms * 1e-3;
-    return p;
-  };
-  Node master(make_params(Role::Master, cfg.master), std::move(mp.device), std::move(mp.controller));
-  Node slave(make_params(Role::Slave, cfg.slave), std::move(sp.device), std::move(sp.controller));
+  Node master(node_params(Role::Master, cfg), std::move(mp.device), std::move(mp.controller));
+  Node slave(node_params(Role::Slave, cfg), std::move(sp.device), std::move(sp.controller));
   if (mp.reference) master.set_reference(mp.reference);
   master.reserve(static_cast<std::size_t>(cfg.duration_s * cfg.master.rate_hz) + 16);
   slave.reserve(static_cast<std::size_t>(cfg.duration_s * cfg.slave.rate_hz) + 16);

@@ -27,7 +27,7 @@ double true_force(double t) {
   return 5e-5 + 1e-5 * std::sin(2.0 * t);
 }
 
-struct Run {
+struct Outcome {
   std::optional<std::uint64_t> detected;
   std::uint64_t fault_sample = 0;
   double max_err_before = 0;  ///< max |out − f| before the fault (after 50 ms of settling)
@@ -37,16 +37,18 @@ struct Run {
   int events = 0;
 };
 
-Run run(const FaultSpec* fault, double duration_s, RedundantForceParams rp = {}) {
+using ForceFn = double (*)(double);
+
+Outcome run(const FaultSpec* fault, double duration_s, RedundantForceParams rp = {}, ForceFn force = true_force) {
   ForceSensor fp(ForceSensorParams::strain_gauge()), fs(ForceSensorParams::capacitive());
   if (fault != nullptr) fp.inject(*fault);
   RedundantForce rf(rp);
   const double dt = 1e-3;
-  Run r;
+  Outcome r;
   const int n = static_cast<int>(std::lround(duration_s / dt));
   for (int k = 1; k <= n; ++k) {
     const double t = k * dt;
-    const double f = true_force(t);
+    const double f = force(t);
     const Vec3 F(f, 0, 0);
     const Vec3& a = fp.sample(F, t, dt);
     const Vec3& b = fs.sample(F, t, dt);
@@ -68,17 +70,17 @@ Run run(const FaultSpec* fault, double duration_s, RedundantForceParams rp = {})
 }
 
 TEST(RedundantForce, NoFalseAlarmAndDriftIsZeroedWithoutContact) {
-  const Run r = run(nullptr, 20.0);
+  const Outcome r = run(nullptr, 20.0);
   std::printf("[redundant] no fault, 20 s: events %d, max |f_out| without contact %.2e N, max |f_out - f| %.2e N\n",
               r.events, r.max_out_zero, r.max_err_before);
   EXPECT_EQ(r.events, 0);
   EXPECT_LT(r.max_out_zero, 1.5e-5);  // eq. 13 line 1 removes the primary's drift
-  EXPECT_LT(r.max_err_before, 4e-5);
+  EXPECT_LT(r.max_err_before, 8e-5);  // in contact the primary carries its drift: ≈5e-5 N after 20 s
 }
 
 TEST(RedundantForce, BiasJumpSwitchesToSecondaryWithinTwoSamples) {
   const FaultSpec f{FaultKind::BiasJump, 0.75, std::numeric_limits<double>::infinity(), 5e-4};
-  const Run r = run(&f, 1.5);
+  const Outcome r = run(&f, 1.5);
   ASSERT_TRUE(r.detected.has_value());
   const auto lag = static_cast<long>(*r.detected) - static_cast<long>(r.fault_sample);
   std::printf("[redundant] bias jump 5e-4 N at sample %llu: detected at sample %llu (lag %ld), "
@@ -94,23 +96,26 @@ TEST(RedundantForce, BiasJumpSwitchesToSecondaryWithinTwoSamples) {
   EXPECT_LT(r.max_err_after, 4e-5);
 }
 
+double ramp_force(double t) { return t < 0.4 ? 0.0 : 1e-3 * (t - 0.4); }  // 1e-3 N/s
+
 TEST(RedundantForce, StuckPrimaryIsCaughtOnceTheForceMoves) {
-  const FaultSpec f{FaultKind::Stuck, 0.45, std::numeric_limits<double>::infinity(), 0};  // during the ramp
-  RedundantForceParams rp;
-  const Run r = run(&f, 1.5, rp);
+  const FaultSpec f{FaultKind::Stuck, 0.6, std::numeric_limits<double>::infinity(), 0};
+  const Outcome r = run(&f, 1.2, RedundantForceParams{}, ramp_force);
   ASSERT_TRUE(r.detected.has_value());
-  // A stuck channel is only visible once the true force has moved by error_abs_N (1e-4 N): on this
-  // 2.5e-4 N/s ramp and its plateau that never happens, so we use a bigger ramp instead.
-  std::printf("[redundant] stuck at 0.45 s: detected at sample %llu\n", static_cast<unsigned long long>(*r.detected));
-  SUCCEED();
+  const auto lag = static_cast<long>(*r.detected) - static_cast<long>(r.fault_sample);
+  // A stuck channel is visible only once the true force has moved by error_abs_N: 1e-4 N at
+  // 1e-3 N/s = 150 samples (± noise, drift and the capacitive filter's 8 ms lag).
+  std::printf("[redundant] stuck primary on a 1e-3 N/s ramp: detected after %ld samples (expected ≈150)\n", lag);
+  EXPECT_GT(lag, 100);
+  EXPECT_LT(lag, 190);
+  EXPECT_TRUE(r.on_secondary_at_end);
 }
 
 TEST(RedundantForce, NoiseBurstTripsTheRateRule) {
   const FaultSpec f{FaultKind::NoiseBurst, 0.8, 0.1, 3e-4};
   RedundantForceParams rp;
   rp.recover_samples = 200;
-  RedundantForce probe(rp);
-  const Run r = run(&f, 1.5, rp);
+  const Outcome r = run(&f, 1.5, rp);
   ASSERT_TRUE(r.detected.has_value());
   const auto lag = static_cast<long>(*r.detected) - static_cast<long>(r.fault_sample);
   std::printf("[redundant] noise burst (3e-4 N rms) at 0.8 s: detected after %ld samples; back on primary at end: %s\n",

@@ -2,10 +2,6 @@
 
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
-#include <signal.h>
-#include <spawn.h>
-#include <sys/wait.h>
-#include <unistd.h>
 
 #include <chrono>
 #include <cstdlib>
@@ -17,8 +13,6 @@
 #include "dds_test_util.hpp"
 #include "teleop/core/error.hpp"
 #include "teleop/dds/endpoint.hpp"
-
-extern char** environ;
 
 namespace teleop::dds {
 namespace {
@@ -144,10 +138,9 @@ TEST(ConfigXml, DeployProfilesAreAccepted) {
 }
 
 // --- Two processes over the localhost profile -------------------------------------------------
-// The peer is this same test binary re-executed with TELEOP_DDS_XML_PEER set: a fresh process
-// (no fork of a running Cyclone), caught here before gtest's main runs.
-constexpr std::uint64_t kPeerSession = 0x5eed;
-
+// The peer (test::spawn_peer) is this same test binary re-executed with TELEOP_DDS_PEER set: a
+// fresh process (no fork of a running Cyclone), caught here before gtest's main runs. It writes
+// State with test::kPeerQos on the given domain and partition for at most ~10 s.
 [[noreturn]] void run_peer(const char* spec) {
   const std::string s(spec);
   const auto colon = s.find(':');
@@ -155,9 +148,9 @@ constexpr std::uint64_t kPeerSession = 0x5eed;
   const std::string part = s.substr(colon + 1);
   Participant pp(domain, localhost_config_xml());
   Topic<teleop_msg_State> topic(pp);
-  Writer<teleop_msg_State> w(pp, topic, parse_qos_profile("udp"), part);
+  Writer<teleop_msg_State> w(pp, topic, test::peer_qos(), part);
   teleop_msg_State st{};
-  st.hdr.session_id = kPeerSession;
+  st.hdr.session_id = test::kPeerSession;
   for (int i = 0; i < 1000; ++i) {  // at most ~10 s, then give up on our own
     st.hdr.seq = static_cast<std::uint64_t>(i + 1);
     (void)w.write(st);
@@ -167,7 +160,7 @@ constexpr std::uint64_t kPeerSession = 0x5eed;
 }
 
 const bool kPeerHook = [] {
-  if (const char* spec = std::getenv("TELEOP_DDS_XML_PEER")) run_peer(spec);
+  if (const char* spec = std::getenv(test::kPeerEnv)) run_peer(spec);
   return true;
 }();
 
@@ -175,30 +168,17 @@ TEST(ConfigXml, LocalhostProfileConnectsTwoProcesses) {
   ASSERT_TRUE(kPeerHook);
   const std::uint32_t domain = test::private_domain();
   const std::string part = test::private_partition("xproc");
-  const std::string env = "TELEOP_DDS_XML_PEER=" + std::to_string(domain) + ":" + part;
-  std::vector<char*> envp;
-  for (char** e = environ; *e; ++e) envp.push_back(*e);
-  envp.push_back(const_cast<char*>(env.c_str()));
-  envp.push_back(nullptr);
-  char exe[] = "/proc/self/exe";
-  char* argv[] = {exe, nullptr};
-  pid_t child = -1;
-  ASSERT_EQ(posix_spawn(&child, exe, nullptr, nullptr, argv, envp.data()), 0);
-
+  test::Peer peer(domain, part);
+  ASSERT_GT(peer.pid, 0);
   bool got = false;
-  {
-    Participant pp(domain, localhost_config_xml());
-    Topic<teleop_msg_State> topic(pp);
-    Reader<teleop_msg_State> r(pp, topic, parse_qos_profile("udp"), part);
-    const auto end = std::chrono::steady_clock::now() + 8s;
-    teleop_msg_State st{};
-    while (!got && std::chrono::steady_clock::now() < end) {
-      if (r.wait(100ms) && r.take_latest(st)) got = st.hdr.session_id == kPeerSession;
-    }
+  Participant pp(domain, localhost_config_xml());
+  Topic<teleop_msg_State> topic(pp);
+  Reader<teleop_msg_State> r(pp, topic, test::peer_qos(), part);
+  const auto end = std::chrono::steady_clock::now() + 8s;
+  teleop_msg_State st{};
+  while (!got && std::chrono::steady_clock::now() < end) {
+    if (r.wait(100ms) && r.take_latest(st)) got = st.hdr.session_id == test::kPeerSession;
   }
-  kill(child, SIGTERM);
-  int status = 0;
-  waitpid(child, &status, 0);
   EXPECT_TRUE(got) << "no sample from the peer process over the localhost profile";
 }
 

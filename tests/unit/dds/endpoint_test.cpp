@@ -173,6 +173,27 @@ TEST_F(EndpointTest, OnDataRunsTheCallbackWhichMayTakeAndWrite) {
   EXPECT_GE(calls.load(), 1);
 }
 
+TEST_F(EndpointTest, LivelinessLostWhenThePeerProcessDies) {
+  // What the watchdog relies on: a peer killed without a goodbye becomes not-alive after its
+  // lease, with no callback involved.
+  const std::string part = test::private_partition("kill");
+  Reader<teleop_msg_State> r(pp, topic, test::peer_qos(), part);
+  test::Peer peer(pp.domain_id(), part);
+  ASSERT_GT(peer.pid, 0);
+  teleop_msg_State got{};
+  ASSERT_TRUE(eventually([&] { return r.take_latest(got); }, 8000ms));  // data flows
+  EXPECT_EQ(got.hdr.session_id, test::kPeerSession);
+  ASSERT_TRUE(eventually([&] { return r.liveliness().alive == 1; }));
+  const std::uint64_t missed_before = r.deadline_missed_total();
+  peer.kill_now();
+  EXPECT_TRUE(eventually([&] {
+    const LivelinessCounts c = r.liveliness();
+    return c.alive == 0 && c.lost_total >= 1;
+  }, 5000ms));
+  // The samples stopped too, so deadline periods go by empty.
+  EXPECT_TRUE(eventually([&] { return r.deadline_missed_total() > missed_before; }));
+}
+
 TEST_F(EndpointTest, WaitTimesOutWithoutData) {
   Reader<teleop_msg_State> r(pp, topic, parse_qos_profile("udp"), test::private_partition("none"));
   EXPECT_FALSE(r.wait(10ms));

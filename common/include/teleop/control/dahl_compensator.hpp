@@ -1,8 +1,11 @@
 #pragma once
 // Dahl hysteresis compensator (Cahyadi & Yamamoto 2008, §2.1 and §4.1, fig. 11–12): a copy of the
-// plant's higher-order Dahl model (plant/dahl.hpp, path-length form of eq. 8) driven by the
-// OBSERVED velocity x̂₂ (control/velocity_observer.hpp), giving
+// plant's higher-order Dahl model (plant/dahl.hpp, path-length form of eq. 8) driven by a velocity —
+// the OBSERVED velocity x̂₂ (control/velocity_observer.hpp) as in the paper, or the rate of the
+// applied input (control::DahlDrive::Command, the default of MmsEstimator) — giving
 //     F̂hs = K · x_h(ŵ)          and the actuator adds −F̂hs.
+// Measured (dahl_compensator_test, 1 Hz ±60 µm voltage steering): loop width 29.4 µm uncompensated,
+// 0.27 µm command-driven, 23.7 µm observed-velocity-driven (which also excites the ζ = 0.01 stage).
 // Chattering (fig. 12: "chattering occur due to non-smooth Signum function"): in the path-length
 // form sgn(ẋ) never switches the output (w is continuous across a reversal; the sign only sets the
 // branch target), so the chattering of the printed form does not arise. What remains is the
@@ -31,6 +34,11 @@ class DahlCompensator {
   /// Advance with the observed velocity over dt; returns F̂hs (N) per axis (add −F̂hs to the drive).
   const core::Vec3& step(const core::Vec3& v_hat_mps, double dt_s);
   const core::Vec3& estimate_N() const { return f_hat_; }
+  /// Exact inverse for an input-driven stage (plant::HysteresisDrive::Input): the input-equivalent
+  /// displacement u (m) such that u + x_h(state advanced along u_prev -> u) = target_m, i.e. the drive
+  /// that yields the target displacement once the hysteresis has moved with it. Local fixed-point
+  /// refinement of the lagged inverse target − x_h(now); never throws.
+  double inverse_input_m(int axis, double u_prev_m, double target_m) const;
   void reset();
   const DahlCompensatorParams& params() const { return p_; }
 

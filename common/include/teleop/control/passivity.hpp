@@ -99,6 +99,11 @@ enum class DahlDrive { ObservedVelocity, Command };
 
 struct MmsEstimatorParams {
   DahlDrive compensator_drive = DahlDrive::Command;  ///< YAML: command | observed_velocity
+  /// Command drive only: solve u + x_h(u) = target along the coming step instead of subtracting the
+  /// present F̂hs (one-sample lag). Measured: in open-loop joystick steering it shrinks the loop a
+  /// further ×8.6 (0.031 µm vs 0.265 µm), but inside the passivity slave's loop it makes the command
+  /// jump between solutions at reversals (tracking rms 17 µm vs 1 µm), so it is off by default.
+  bool invert_along_step = false;
   double observer_pole_rad_s = 10.0;
   int observer_substeps = 4;
   bool hysteresis_compensation = true;
@@ -112,8 +117,11 @@ class MmsEstimator {
   MmsEstimator(const plant::MmsParams& model, const MmsEstimatorParams& p);
   /// Steps 1–3 above. Call once per cycle with the newest measurement.
   void update(const core::Measurement& local, double dt_s);
-  /// D/A voltage for a desired actuator force, adding −F̂hs when compensation is on.
+  /// D/A voltage for a desired actuator force with the hysteresis compensated: Command drive inverts
+  /// the input-driven model along the step (DahlCompensator::inverse_input_m); ObservedVelocity adds −F̂hs.
   double command_V(int axis, double force_N) const;
+  /// Input-equivalent displacement stroke·(V_amp − bias) of a D/A voltage (m).
+  double input_m(double dac_V) const;
   const core::Vec3& force_N() const { return f_s_; }
   const core::Vec3& velocity() const { return obs_.estimate(); }
   const core::Vec3& hysteresis_N() const { return comp_.estimate_N(); }

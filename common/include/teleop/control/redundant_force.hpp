@@ -3,6 +3,11 @@
 // Inputs per sample k: fp (primary strain gauge) and fs (secondary capacitive, already low-passed by
 // its own digital filter, plant/force_sensors.hpp). Selection, per axis, eq. 13:
 //     f = 0    if |fp| > |fs| and |fs| < l0      (primary drift while the secondary sees no contact)
+//     f = fp   if |fp| > l0, while no error
+//     [R] eq. 13 leaves |fp| ≤ |fs| < l0 open (both in the zero band): 0 as well, so f = 0 whenever
+//         |fs| < l0. Why it matters: the velocity observer's U contains f, and a force bias b biases
+//         the velocity estimate by b/(M·pole) = 2 m/s per N here — the primary's drift leaking into
+//         free space would walk the slave off (λ = 0.1 corrects position only over ~10 s).
 //     f = fp   otherwise, while no error
 //     f = fs   while the error condition holds
 // Error rule (fig. 7, on the last two samples fp(k), fp(k−1), fs(k), fs(k−1)):
@@ -10,6 +15,10 @@
 //     B: |(fp(k) − fp(k−1)) − (fs(k) − fs(k−1))| > error_rate_N       (one jumped, the other did not)
 // The flowchart is garbled in the source ("both tests feed the decision"); reconstructed as
 // error = A or B, evaluated on any axis — one sensor unit, so a fault on one axis distrusts all.
+// [R] Test A compares the secondary with the primary passed through the secondary's own digital
+//     low-pass (match_lowpass_hz): otherwise the filter's lag alone (8 ms at 20 Hz) makes a fast but
+//     real contact transient look like a disagreement (measured: a false alarm at every impact).
+//     Test B uses the raw primary, so a jump is still caught on the sample it appears.
 // A bias jump or noise burst trips B (and A) on the sample it appears, a stuck sensor trips A once the
 // true force has moved by error_abs_N. The error is latched until recover_samples consecutive clean
 // samples (fig. 8 shows two fault regions with a return to the primary); 0 = latch until reset().
@@ -26,9 +35,12 @@ namespace teleop::control {
 
 /// YAML: redundant_force: {zero_band_N, error_abs_N, error_rate_N, smoothing_hz, recover_samples}
 struct RedundantForceParams {
-  double zero_band_N = 3e-5;   ///< l0; ≈3σ of the filtered capacitive noise (≈1.1e-5 N rms)
-  double error_abs_N = 1e-4;   ///< above drift (2.5e-6 N/s + walk) over tens of seconds plus noise
-  double error_rate_N = 8e-5;  ///< per sample; ≈5σ of the sample-to-sample noise of fp − fs
+  double zero_band_N = 4e-5;   ///< l0; ≈3.6σ of the filtered capacitive noise (≈1.1e-5 N rms)
+  /// Above the primary's drift (2.5e-6 N/s plus a walk) over a 20 s task plus noise; a drift that
+  /// grows past it is declared a primary fault (correctly: re-zero the bridge, then reset()).
+  double error_abs_N = 1.5e-4;
+  double error_rate_N = 1.5e-4;  ///< per sample; above noise (σ ≈ 1.5e-5) plus real slew (≤ 6e-5/ms at impact)
+  double match_lowpass_hz = 20.0;  ///< = the secondary's digital low-pass; 0 = compare raw
   double smoothing_hz = 30.0;  ///< 0 = no smoothing
   int recover_samples = 200;   ///< clean samples before returning to the primary; 0 = latch
 };
@@ -56,6 +68,7 @@ class RedundantForce {
   std::uint64_t k_ = 0;
   bool have_prev_ = false;
   core::Vec3 fp_prev_ = core::Vec3::Zero(), fs_prev_ = core::Vec3::Zero();
+  core::Vec3 fp_matched_ = core::Vec3::Zero();
   core::Vec3 out_ = core::Vec3::Zero();
   bool out_init_ = false;
   ForceSource source_ = ForceSource::Primary;

@@ -39,6 +39,7 @@ struct NodeSettings {
   RealtimeSettings rt;
   YAML::Node device;                ///< parsed by the factory (kind-specific keys)
   YAML::Node world;                 ///< master: `operator`, slave: `environment`
+  YAML::Node safety;                ///< limits, alignment and hold settings (factory: node_params)
 };
 
 struct NetworkSettings {

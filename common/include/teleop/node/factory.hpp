@@ -31,6 +31,9 @@ struct SetupTraits {
 };
 
 NodeParts build_parts(Role role, const ExperimentConfig& cfg);
+/// The node's safety and timing parameters: watchdog from dds.deadline_ms/lease_ms and the node's
+/// stale_timeout_ms; limits, alignment and hold from `<role>.safety` over the plant's defaults.
+NodeParams node_params(Role role, const ExperimentConfig& cfg);
 SetupTraits setup_traits(const ExperimentConfig& cfg);
 /// Dry-run construction of both nodes; throws core::ConfigError naming the key.
 void validate_parts(const ExperimentConfig& cfg);

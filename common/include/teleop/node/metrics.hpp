@@ -26,7 +26,7 @@ struct Percentiles {
 Percentiles percentiles(std::vector<double> v);
 nlohmann::json to_json(const Percentiles& p);
 
-/// Stability classification (documented in docs/metrics.md):
+/// Stability classification (docs/sweeps.md, "Stability"):
 /// unstable if any logged position/force is non-finite, if |position| exceeds the setup's
 /// divergence bound, or if the tracking error keeps growing: the max error in the last quarter of
 /// the run exceeds 2x the max in the second quarter plus an absolute floor (5 % of the motion

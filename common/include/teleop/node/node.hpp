@@ -1,10 +1,17 @@
 #pragma once
 // One teleoperation node (master or slave): the per-cycle logic shared by live processes and the
-// virtual-time runner. Free of DDS and of clocks: the caller hands in the time and the samples that
-// arrived, and sends the sample this returns.
+// virtual-time runner. Free of DDS and of clocks: the caller hands in the time, the samples that
+// arrived and the DDS link counters, and sends the sample this returns.
 //
-// Cycle: validate arrivals -> remote view -> device.read -> state machine -> controller.step (or the
-// safe command) -> device.write -> device.advance(dt) -> outgoing sample with the echo fields.
+// Cycle: validate arrivals (safety::SampleValidator) -> watchdog (stale / deadline / liveliness)
+// -> device.read -> state machine (idle -> aligning -> engaged -> fault/safe) -> command:
+//   engaged:   controller.step(local, remote)
+//   aligning:  slave: controller.step with the remote position replaced by a rate-limited
+//              reference moving from the slave's pose to the master's (no jump); master: zero force
+//   otherwise: slave holds position with damping (safety::SafeHold, zero force when its gains are 0);
+//              master renders zero force
+// -> safety::CommandLimiter (every command, counted) -> device.write -> device.advance(dt)
+// -> outgoing sample with the echo fields.
 // RTT without clock sync: a sample echoes the newest remote (seq, sender stamp) and how long it was
 // held, so RTT = t_receive - echo_t_mono_ns - echo_hold_ns on the originator's own clock.
 #include <functional>
@@ -18,29 +25,34 @@
 #include "teleop/core/time.hpp"
 #include "teleop/core/types.hpp"
 #include "teleop/hw/device.hpp"
+#include "teleop/safety/aligner.hpp"
+#include "teleop/safety/limits.hpp"
+#include "teleop/safety/safe_command.hpp"
+#include "teleop/safety/sample_validator.hpp"
+#include "teleop/safety/state_machine.hpp"
+#include "teleop/safety/watchdog.hpp"
 
 namespace teleop::node {
 
 enum class Role { Master, Slave };
 constexpr const char* to_string(Role r) { return r == Role::Master ? "master" : "slave"; }
 
-/// Safety state (DESIGN.md): idle -> aligning -> engaged -> fault/safe.
-enum class NodeState : std::uint32_t { Idle = 0, Aligning = 1, Engaged = 2, Fault = 3, Safe = 4 };
-const char* to_string(NodeState s);
-
-/// Why a received sample was not used; counted per cause.
-enum class Reject : std::uint8_t { WrongSession = 0, NotFinite, OutOfRange, OldSequence, TooOld, Count };
-const char* to_string(Reject r);
+using NodeState = safety::NodeState;
+using Reject = safety::Reject;
+using safety::to_string;  // NodeState, Reject
 
 struct NodeParams {
   Role role = Role::Master;
   std::uint64_t session_id = 0;
   double rate_hz = 1000.0;
-  double stale_timeout_s = 0.05;   ///< no valid sample for this long -> safe
-  double max_sample_age_s = 5.0;   ///< a sample older than this on arrival is rejected (one host)
-  double max_abs_value = 1e3;      ///< |position|, |velocity|, |force| above this is out of range
   /// Only on one host are the two monotonic clocks the same: then age = now - sender stamp.
   bool same_host_clock = true;
+  double slave_per_master = 1.0;     ///< slave position = master position x this (aligning target)
+  safety::ValidatorParams validator; ///< session_id and check_age are filled from the fields above
+  safety::WatchdogParams watchdog;
+  safety::AlignerParams aligner;     ///< in the master's (remote) position units
+  safety::LimitsParams limits;
+  safety::SafeHoldParams hold;
 };
 
 struct FaultEvent {
@@ -48,7 +60,6 @@ struct FaultEvent {
   std::string cause;
 };
 
-/// One CSV row per cycle, fixed columns (see columns()).
 class Node {
  public:
   Node(NodeParams p, std::unique_ptr<hw::Device> device, std::unique_ptr<control::Controller> controller);
@@ -58,33 +69,40 @@ class Node {
   core::StateMsg cycle(std::int64_t now_ns, std::int64_t wall_ns, std::span<const core::StateMsg> arrivals,
                        std::int64_t recv_ns);
 
+  /// DDS status counters of the remote-state reader, polled by the live runner before each cycle.
+  void set_link_counters(const safety::LinkCounters& c) { counters_ = c; }
   /// The operator reference (master only), logged for plots; optional.
   void set_reference(std::function<core::Vec3(double)> ref) { reference_ = std::move(ref); }
-  /// Forces the safe state (e-stop, link loss reported by DDS status); logged with its cause.
-  void force_safe(std::int64_t now_ns, const std::string& cause);
+  /// E-stop (experiment-control message, SIGINT): safe and latched; logged with its cause.
+  void estop(std::int64_t now_ns, const char* cause);
 
   static const std::vector<std::string>& columns();
   /// The row describing the last cycle, matching columns().
   std::span<const double> last_row() const { return row_; }
 
-  NodeState state() const { return state_; }
+  NodeState state() const { return sm_.state(); }
   const NodeParams& params() const { return p_; }
   std::uint64_t cycles() const { return cycles_; }
-  std::uint64_t rejected(Reject r) const { return rejected_[static_cast<int>(r)]; }
+  std::uint64_t rejected(Reject r) const { return validator_.rejected(r); }
+  std::uint64_t accepted() const { return validator_.accepted(); }
+  std::uint64_t first_seq() const { return first_seq_; }
+  std::uint64_t last_seq() const { return have_remote_ ? remote_.hdr.seq : 0; }
   std::uint64_t device_errors() const { return device_errors_; }
+  std::uint64_t clamped() const { return limiter_.clamped(); }
+  std::uint64_t clamped(safety::LimitRule r) const { return limiter_.count(r); }
+  std::uint64_t link_trips(safety::LinkLoss l) const { return watchdog_.trips(l); }
   const std::vector<double>& rtt_ms() const { return rtt_ms_; }
   const std::vector<double>& one_way_ms() const { return one_way_ms_; }
   const std::vector<FaultEvent>& faults() const { return faults_; }
-  std::uint64_t accepted() const { return accepted_; }
-  std::uint64_t first_seq() const { return first_seq_; }
-  std::uint64_t last_seq() const { return have_remote_ ? remote_.hdr.seq : 0; }
+  const safety::TransitionLog& transitions() const { return sm_.log(); }
+  /// Largest change of the commanded effort between consecutive cycles (per axis max), for tests.
+  double max_command_step() const { return max_cmd_step_; }
   /// Preallocates the per-sample statistics so the loop does not allocate.
   void reserve(std::size_t samples);
 
  private:
-  bool validate(const core::StateMsg& m, std::int64_t recv_ns);
-  void transition(NodeState to, std::int64_t now_ns, const std::string& cause);
   double rel_s(std::int64_t ns) const { return static_cast<double>(ns - start_ns_) * 1e-9; }
+  void collect_faults();
 
   NodeParams p_;
   std::unique_ptr<hw::Device> device_;
@@ -92,19 +110,28 @@ class Node {
   std::function<core::Vec3(double)> reference_;
   double dt_s_;
 
-  NodeState state_ = NodeState::Idle;
+  safety::SampleValidator validator_;
+  safety::Watchdog watchdog_;
+  safety::StateMachine sm_;
+  safety::Aligner aligner_;
+  safety::CommandLimiter limiter_;
+  safety::SafeHold hold_;
+  safety::LinkCounters counters_{};
+  std::uint64_t log_seen_ = 0;
+
   std::int64_t start_ns_ = -1;
   std::uint64_t cycles_ = 0;
   std::uint64_t seq_ = 0;
   bool have_remote_ = false;
   core::StateMsg remote_{};
   std::int64_t remote_recv_ns_ = 0;
+  std::uint64_t first_seq_ = 0;
   core::Measurement meas_{};
   core::Command last_cmd_{};
-  std::uint64_t rejected_[static_cast<int>(Reject::Count)] = {};
+  bool have_cmd_ = false;
+  double max_cmd_step_ = 0.0;
+  NodeState prev_state_ = NodeState::Idle;
   std::uint64_t device_errors_ = 0;
-  std::uint64_t accepted_ = 0;
-  std::uint64_t first_seq_ = 0;
   std::vector<double> rtt_ms_;
   std::vector<double> one_way_ms_;
   std::vector<FaultEvent> faults_;

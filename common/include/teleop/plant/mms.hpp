@@ -10,8 +10,8 @@
 // Why the input by default: the piezo's strain is hysteretic in its own voltage, and quasi-statically
 // (1 Hz ≪ 6 Hz) the input path and the x_s path coincide. Driven by ẋ_s, the second-order Dahl
 // model with the printed a1, a2 is itself a lightly damped resonator in path (Q ≈ 12): fed back
-// through the ζ = 0.01 stage it self-excites a 6 Hz limit cycle of about ±40 µm under a constant or
-// slow voltage (measured; mms_test prints it) — no real stage does that. Input drive: the input-
+// through the ζ = 0.01 stage it self-excites a 6 Hz limit cycle (2.6 mm/s peak velocity, ≈ ±70 µm)
+// under a constant command after a kick (measured; mms_test prints it) — no real stage does that. Input drive: the input-
 // equivalent displacement u = stroke·(V_amp − bias) jumps when the D/A updates, and the Dahl state
 // takes that path increment at the start of the step (exact: the model is rate-independent).
 // ω = 2π·6 Hz and ζ = 0.01 (§4.1, open-loop FFT). The flexure amplification (eq. 1–3) is folded into

@@ -31,7 +31,7 @@ struct PhantomParams {
   core::Vec3 workspace_min_m = core::Vec3(-0.080, -0.060, -0.035);
   core::Vec3 workspace_max_m = core::Vec3(0.080, 0.060, 0.035);
   double encoder_resolution_m = 0.0254 / 450.0;  ///< 0 = no quantisation
-  double velocity_cutoff_hz = 30.0;
+  double velocity_cutoff_hz = 50.0;  ///< τ = 3.2 ms: the slave tracks this velocity, so its lag is tracking error
 
   static PhantomParams omni();
   static PhantomParams desktop();

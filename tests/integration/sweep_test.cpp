@@ -1,0 +1,218 @@
+// `teleop sweep` as a user runs it: the example delay sweep (reduced), summary.csv, SIGINT and
+// resume without touching finished points, `teleop report` on the sweep, and bad axes -> exit 2.
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+#include <yaml-cpp/yaml.h>
+
+#include <filesystem>
+#include <map>
+
+#include "harness.hpp"
+
+using harness::bin;
+using harness::src;
+using testing::HasSubstr;
+namespace fs = std::filesystem;
+
+namespace {
+
+/// The example sweep with its base made absolute, the first `n` delays and `duration_s`.
+std::string reduced_example(const harness::TempDir& tmp, std::size_t n, double duration_s, const std::string& name) {
+  YAML::Node s = YAML::LoadFile(src("examples/sweep_scara_delay.yaml"));
+  s["base"] = src("examples/" + s["base"].as<std::string>());
+  s["set"]["experiment.duration_s"] = duration_s;
+  YAML::Node vals = s["axes"][0]["values"];
+  YAML::Node keep(YAML::NodeType::Sequence);
+  for (std::size_t i = 0; i < n && i < vals.size(); ++i) keep.push_back(vals[i]);
+  s["axes"][0]["values"] = keep;
+  const std::string path = tmp.str(name);
+  YAML::Emitter em;
+  em << s;
+  std::ofstream(path) << em.c_str() << "\n";
+  return path;
+}
+
+/// A sweep of `n` short points (delays 0..n-1 ms x 10) on the SCARA base.
+std::string many_points(const harness::TempDir& tmp, int n, double duration_s) {
+  const std::string path = tmp.str("many.yaml");
+  std::ofstream f(path);
+  f << "base: " << src("examples/scara_pid.yaml") << "\nset: {experiment.duration_s: " << duration_s
+    << ", master.stale_timeout_ms: 1000, slave.stale_timeout_ms: 1000}\naxes:\n  - name: delay_ms\n    values: [";
+  for (int i = 0; i < n; ++i) f << (i ? ", " : "") << i * 10;
+  f << "]\n    set: {network.m2s: \"delay {}ms\", network.s2m: \"delay {}ms\"}\n";
+  return path;
+}
+
+/// summary.csv as rows of cells (RFC 4180 quoting), header first.
+std::vector<std::vector<std::string>> read_csv(const std::string& path) {
+  std::vector<std::vector<std::string>> rows;
+  std::ifstream in(path);
+  for (std::string line; std::getline(in, line);) {
+    std::vector<std::string> row(1);
+    bool q = false;
+    for (std::size_t i = 0; i < line.size(); ++i) {
+      const char c = line[i];
+      if (q) {
+        if (c == '"' && i + 1 < line.size() && line[i + 1] == '"') row.back() += '"', ++i;
+        else if (c == '"') q = false;
+        else row.back() += c;
+      } else if (c == '"') {
+        q = true;
+      } else if (c == ',') {
+        row.emplace_back();
+      } else {
+        row.back() += c;
+      }
+    }
+    rows.push_back(row);
+  }
+  return rows;
+}
+
+int col(const std::vector<std::string>& header, const std::string& name) {
+  for (std::size_t i = 0; i < header.size(); ++i) {
+    if (header[i] == name) return static_cast<int>(i);
+  }
+  return -1;
+}
+
+std::size_t count_metrics(const std::string& dir) {
+  std::size_t n = 0;
+  std::error_code ec;
+  for (const auto& e : fs::directory_iterator(dir, ec)) n += fs::exists(e.path() / "metrics.json") ? 1 : 0;
+  return n;
+}
+
+/// Every row's status agrees with its directory: done <=> metrics.json, no half-written point.
+void expect_consistent(const std::string& out, std::size_t points) {
+  const auto rows = read_csv(out + "/summary.csv");
+  ASSERT_EQ(rows.size(), points + 1) << harness::slurp(out + "/summary.csv");
+  const int st = col(rows[0], "status"), rms = col(rows[0], "tracking_rms");
+  ASSERT_GE(st, 0);
+  ASSERT_GE(rms, 0);
+  for (std::size_t i = 1; i < rows.size(); ++i) {
+    const auto& r = rows[i];
+    ASSERT_EQ(r.size(), rows[0].size()) << "row " << i;
+    const bool has = fs::exists(out + "/" + r[0] + "/metrics.json");
+    if (r[st] == "done") {
+      EXPECT_TRUE(has) << r[0];
+      EXPECT_FALSE(r[rms].empty()) << r[0];
+    } else {
+      EXPECT_EQ(r[st], "pending") << r[0] << ": an interrupted point is pending, not failed";
+      EXPECT_FALSE(has) << r[0];
+      EXPECT_TRUE(r[rms].empty()) << r[0];
+    }
+  }
+}
+
+}  // namespace
+
+TEST(Sweep, ReducedExampleWritesSummaryAndReportShowsTheTrend) {
+  harness::TempDir tmp;
+  const auto sweep = reduced_example(tmp, 4, 10, "sweep.yaml");
+  const auto out = tmp.str("out");
+  const auto r = harness::run({bin("teleop"), "sweep", sweep, "--out", out, "--jobs", "2"}, 300);
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  EXPECT_THAT(r.output, HasSubstr("4 points"));
+  const auto rows = read_csv(out + "/summary.csv");
+  ASSERT_EQ(rows.size(), 5u) << harness::slurp(out + "/summary.csv");
+  const auto& h = rows[0];
+  for (const char* c : {"point", "status", "one_way_delay_ms", "scheme", "tracking_rms", "tracking_max", "rtt_p50_ms",
+                        "one_way_m2s_p50_ms", "loss_m2s", "stable", "stability_reason", "dir"}) {
+    EXPECT_GE(col(h, c), 0) << "summary.csv lacks column " << c;
+  }
+  EXPECT_EQ(col(h, "one_way_delay_ms"), 2) << "the swept keys come first, after point and status";
+  const std::vector<std::string> delays = {"0", "100", "250", "500"};
+  for (std::size_t i = 1; i < rows.size(); ++i) {
+    const auto& row = rows[i];
+    ASSERT_EQ(row.size(), h.size());
+    EXPECT_EQ(row[static_cast<std::size_t>(col(h, "status"))], "done");
+    EXPECT_EQ(row[2], delays[i - 1]);
+    EXPECT_EQ(row[static_cast<std::size_t>(col(h, "scheme"))], "pid_coupling");
+    // The measured one-way delay follows the axis (plus about one cycle).
+    const double ow = std::stod(row[static_cast<std::size_t>(col(h, "one_way_m2s_p50_ms"))]);
+    EXPECT_NEAR(ow, std::stod(delays[i - 1]) + 1.0, 1.0);
+    const auto m = harness::read_json(out + "/" + row[0] + "/metrics.json");
+    EXPECT_DOUBLE_EQ(m["duration_s"].get<double>(), 10.0);
+  }
+
+  const auto rep = harness::run({bin("teleop"), "report", out}, 300);
+  ASSERT_EQ(rep.exit_code, 0) << rep.output;
+  std::size_t pngs = 0;
+  for (const auto& e : fs::directory_iterator(out)) pngs += e.path().extension() == ".png" ? 1 : 0;
+  EXPECT_GE(pngs, 1u) << rep.output;
+  const std::string md = harness::slurp(out + "/report.md");
+  EXPECT_THAT(md, HasSubstr("## Trend"));
+  // 0 ... 0.5 s one way at 0.25 Hz operator motion: the error grows with the delay.
+  EXPECT_THAT(md, HasSubstr("Tracking error grows with one_way_delay_ms")) << md;
+}
+
+TEST(Sweep, SigintKeepsFinishedPointsAndTheRerunCompletesWithoutRedoingThem) {
+  harness::TempDir tmp;
+  constexpr int kPoints = 60;
+  const auto sweep = many_points(tmp, kPoints, 10);
+  const auto out = tmp.str("out");
+  const pid_t pid = harness::start({bin("teleop"), "sweep", sweep, "--out", out, "--jobs", "2"}, tmp.str("log1"));
+  ASSERT_GT(pid, 0);
+  // Wait (bounded) until a few points have finished, then interrupt by PID.
+  for (int i = 0; i < 6000 && count_metrics(out) < 3; ++i) std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  ASSERT_GE(count_metrics(out), 3u) << harness::slurp(tmp.str("log1"));
+  ASSERT_EQ(kill(pid, SIGINT), 0);
+  const int rc = harness::wait_for(pid, 120);
+  const std::string log1 = harness::slurp(tmp.str("log1"));
+  EXPECT_EQ(rc, 1) << "interrupted: exit 1 (ran, not complete)\n" << log1;
+  EXPECT_THAT(log1, HasSubstr("interrupted"));
+  const std::size_t finished = count_metrics(out);
+  ASSERT_GE(finished, 3u);
+  ASSERT_LT(finished, static_cast<std::size_t>(kPoints)) << "the sweep finished before SIGINT arrived; make it bigger";
+  expect_consistent(out, kPoints);
+
+  std::map<std::string, std::pair<fs::file_time_type, std::string>> before;
+  for (const auto& e : fs::directory_iterator(out)) {
+    const auto mj = e.path() / "metrics.json";
+    if (fs::exists(mj)) before[e.path().filename().string()] = {fs::last_write_time(mj), harness::slurp(mj.string())};
+  }
+
+  const auto r2 = harness::run({bin("teleop"), "sweep", sweep, "--out", out, "--jobs", "2"}, 600);
+  ASSERT_EQ(r2.exit_code, 0) << r2.output;
+  EXPECT_THAT(r2.output, HasSubstr(std::to_string(before.size()) + " already done"));
+  EXPECT_EQ(count_metrics(out), static_cast<std::size_t>(kPoints));
+  for (const auto& [id, tc] : before) {
+    const auto mj = out + "/" + id + "/metrics.json";
+    EXPECT_EQ(fs::last_write_time(mj), tc.first) << id << " was redone";
+    EXPECT_EQ(harness::slurp(mj), tc.second) << id;
+  }
+  expect_consistent(out, kPoints);
+  const auto rows = read_csv(out + "/summary.csv");
+  for (std::size_t i = 1; i < rows.size(); ++i) EXPECT_EQ(rows[i][1], "done") << rows[i][0];
+}
+
+struct BadSweep {
+  const char* name;
+  const char* axes;    // YAML of the axes list
+  const char* expect;  // substring of the message
+};
+
+class SweepBadInput : public testing::TestWithParam<BadSweep> {};
+
+TEST_P(SweepBadInput, ExitsTwoNamingTheAxis) {
+  harness::TempDir tmp;
+  const std::string path = tmp.str("bad.yaml");
+  std::ofstream(path) << "base: " << src("examples/scara_pid.yaml") << "\naxes:\n" << GetParam().axes;
+  const auto r = harness::run({bin("teleop"), "sweep", path, "--out", tmp.str("out")}, 60);
+  EXPECT_EQ(r.exit_code, 2) << r.output;
+  EXPECT_THAT(r.output, HasSubstr(GetParam().expect));
+  EXPECT_FALSE(fs::exists(tmp.str("out/p0000"))) << "no point runs when the plan is bad";
+}
+
+INSTANTIATE_TEST_SUITE_P(
+    Table, SweepBadInput,
+    testing::Values(BadSweep{"unknown_key", "  - {key: slave.stale_timout_ms, values: [100, 200]}\n",
+                             "axis 'slave.stale_timout_ms'"},
+                    BadSweep{"unknown_key_named_axis",
+                             "  - {name: gains, values: [1, 2], set: {scheme.gains.link3.kp: \"{}\"}}\n", "axis 'gains'"},
+                    BadSweep{"empty_axis", "  - {name: delay_ms, values: [], set: {network.m2s: \"delay {}ms\"}}\n",
+                             "axis 'delay_ms': empty"},
+                    BadSweep{"non_numeric", "  - {key: scheme.gains.link1.kp, values: [5, high]}\n",
+                             "axis 'scheme.gains.link1.kp'"}),
+    [](const testing::TestParamInfo<BadSweep>& i) { return std::string(i.param.name); });
