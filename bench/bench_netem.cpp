@@ -50,6 +50,7 @@
 #include "teleop/dds/dds.hpp"
 #include "teleop/node/experiment.hpp"
 #include "teleop/node/live.hpp"
+#include "teleop/node/relay.hpp"
 
 extern char** environ;
 
@@ -218,7 +219,12 @@ struct ScratchDir {
     if (!mkdtemp(tmpl)) throw std::runtime_error("mkdtemp failed");
     path = tmpl;
   }
+  bool keep = false;
   ~ScratchDir() {
+    if (keep) {
+      std::fprintf(stderr, "bench-netem: kept %s\n", path.c_str());
+      return;
+    }
     std::error_code ec;
     fs::remove_all(path, ec);
   }
@@ -228,7 +234,7 @@ struct Bench {
   std::string bin_dir, tmp;
   std::uint64_t session = 0;
   double seconds = 2.0;
-  double spin_us = 50.0;
+  double spin_us = 100.0;
   bool rt = true;
   teleop::node::ExperimentConfig cfg;  // the session's (domain, partitions, XML)
 
@@ -316,6 +322,7 @@ DelayResult run_delay_phase(Bench& B, tdds::Participant& pp, tdds::Topic<teleop_
 
 struct RttResult {
   Pct rtt_relay, rtt_direct, fwd_relay, fwd_direct;
+  double relay_inside_p50_us = 0, relay_inside_p99_us = 0;  // arrival at the relay -> written
 };
 
 RttResult run_rtt_phase(Bench& B, tdds::Participant& pp, tdds::Topic<teleop_msg_State>& topic,
@@ -340,7 +347,7 @@ RttResult run_rtt_phase(Bench& B, tdds::Participant& pp, tdds::Topic<teleop_msg_
       ++rec.got;
       if (s.hdr.seq < rec.seq_lo || s.hdr.seq >= rec.seq_hi) continue;
       rec.a.push_back(static_cast<double>(t - s.hdr.t_mono_ns) * 1e-3);                 // round trip
-      if (getenv("DBG") && rec.a.back() > 1000) fprintf(stderr, "DBG seq %lu rtt %.0f there %.0f t %.3f\n", (unsigned long)(s.hdr.seq % 1000000), rec.a.back(), (s.hdr.echo_t_mono_ns - s.hdr.t_mono_ns)*1e-3, t*1e-9);
+      if (getenv("DBG") && rec.a.back() > 5000) fprintf(stderr, "DBG seq %lu rtt %.0f there %.0f sent %.4f\n", (unsigned long)(s.hdr.seq % 1000000), rec.a.back(), (s.hdr.echo_t_mono_ns - s.hdr.t_mono_ns)*1e-3, s.hdr.t_mono_ns*1e-9);
       rec.b.push_back(static_cast<double>(s.hdr.echo_t_mono_ns - s.hdr.t_mono_ns) * 1e-3);  // there
     }
   };
@@ -388,6 +395,11 @@ RttResult run_rtt_phase(Bench& B, tdds::Participant& pp, tdds::Topic<teleop_msg_
   r.fwd_relay = pct(rel.b);
   r.rtt_direct = pct(dir.a);
   r.fwd_direct = pct(dir.b);
+  const json nj = read_json(B.tmp + "/rtt_0ms/netem.json");
+  if (nj.is_object() && nj["m2s"]["on_arrival_us"]["p50"].is_number()) {
+    r.relay_inside_p50_us = nj["m2s"]["on_arrival_us"]["p50"].get<double>();
+    r.relay_inside_p99_us = nj["m2s"]["on_arrival_us"]["p99"].get<double>();
+  }
   return r;
 }
 
@@ -404,8 +416,8 @@ std::vector<double> parse_list(const std::string& s) {
 int main(int argc, char** argv) {
   CLI::App app{"bench-netem: realized delay error of teleop-netem (1 kHz State stream) and its zero-delay round "
                "trip against direct DDS"};
-  bool as_json = false, rt = true;
-  double seconds = 2.0, spin_us = 50.0;
+  bool as_json = false, rt = true, keep = false;
+  double seconds = 2.0, spin_us = teleop::node::RelayOptions{}.spin_us;
   std::string delays = "1,10,100,1000", role, config;
   int parent = 0;
   app.add_flag("--json", as_json, "end with one JSON line");
@@ -413,6 +425,7 @@ int main(int argc, char** argv) {
   app.add_option("--delays", delays, "comma-separated delays in ms");
   app.add_option("--spin-us", spin_us, "teleop-netem --spin-us")->check(CLI::Range(0.0, 1000.0));
   app.add_flag("--rt,!--no-rt", rt, "SCHED_FIFO in this process and the echo (when permitted)");
+  app.add_flag("--keep", keep, "keep the scratch directory (relay traces, netem.json, logs)");
   app.add_option("--role", role, "internal: echo")->group("");
   app.add_option("--config", config, "internal")->group("");
   app.add_option("--parent", parent, "internal")->group("");
@@ -427,6 +440,7 @@ int main(int argc, char** argv) {
     B.spin_us = spin_us;
     B.rt = rt;
     ScratchDir scratch;
+    scratch.keep = keep;
     B.tmp = scratch.path;
     std::random_device rd;
     B.session = ((static_cast<std::uint64_t>(rd()) << 20) ^ static_cast<std::uint64_t>(getpid())) | 1u;
@@ -474,6 +488,8 @@ int main(int argc, char** argv) {
                 rr.rtt_relay.p99, rr.rtt_relay.max, rr.fwd_relay.p50, rr.fwd_relay.p99);
     std::printf("%-22s %8zu %10.1f %10.1f %10.1f %14.1f %14.1f\n", "direct (baseline)", rr.rtt_direct.n,
                 rr.rtt_direct.p50, rr.rtt_direct.p99, rr.rtt_direct.max, rr.fwd_direct.p50, rr.fwd_direct.p99);
+    std::printf("time inside the relay at 0 ms (arrival -> written, m2s): p50 %.1f us, p99 %.1f us\n",
+                rr.relay_inside_p50_us, rr.relay_inside_p99_us);
     const double r50 = rr.rtt_direct.p50 > 0 ? rr.rtt_relay.p50 / rr.rtt_direct.p50 : 0.0;
     const double r99 = rr.rtt_direct.p99 > 0 ? rr.rtt_relay.p99 / rr.rtt_direct.p99 : 0.0;
     std::printf("ratio relay/direct: rtt p50 %.2f, p99 %.2f (target p50 <= 1.5); delay error p99 <= 100 us: %s\n", r50,
@@ -484,6 +500,8 @@ int main(int argc, char** argv) {
     proj["one_way_relay_0ms_p50_us"] = rr.fwd_relay.p50;
     proj["one_way_relay_0ms_p99_us"] = rr.fwd_relay.p99;
     proj["rtt_relay_0ms_n"] = rr.rtt_relay.n;
+    proj["relay_inside_0ms_p50_us"] = rr.relay_inside_p50_us;
+    proj["relay_inside_0ms_p99_us"] = rr.relay_inside_p99_us;
     proj["spin_us"] = spin_us;
     proj["policy"] = policy;
     base_j["rtt_direct_p50_us"] = rr.rtt_direct.p50;

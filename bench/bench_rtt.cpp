@@ -13,9 +13,16 @@
 // CYCLONEDDS_URI. ddsperf reports half the round trip per second of run; we double it, drop the
 // first second (discovery, warm-up) and weight the per-second percentiles by their counts.
 // --rate-hz paces both sides (e.g. 1000, a teleop loop) instead of pinging back-to-back.
+// --security: the same project round trip with DDS Security (authenticated participants,
+// encrypted payload, signed submessages: deploy/security/make-credentials.sh's governance) against
+// without it, in the same run; "project" is the secured one, "baseline" the unsecured one, and
+// ddsperf is not run. Credentials: --credentials DIR (identities master and slave), else made
+// into a temporary directory with deploy/security/make-credentials.sh (found from the current
+// directory or two levels above this executable, i.e. a build dir inside the source tree).
 // Bounded: ddsperf <= baseline-s + 6 s, the project <= budget-s plus matching; children are
 // ended by PID (and the echo also dies with us through PR_SET_PDEATHSIG).
 #include <fcntl.h>
+#include <limits.h>
 #include <signal.h>
 #include <spawn.h>
 #include <sys/prctl.h>
@@ -29,6 +36,7 @@
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
+#include <filesystem>
 #include <fstream>
 #include <iostream>
 #include <mutex>
@@ -412,15 +420,18 @@ struct ProjectRuns {
   ProjectResult listener, waitset;
 };
 
-ProjectRuns run_project(std::uint32_t domain, const std::string& xml, const tdds::QosProfile& qos,
-                        std::size_t samples, std::size_t warmup, double budget_s, std::int64_t period_ns) {
+// `xml` for this process (the master), `echo_xml` for the echo (they differ in the identity
+// when secured).
+ProjectRuns run_project(std::uint32_t domain, const std::string& xml, const std::string& echo_xml,
+                        const tdds::QosProfile& qos, std::size_t samples, std::size_t warmup, double budget_s,
+                        std::int64_t period_ns) {
   ProjectRuns runs;
   Child echo;
   std::fflush(nullptr);
-  // Fork before this process touches DDS: the child starts Cyclone from scratch.
+  // Fork with no participant of ours alive: the child starts Cyclone from scratch.
   echo.pid = fork();
   if (echo.pid < 0) throw std::runtime_error("fork failed");
-  if (echo.pid == 0) run_echo(domain, xml, qos, budget_s + 10.0);
+  if (echo.pid == 0) run_echo(domain, echo_xml, qos, budget_s + 10.0);
   {
     tdds::Participant pp(domain, xml);
     tdds::Topic<teleop_msg_State> topic(pp);
@@ -434,6 +445,146 @@ ProjectRuns run_project(std::uint32_t domain, const std::string& xml, const tdds
 }
 
 double ratio(double a, double b) { return b > 0 ? a / b : 0.0; }
+
+// Credentials for --security: DIR given, or made with the project's script into a temporary
+// directory (removed by the destructor).
+struct Credentials {
+  std::string dir;
+  bool temporary = false;
+  Credentials() = default;
+  Credentials(const Credentials&) = delete;
+  Credentials& operator=(const Credentials&) = delete;
+  ~Credentials() {
+    if (temporary) {
+      std::error_code ec;
+      std::filesystem::remove_all(dir, ec);
+    }
+  }
+};
+
+std::string find_credentials_script() {
+  namespace fs = std::filesystem;
+  const fs::path rel = "deploy/security/make-credentials.sh";
+  std::error_code ec;
+  if (fs::is_regular_file(rel, ec)) return fs::absolute(rel, ec).string();
+  char exe[PATH_MAX] = {};
+  const ssize_t n = readlink("/proc/self/exe", exe, sizeof exe - 1);
+  if (n > 0) {
+    const fs::path p = fs::path(std::string(exe, static_cast<std::size_t>(n))).parent_path().parent_path().parent_path() / rel;
+    if (fs::is_regular_file(p, ec)) return p.string();
+  }
+  return {};
+}
+
+void make_credentials(Credentials& c, const std::string& given, const std::string& tmp_prefix) {
+  if (!given.empty()) {
+    c.dir = given;
+    return;
+  }
+  const std::string script = find_credentials_script();
+  if (script.empty()) {
+    throw std::runtime_error("--security: deploy/security/make-credentials.sh not found; run from the source tree or "
+                             "pass --credentials DIR");
+  }
+  c.dir = tmp_prefix + "-cred";
+  c.temporary = true;
+  Child mk = spawn({"/bin/bash", script, c.dir, "master", "slave"}, "TELEOP_BENCH=1", tmp_prefix + "-cred.log");
+  const bool ok = mk.wait_exit(60s);
+  std::ifstream log(tmp_prefix + "-cred.log");
+  std::stringstream ss;
+  ss << log.rdbuf();
+  std::remove((tmp_prefix + "-cred.log").c_str());
+  if (!ok || !std::filesystem::is_regular_file(c.dir + "/slave/permissions.p7s")) {
+    throw std::runtime_error("--security: make-credentials.sh failed: " + ss.str());
+  }
+}
+
+std::string secured_xml(const std::string& dir, const std::string& identity) {
+  tdds::NetConfig n = tdds::parse_net_profile("localhost");
+  n.security = tdds::security_from_dir(dir, identity, "--credentials");
+  return tdds::cyclone_config_xml(n);
+}
+
+void print_row(const std::string& label, const ProjectResult& r) {
+  std::printf("%-28s %10.1f %10.1f %10.1f %10zu\n", label.c_str(), r.rtt.p50_us, r.rtt.p99_us, r.rtt.max_us,
+              r.rtt.samples);
+}
+
+nlohmann::json stats_json(const ProjectResult& r) {
+  return {{"p50_us", r.rtt.p50_us}, {"p99_us", r.rtt.p99_us}, {"max_us", r.rtt.max_us}, {"samples", r.rtt.samples},
+          {"lost", r.lost}};
+}
+
+// --security: secured against unsecured project round trips, both measured here.
+int run_security(std::uint32_t domain, const tdds::QosProfile& qos, const std::string& qos_name,
+                 const std::string& credentials, std::size_t samples, std::size_t warmup, double budget_s,
+                 double rate_hz, bool json, const std::string& tmp_prefix) {
+  Credentials cred;
+  std::string xml_m, xml_s;
+  try {
+    make_credentials(cred, credentials, tmp_prefix);
+    xml_m = secured_xml(cred.dir, "master");
+    xml_s = secured_xml(cred.dir, "slave");
+  } catch (const std::exception& e) {
+    std::cerr << "bench-rtt: " << e.what() << "\n";
+    return 2;
+  }
+  const std::string plain = tdds::localhost_config_xml();
+  const auto period_ns = rate_hz > 0 ? static_cast<std::int64_t>(1e9 / rate_hz) : std::int64_t{0};
+  ProjectRuns sec, base;
+  try {
+    base = run_project(domain, plain, plain, qos, samples, warmup, budget_s, period_ns);
+    sec = run_project(domain, xml_m, xml_s, qos, samples, warmup, budget_s, period_ns);
+  } catch (const std::exception& e) {
+    std::cerr << "bench-rtt: " << e.what() << "\n";
+    return 1;
+  }
+  const std::size_t payload = sizeof(teleop_msg_State);
+  std::printf("bench-rtt --security  qos=%s  payload=%zu B  domain=%u  profile=localhost  rate=%s  (two processes each)\n",
+              qos_name.c_str(), payload, domain,
+              rate_hz > 0 ? (std::to_string(static_cast<long>(rate_hz)) + " Hz").c_str() : "back-to-back");
+  std::printf("%-28s %10s %10s %10s %10s\n", "round trip (us)", "p50", "p99", "max", "samples");
+  print_row("secured (listener)", sec.listener);
+  print_row("secured (waitset)", sec.waitset);
+  print_row("unsecured (listener)", base.listener);
+  print_row("unsecured (waitset)", base.waitset);
+  std::printf("%-28s %10.2f %10.2f   (secured/unsecured, listener)\n", "ratio",
+              ratio(sec.listener.rtt.p50_us, base.listener.rtt.p50_us),
+              ratio(sec.listener.rtt.p99_us, base.listener.rtt.p99_us));
+  bool ok = true;
+  for (const auto* r : {&sec.listener, &sec.waitset, &base.listener, &base.waitset}) {
+    const char* m = r == &sec.listener ? "secured listener"
+                    : r == &sec.waitset ? "secured waitset"
+                    : r == &base.listener ? "unsecured listener"
+                                          : "unsecured waitset";
+    if (r->lost) std::printf("%s: lost or timed-out round trips: %zu\n", m, r->lost);
+    if (!r->error.empty()) {
+      std::printf("%s: %s\n", m, r->error.c_str());
+      ok = false;
+    }
+  }
+  if (json) {
+    nlohmann::json j;
+    j["bench"] = "rtt";
+    j["project"] = stats_json(sec.listener);
+    j["project"]["security"] = "auth PKI-DH, access control, payload ENCRYPT, submessages SIGN, discovery ENCRYPT";
+    j["project"]["waitset"] = stats_json(sec.waitset);
+    j["baseline"] = stats_json(base.listener);
+    j["baseline"]["security"] = "none";
+    j["baseline"]["waitset"] = stats_json(base.waitset);
+    for (auto* side : {&j["project"], &j["baseline"]}) {
+      (*side)["qos"] = qos_name;
+      (*side)["mode"] = "listener";
+      (*side)["rate_hz"] = rate_hz;
+      (*side)["payload_bytes"] = payload;
+    }
+    j["ratio"] = {{"p50", ratio(sec.listener.rtt.p50_us, base.listener.rtt.p50_us)},
+                  {"p99", ratio(sec.listener.rtt.p99_us, base.listener.rtt.p99_us)},
+                  {"waitset_p50", ratio(sec.waitset.rtt.p50_us, base.waitset.rtt.p50_us)}};
+    std::cout << j.dump() << std::endl;
+  }
+  return ok ? 0 : 1;
+}
 
 }  // namespace
 
@@ -459,14 +610,15 @@ int main(int argc, char** argv) {
                  "ping rate for both sides, e.g. 1000 as a teleop loop (0 = next ping on each echo, ddsperf's default)")
       ->check(CLI::Range(0.0, 20000.0));
   app.add_flag("--json", json, "end with one JSON line");
-  app.add_flag("--security", security, "DDS Security (not built yet)");
+  std::string credentials;
+  app.add_flag("--security", security,
+               "secured round trip (DDS Security) against unsecured, same run; ddsperf is not run");
+  app.add_option("--credentials", credentials,
+                 "with --security: directory from deploy/security/make-credentials.sh (identities master, slave); "
+                 "default: made in a temporary directory");
   app.add_flag("--skip-baseline", skip_baseline, "do not run ddsperf (ratios are then 0)");
   CLI11_PARSE(app, argc, argv);
 
-  if (security) {
-    std::cerr << "bench-rtt: --security: DDS Security profiles are not built yet\n";
-    return 2;
-  }
   tdds::QosProfile qos;
   std::uint32_t domain = 0;
   try {
@@ -477,6 +629,21 @@ int main(int argc, char** argv) {
   } catch (const std::exception& e) {
     std::cerr << "bench-rtt: " << e.what() << "\n";
     return 2;
+  }
+  if (security) {
+    if (domain > 230) {
+      std::cerr << "bench-rtt: --domain " << domain << ": DDS Security allows 0..230\n";
+      return 2;
+    }
+    char dtmpl[] = "/tmp/teleop-bench-rtt-sec-XXXXXX";
+    const int dfd = mkstemp(dtmpl);
+    if (dfd < 0) {
+      std::cerr << "bench-rtt: cannot create a temporary file\n";
+      return 1;
+    }
+    close(dfd);
+    std::remove(dtmpl);
+    return run_security(domain, qos, qos_name, credentials, samples, warmup, budget_s, rate_hz, json, dtmpl);
   }
   const std::string xml = tdds::localhost_config_xml();
   const std::size_t payload = sizeof(teleop_msg_State);  // 168: CDR of this @final struct is the same size
@@ -506,7 +673,7 @@ int main(int argc, char** argv) {
       base.error = "skipped";
     }
     const auto period_ns = rate_hz > 0 ? static_cast<std::int64_t>(1e9 / rate_hz) : std::int64_t{0};
-    runs = run_project(domain, xml, qos, samples, warmup, budget_s, period_ns);
+    runs = run_project(domain, xml, xml, qos, samples, warmup, budget_s, period_ns);
   } catch (const std::exception& e) {
     std::remove(prefix.c_str());
     std::cerr << "bench-rtt: " << e.what() << "\n";

@@ -5,6 +5,8 @@
 #include <sstream>
 
 #include "teleop/core/error.hpp"
+#include "teleop/dds/binding.hpp"
+#include "teleop/dds/threads.hpp"
 
 namespace teleop::dds {
 
@@ -32,6 +34,52 @@ bool is_loopback(const std::string& host_port) {
   return h == "::1" || h.rfind("[::1]", 0) == 0;
 }
 
+// A path that goes into a file: URI inside the XML: no markup characters, no control characters.
+void require_xml_path(const std::string& key, const std::string& path) {
+  const bool bad = std::any_of(path.begin(), path.end(), [](unsigned char c) {
+    return c < 0x20 || c == '<' || c == '>' || c == '&' || c == '"' || c == '\'';
+  });
+  if (path.empty() || path[0] != '/' || bad) {
+    throw core::ConfigError(key + ": '" + path + "' must be an absolute path without XML markup characters");
+  }
+}
+
+void write_security(std::ostringstream& x, const SecurityConfig& s) {
+  for (const auto* p : {&s.identity_ca, &s.identity_certificate, &s.private_key, &s.permissions_ca, &s.governance,
+                        &s.permissions}) {
+    require_xml_path("dds.security.dir", *p);
+  }
+  std::string dir = s.plugin_dir.empty() ? find_security_plugin_dir() : s.plugin_dir;
+  if (dir.empty()) {
+    throw core::ConfigError(
+        "dds.security.plugin_dir: Cyclone's security plugins (libdds_security_auth.so, _ac, _crypto) were not found "
+        "next to libddsc (Debian: package libddsc0debian); name their directory");
+  }
+  require_xml_path("dds.security.plugin_dir", dir);
+  if (dir.back() == '/') dir.pop_back();
+  auto lib = [&](const char* name, const char* init, const char* fini) {
+    return "<Library path=\"" + dir + "/lib" + name + ".so\" initFunction=\"" + init + "\" finalizeFunction=\"" +
+           fini + "\"/>";
+  };
+  x << "    <Security>\n"
+    << "      <Authentication>\n"
+    << "        " << lib("dds_security_auth", "init_authentication", "finalize_authentication") << "\n"
+    << "        <IdentityCA>file:" << s.identity_ca << "</IdentityCA>\n"
+    << "        <IdentityCertificate>file:" << s.identity_certificate << "</IdentityCertificate>\n"
+    << "        <PrivateKey>file:" << s.private_key << "</PrivateKey>\n"
+    << "      </Authentication>\n"
+    << "      <AccessControl>\n"
+    << "        " << lib("dds_security_ac", "init_access_control", "finalize_access_control") << "\n"
+    << "        <PermissionsCA>file:" << s.permissions_ca << "</PermissionsCA>\n"
+    << "        <Governance>file:" << s.governance << "</Governance>\n"
+    << "        <Permissions>file:" << s.permissions << "</Permissions>\n"
+    << "      </AccessControl>\n"
+    << "      <Cryptographic>\n"
+    << "        " << lib("dds_security_crypto", "init_crypto", "finalize_crypto") << "\n"
+    << "      </Cryptographic>\n"
+    << "    </Security>\n";
+}
+
 }  // namespace
 
 NetConfig parse_net_profile(std::string_view name) {
@@ -54,7 +102,12 @@ NetConfig parse_net_profile(std::string_view name) {
 
 std::string cyclone_config_xml(const NetConfig& cfg) {
   core::require_range("dds.max_auto_participant_index", cfg.max_auto_participant_index, 0, 100);
+  core::require_range("dds.thread_priority", cfg.thread_fifo_priority, 0, 99);
   std::string iface = cfg.interface;
+  std::string bind_device = cfg.bind_device;
+  if (!bind_device.empty() && !plain_token(bind_device)) {
+    throw core::ConfigError("dds.interface: '" + bind_device + "' is not an interface name or address");
+  }
   std::vector<std::string> peers = cfg.peers;
   bool multicast = cfg.allow_multicast;
 
@@ -72,6 +125,7 @@ std::string cyclone_config_xml(const NetConfig& cfg) {
       if (!is_loopback(p)) throw core::ConfigError("dds.peers: '" + p + "' is not a loopback address (localhost profile)");
     }
     iface = "lo";
+    bind_device = "lo";
     // lo has no MULTICAST flag: Cyclone would disable multicast itself; say so explicitly and
     // discover through the loopback unicast peer instead.
     multicast = false;
@@ -82,6 +136,8 @@ std::string cyclone_config_xml(const NetConfig& cfg) {
   }
 
   std::ostringstream x;
+  // Read by Participant (binding.hpp); Cyclone ignores comments.
+  if (!bind_device.empty()) x << kBindDeviceMarker << bind_device << " -->\n";
   x << "<CycloneDDS>\n"
     << "  <Domain id=\"any\">\n"
     << "    <General>\n";
@@ -102,8 +158,21 @@ std::string cyclone_config_xml(const NetConfig& cfg) {
     for (const auto& p : peers) x << "        <Peer address=\"" << p << "\"/>\n";
     x << "      </Peers>\n";
   }
-  x << "    </Discovery>\n"
-    << "  </Domain>\n"
+  x << "    </Discovery>\n";
+  if (cfg.thread_fifo_priority > 0) {
+    // "recvUC"/"recvMC" cannot be configured in 0.10 (threads.hpp): one receive thread does it all.
+    x << "    <Internal>\n"
+      << "      <MultipleReceiveThreads>false</MultipleReceiveThreads>\n"
+      << "    </Internal>\n"
+      << "    <Threads>\n";
+    for (const auto& name : cyclone_realtime_thread_names()) {
+      x << "      <Thread name=\"" << name << "\"><Scheduling><Class>realtime</Class><Priority>"
+        << cfg.thread_fifo_priority << "</Priority></Scheduling></Thread>\n";
+    }
+    x << "    </Threads>\n";
+  }
+  if (cfg.security.enabled()) write_security(x, cfg.security);
+  x << "  </Domain>\n"
     << "</CycloneDDS>\n";
   return x.str();
 }

@@ -1,12 +1,18 @@
 #include "teleop/dds/participant.hpp"
 
+#include <spdlog/spdlog.h>
+
+#include <algorithm>
 #include <chrono>
+#include <iterator>
 #include <map>
 #include <mutex>
 #include <stdexcept>
 #include <string>
 #include <thread>
+#include <vector>
 
+#include "teleop/dds/binding.hpp"
 #include "teleop/dds/domain.hpp"
 
 namespace teleop::dds {
@@ -91,9 +97,26 @@ std::shared_ptr<DomainRef> acquire_domain(std::uint32_t id, std::string_view con
 
 Participant::Participant(std::uint32_t domain_id, std::string_view config_xml) : domain_id_(domain_id) {
   validate_domain_id(domain_id);
+  // Cyclone 0.10 binds its receive sockets to the wildcard address (binding.hpp): the sockets this
+  // domain and participant create are restricted to the pinned device right after.
+  const std::string device = bind_device_of(config_xml);
+  const std::vector<int> before = device.empty() ? std::vector<int>{} : wildcard_udp_sockets();
   domain_ = detail::acquire_domain(domain_id, config_xml);
   pp_ = Entity(check_entity(dds_create_participant(static_cast<dds_domainid_t>(domain_id), nullptr, nullptr),
                             "dds_create_participant(" + std::to_string(domain_id) + ")"));
+  if (!device.empty()) {
+    const std::vector<int> after = wildcard_udp_sockets();
+    std::vector<int> fresh;
+    std::set_difference(after.begin(), after.end(), before.begin(), before.end(), std::back_inserter(fresh));
+    const std::string ifname = interface_name_for(device);
+    if (ifname.empty()) {
+      spdlog::warn("DDS domain {}: no interface '{}' to bind the receive sockets to; they accept any interface",
+                   domain_id, device);
+    } else if (const BindResult r = bind_sockets_to_device(fresh, ifname); !r.error.empty()) {
+      spdlog::warn("DDS domain {}: receive sockets not restricted to {} ({}); they accept any interface", domain_id,
+                   ifname, r.error);
+    }
+  }
 }
 
 Participant::~Participant() = default;

@@ -19,7 +19,7 @@ SimDevice::SimDevice(std::unique_ptr<plant::Plant> plant, std::unique_ptr<plant:
 
 Status SimDevice::read(core::Measurement& out) {
   out = plant_->measure();
-  out.force = ext_;
+  if (!p_.force_from_plant) out.force = ext_;
   return Status::Ok;
 }
 

@@ -1,6 +1,10 @@
 #include "teleop/node/experiment.hpp"
 
+#include <filesystem>
 
+#include <filesystem>
+
+#include "teleop/dds/security.hpp"
 #include "teleop/net/netem_spec.hpp"
 #include "teleop/node/factory.hpp"
 
@@ -84,6 +88,41 @@ ExperimentConfig parse_experiment(const YAML::Node& root_in) {
   if (cfg.dds.profile == "file" && cfg.dds.config_file.empty()) {
     throw core::ConfigError("dds.config_file: profile 'file' needs a Cyclone XML file");
   }
+  cfg.dds.realtime_threads = d.get_bool("realtime_threads", true);
+  cfg.dds.thread_priority = static_cast<int>(d.get_int("thread_priority", 70, 1, 99));
+  cfg.dds.bind_interface = d.get_bool("bind_interface", false);
+  if (cfg.dds.bind_interface && cfg.dds.profile != "localhost" && cfg.dds.profile != "file" && cfg.dds.interface.empty()) {
+    throw core::ConfigError("dds.bind_interface: needs dds.interface (the interface to bind to)");
+  }
+  if (d.has("security")) {
+    auto sec = d.child("security");
+    cfg.dds.security.dir = sec.get_string("dir", "");
+    cfg.dds.security.identity = sec.get_string("identity", "auto");
+    cfg.dds.security.plugin_dir = sec.get_string("plugin_dir", "");
+    sec.finish();
+  }
+  if (cfg.dds.security.enabled()) {
+    if (cfg.dds.profile == "file") {
+      throw core::ConfigError("dds.security: not generated for profile 'file'; put a <Security> block in " +
+                              cfg.dds.config_file + " instead");
+    }
+    if (cfg.dds.domain_id > 230) {
+      throw core::ConfigError("dds.domain_id: " + std::to_string(cfg.dds.domain_id) +
+                              " is above 230, the largest DDS Security allows");
+    }
+    // Every identity the run will use must be there now (exit 2 before anything starts).
+    std::vector<std::string> ids;
+    if (cfg.dds.security.identity != "auto") {
+      ids = {cfg.dds.security.identity};
+    } else {
+      ids = {"master", "slave"};
+      if (top.has("network")) ids.emplace_back("netem");
+    }
+    for (const auto& id : ids) (void)dds::security_from_dir(cfg.dds.security.dir, id);
+    // Absolute in the resolved config: the node processes and a re-run find the same files.
+    cfg.dds.security.dir = std::filesystem::absolute(cfg.dds.security.dir).lexically_normal().string();
+    root["dds"]["security"]["dir"] = cfg.dds.security.dir;
+  }
   d.finish();
 
   parse_node(top.child("master"), cfg.master, "operator");
@@ -122,6 +161,16 @@ ExperimentConfig parse_experiment(const YAML::Node& root_in) {
 ExperimentConfig load_experiment(const std::string& path, const std::vector<std::string>& overrides) {
   YAML::Node root = core::load_yaml_file(path);
   for (const auto& o : overrides) core::apply_override(root, o);
+  // Files named in the config are relative to the config file, and made absolute here so that the
+  // resolved copy a run writes into its output directory still finds them.
+  for (const char* key : {"master.operator.trace"}) {
+    if (auto v = core::lookup(root, key); v && v->IsScalar() && !v->Scalar().empty()) {
+      const std::filesystem::path f(v->Scalar());
+      if (f.is_relative()) {
+        core::assign(root, key, YAML::Node(std::filesystem::absolute(std::filesystem::path(path).parent_path() / f).lexically_normal().string()));
+      }
+    }
+  }
   return parse_experiment(root);
 }
 

@@ -9,6 +9,7 @@
 #include "teleop/hw/sim_device.hpp"
 #include "teleop/plant/environment.hpp"
 #include "teleop/plant/operator.hpp"
+#include "teleop/plant/mms.hpp"
 #include "teleop/plant/scara.hpp"
 #include "teleop/node/factory_mms.hpp"
 
@@ -253,11 +254,14 @@ NodeParams node_params(Role role, const ExperimentConfig& cfg) {
   p.rate_hz = ns.rate_hz;
   p.slave_per_master = tr.slave_per_master;
   p.watchdog.stale_timeout_s = ns.stale_timeout_ms * 1e-3;
-  // With an emulated delay longer than the DDS deadline the reader misses deadlines by design: only
-  // the staleness timeout (which the user sizes for the delay) then judges the link.
-  p.watchdog.deadline_s = cfg.network.enabled ? 0.0 : cfg.dds.deadline_ms * 1e-3;
   p.watchdog.lease_s = cfg.dds.lease_ms * 1e-3;
   ConfigNode s(YAML::Clone(ns.safety), std::string(to_string(role)) + ".safety");
+  // Behind the emulator the reader's deadline sees the emulated link's gaps (a delay step up, a
+  // loss burst, heavy jitter): by default only the staleness timeout, which the user sizes for the
+  // condition, judges the link there. use_dds_deadline: true keeps the deadline (a faster trip,
+  // e.g. deadline 20 ms against a 50 ms stale timeout) when the condition has no such gaps.
+  const bool use_deadline = s.get_bool("use_dds_deadline", !cfg.network.enabled);
+  p.watchdog.deadline_s = use_deadline ? cfg.dds.deadline_ms * 1e-3 : 0.0;
   const Vec3 effort = vec3(s.get_doubles("effort_limit", {d.effort_limit}, 0.0, 1e6));
   p.limits.effort_min = -effort;
   p.limits.effort_max = effort;
@@ -275,6 +279,12 @@ NodeParams node_params(Role role, const ExperimentConfig& cfg) {
   p.hold.kp = vec3(s.get_doubles("hold_kp", {d.hold_kp}, 0.0, 1e9));
   p.hold.kd = vec3(s.get_doubles("hold_kd", {d.hold_kd}, 0.0, 1e9));
   p.hold.effort_limit = vec3(s.get_doubles("hold_effort_limit", {d.hold_effort}, 1e-12, 1e6));
+  if (plant == "mms") {
+    // The MMS drive is biased (0-10 V D/A -> 0-150 V, rest at mid-range): hold at the voltage that
+    // produces no actuator force, not at 0 V (the end of the stroke).
+    const double v0 = plant::dac_command_V(plant::MmsParams{}, 0.0);
+    p.neutral_effort = Vec3::Constant(v0);
+  }
   const double maxpos = s.get_double_gt("max_abs_remote_position", d.max_abs_position / (master ? tr.slave_per_master : 1.0) * 1.0, 0.0, 1e12);
   p.validator.max_abs_position = maxpos;
   s.finish();

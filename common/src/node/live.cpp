@@ -15,6 +15,7 @@
 #include "teleop/dds/convert.hpp"
 #include "teleop/dds/endpoint.hpp"
 #include "teleop/dds/config_xml.hpp"
+#include "teleop/dds/threads.hpp"
 #include "teleop/node/factory.hpp"
 #include "teleop/node/metrics.hpp"
 #include "teleop/node/summary.hpp"
@@ -32,7 +33,7 @@ Partitions partitions_for(const ExperimentConfig& cfg) {
   return p;
 }
 
-std::string cyclone_xml_for(const ExperimentConfig& cfg) {
+std::string cyclone_xml_for(const ExperimentConfig& cfg, std::string_view role) {
   if (cfg.dds.profile == "file") {
     std::ifstream in(cfg.dds.config_file);
     if (!in) throw core::ConfigError("dds.config_file: cannot open '" + cfg.dds.config_file + "'");
@@ -43,6 +44,28 @@ std::string cyclone_xml_for(const ExperimentConfig& cfg) {
   n.interface = cfg.dds.interface;
   n.allow_multicast = cfg.dds.profile == "lan";
   n.peers = cfg.dds.peers;
+  if (cfg.dds.bind_interface) n.bind_device = cfg.dds.interface;
+  // The relay sets its own policy before creating the participant and Cyclone's threads inherit
+  // it (relay.cpp); the nodes create theirs first, so their threads are named here.
+  if (cfg.dds.realtime_threads && role != "netem") {
+    if (dds::fifo_threads_permitted(cfg.dds.thread_priority)) {
+      n.thread_fifo_priority = cfg.dds.thread_priority;
+    } else {
+      // Asking anyway would make Cyclone abort the process (threads.hpp).
+      spdlog::info("{}: Cyclone's threads stay SCHED_OTHER: this process may not use SCHED_FIFO {} "
+                   "(root, CAP_SYS_NICE or RLIMIT_RTPRIO needed; dds.realtime_threads: false silences this)",
+                   role.empty() ? std::string_view("dds") : role, cfg.dds.thread_priority);
+    }
+  }
+  if (cfg.dds.security.enabled()) {
+    std::string id = cfg.dds.security.identity;
+    if (id == "auto") {
+      if (role.empty()) throw core::ConfigError("dds.security.identity: auto needs the node's role; name an identity");
+      id = std::string(role);
+    }
+    n.security = dds::security_from_dir(cfg.dds.security.dir, id);
+    n.security.plugin_dir = cfg.dds.security.plugin_dir;
+  }
   return dds::cyclone_config_xml(n);
 }
 
@@ -75,7 +98,7 @@ int run_live_node(Role role, const ExperimentConfig& cfg, const std::string& out
   node.reserve(expected_cycles);
 
   const Partitions parts_names = partitions_for(cfg);
-  dds::Participant pp(effective_domain(cfg), cyclone_xml_for(cfg));
+  dds::Participant pp(effective_domain(cfg), cyclone_xml_for(cfg, to_string(role)));
   dds::Topic<teleop_msg_State> topic(pp, "teleop_state");
   dds::Topic<teleop_msg_Control> ctl_topic(pp, "teleop_control");
   const dds::QosProfile qos = dds::make_qos_profile(cfg.dds.qos, cfg.dds.deadline_ms, cfg.dds.lease_ms, cfg.dds.depth);

@@ -186,7 +186,7 @@ json compute_metrics(const std::string& dir, const ExperimentConfig& cfg, bool i
   int mxc[3], mfc[3], sxc[3], sfc[3];
   for (int a = 0; a < 3; ++a) {
     mxc[a] = need(m, "master", "x" + std::to_string(a));
-    mfc[a] = need(m, "master", "f" + std::to_string(a));
+    mfc[a] = need(m, "master", tr.master_force_column + std::to_string(a));
     sxc[a] = need(s, "slave", "x" + std::to_string(a));
     sfc[a] = need(s, "slave", "f" + std::to_string(a));
   }
@@ -295,7 +295,8 @@ json compute_metrics(const std::string& dir, const ExperimentConfig& cfg, bool i
     }
     out["force"] = json{{"rms", nf ? json(std::sqrt(f2 / static_cast<double>(nf))) : json(nullptr)},
                         {"max", nf ? json(fmax) : json(nullptr)},
-                        {"unit", tr.force_unit}};
+                        {"unit", tr.force_unit},
+                        {"master_per_slave", tr.force_master_per_slave}};
   }
 
   auto pick = [](const json& j, const char* k) { return j.is_object() && j.contains(k) ? j[k] : json(nullptr); };

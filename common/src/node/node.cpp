@@ -140,6 +140,7 @@ core::StateMsg Node::cycle(std::int64_t now_ns, std::int64_t wall_ns, std::span<
   core::Command cmd;
   if (st == NodeState::Engaged) {
     cmd = controller_->step(meas_, view, dt_s_);
+    if (const char* ev = controller_->fault_event()) faults_.push_back({t, std::string("scheme: ") + ev});
   } else if (st == NodeState::Aligning && is_slave && aligner_.started()) {
     core::RemoteView av = view;
     const core::Vec3 prev = av.position;
@@ -149,6 +150,7 @@ core::StateMsg Node::cycle(std::int64_t now_ns, std::int64_t wall_ns, std::span<
     cmd = controller_->step(meas_, av, dt_s_);
   } else if (is_slave && safety::commands_safe(st)) {
     cmd = hold_.step(meas_);
+    cmd.effort += p_.neutral_effort;
   } else {
     cmd = safety::zero_force();
   }

@@ -60,7 +60,7 @@ struct Lane {
   core::CsvLogger trace;
   net::DelayLine<Held> line;
   std::vector<teleop_msg_State> batch;
-  std::vector<double> delay_ms, hop_us, late_us;
+  std::vector<double> delay_ms, hop_us, late_us, inline_us;
   double delay_sum_ms = 0, delay_max_ms = 0;
   std::uint64_t released = 0;
   std::int64_t target_ns = kNever;  // what the release thread is sleeping towards
@@ -87,18 +87,22 @@ struct Lane {
     delay_ms.reserve(expected);
     hop_us.reserve(expected);
     late_us.reserve(expected);
+    inline_us.reserve(expected);
   }
 
-  // Writes every copy due at `now`. Called with `mu` held, so two threads never interleave their
-  // writes out of release order.
-  void release_due(std::int64_t now) {
+  // Writes every copy due at `now`; returns how many. Called with `mu` held, so two threads never
+  // interleave their writes out of release order.
+  std::size_t release_due(std::int64_t now) {
     Held h;
+    std::size_t n = 0;
     while (line.pop_due(now, h)) {
       const std::int64_t t = core::mono_ns();
       writer.write(h.s);
       late_us.push_back(static_cast<double>(t - h.release_ns) * 1e-3);
       ++released;
+      ++n;
     }
+    return n;
   }
 
   // DATA_AVAILABLE listener, on Cyclone's receive thread.
@@ -108,7 +112,6 @@ struct Lane {
     batch.clear();
     reader.take_all(batch);
     const std::int64_t now = core::mono_ns();
-    std::int64_t earliest = kNever;
     for (const auto& s : batch) {
       std::int64_t anchor = now;
       if (anchor_sender_stamp && s.hdr.t_mono_ns <= now && now - s.hdr.t_mono_ns < 10 * core::kNsPerS) {
@@ -124,7 +127,6 @@ struct Lane {
       const double fate = d.duplicated() ? 2.0 : (d.reordered ? 3.0 : 1.0);
       for (std::int64_t r : d.releases()) {
         line.push(r, Held{s, r});
-        earliest = std::min(earliest, r);
         const double dm = static_cast<double>(r - anchor) * 1e-6;
         delay_ms.push_back(dm);
         delay_sum_ms += dm;
@@ -133,8 +135,8 @@ struct Lane {
       }
     }
     // Already due (no delay, or the hop took longer than the delay): out from here, a hand-off to
-    // the release thread would add its wake-up.
-    release_due(core::mono_ns());
+    // the release thread would add its wake-up. on_arrival_us: arrival to written, for those.
+    if (release_due(core::mono_ns()) > 0) inline_us.push_back(static_cast<double>(core::mono_ns() - now) * 1e-3);
     if (!line.empty() && line.next_release_ns() < target_ns) cv.notify_one();
   }
 
@@ -190,6 +192,7 @@ struct Lane {
             {"delay_ms", to_json(percentiles(delay_ms))},
             {"hop_in_us", us(hop_us)},
             {"release_late_us", us(late_us)},
+            {"on_arrival_us", us(inline_us)},
             {"netem", channel.active_spec().to_string()}};
   }
 };
@@ -207,7 +210,7 @@ int run_relay(const ExperimentConfig& cfg, const RelayOptions& opt, std::atomic<
   if (!rt.warning.empty()) spdlog::warn("netem: {}", rt.warning);
 
   const Partitions parts = partitions_for(cfg);
-  dds::Participant pp(effective_domain(cfg), cyclone_xml_for(cfg));
+  dds::Participant pp(effective_domain(cfg), cyclone_xml_for(cfg, "netem"));
   dds::Topic<teleop_msg_State> topic(pp, "teleop_state");
   dds::Topic<teleop_msg_Control> ctl_topic(pp, "teleop_control");
   dds::Topic<teleop_msg_NetemStats> stats_topic(pp, "teleop_netem_stats");

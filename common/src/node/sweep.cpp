@@ -103,7 +103,10 @@ SweepPlan plan_sweep(const std::string& sweep_path) {
         const std::size_t vi = rem % ax.values.size();
         rem /= ax.values.size();
         pt.values.insert(pt.values.begin(), scalar_text(ax.values[vi]));
-        for (const auto& [k, t] : ax.templated) pt.overrides.insert(pt.overrides.begin(), override_for(k, t, ax.values[vi]));
+        // Axes are visited last to first, so each axis's block goes in front, its keys in order.
+        std::vector<std::string> block;
+        for (const auto& [k, t] : ax.templated) block.push_back(override_for(k, t, ax.values[vi]));
+        pt.overrides.insert(pt.overrides.begin(), block.begin(), block.end());
       }
       plan.points.push_back(pt);
     }

@@ -189,6 +189,7 @@ void write_run(const TmpDir& d, const std::function<double(double)>& slave, doub
   const auto& cols = Node::columns();
   for (const char* role : {"master", "slave"}) {
     std::ofstream f(d.p / (std::string(role) + ".csv"));
+    f.precision(17);  // round-trip exact, like the runners' logs
     for (std::size_t i = 0; i < cols.size(); ++i) f << (i ? "," : "") << cols[i];
     f << "\n";
     const bool is_master = std::string(role) == "master";

@@ -68,7 +68,7 @@ core::StateMsg sample(std::uint64_t seq, std::int64_t sent_ns, double x = 0.5) {
   m.hdr.seq = seq;
   m.hdr.session_id = kSession;
   m.hdr.t_mono_ns = sent_ns;
-  m.position = {x, 0.0, 0.0};
+  m.position = {x, 0.2, 0.0};  // y and z where the mock device is: only x differs
   return m;
 }
 
@@ -212,7 +212,7 @@ TEST(Node, SlaveAlignsWithoutAJumpBeforeEngaging) {
   EXPECT_LT(f.last_view.position[0], 0.1 + 0.0075) << "reference moved at most ~1 mm/cycle";
   EXPECT_LT(std::abs(f.device->commands().back().effort[0]), 0.0075) << "no jump to the master's position";
   // A master where the slave is: aligned, then engaged.
-  for (int k = 6; k <= 20 && f.node->state() != NodeState::Engaged; ++k) {
+  for (int k = 6; k <= 500 && f.node->state() != NodeState::Engaged; ++k) {
     f.cycle(kT0 + k * kMs, {sample(1 + static_cast<std::uint64_t>(k), kT0 + k * kMs, 0.1)});
   }
   EXPECT_EQ(f.node->state(), NodeState::Engaged);

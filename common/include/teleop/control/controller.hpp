@@ -28,6 +28,9 @@ class Controller {
   }
   /// Back to the initial state (integrators, filters), e.g. on re-engagement.
   virtual void reset() {}
+  /// A fault the scheme detected during the last step (e.g. a force sensor switched over), as a
+  /// static string; nullptr when none. The node logs it as a fault event.
+  virtual const char* fault_event() const { return nullptr; }
 };
 
 }  // namespace teleop::control

@@ -167,6 +167,9 @@ class PassivitySlave : public Controller {
   const MmsEstimator& estimator() const { return est_; }
   /// Fault of the redundant force sensing this cycle (the node logs it as a fault event).
   bool sensor_fault_detected_this_step() const { return est_.sensing().fault_detected_this_step(); }
+  const char* fault_event() const override {
+    return sensor_fault_detected_this_step() ? "primary force sensor fault: switched to the secondary (eq. 13)" : nullptr;
+  }
   const core::Vec3& reference_m() const { return x_md_; }
   const core::Vec3& sliding_error() const { return s_; }
   const PassivitySlaveParams& params() const { return p_; }

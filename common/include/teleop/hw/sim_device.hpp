@@ -23,6 +23,9 @@ namespace teleop::hw {
 
 struct SimDeviceParams {
   core::Vec3 effort_limit = core::Vec3::Zero();  ///< |effort| clamp per axis; 0 = no clamp
+  /// Keep the plant's own force reading (a modelled sensor: MMS strain gauge) instead of the ideal
+  /// external effort.
+  bool force_from_plant = false;
 };
 
 class SimDevice : public Device {

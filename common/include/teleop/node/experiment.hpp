@@ -25,6 +25,19 @@ struct DdsSettings {
   std::vector<std::string> peers;   ///< unicast peers (profile peers)
   std::string config_file;          ///< Cyclone XML (profile file)
   double match_timeout_s = 10.0;    ///< wait this long for the peer before giving up
+  /// Cyclone's receive/delivery/timer threads SCHED_FIFO at thread_priority, when this process may
+  /// (else they stay SCHED_OTHER and the node logs why). Not for profile `file` (the file rules).
+  bool realtime_threads = true;
+  int thread_priority = 70;         ///< just below the node loop's default 80
+  /// lan/peers: restrict the receive sockets to dds.interface (SO_BINDTODEVICE; localhost always
+  /// binds to lo). Breaks two nodes on one host talking over that interface's address.
+  bool bind_interface = false;
+  struct Security {
+    std::string dir;                ///< credentials (deploy/security/make-credentials.sh); empty = off
+    std::string identity = "auto";  ///< DIR/<identity>/...; auto = the role (master, slave, netem)
+    std::string plugin_dir;         ///< Cyclone's security plugins; empty = found next to libddsc
+    bool enabled() const { return !dir.empty(); }
+  } security;
 };
 
 struct RealtimeSettings {

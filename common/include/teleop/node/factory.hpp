@@ -26,6 +26,7 @@ struct SetupTraits {
   double slave_per_master = 1.0;     ///< the slave should be at master position x this (a_x scaling)
   double force_master_per_slave = 1.0;  ///< master renders slave force x this (a_f)
   bool has_force = false;
+  std::string master_force_column = "f";  ///< "f": sensed; "u": what the master renders (its command)
   bool tracks_energy = false;
   double divergence_bound = 1e3;     ///< |position| above this (position unit) = diverged
 };

@@ -3,6 +3,7 @@
 // writer thread, and a summary JSON at the end. teleop-master / teleop-slave are thin wrappers.
 #include <atomic>
 #include <string>
+#include <string_view>
 
 #include "teleop/node/experiment.hpp"
 
@@ -14,8 +15,11 @@ struct Partitions {
 };
 Partitions partitions_for(const ExperimentConfig& cfg);
 
-/// The Cyclone XML for the configured profile (localhost, lan, peers, or a user file).
-std::string cyclone_xml_for(const ExperimentConfig& cfg);
+/// The Cyclone XML for the configured profile (localhost, lan, peers, or a user file), with
+/// Cyclone's threads SCHED_FIFO (dds.realtime_threads, when permitted; not for "netem") and, with
+/// dds.security.dir, the security block for identity `role` (master, slave, netem) or the named
+/// dds.security.identity. Throws core::ConfigError naming the key or the missing file.
+std::string cyclone_xml_for(const ExperimentConfig& cfg, std::string_view role = {});
 
 /// Installs SIGINT/SIGTERM handlers: the first sets the returned flag (clean stop: safe state,
 /// logs closed), a second one exits at once with code 130 (logs stay line-complete).

@@ -53,6 +53,9 @@ struct NodeParams {
   safety::AlignerParams aligner;     ///< in the master's (remote) position units
   safety::LimitsParams limits;
   safety::SafeHoldParams hold;
+  /// Effort that holds the device at rest (added to the slave's hold command): 0 for motors, the
+  /// mid-range D/A voltage for a biased piezo drive, whose 0 V is one end of its stroke.
+  core::Vec3 neutral_effort = core::Vec3::Zero();
 };
 
 struct FaultEvent {

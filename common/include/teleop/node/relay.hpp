@@ -38,7 +38,7 @@ struct RelayOptions {
   double stats_hz = 10.0;
   /// Busy-wait this long before each release instead of sleeping to it (0..1000 µs): a sleep's
   /// wake-up latency is what the spin removes. 0 = sleep (futex, then clock_nanosleep) to the end.
-  double spin_us = 50.0;
+  double spin_us = 100.0;
   int priority = 85;  ///< SCHED_FIFO priority when permitted: above the nodes (80)
 };
 

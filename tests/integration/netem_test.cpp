@@ -1,0 +1,190 @@
+// Delay/loss emulator acceptance: master, teleop-netem and slave as three processes on localhost
+// (`teleop run` with a network condition), the realized delay and loss read back from what the run
+// wrote, and bad network conditions refused with exit 2 before anything starts.
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+
+#include <functional>
+
+#include "harness.hpp"
+
+using harness::bin;
+using harness::src;
+using testing::HasSubstr;
+
+namespace {
+
+struct LiveRun {
+  harness::Result r;
+  nlohmann::json m;
+  std::string out;
+};
+
+// A live run that completed: exit 0, or exit 1 only because the experiment's own checks (stability
+// of the SCARA coupling, tuned elsewhere) failed, not because a process did (that writes FAILED).
+::testing::AssertionResult completed(const LiveRun& run) {
+  const bool failed_process = std::filesystem::exists(run.out + "/FAILED");
+  if ((run.r.exit_code == 0 || (run.r.exit_code == 1 && !failed_process)) && run.m.is_object()) {
+    return ::testing::AssertionSuccess();
+  }
+  return ::testing::AssertionFailure() << "exit " << run.r.exit_code << (failed_process ? " (FAILED written)" : "")
+                                       << "\n" << run.r.output;
+}
+
+LiveRun teleop_run(const harness::TempDir& tmp, const std::string& name, const std::string& config,
+               const std::vector<std::string>& extra) {
+  LiveRun run;
+  run.out = tmp.str(name);
+  std::vector<std::string> argv = {bin("teleop"), "run", config, "--out", run.out};
+  argv.insert(argv.end(), extra.begin(), extra.end());
+  run.r = harness::run(argv, 120);
+  run.m = harness::read_json(run.out + "/metrics.json");
+  return run;
+}
+
+// The machine is shared: a live run whose numbers miss may be retried once (the brief allows it).
+template <class F>
+LiveRun with_one_retry(F attempt, const std::function<bool(const LiveRun&)>& good) {
+  LiveRun first = attempt(0);
+  if (good(first)) return first;
+  return attempt(1);
+}
+
+double num(const nlohmann::json& j) { return j.is_number() ? j.get<double>() : NAN; }
+
+const std::vector<std::string> kLongStale = {"--set", "master.stale_timeout_ms=2000", "--set",
+                                             "slave.stale_timeout_ms=2000", "--set", "dds.deadline_ms=2000",
+                                             "--set", "dds.lease_ms=3000"};
+
+}  // namespace
+
+TEST(Netem, Delay100msEachWayThreeProcesses) {
+  harness::TempDir tmp;
+  // The direct round trip of this machine, now: what the relay adds is compared against it.
+  const LiveRun direct = with_one_retry(
+      [&](int i) { return teleop_run(tmp, "direct" + std::to_string(i), src("examples/scara_pid.yaml"), {"--duration", "5"}); },
+      [](const LiveRun& r) { return completed(r) && r.m["rtt_ms"]["p50"].is_number(); });
+  ASSERT_TRUE(completed(direct));
+  const double rtt_direct = num(direct.m["rtt_ms"]["p50"]);
+  ASSERT_TRUE(std::isfinite(rtt_direct)) << direct.m.dump(2);
+  EXPECT_FALSE(std::filesystem::exists(direct.out + "/netem.json")) << "no emulator without a network condition";
+
+  std::vector<std::string> args = {"--duration", "6", "--netem-m2s", "delay 100ms", "--netem-s2m", "delay 100ms"};
+  args.insert(args.end(), kLongStale.begin(), kLongStale.end());
+  const double want = 200.0 + rtt_direct;
+  const LiveRun relayed = with_one_retry(
+      [&](int i) { return teleop_run(tmp, "relay" + std::to_string(i), src("examples/scara_pid.yaml"), args); },
+      [&](const LiveRun& r) { return completed(r) && std::abs(num(r.m["rtt_ms"]["p50"]) - want) <= 2.0; });
+  ASSERT_TRUE(completed(relayed));
+  const auto& m = relayed.m;
+  // Three processes: each wrote its own log and summary.
+  for (const char* f : {"master.log", "slave.log", "netem.log", "master.json", "slave.json", "netem.json",
+                        "netem_m2s.csv", "netem_s2m.csv"}) {
+    EXPECT_TRUE(std::filesystem::exists(relayed.out + "/" + f)) << f;
+  }
+  EXPECT_NEAR(num(m["rtt_ms"]["p50"]), want, 2.0) << "direct rtt p50 " << rtt_direct << " ms\n" << m.dump(2);
+  // One way: the configured delay plus at most a couple of loop cycles of pick-up.
+  EXPECT_NEAR(num(m["one_way_ms"]["m2s"]["p50"]), 101.0, 2.0) << m.dump(2);
+  EXPECT_NEAR(num(m["one_way_ms"]["s2m"]["p50"]), 101.0, 2.0) << m.dump(2);
+  ASSERT_TRUE(m["netem"].is_object()) << m.dump(2);
+  EXPECT_EQ(m["netem"]["m2s"]["netem"], "delay 100ms");
+  EXPECT_EQ(m["netem"]["s2m"]["netem"], "delay 100ms");
+  EXPECT_GT(num(m["netem"]["m2s"]["received"]), 5000.0);
+  EXPECT_EQ(num(m["netem"]["m2s"]["dropped"]), 0.0);
+  EXPECT_DOUBLE_EQ(num(m["loss"]["m2s"]), 0.0);
+  EXPECT_DOUBLE_EQ(num(m["loss"]["s2m"]), 0.0);
+}
+
+TEST(Netem, Loss20PercentRealized) {
+  harness::TempDir tmp;
+  std::vector<std::string> args = {"--duration", "5", "--netem-m2s", "loss 20%"};
+  args.insert(args.end(), kLongStale.begin(), kLongStale.end());
+  const LiveRun run = with_one_retry(
+      [&](int i) { return teleop_run(tmp, "loss" + std::to_string(i), src("examples/scara_pid.yaml"), args); },
+      [](const LiveRun& r) { return completed(r) && std::abs(num(r.m["loss"]["m2s"]) - 0.20) <= 0.03; });
+  ASSERT_TRUE(completed(run));
+  // About 5000 samples: the binomial standard deviation is 0.6 points, the bound 3 points.
+  EXPECT_NEAR(num(run.m["loss"]["m2s"]), 0.20, 0.03) << run.m.dump(2);
+  EXPECT_DOUBLE_EQ(num(run.m["loss"]["s2m"]), 0.0) << "s2m has no condition";
+  EXPECT_EQ(run.m["netem"]["m2s"]["netem"], "loss 20%");
+  // The slave saw the loss too: it accepted about 80 % of what the master sent.
+  EXPECT_NEAR(num(run.m["netem"]["m2s"]["released"]) / num(run.m["netem"]["m2s"]["received"]), 0.80, 0.03);
+}
+
+TEST(Netem, ScaraPid1sExample) {
+  harness::TempDir tmp;
+  const LiveRun run = with_one_retry(
+      [&](int i) { return teleop_run(tmp, "s1" + std::to_string(i), src("examples/scara_pid_1s.yaml"), {"--duration", "8"}); },
+      [](const LiveRun& r) { return completed(r) && r.m["tracking"]["rms"].is_number(); });
+  ASSERT_TRUE(completed(run));
+  const auto& m = run.m;
+  EXPECT_THAT(run.r.output, HasSubstr("tracking"));
+  EXPECT_TRUE(m["tracking"]["rms"].is_number()) << m.dump(2);
+  // "delay 1000ms 20ms distribution normal order preserve": in order, so the running maximum of
+  // the drawn delays, a few tens of ms above 1 s.
+  for (const char* d : {"m2s", "s2m"}) {
+    const double p50 = num(m["one_way_ms"][d]["p50"]);
+    EXPECT_GE(p50, 990.0) << d << "\n" << m.dump(2);
+    EXPECT_LE(p50, 1100.0) << d << "\n" << m.dump(2);
+  }
+  EXPECT_NEAR(num(m["rtt_ms"]["p50"]), 2000.0 + 100.0, 120.0) << m.dump(2);
+}
+
+// ---------------------------------------------------------------------------------------------
+
+struct BadNet {
+  const char* name;
+  const char* m2s_words;  // nullptr: the case writes its own config
+  std::vector<std::string> expect;
+};
+
+class NetemBadInput : public testing::TestWithParam<BadNet> {};
+
+namespace {
+std::string scara_with_network(const std::string& network_yaml) {
+  std::string base = harness::slurp(src("examples/scara_pid.yaml"));
+  return base + network_yaml;
+}
+}  // namespace
+
+TEST_P(NetemBadInput, ExitsTwoNamingTheProblemAndWritesNothing) {
+  const BadNet& c = GetParam();
+  harness::TempDir tmp;
+  std::vector<std::string> argv = {bin("teleop"), "run"};
+  std::vector<std::string> expect = c.expect;
+  if (c.m2s_words) {
+    argv.insert(argv.end(), {src("examples/scara_pid.yaml"), "--netem-m2s", c.m2s_words});
+  } else if (std::string(c.name) == "malformed_trace_line") {
+    const std::string trace = tmp.str("link.csv");
+    std::ofstream(trace) << "t_s,delay_ms\n0,10\n0.001,zz\n";
+    const std::string cfg = tmp.str("bad.yaml");
+    std::ofstream(cfg) << scara_with_network("network:\n  m2s: \"trace " + trace + "\"\n");
+    argv.push_back(cfg);
+    expect.push_back(trace + ":3:");  // file and line
+  } else {
+    const std::string cfg = tmp.str("bad.yaml");
+    std::ofstream(cfg) << scara_with_network(
+        "network:\n  m2s: [{t_s: 0, netem: \"delay 10ms\"}, {t_s: 10, netem: \"delay 100ms\"}, "
+        "{t_s: 5, netem: \"delay 1ms\"}]\n");
+    argv.push_back(cfg);
+  }
+  argv.insert(argv.end(), {"--out", tmp.str("out")});
+  const auto r = harness::run(argv, 30);
+  EXPECT_EQ(r.exit_code, 2) << r.output;
+  for (const auto& e : expect) EXPECT_THAT(r.output, HasSubstr(e));
+  EXPECT_FALSE(std::filesystem::exists(tmp.str("out"))) << "no output directory for a run that never started";
+}
+
+INSTANTIATE_TEST_SUITE_P(
+    Table, NetemBadInput,
+    testing::Values(
+        BadNet{"negative_delay", "delay -5ms", {"network.m2s", "negative time", "'-5ms'"}},
+        BadNet{"loss_above_100_percent", "loss 150%", {"network.m2s", "probability outside [0, 100]%", "'150%'"}},
+        BadNet{"probability_negative", "duplicate -1%", {"network.m2s", "'-1%'"}},
+        BadNet{"unknown_distribution", "delay 10ms 5ms distribution gaussian",
+               {"network.m2s", "unknown distribution", "'gaussian'", "uniform, normal, pareto, paretonormal"}},
+        BadNet{"unknown_loss_model", "loss bursty 1%", {"network.m2s", "unknown loss model 'bursty'"}},
+        BadNet{"malformed_trace_line", nullptr, {"network.m2s", "delay_ms 'zz' is not a number"}},
+        BadNet{"schedule_out_of_order", nullptr,
+               {"network.m2s", "schedule[2].t_s = 5 is not after schedule[1].t_s = 10", "strictly increasing"}}),
+    [](const testing::TestParamInfo<BadNet>& i) { return std::string(i.param.name); });
