@@ -239,7 +239,7 @@ void fill_echo(const teleop_msg_State& in, std::uint64_t seq, std::int64_t t_rx,
   prctl(PR_SET_PDEATHSIG, SIGKILL);  // dies with the master, whatever happens to it
   try {
     tdds::Participant pp(domain, xml);
-    tdds::Topic<teleop_msg_State> topic(pp);
+    tdds::Topic<teleop_msg_State> topic(pp, "teleop_state");  // the nodes' topic (permitted by the credentials)
     // Listener echo. Everything the callback uses is declared before the reader, so it outlives
     // the reader (whose deletion waits for a running callback).
     tdds::Writer<teleop_msg_State> wr_l(pp, topic, qos, s2m_of(Mode::Listener));
@@ -434,7 +434,7 @@ ProjectRuns run_project(std::uint32_t domain, const std::string& xml, const std:
   if (echo.pid == 0) run_echo(domain, echo_xml, qos, budget_s + 10.0);
   {
     tdds::Participant pp(domain, xml);
-    tdds::Topic<teleop_msg_State> topic(pp);
+    tdds::Topic<teleop_msg_State> topic(pp, "teleop_state");  // the nodes' topic (permitted by the credentials)
     const std::int64_t t0 = mono_ns();
     const std::int64_t half = teleop::core::s_to_ns(budget_s / 2.0);
     runs.listener = ping_listener(pp, topic, qos, samples, warmup, t0 + half, period_ns);
