@@ -22,7 +22,8 @@ set(CMAKE_LIBRARY_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/lib)
 set(CMAKE_ARCHIVE_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/lib)
 
 add_library(teleop_warnings INTERFACE)
-target_compile_options(teleop_warnings INTERFACE -Wall -Wextra -Wpedantic -Wshadow -Wnon-virtual-dtor
+target_compile_options(teleop_warnings INTERFACE -Wall -Wextra -Wpedantic -Wshadow
+                                                 $<$<COMPILE_LANGUAGE:CXX>:-Wnon-virtual-dtor>
                                                  -Wno-missing-field-initializers)
 if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU" AND CMAKE_CXX_COMPILER_VERSION VERSION_LESS 13)
   # GCC 12 at -O3 reports false positives inside libstdc++ std::string (GCC bug 105329/105651).

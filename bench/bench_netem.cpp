@@ -347,7 +347,6 @@ RttResult run_rtt_phase(Bench& B, tdds::Participant& pp, tdds::Topic<teleop_msg_
       ++rec.got;
       if (s.hdr.seq < rec.seq_lo || s.hdr.seq >= rec.seq_hi) continue;
       rec.a.push_back(static_cast<double>(t - s.hdr.t_mono_ns) * 1e-3);                 // round trip
-      if (getenv("DBG") && rec.a.back() > 5000) fprintf(stderr, "DBG seq %lu rtt %.0f there %.0f sent %.4f\n", (unsigned long)(s.hdr.seq % 1000000), rec.a.back(), (s.hdr.echo_t_mono_ns - s.hdr.t_mono_ns)*1e-3, s.hdr.t_mono_ns*1e-9);
       rec.b.push_back(static_cast<double>(s.hdr.echo_t_mono_ns - s.hdr.t_mono_ns) * 1e-3);  // there
     }
   };

@@ -220,8 +220,9 @@ Baseline run_ddsperf(std::uint32_t domain, const std::string& uri_file, bool bes
 //  - waitset:  Reader::wait + take on an application thread - one more thread wake-up per hop.
 
 enum class Mode { Listener, Waitset };
-std::string m2s_of(Mode m) { return m == Mode::Listener ? "m2s" : "m2s.ws"; }
-std::string s2m_of(Mode m) { return m == Mode::Listener ? "s2m" : "s2m.ws"; }
+// Under teleop/ as a run's partitions are (the credentials permit teleop/*).
+std::string m2s_of(Mode m) { return m == Mode::Listener ? "teleop/bench-rtt/m2s" : "teleop/bench-rtt/m2s.ws"; }
+std::string s2m_of(Mode m) { return m == Mode::Listener ? "teleop/bench-rtt/s2m" : "teleop/bench-rtt/s2m.ws"; }
 
 // The slave's answer: its own header, the echo of the master's stamp and how long it held it.
 void fill_echo(const teleop_msg_State& in, std::uint64_t seq, std::int64_t t_rx, teleop_msg_State& out) {

@@ -16,6 +16,7 @@
 #include <algorithm>
 #include <atomic>
 #include <cstdlib>
+#include <ctime>
 #include <functional>
 #include <cstdio>
 #include <filesystem>
@@ -45,9 +46,21 @@ std::string default_config() {
   return "examples/scara_pid.yaml";
 }
 
+double cpu_now_s() {
+  timespec ts{};
+  clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &ts);
+  return static_cast<double>(ts.tv_sec) + static_cast<double>(ts.tv_nsec) * 1e-9;
+}
+
+/// CPU seconds of this process (all threads) spent in the last wall_of(): on a shared machine the
+/// wall time also counts waiting for a core, the CPU time does not.
+double g_last_cpu_s = 0;
+
 double wall_of(const std::function<void()>& f) {
+  const double c0 = cpu_now_s();
   const std::int64_t t0 = core::mono_ns();
   f();
+  g_last_cpu_s = cpu_now_s() - c0;
   return core::ns_to_s(core::mono_ns() - t0);
 }
 
@@ -63,8 +76,12 @@ double virtual_run_s(const std::string& config, double sim_s, const std::vector<
   rr.is_virtual = true;
   rr.quiet = true;
   const auto cfg = node::load_for_run(rr);
-  double best = 1e300;
-  for (int i = 0; i < reps; ++i) best = std::min(best, wall_of([&] { (void)node::run_experiment(rr, cfg); }));
+  double best = 1e300, best_cpu = 1e300;
+  for (int i = 0; i < reps; ++i) {
+    best = std::min(best, wall_of([&] { (void)node::run_experiment(rr, cfg); }));
+    best_cpu = std::min(best_cpu, g_last_cpu_s);
+  }
+  g_last_cpu_s = best_cpu;
   return best;
 }
 
@@ -99,6 +116,7 @@ int main(int argc, char** argv) {
   try {
     // (a) virtual speed, direct link and 100 ms each way.
     const double v_wall = virtual_run_s(config, sim_s, {}, (tmp / "virtual").string(), reps);
+    const double v_cpu = g_last_cpu_s;
     const double vd_wall = virtual_run_s(config, sim_s,
                                          {"network.m2s=delay 100ms", "network.s2m=delay 100ms",
                                           "master.stale_timeout_ms=1000", "slave.stale_timeout_ms=1000"},
@@ -143,6 +161,7 @@ int main(int argc, char** argv) {
     std::atomic<bool> stop{false};
     int s_rc = -1;
     const double s_wall = wall_of([&] { s_rc = node::run_sweep(sr, &stop); });
+    const double s_cpu = g_last_cpu_s;
     const double serial = one_s * points;
 
     std::printf("bench-virtual (%s)\n", config.c_str());
@@ -152,6 +171,7 @@ int main(int argc, char** argv) {
     std::printf("  %-44s %12.3f %12.1f\n",
                 ("(a) virtual, " + std::to_string(static_cast<int>(sim_s)) + " s, 100 ms each way").c_str(), vd_wall,
                 vd_speed);
+    std::printf("  %-44s %12.3f %12.1f   (CPU time of the run)\n", "(a) virtual, direct, CPU s", v_cpu, sim_s / v_cpu);
     if (!no_live) {
       std::printf("  %-44s %12.3f %12.3f\n",
                   ("(a) live baseline, " + std::to_string(static_cast<int>(live_s)) + " s (teleop run)").c_str(), l_wall,
@@ -163,6 +183,7 @@ int main(int argc, char** argv) {
                  " s, --jobs " + std::to_string(jobs))
                     .c_str(),
                 s_wall);
+    std::printf("  %-44s %12.3f   (CPU s, all jobs)\n", "(b) sweep CPU", s_cpu);
     std::printf("  %-44s %12.3f   (parallel speed-up %.2f; exit %d)\n", "(b) baseline: points x one run, serial", serial,
                 serial / s_wall, s_rc);
     if (points == 100 && sweep_s == 30) std::printf("  target: < 60 s on 2 cores\n");
@@ -172,10 +193,13 @@ int main(int argc, char** argv) {
       j["bench"] = "virtual";
       j["project"] = {{"virtual_wall_s", v_wall},
                       {"virtual_speed_x", v_speed},
+                      {"virtual_cpu_s", v_cpu},
+                      {"virtual_speed_cpu_x", sim_s / v_cpu},
                       {"virtual_delay100_wall_s", vd_wall},
                       {"virtual_delay100_speed_x", vd_speed},
                       {"simulated_s", sim_s},
                       {"sweep_wall_s", s_wall},
+                      {"sweep_cpu_s", s_cpu},
                       {"sweep_points", points},
                       {"sweep_point_s", sweep_s},
                       {"sweep_jobs", jobs},
@@ -186,6 +210,7 @@ int main(int argc, char** argv) {
                        {"sweep_serial_estimate_s", serial},
                        {"one_point_wall_s", one_s}};
       j["ratio"] = {{"virtual_over_live", l_speed > 0 ? nlohmann::json(v_speed / l_speed) : nlohmann::json(nullptr)},
+                  {"virtual_cpu_over_live", l_speed > 0 ? nlohmann::json(sim_s / v_cpu / l_speed) : nlohmann::json(nullptr)},
                     {"sweep_speedup", serial / s_wall}};
       std::printf("%s\n", j.dump().c_str());
     }

@@ -22,4 +22,4 @@ teleop_module(hw      DEPS teleop::core teleop::plant)
 teleop_module(safety  DEPS teleop::core)
 teleop_module(dds     DEPS teleop::core teleop_idl CycloneDDS::ddsc)
 # node: composition of the above into master/slave nodes, experiment config, live and virtual runners.
-teleop_module(node    DEPS teleop::core teleop::net teleop::plant teleop::control teleop::hw teleop::safety teleop::dds)
+teleop_module(node    DEPS teleop::core teleop::net teleop::plant teleop::control teleop::hw teleop::safety teleop::dds CLI11::CLI11)

@@ -5,6 +5,7 @@
 #include <gtest/gtest.h>
 
 #include <functional>
+#include <iostream>
 
 #include "harness.hpp"
 
@@ -82,6 +83,9 @@ TEST(Netem, Delay100msEachWayThreeProcesses) {
                         "netem_m2s.csv", "netem_s2m.csv"}) {
     EXPECT_TRUE(std::filesystem::exists(relayed.out + "/" + f)) << f;
   }
+  std::cout << "[ measured ] rtt p50 direct " << rtt_direct << " ms, relayed " << num(m["rtt_ms"]["p50"])
+            << " ms; one-way p50 m2s " << num(m["one_way_ms"]["m2s"]["p50"]) << " ms, s2m "
+            << num(m["one_way_ms"]["s2m"]["p50"]) << " ms\n";
   EXPECT_NEAR(num(m["rtt_ms"]["p50"]), want, 2.0) << "direct rtt p50 " << rtt_direct << " ms\n" << m.dump(2);
   // One way: the configured delay plus at most a couple of loop cycles of pick-up.
   EXPECT_NEAR(num(m["one_way_ms"]["m2s"]["p50"]), 101.0, 2.0) << m.dump(2);
@@ -103,7 +107,10 @@ TEST(Netem, Loss20PercentRealized) {
       [&](int i) { return teleop_run(tmp, "loss" + std::to_string(i), src("examples/scara_pid.yaml"), args); },
       [](const LiveRun& r) { return completed(r) && std::abs(num(r.m["loss"]["m2s"]) - 0.20) <= 0.03; });
   ASSERT_TRUE(completed(run));
-  // About 5000 samples: the binomial standard deviation is 0.6 points, the bound 3 points.
+  std::cout << "[ measured ] loss m2s " << num(run.m["loss"]["m2s"]) << " of "
+            << num(run.m["netem"]["m2s"]["received"]) << " samples\n";
+  // About 5000 samples: the binomial standard deviation is 0.6 points, the bound 3 points. The
+  // draws are seeded (experiment.seed 1): this run realizes 18.2 %, the same as in virtual time.
   EXPECT_NEAR(num(run.m["loss"]["m2s"]), 0.20, 0.03) << run.m.dump(2);
   EXPECT_DOUBLE_EQ(num(run.m["loss"]["s2m"]), 0.0) << "s2m has no condition";
   EXPECT_EQ(run.m["netem"]["m2s"]["netem"], "loss 20%");
@@ -120,6 +127,9 @@ TEST(Netem, ScaraPid1sExample) {
   const auto& m = run.m;
   EXPECT_THAT(run.r.output, HasSubstr("tracking"));
   EXPECT_TRUE(m["tracking"]["rms"].is_number()) << m.dump(2);
+  std::cout << "[ measured ] tracking rms " << num(m["tracking"]["rms"]) << " rad; one-way p50 m2s "
+            << num(m["one_way_ms"]["m2s"]["p50"]) << " ms, s2m " << num(m["one_way_ms"]["s2m"]["p50"]) << " ms; rtt p50 "
+            << num(m["rtt_ms"]["p50"]) << " ms\n";
   // "delay 1000ms 20ms distribution normal order preserve": in order, so the running maximum of
   // the drawn delays, a few tens of ms above 1 s.
   for (const char* d : {"m2s", "s2m"}) {
@@ -137,6 +147,9 @@ struct BadNet {
   const char* m2s_words;  // nullptr: the case writes its own config
   std::vector<std::string> expect;
 };
+
+// Readable ctest names (gtest would print the struct's bytes).
+void PrintTo(const BadNet& c, std::ostream* os) { *os << c.name; }
 
 class NetemBadInput : public testing::TestWithParam<BadNet> {};
 

@@ -50,6 +50,7 @@ VelocityObserverParams observer_params(const plant::MmsParams& m, const MmsEstim
   o.stiffness_N_per_m = m.stiffness_N_per_m();
   o.pole_rad_s = p.observer_pole_rad_s;
   o.substeps = p.observer_substeps;
+  o.bias_pole_rad_s = p.observer_bias_pole_rad_s;
   return o;
 }
 DahlCompensatorParams comp_params(const plant::MmsParams& m, const MmsEstimatorParams& p) {

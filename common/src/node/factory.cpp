@@ -254,31 +254,44 @@ NodeParams node_params(Role role, const ExperimentConfig& cfg) {
   p.rate_hz = ns.rate_hz;
   p.slave_per_master = tr.slave_per_master;
   p.watchdog.stale_timeout_s = ns.stale_timeout_ms * 1e-3;
+  if (p.watchdog.stale_timeout_s <= 1.0 / ns.rate_hz) {
+    // Samples come at most once a cycle: a shorter timeout would call every healthy link stale.
+    throw ConfigError(std::string(to_string(role)) + ".stale_timeout_ms: " + core::fmt_value(ns.stale_timeout_ms) +
+                      " ms is not longer than one cycle (" + core::fmt_value(1e3 / ns.rate_hz) + " ms at rate_hz " +
+                      core::fmt_value(ns.rate_hz) + ")");
+  }
   p.watchdog.lease_s = cfg.dds.lease_ms * 1e-3;
   ConfigNode s(YAML::Clone(ns.safety), std::string(to_string(role)) + ".safety");
+  // Per-axis keys: one value = every axis; a shorter list repeats its last value (a 2-DOF arm's
+  // [a, b] must not leave axis 3 at 0, which a velocity limit would refuse).
+  auto axes = [&s](const char* key, double def, double lo, double hi) {
+    std::vector<double> v = s.get_doubles(key, {def}, lo, hi);
+    while (v.size() < 3) v.push_back(v.back());
+    return vec3(v);
+  };
   // Behind the emulator the reader's deadline sees the emulated link's gaps (a delay step up, a
   // loss burst, heavy jitter): by default only the staleness timeout, which the user sizes for the
   // condition, judges the link there. use_dds_deadline: true keeps the deadline (a faster trip,
   // e.g. deadline 20 ms against a 50 ms stale timeout) when the condition has no such gaps.
   const bool use_deadline = s.get_bool("use_dds_deadline", !cfg.network.enabled);
   p.watchdog.deadline_s = use_deadline ? cfg.dds.deadline_ms * 1e-3 : 0.0;
-  const Vec3 effort = vec3(s.get_doubles("effort_limit", {d.effort_limit}, 0.0, 1e6));
+  const Vec3 effort = axes("effort_limit", d.effort_limit, 0.0, 1e6);
   p.limits.effort_min = -effort;
   p.limits.effort_max = effort;
-  p.limits.velocity_max = vec3(s.get_doubles("velocity_limit", {d.velocity_limit}, 1e-12, 1e6));
-  p.limits.workspace_min = vec3(s.get_doubles("workspace_min", {-1e300}, -1e300, 1e300));
-  p.limits.workspace_max = vec3(s.get_doubles("workspace_max", {1e300}, -1e300, 1e300));
+  p.limits.velocity_max = axes("velocity_limit", d.velocity_limit, 1e-12, 1e6);
+  p.limits.workspace_min = axes("workspace_min", -1e300, -1e300, 1e300);
+  p.limits.workspace_max = axes("workspace_max", 1e300, -1e300, 1e300);
   for (int i = 0; i < 3; ++i) {
     if (p.limits.workspace_min[i] > p.limits.workspace_max[i]) {
       throw ConfigError(s.key_path("workspace_min") + ": [" + std::to_string(i) + "] = " + core::fmt_value(p.limits.workspace_min[i]) +
                         " is above workspace_max[" + std::to_string(i) + "] = " + core::fmt_value(p.limits.workspace_max[i]));
     }
   }
-  p.aligner.max_speed = vec3(s.get_doubles("align_speed", {d.align_speed}, 1e-12, 1e6));
-  p.aligner.tolerance = vec3(s.get_doubles("align_tolerance", {d.align_tolerance}, 1e-12, 1e6));
-  p.hold.kp = vec3(s.get_doubles("hold_kp", {d.hold_kp}, 0.0, 1e9));
-  p.hold.kd = vec3(s.get_doubles("hold_kd", {d.hold_kd}, 0.0, 1e9));
-  p.hold.effort_limit = vec3(s.get_doubles("hold_effort_limit", {d.hold_effort}, 1e-12, 1e6));
+  p.aligner.max_speed = axes("align_speed", d.align_speed, 1e-12, 1e6);
+  p.aligner.tolerance = axes("align_tolerance", d.align_tolerance, 1e-12, 1e6);
+  p.hold.kp = axes("hold_kp", d.hold_kp, 0.0, 1e9);
+  p.hold.kd = axes("hold_kd", d.hold_kd, 0.0, 1e9);
+  p.hold.effort_limit = axes("hold_effort_limit", d.hold_effort, 1e-12, 1e6);
   if (plant == "mms") {
     // The MMS drive is biased (0-10 V D/A -> 0-150 V, rest at mid-range): hold at the voltage that
     // produces no actuator force, not at 0 V (the end of the stroke).

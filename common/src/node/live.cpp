@@ -135,7 +135,12 @@ int run_live_node(Role role, const ExperimentConfig& cfg, const std::string& out
 
   core::PeriodicLoop loop(ns.rate_hz, &stop);
   const std::int64_t total_cycles = static_cast<std::int64_t>(cfg.duration_s * ns.rate_hz);
+  // The slave runs until the master's STOP: its loop starts first (it waits for the master), and
+  // ending first would drive the master's last cycles into safe as a lost link. Bounded: 2 s past
+  // the duration if no STOP comes.
+  const std::int64_t last_cycle = total_cycles + (is_master ? 0 : static_cast<std::int64_t>(2.0 * ns.rate_hz));
   bool stopped_by_peer = false;
+  bool estopped = false;
   const core::LoopStats ls = loop.run([&](const core::Tick& t) {
     raw.clear();
     arrivals.clear();
@@ -146,24 +151,36 @@ int run_live_node(Role role, const ExperimentConfig& cfg, const std::string& out
     const core::StateMsg out = node.cycle(t.woke_ns, core::wall_ns(), arrivals, t.woke_ns);
     writer.write(dds::to_dds(out));
     log.log(node.last_row());
-    if (!is_master) {
-      ctl.clear();
-      ctl_reader.take_all(ctl);
-      for (const auto& c : ctl) {
-        if (c.session_id != cfg.session_id) continue;
-        if (c.command == teleop_msg_CMD_ESTOP) node.estop(t.woke_ns, "e-stop message");
-        if (c.command == teleop_msg_CMD_STOP || c.command == teleop_msg_CMD_ESTOP) stopped_by_peer = true;
+    // Both nodes obey an e-stop on the control topic (the master's own STOP/ESTOP is only written
+    // after its loop); the slave also ends on the master's STOP.
+    ctl.clear();
+    ctl_reader.take_all(ctl);
+    for (const auto& c : ctl) {
+      if (c.session_id != cfg.session_id) continue;
+      if (c.command == teleop_msg_CMD_ESTOP && !estopped) {
+        node.estop(t.woke_ns, "e-stop message");
+        estopped = true;
       }
-      if (stopped_by_peer) return false;
+      if (!is_master && (c.command == teleop_msg_CMD_STOP || c.command == teleop_msg_CMD_ESTOP)) stopped_by_peer = true;
     }
-    return static_cast<std::int64_t>(t.cycle) + 1 < total_cycles;
+    if (stopped_by_peer || estopped) return false;
+    return static_cast<std::int64_t>(t.cycle) + 1 < last_cycle;
   });
+  if (stop.load() || estopped) {
+    // Interrupted or e-stopped: one more cycle, in safe, so that the device's last command is the
+    // safe one, the peer sees the state, and the log ends in state safe.
+    const std::int64_t now = core::mono_ns();
+    if (!estopped) node.estop(now, "stop signal");
+    arrivals.clear();
+    writer.write(dds::to_dds(node.cycle(now, core::wall_ns(), arrivals, now)));
+    log.log(node.last_row());
+  }
   if (is_master) {
     core::ControlMsg c;
     c.seq = 1;
     c.session_id = cfg.session_id;
     c.t_mono_ns = core::mono_ns();
-    c.command = stop.load() ? core::ControlCommand::Estop : core::ControlCommand::Stop;
+    c.command = stop.load() || estopped ? core::ControlCommand::Estop : core::ControlCommand::Stop;
     ctl_writer.write(dds::to_dds(c));
     // Reliable write: give the slave a moment to take it before the participant disappears.
     dds_wait_for_acks(ctl_writer.handle(), DDS_MSECS(500));

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <charconv>
 #include <cmath>
+#include <cstring>
 #include <fstream>
 #include <iterator>
 #include <string_view>
@@ -26,11 +27,18 @@ CsvTable read_csv(const std::string& path) {
   // streams cost more than the number parsing).
   std::ifstream in(path, std::ios::binary);
   if (!in) throw core::ConfigError("log file '" + path + "': cannot be opened");
-  const std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  in.seekg(0, std::ios::end);
+  std::string text(static_cast<std::size_t>(std::max<std::streamoff>(in.tellg(), 0)), '\0');
+  in.seekg(0, std::ios::beg);
+  in.read(text.data(), static_cast<std::streamsize>(text.size()));
+  text.resize(static_cast<std::size_t>(in.gcount()));
   CsvTable t;
   const char* p = text.data();
   const char* const eof = p + text.size();
-  auto line_end = [&](const char* from) { return std::find(from, eof, '\n'); };
+  auto line_end = [&](const char* from) {
+    const void* nl = std::memchr(from, '\n', static_cast<std::size_t>(eof - from));
+    return nl ? static_cast<const char*>(nl) : eof;
+  };
   if (p == eof) throw core::ConfigError("log file '" + path + "': empty (no header line)");
   {
     const char* e = line_end(p);

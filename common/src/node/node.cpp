@@ -72,6 +72,14 @@ core::StateMsg Node::cycle(std::int64_t now_ns, std::int64_t wall_ns, std::span<
   const double t = rel_s(now_ns);
   double rtt = NAN, one_way = NAN;
   for (const auto& m : arrivals) {
+    // A restarted peer numbers its samples from 1 again. While the link is down, a sample that is
+    // behind in sequence but ahead on the sender's own clock of the last accepted one comes from a
+    // new incarnation of the peer, not a replay (which carries its old stamp): restart the sequence.
+    if (have_remote_ && !watchdog_.link_ok() && m.hdr.seq > 0 && m.hdr.t_mono_ns > remote_.hdr.t_mono_ns &&
+        validator_.classify(m, recv_ns) == Reject::OldSequence) {
+      validator_.reset_sequence();
+      ++remote_restarts_;
+    }
     if (!validator_.accept(m, recv_ns)) continue;
     if (!have_remote_) first_seq_ = m.hdr.seq;
     remote_ = m;
@@ -148,7 +156,10 @@ core::StateMsg Node::cycle(std::int64_t now_ns, std::int64_t wall_ns, std::span<
     av.velocity = core::Vec3::Zero();
     (void)prev;
     cmd = controller_->step(meas_, av, dt_s_);
-  } else if (is_slave && safety::commands_safe(st)) {
+  } else if (is_slave) {
+    // Safe states, and the first aligning cycle (the aligner starts on the next one): hold. Never
+    // a bare zero effort on the slave: for a biased piezo drive 0 V is the end of its stroke (a
+    // 100 um kick that also saturates the stage's hysteresis state).
     cmd = hold_.step(meas_);
     cmd.effort += p_.neutral_effort;
   } else {

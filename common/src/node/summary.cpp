@@ -29,6 +29,7 @@ void SummaryBuilder::finish(const Node& node, const core::LoopStats& loop, const
   for (int r = 0; r < static_cast<int>(Reject::Count); ++r) rej[to_string(static_cast<Reject>(r))] = node.rejected(static_cast<Reject>(r));
   j_["rejected"] = rej;
   j_["device_errors"] = node.device_errors();
+  j_["remote_restarts"] = node.remote_restarts();
   j_["rtt_ms"] = to_json(percentiles(node.rtt_ms()));
   j_["one_way_ms"] = to_json(percentiles(node.one_way_ms()));
   json faults = json::array();

@@ -108,6 +108,62 @@ TEST(ConfigXml, RejectsContradictionsNamingTheKey) {
               ::testing::ThrowsMessage<core::ConfigError>(HasSubstr("dds.profile")));
 }
 
+TEST(ConfigXml, RealtimeThreadsSectionOnlyWhenAsked) {
+  NetConfig c = parse_net_profile("localhost");
+  std::string x = cyclone_config_xml(c);
+  EXPECT_THAT(x, ::testing::Not(HasSubstr("<Threads>")));
+  EXPECT_THAT(x, ::testing::Not(HasSubstr("MultipleReceiveThreads")));
+  c.thread_fifo_priority = 70;
+  x = cyclone_config_xml(c);
+  EXPECT_TRUE(well_formed(x)) << x;
+  for (const char* t : {"recv", "dq.user", "dq.builtins", "tev"}) {
+    EXPECT_THAT(x, HasSubstr(std::string("<Thread name=\"") + t +
+                             "\"><Scheduling><Class>realtime</Class><Priority>70</Priority></Scheduling></Thread>"))
+        << t;
+  }
+  // recvUC/recvMC cannot be named in 0.10.2: one receive thread ("recv") does everything.
+  EXPECT_THAT(x, HasSubstr("<MultipleReceiveThreads>false</MultipleReceiveThreads>"));
+  EXPECT_THAT(x, ::testing::Not(HasSubstr("recvUC")));
+  c.thread_fifo_priority = 120;
+  EXPECT_THAT([&] { (void)cyclone_config_xml(c); },
+              ::testing::ThrowsMessage<core::ParamError>(HasSubstr("dds.thread_priority")));
+}
+
+TEST(ConfigXml, SecurityBlockNamesEveryFileAndThePlugins) {
+  NetConfig c = parse_net_profile("localhost");
+  c.security.identity_ca = "/cred/ca.pem";
+  c.security.permissions_ca = "/cred/ca.pem";
+  c.security.governance = "/cred/governance.p7s";
+  c.security.identity_certificate = "/cred/master/cert.pem";
+  c.security.private_key = "/cred/master/key.pem";
+  c.security.permissions = "/cred/master/permissions.p7s";
+  c.security.plugin_dir = "/plugins/";
+  const std::string x = cyclone_config_xml(c);
+  EXPECT_TRUE(well_formed(x)) << x;
+  EXPECT_THAT(x, HasSubstr("<IdentityCA>file:/cred/ca.pem</IdentityCA>"));
+  EXPECT_THAT(x, HasSubstr("<IdentityCertificate>file:/cred/master/cert.pem</IdentityCertificate>"));
+  EXPECT_THAT(x, HasSubstr("<PrivateKey>file:/cred/master/key.pem</PrivateKey>"));
+  EXPECT_THAT(x, HasSubstr("<PermissionsCA>file:/cred/ca.pem</PermissionsCA>"));
+  EXPECT_THAT(x, HasSubstr("<Governance>file:/cred/governance.p7s</Governance>"));
+  EXPECT_THAT(x, HasSubstr("<Permissions>file:/cred/master/permissions.p7s</Permissions>"));
+  EXPECT_THAT(x, HasSubstr("<Library path=\"/plugins/libdds_security_auth.so\" initFunction=\"init_authentication\""));
+  EXPECT_THAT(x, HasSubstr("<Library path=\"/plugins/libdds_security_ac.so\""));
+  EXPECT_THAT(x, HasSubstr("<Library path=\"/plugins/libdds_security_crypto.so\" initFunction=\"init_crypto\""));
+  EXPECT_THAT(cyclone_config_xml(parse_net_profile("localhost")), ::testing::Not(HasSubstr("<Security>")));
+
+  NetConfig bad = c;
+  bad.security.private_key = "/cred/<key>.pem";
+  EXPECT_THAT([&] { (void)cyclone_config_xml(bad); },
+              ::testing::ThrowsMessage<core::ConfigError>(HasSubstr("dds.security.dir")));
+  bad = c;
+  bad.security.governance = "relative/governance.p7s";
+  EXPECT_THROW((void)cyclone_config_xml(bad), core::ConfigError);
+  bad = c;
+  bad.security.plugin_dir = "/plugins\"/>";
+  EXPECT_THAT([&] { (void)cyclone_config_xml(bad); },
+              ::testing::ThrowsMessage<core::ConfigError>(HasSubstr("dds.security.plugin_dir")));
+}
+
 TEST(ConfigXml, CycloneAcceptsEveryGeneratedProfile) {
   // Multicast LAN profiles pinned to lo so that creating them sends nothing beyond loopback.
   NetConfig lan = parse_net_profile("lan");

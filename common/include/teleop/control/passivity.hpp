@@ -105,6 +105,9 @@ struct MmsEstimatorParams {
   /// jump between solutions at reversals (tracking rms 17 µm vs 1 µm), so it is off by default.
   bool invert_along_step = false;
   double observer_pole_rad_s = 10.0;
+  /// Force-bias state of the observer (velocity_observer.hpp): 0 = the paper's observer. Default on:
+  /// without it a 1e-6 N model error (drift, zero band, position LSB) is ≈20 µm of slave offset at rest.
+  double observer_bias_pole_rad_s = 2.0;
   int observer_substeps = 4;
   bool hysteresis_compensation = true;
   double deadband_mps = 5e-6;

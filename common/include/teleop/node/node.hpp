@@ -91,6 +91,9 @@ class Node {
   std::uint64_t first_seq() const { return first_seq_; }
   std::uint64_t last_seq() const { return have_remote_ ? remote_.hdr.seq : 0; }
   std::uint64_t device_errors() const { return device_errors_; }
+  /// Times the remote's sequence restarted (a new incarnation of the peer, accepted while the
+  /// link was down: see cycle()).
+  std::uint64_t remote_restarts() const { return remote_restarts_; }
   std::uint64_t clamped() const { return limiter_.clamped(); }
   std::uint64_t clamped(safety::LimitRule r) const { return limiter_.count(r); }
   std::uint64_t link_trips(safety::LinkLoss l) const { return watchdog_.trips(l); }
@@ -135,6 +138,7 @@ class Node {
   double max_cmd_step_ = 0.0;
   NodeState prev_state_ = NodeState::Idle;
   std::uint64_t device_errors_ = 0;
+  std::uint64_t remote_restarts_ = 0;
   std::vector<double> rtt_ms_;
   std::vector<double> one_way_ms_;
   std::vector<FaultEvent> faults_;
