@@ -52,20 +52,20 @@ double cpu_now_s() {
   return static_cast<double>(ts.tv_sec) + static_cast<double>(ts.tv_nsec) * 1e-9;
 }
 
-/// CPU seconds of this process (all threads) spent in the last wall_of(): on a shared machine the
-/// wall time also counts waiting for a core, the CPU time does not.
-double g_last_cpu_s = 0;
-
-double wall_of(const std::function<void()>& f) {
+/// Wall and CPU seconds (this process, all threads) of f: on a shared machine the wall time also
+/// counts waiting for a core, the CPU time does not.
+struct Timing {
+  double wall_s = 0, cpu_s = 0;
+};
+Timing time_of(const std::function<void()>& f) {
   const double c0 = cpu_now_s();
   const std::int64_t t0 = core::mono_ns();
   f();
-  g_last_cpu_s = cpu_now_s() - c0;
-  return core::ns_to_s(core::mono_ns() - t0);
+  return {core::ns_to_s(core::mono_ns() - t0), cpu_now_s() - c0};
 }
 
-/// One virtual run as `teleop run --virtual` does it; returns the wall time (best of `reps`).
-double virtual_run_s(const std::string& config, double sim_s, const std::vector<std::string>& extra,
+/// One virtual run as `teleop run --virtual` does it; the best wall and CPU time of `reps`.
+Timing virtual_run_s(const std::string& config, double sim_s, const std::vector<std::string>& extra,
                      const std::string& dir, int reps) {
   std::vector<std::string> ov = {"experiment.duration_s=" + std::to_string(sim_s)};
   ov.insert(ov.end(), extra.begin(), extra.end());
@@ -76,12 +76,12 @@ double virtual_run_s(const std::string& config, double sim_s, const std::vector<
   rr.is_virtual = true;
   rr.quiet = true;
   const auto cfg = node::load_for_run(rr);
-  double best = 1e300, best_cpu = 1e300;
+  Timing best{1e300, 1e300};
   for (int i = 0; i < reps; ++i) {
-    best = std::min(best, wall_of([&] { (void)node::run_experiment(rr, cfg); }));
-    best_cpu = std::min(best_cpu, g_last_cpu_s);
+    const Timing t = time_of([&] { (void)node::run_experiment(rr, cfg); });
+    best.wall_s = std::min(best.wall_s, t.wall_s);
+    best.cpu_s = std::min(best.cpu_s, t.cpu_s);
   }
-  g_last_cpu_s = best_cpu;
   return best;
 }
 
@@ -115,12 +115,13 @@ int main(int argc, char** argv) {
 
   try {
     // (a) virtual speed, direct link and 100 ms each way.
-    const double v_wall = virtual_run_s(config, sim_s, {}, (tmp / "virtual").string(), reps);
-    const double v_cpu = g_last_cpu_s;
+    const Timing vt = virtual_run_s(config, sim_s, {}, (tmp / "virtual").string(), reps);
+    const double v_wall = vt.wall_s, v_cpu = vt.cpu_s;
     const double vd_wall = virtual_run_s(config, sim_s,
                                          {"network.m2s=delay 100ms", "network.s2m=delay 100ms",
                                           "master.stale_timeout_ms=1000", "slave.stale_timeout_ms=1000"},
-                                         (tmp / "virtual_delay").string(), reps);
+                                         (tmp / "virtual_delay").string(), reps)
+                               .wall_s;
     const double v_speed = sim_s / v_wall, vd_speed = sim_s / vd_wall;
 
     double l_wall = 0, l_speed = 0;
@@ -129,7 +130,7 @@ int main(int argc, char** argv) {
       const std::string cmd = "'" + (exe_dir() / "teleop").string() + "' run '" + config + "' --out '" +
                               (tmp / "live").string() + "' --duration " + std::to_string(live_s) + " --quiet >'" +
                               (tmp / "live.log").string() + "' 2>&1";
-      l_wall = wall_of([&] { l_rc = std::system(cmd.c_str()); });
+      l_wall = time_of([&] { l_rc = std::system(cmd.c_str()); }).wall_s;
       l_speed = live_s / l_wall;
       if (!fs::exists(tmp / "live/metrics.json")) {
         std::fprintf(stderr, "bench-virtual: the live baseline run failed (status %d); see below, or use --no-live\n", l_rc);
@@ -143,7 +144,8 @@ int main(int argc, char** argv) {
     const double one_s = virtual_run_s(config, sweep_s,
                                        {"network.m2s=delay 750ms", "network.s2m=delay 750ms",
                                         "master.stale_timeout_ms=2000", "slave.stale_timeout_ms=2000"},
-                                       (tmp / "one").string(), 1);
+                                       (tmp / "one").string(), 1)
+                           .wall_s;
     const std::string sweep = (tmp / "sweep.yaml").string();
     {
       std::ofstream f(sweep);
@@ -160,8 +162,8 @@ int main(int argc, char** argv) {
     sr.quiet = true;
     std::atomic<bool> stop{false};
     int s_rc = -1;
-    const double s_wall = wall_of([&] { s_rc = node::run_sweep(sr, &stop); });
-    const double s_cpu = g_last_cpu_s;
+    const Timing st = time_of([&] { s_rc = node::run_sweep(sr, &stop); });
+    const double s_wall = st.wall_s, s_cpu = st.cpu_s;
     const double serial = one_s * points;
 
     std::printf("bench-virtual (%s)\n", config.c_str());

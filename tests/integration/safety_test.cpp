@@ -253,10 +253,15 @@ TEST(Safety, LinkCutByTheEmulatorBothNodesSafeWithinDeadlinePlusLease) {
   int measured = 0;
   std::string table;
   for (double c : cuts) {
-    // A real cut: the relay dropped every m2s sample it received in the cut window, and some.
+    // A real cut: the relay dropped every m2s sample sent in the cut window (the schedule runs on
+    // the sender's stamp, so a sample sent before the cut but received late still passes), and
+    // there were many.
     int lost = 0, passed = 0;
     for (const auto& t : tr.rows) {
-      if (t[1] < c + 0.002 || t[1] > c + on - 0.002) continue;
+      const auto seq = static_cast<std::size_t>(t[0]);
+      if (seq < 1 || seq > m.rows.size()) continue;
+      const double sent = m.rows[seq - 1][1] - epoch;
+      if (sent < c + 0.001 || sent > c + on - 0.001) continue;
       (static_cast<int>(t[3]) == 0 ? lost : passed) += 1;
     }
     EXPECT_GT(lost, 100) << "cut at " << c;

@@ -125,6 +125,24 @@ TEST_F(Security, SecuredMasterSlaveRunWorks) {
   EXPECT_EQ(c["dds"]["security"]["dir"].as<std::string>(), std::filesystem::absolute(cred()).lexically_normal().string());
 }
 
+TEST_F(Security, SecuredRunThroughTheEmulator) {
+  ASSERT_TRUE(made_) << made_output_;
+  harness::TempDir tmp;
+  const auto out = tmp.str("run");
+  // The relay authenticates as "netem" (identity auto = the role) and relays between partitions.
+  const auto r = harness::run(with({bin("teleop"), "run", src("examples/scara_pid.yaml"), "--out", out, "--duration",
+                                    "5", "--set", "dds.security.dir=" + cred(), "--netem-m2s", "delay 5ms",
+                                    "--netem-s2m", "delay 5ms"},
+                                   kLenient),
+                              120);
+  ASSERT_TRUE(r.exit_code == 0 || r.exit_code == 1) << r.output;
+  const auto m = harness::read_json(out + "/metrics.json");
+  ASSERT_TRUE(m.is_object()) << r.output;
+  ASSERT_TRUE(m["one_way_ms"]["m2s"]["p50"].is_number()) << m.dump(2);
+  EXPECT_GT(m["one_way_ms"]["m2s"]["p50"].get<double>(), 4.5) << "samples did not go through the 5 ms emulator";
+  EXPECT_GT(m["cycles"]["slave"].get<int>(), 4000);
+}
+
 TEST_F(Security, OutsidersReceiveNothingFromSecuredNodes) {
   ASSERT_TRUE(made_) << made_output_;
   harness::TempDir tmp;

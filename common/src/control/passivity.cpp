@@ -86,6 +86,8 @@ void MmsEstimator::reset() {
   have_u_ = false;
 }
 
+void MmsEstimator::restart() { obs_ = VelocityObserver(obs_.params()); }
+
 void MmsEstimator::update(const core::Measurement& local, double dt_s) {
   const core::Vec3 fe_prev = f_s_;
   f_s_ = p_.redundant_sensing ? rf_.step(local.force, local.force_aux, dt_s) : local.force;
@@ -137,7 +139,7 @@ PassivitySlave::PassivitySlave(const PassivitySlaveParams& p) : p_(p), est_(p.mo
 }
 
 void PassivitySlave::reset() {
-  est_.reset();
+  est_.restart();
   have_ref_ = false;
   prev_valid_ = false;
   x_md_.setZero();

@@ -125,6 +125,11 @@ std::unique_ptr<plant::ScaraPlant> make_scara(ConfigNode d, std::uint64_t seed) 
   p.p1_kg_m2 = d.get_double("p1_kg_m2", p.p1_kg_m2, -1e3, 1e3);
   p.p2_kg_m2 = d.get_double("p2_kg_m2", p.p2_kg_m2, -1e3, 1e3);
   p.p3_kg_m2 = d.get_double("p3_kg_m2", p.p3_kg_m2, -1e3, 1e3);
+  // RK4 sub-step: the fastest dynamics are the 15.9 Hz pot filter (100 rad/s) and the motor poles
+  // (|s| ~ 22 rad/s), so h = 0.5 ms gives h*|lambda| <= 0.05, where RK4's error is ~1e-8 per step;
+  // the plant's own 0.1 ms default is kept for its unit tests. 2 sub-steps per 1 kHz cycle instead
+  // of 10 is what makes virtual-time sweeps fast.
+  p.substep_s = d.get_double_gt("substep_s", 5e-4, 0.0, 5e-3);
   p.seed = seed;
   d.finish();
   return core::with_prefix(d.path(), [&] { return std::make_unique<plant::ScaraPlant>(p); });

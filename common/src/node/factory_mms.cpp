@@ -43,6 +43,11 @@ std::unique_ptr<plant::MmsPlant> make_mms(ConfigNode d, std::uint64_t seed) {
   p.hysteresis.enabled = d.get_bool("hysteresis", p.hysteresis.enabled);
   p.dac.min_V = d.get_double("dac_min_V", p.dac.min_V, -100, 100);
   p.dac.max_V = d.get_double("dac_max_V", p.dac.max_V, -100, 100);
+  if (!(p.dac.max_V > p.dac.min_V)) {
+    // Named by the YAML keys (the plant would name its own struct field, dac.max_V).
+    throw ConfigError(d.key_path("dac_max_V") + ": value " + core::fmt_value(p.dac.max_V) + " must exceed dac_min_V = " +
+                      core::fmt_value(p.dac.min_V) + " (the D/A range is empty or inverted)");
+  }
   p.primary.seed = seed * 2 + 1;
   p.secondary.seed = seed * 2 + 2;
   std::vector<plant::FaultSpec> primary_faults, secondary_faults;
@@ -83,10 +88,6 @@ std::unique_ptr<plant::PhantomPlant> make_phantom(ConfigNode d) {
 
 std::unique_ptr<plant::Environment> make_mms_environment(ConfigNode n) {
   const std::string kind = n.get_enum("kind", "free", {"free", "contact"});
-  if (kind == "free") {
-    n.finish();
-    return std::make_unique<plant::FreeSpace>();
-  }
   plant::ContactParams p;
   p.axis = static_cast<int>(n.get_int("axis", p.axis, 0, 2));
   p.surface_m = n.get_double("surface_m", p.surface_m, -1.0, 1.0);
@@ -95,6 +96,9 @@ std::unique_ptr<plant::Environment> make_mms_environment(ConfigNode n) {
   p.stiffness_N_per_m = n.get_double("stiffness_N_per_m", p.stiffness_N_per_m, -1e12, 1e12);
   p.damping_Ns_per_m = n.get_double("damping_Ns_per_m", p.damping_Ns_per_m, -1e12, 1e12);
   n.finish();
+  // kind: free with the contact keys still present (`--set slave.environment.kind=free` on the
+  // contact example): the keys are read and checked above, the object is simply absent.
+  if (kind == "free") return std::make_unique<plant::FreeSpace>();
   return core::with_prefix(n.path(), [&] { return std::make_unique<plant::ContactSurface>(p); });
 }
 
@@ -119,6 +123,8 @@ PassivityConfig parse_passivity(ConfigNode s) {
   c.slave.estimator.hysteresis_compensation = s.get_bool("hysteresis_compensation", true);
   c.slave.estimator.redundant_sensing = s.get_bool("redundant_sensing", true);
   c.slave.estimator.observer_pole_rad_s = s.get_double_gt("observer_pole_rad_s", 10.0, 0.0, 1e6);
+  c.slave.estimator.observer_bias_pole_rad_s =
+      s.get_double("observer_bias_pole_rad_s", c.slave.estimator.observer_bias_pole_rad_s, 0.0, 1e6);
   s.finish();
   return c;
 }

@@ -45,16 +45,16 @@ std::string cyclone_xml_for(const ExperimentConfig& cfg, std::string_view role) 
   n.allow_multicast = cfg.dds.profile == "lan";
   n.peers = cfg.dds.peers;
   if (cfg.dds.bind_interface) n.bind_device = cfg.dds.interface;
-  // The relay sets its own policy before creating the participant and Cyclone's threads inherit
-  // it (relay.cpp); the nodes create theirs first, so their threads are named here.
-  if (cfg.dds.realtime_threads && role != "netem") {
+  // Only for the nodes: the relay sets its own policy before creating its participant and
+  // Cyclone's threads inherit it (relay.cpp); other callers (benchmarks) keep Cyclone's default.
+  if (cfg.dds.realtime_threads && (role == "master" || role == "slave")) {
     if (dds::fifo_threads_permitted(cfg.dds.thread_priority)) {
       n.thread_fifo_priority = cfg.dds.thread_priority;
     } else {
       // Asking anyway would make Cyclone abort the process (threads.hpp).
       spdlog::info("{}: Cyclone's threads stay SCHED_OTHER: this process may not use SCHED_FIFO {} "
                    "(root, CAP_SYS_NICE or RLIMIT_RTPRIO needed; dds.realtime_threads: false silences this)",
-                   role.empty() ? std::string_view("dds") : role, cfg.dds.thread_priority);
+                   role, cfg.dds.thread_priority);
     }
   }
   if (cfg.dds.security.enabled()) {

@@ -134,6 +134,11 @@ class MmsEstimator {
   double K() const { return K_; }
   double D() const { return D_; }
   void reset();
+  /// Re-engagement: restart the velocity observer only. The Dahl copy, the last applied input and
+  /// the force sensing keep their state: they replicate the stage's own hysteresis state and the
+  /// sensors, which persist physically while the node holds (zeroing the copy after a hold left a
+  /// 1e-5 N hysteresis mismatch, ≈10 µm of slave offset, measured through `teleop run`).
+  void restart();
 
  private:
   plant::MmsParams model_;

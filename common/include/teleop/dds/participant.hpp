@@ -55,7 +55,9 @@ struct DomainRef;
 /// its interface and peers without touching CYCLONEDDS_URI; with an empty one, Cyclone's defaults
 /// (and CYCLONEDDS_URI) apply. Participants of one process on the same domain share one domain
 /// instance, which must then have the same config (else std::runtime_error); the domain is
-/// deleted with the last of them.
+/// deleted with the last of them. A config carrying the bind-device marker (binding.hpp; the
+/// localhost profile does) gets the wildcard receive sockets Cyclone creates for it bound to that
+/// device; if that fails, a warning is logged and the participant works unrestricted.
 class Participant {
  public:
   /// Throws core::ParamError (dds.domain_id) for an id outside [0, 232], std::runtime_error on a

@@ -16,9 +16,10 @@ struct Partitions {
 Partitions partitions_for(const ExperimentConfig& cfg);
 
 /// The Cyclone XML for the configured profile (localhost, lan, peers, or a user file), with
-/// Cyclone's threads SCHED_FIFO (dds.realtime_threads, when permitted; not for "netem") and, with
-/// dds.security.dir, the security block for identity `role` (master, slave, netem) or the named
-/// dds.security.identity. Throws core::ConfigError naming the key or the missing file.
+/// Cyclone's threads SCHED_FIFO for the roles master and slave (dds.realtime_threads, when this
+/// process may) and, with dds.security.dir, the security block for identity `role` (master,
+/// slave, netem) or the named dds.security.identity. Throws core::ConfigError naming the key or
+/// the missing file.
 std::string cyclone_xml_for(const ExperimentConfig& cfg, std::string_view role = {});
 
 /// Installs SIGINT/SIGTERM handlers: the first sets the returned flag (clean stop: safe state,
