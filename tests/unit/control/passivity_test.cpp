@@ -290,6 +290,28 @@ TEST(Passivity, InvalidRemoteHoldsAndRendersNothing) {
   EXPECT_NEAR(mc.outgoing(m).wave(0), 0.1, 1e-12);             // r_m = λ·0 + ẋ
 }
 
+TEST(Passivity, ReEngagementKeepsTheHysteresisCopy) {
+  // The node resets the controller on (re-)engagement; the stage's hysteresis state persists, so
+  // the compensator's copy must too (docs/schemes.md, "through teleop run").
+  PassivitySlaveParams sp;
+  PassivitySlave sc(sp);
+  plant::MmsPlant slave(sp.model);
+  core::RemoteView rv;
+  rv.valid = true;
+  for (int k = 0; k < 1500; ++k) {  // drive the slave to +30 um: the Dahl state leaves zero
+    rv.position = Vec3(0.036 * std::min(1.0, k / 1000.0), 0, 0);
+    rv.velocity = Vec3(k < 1000 ? 0.036 : 0.0, 0, 0);
+    slave.step(sc.step(slave.measure(), rv, kDt), Vec3::Zero(), kDt);
+  }
+  const Vec3 before = sc.estimator().hysteresis_N();
+  ASSERT_GT(std::abs(before(0)), 1e-5);
+  EXPECT_NEAR(sc.estimator().hysteresis_N()(0), slave.hysteresis_force_N()(0), 1e-6);
+  sc.reset();
+  EXPECT_EQ(sc.estimator().hysteresis_N()(0), before(0));
+  for (int k = 0; k < 2000; ++k) slave.step(sc.step(slave.measure(), rv, kDt), Vec3::Zero(), kDt);
+  EXPECT_NEAR(slave.true_position()(0), 30e-6, 1.5e-6);  // no offset after re-engagement
+}
+
 TEST(Passivity, ValidationNamesTheKey) {
   PassivitySlaveParams sp;
   sp.a_x = 0;

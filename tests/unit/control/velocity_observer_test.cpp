@@ -95,6 +95,45 @@ TEST(VelocityObserver, SteadyAccuracyWithTwelveBitSensor) {
   EXPECT_LT(rms_e, 0.01 * rms_v);
 }
 
+TEST(VelocityObserver, BiasStateRemovesTheVelocityBiasOfAConstantForceError) {
+  // An unmodelled constant force (here 1e-5 N pushing the stage: a strain-gauge drift or a contact
+  // force hidden in eq. 13's zero band) biases the paper's observer by ΔF/(M·pole) = 2e-5 m/s; with
+  // the bias state (bias_pole_rad_s = 2) the estimate is unbiased and bias_N() recovers ΔF.
+  plant::MmsParams m;
+  m.hysteresis.enabled = false;
+  m.position_sensor.bits = 24;
+  const double dF = 1e-5, dt = 1e-3;
+  double bias[2] = {0, 0};
+  Vec3 est_N = Vec3::Zero();
+  for (int with = 0; with < 2; ++with) {
+    plant::MmsPlant mms(m);
+    VelocityObserverParams op = from(m);
+    op.bias_pole_rad_s = with ? 2.0 : 0.0;
+    VelocityObserver obs(op);
+    double se = 0;
+    int n = 0;
+    for (int k = 0; k < 8000; ++k) {
+      const Vec3 v = Vec3::Constant(5.0 + 1.0 * std::sin(2 * kPi * 0.5 * k * dt));
+      mms.step(volts(v), Vec3::Constant(dF), dt);  // the external force the model does not know
+      Vec3 U;
+      for (int i = 0; i < 3; ++i) U(i) = plant::actuator_force_N(m, mms.measure().effort(i)) / m.mass_kg;
+      obs.update(mms.measure().position, U, dt);
+      if (k >= 6000) {
+        se += mms.true_velocity()(0) - obs.estimate()(0);
+        ++n;
+      }
+    }
+    bias[with] = se / n;
+    if (with) est_N = obs.bias_N();
+  }
+  std::printf("[observer] constant 1e-5 N model error: mean velocity error %.3e m/s (paper's observer, "
+              "ΔF/(M·pole) = %.3e), %.3e m/s with the bias state (bias estimate %.3e N)\n",
+              bias[0], dF / (m.mass_kg * 10.0), bias[1], est_N(0));
+  EXPECT_NEAR(bias[0], dF / (m.mass_kg * 10.0), 0.05 * dF / (m.mass_kg * 10.0));
+  EXPECT_LT(std::abs(bias[1]), 0.01 * std::abs(bias[0]));
+  EXPECT_NEAR(est_N(0), dF, 0.05 * dF);
+}
+
 TEST(VelocityObserver, PoleBelowDOverMIsRejected) {
   VelocityObserverParams p;
   p.mass_kg = 1;

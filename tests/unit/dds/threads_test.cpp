@@ -7,7 +7,10 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <chrono>
 #include <string>
+#include <thread>
+#include <vector>
 
 #include "dds_test_util.hpp"
 #include "teleop/dds/config_xml.hpp"
@@ -48,6 +51,20 @@ TEST(Threads, UnprivilegedProcessIsRefused) {
   EXPECT_EQ(WEXITSTATUS(status), 0) << "an unprivileged process was told it may create SCHED_FIFO threads";
 }
 
+// Cyclone's threads name themselves once running: wait (bounded) until `names` all show up.
+std::vector<ThreadSched> schedules_once_named(const std::vector<std::string>& names) {
+  std::vector<ThreadSched> all;
+  for (int i = 0; i < 200; ++i) {  // <= ~1 s
+    all = thread_schedules();
+    const bool complete = std::all_of(names.begin(), names.end(), [&](const std::string& n) {
+      return std::any_of(all.begin(), all.end(), [&](const ThreadSched& t) { return t.name == n; });
+    });
+    if (complete) break;
+    std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  }
+  return all;
+}
+
 // What the <Threads> section does to a real domain, checked in the kernel's view of the threads.
 TEST(Threads, CycloneThreadsRunFifoAtTheConfiguredPriority) {
   if (!fifo_threads_permitted(70)) GTEST_SKIP() << "this process may not create SCHED_FIFO threads (not root?)";
@@ -55,7 +72,7 @@ TEST(Threads, CycloneThreadsRunFifoAtTheConfiguredPriority) {
   n.thread_fifo_priority = 70;
   Participant pp(test::private_domain(), cyclone_config_xml(n));
   int fifo = 0;
-  for (const auto& t : thread_schedules()) {
+  for (const auto& t : schedules_once_named({"recv", "dq.user", "dq.builtins", "tev"})) {
     if (t.name == "recvUC" || t.name == "recvMC") ADD_FAILURE() << t.name << " exists: it cannot be prioritized";
     const auto& names = cyclone_realtime_thread_names();
     if (std::find(names.begin(), names.end(), t.name) == names.end()) continue;
@@ -70,7 +87,7 @@ TEST(Threads, CycloneThreadsRunFifoAtTheConfiguredPriority) {
 TEST(Threads, WithoutTheSectionCycloneThreadsInheritThePolicy) {
   Participant pp(test::private_domain(), localhost_config_xml());
   bool saw_recv = false;
-  for (const auto& t : thread_schedules()) {
+  for (const auto& t : schedules_once_named({"recv"})) {
     if (t.name != "recv") continue;
     saw_recv = true;
     EXPECT_EQ(t.policy, sched_getscheduler(0) & ~SCHED_RESET_ON_FORK);

@@ -25,6 +25,9 @@
 //   1. f_s = redundant fusion of the primary/secondary sensors (eq. 13, control/redundant_force.hpp)
 //   2. x̂̇_s = reduced-order observer (eq. 11–12, pole −10) fed with U = (Fs + F̂hs − f_s)/M of the
 //      last interval (Fs from the D/A voltage actually applied, reported in Measurement.effort)
+//      [R] with a force-bias state (pole −2, observer_bias_pole_rad_s; 0 = the paper's observer):
+//      a constant error in U (strain-gauge drift, the zero band, K·q of the position LSB) would bias
+//      x̂̇_s by ΔF/(M·pole) and the slave's position by that over λ, ≈20 µm per µN (docs/schemes.md)
 //   3. F̂hs = Dahl compensator (eq. 8, control/dahl_compensator.hpp) driven by x̂̇_s (the paper) or by
 //      the path of the applied input (default, see DahlDrive below and docs/schemes.md) [R]
 //   4. r_md = λ x_md + ẋ_md with x_md = x_m/a_x, ẋ_md = ẋ_m/a_x    (fig. 10: 1/a_x on r_m) [R]
@@ -87,7 +90,8 @@ class PassivityMaster : public Controller {
 /// Slave-side estimation shared by PassivitySlave and JoystickController: redundant force fusion,
 /// velocity observer, Dahl compensator, all built from the slave model.
 /// YAML: {observer_pole_rad_s, observer_substeps, hysteresis_compensation, deadband_mps,
-///        redundant_sensing, redundant_force: {...}}
+///        redundant_sensing, redundant_force: {...}}; the passivity scheme's YAML exposes
+///        observer_pole_rad_s and observer_bias_pole_rad_s
 /// What drives the compensator's Dahl copy (docs/schemes.md, dahl_compensator.hpp):
 /// ObservedVelocity — the paper's way: the path of x̂̇_s. A feedback of the measured motion through a
 ///   resonant (in path) model: with the printed a1, a2 it self-excites the ζ = 0.01 stage in open-loop
