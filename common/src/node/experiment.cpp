@@ -6,6 +6,7 @@
 
 #include "teleop/dds/security.hpp"
 #include "teleop/net/netem_spec.hpp"
+#include "teleop/net/rng.hpp"
 #include "teleop/node/factory.hpp"
 
 namespace teleop::node {
@@ -172,6 +173,11 @@ ExperimentConfig load_experiment(const std::string& path, const std::vector<std:
     }
   }
   return parse_experiment(root);
+}
+
+std::uint64_t channel_seed(const ExperimentConfig& cfg, bool m2s) {
+  std::uint64_t x = cfg.seed * 2 + (m2s ? 1 : 2);
+  return net::splitmix64(x);
 }
 
 std::uint32_t effective_domain(const ExperimentConfig& cfg) {

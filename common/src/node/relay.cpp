@@ -24,13 +24,6 @@
 namespace teleop::node {
 namespace {
 
-std::uint64_t mix(std::uint64_t x) {
-  x += 0x9e3779b97f4a7c15ull;
-  x = (x ^ (x >> 30)) * 0xbf58476d1ce4e5b9ull;
-  x = (x ^ (x >> 27)) * 0x94d049bb133111ebull;
-  return x ^ (x >> 31);
-}
-
 // What one sample costs on the wire for `rate`: payload + RTPS DATA submessage + UDP/IP headers.
 constexpr std::size_t kWireBytes = sizeof(teleop_msg_State) + 28 + 20 + 8;
 constexpr std::int64_t kNever = std::numeric_limits<std::int64_t>::max();
@@ -223,9 +216,9 @@ int run_relay(const ExperimentConfig& cfg, const RelayOptions& opt, std::atomic<
   const int flush_ms = static_cast<int>(cfg.log_flush_ms);
   // Enough for the run at 2 kHz (duplicates) so that the listener does not allocate; capped.
   const auto expected = static_cast<std::size_t>(std::min(cfg.duration_s * 2200.0 + 4096.0, 4.0e6));
-  Lane m2s("m2s", 0, opt.anchor_sender_stamp, net::parse_schedule(cfg.network.m2s), mix(cfg.seed * 2 + 1), epoch, pp,
+  Lane m2s("m2s", 0, opt.anchor_sender_stamp, net::parse_schedule(cfg.network.m2s), channel_seed(cfg, true), epoch, pp,
            topic, qos, parts.m2s_tx, parts.m2s_rx, opt.out_dir + "/netem_m2s.csv", flush_ms, expected);
-  Lane s2m("s2m", 1, opt.anchor_sender_stamp, net::parse_schedule(cfg.network.s2m), mix(cfg.seed * 2 + 2), epoch, pp,
+  Lane s2m("s2m", 1, opt.anchor_sender_stamp, net::parse_schedule(cfg.network.s2m), channel_seed(cfg, false), epoch, pp,
            topic, qos, parts.s2m_tx, parts.s2m_rx, opt.out_dir + "/netem_s2m.csv", flush_ms, expected);
 
   const auto spin_ns = static_cast<std::int64_t>(opt.spin_us * 1e3);

@@ -64,13 +64,6 @@ class SyncCsv {
   std::vector<char> line_;
 };
 
-std::uint64_t mix(std::uint64_t x) {
-  x += 0x9e3779b97f4a7c15ull;
-  x = (x ^ (x >> 30)) * 0xbf58476d1ce4e5b9ull;
-  x = (x ^ (x >> 27)) * 0x94d049bb133111ebull;
-  return x ^ (x >> 31);
-}
-
 struct Direction {
   const char* name;
   std::unique_ptr<net::Channel> channel;  // null = direct
@@ -94,8 +87,8 @@ bool run_virtual(const ExperimentConfig& cfg, const std::string& out_dir, const 
   const std::int64_t base_ns = core::s_to_ns(cfg.network.relay_base_latency_us * 1e-6);
   Direction m2s{"m2s", nullptr, {}, {}, nullptr}, s2m{"s2m", nullptr, {}, {}, nullptr};
   if (cfg.network.enabled) {
-    m2s.channel = std::make_unique<net::Channel>(net::parse_schedule(cfg.network.m2s), mix(cfg.seed * 2 + 1), epoch);
-    s2m.channel = std::make_unique<net::Channel>(net::parse_schedule(cfg.network.s2m), mix(cfg.seed * 2 + 2), epoch);
+    m2s.channel = std::make_unique<net::Channel>(net::parse_schedule(cfg.network.m2s), channel_seed(cfg, true), epoch);
+    s2m.channel = std::make_unique<net::Channel>(net::parse_schedule(cfg.network.s2m), channel_seed(cfg, false), epoch);
     const std::vector<std::string> tcols = {"seq", "t_recv_s", "t_release_s", "fate"};
     m2s.trace = std::make_unique<SyncCsv>(out_dir + "/netem_m2s.csv", tcols);
     s2m.trace = std::make_unique<SyncCsv>(out_dir + "/netem_s2m.csv", tcols);

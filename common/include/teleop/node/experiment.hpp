@@ -82,6 +82,10 @@ ExperimentConfig parse_experiment(const YAML::Node& root);
 /// load + overrides + parse, the way every executable does it.
 ExperimentConfig load_experiment(const std::string& path, const std::vector<std::string>& overrides);
 
+/// The seed of one direction's channel model (m2s or s2m), the same for the live relay and for
+/// virtual time, so both draw the same sequence of decisions for a given experiment.seed.
+std::uint64_t channel_seed(const ExperimentConfig& cfg, bool m2s);
+
 /// The DDS domain a run uses (explicit, or derived from the session id).
 std::uint32_t effective_domain(const ExperimentConfig& cfg);
 
