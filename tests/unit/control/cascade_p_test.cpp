@@ -1,3 +1,4 @@
+#include "param_key.hpp"
 #include "teleop/control/cascade_p.hpp"
 
 #include "teleop/core/error.hpp"
@@ -13,14 +14,6 @@ using namespace teleop;
 using namespace teleop::control;
 
 namespace {
-std::string key_of(const std::function<void()>& f) {
-  try {
-    f();
-  } catch (const core::ParamError& e) {
-    return e.key();
-  }
-  return "<no throw>";
-}
 }  // namespace
 
 TEST(CascadeP, LawIsPositionPThenCurrentP) {

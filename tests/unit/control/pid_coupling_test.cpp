@@ -1,3 +1,4 @@
+#include "param_key.hpp"
 #include "teleop/control/pid_coupling.hpp"
 
 #include "teleop/core/error.hpp"
@@ -28,14 +29,6 @@ core::RemoteView remote(double x1, double x2, double v1 = 0, double v2 = 0) {
   r.position << x1, x2, 0;
   r.velocity << v1, v2, 0;
   return r;
-}
-std::string key_of(const std::function<void()>& f) {
-  try {
-    f();
-  } catch (const core::ParamError& e) {
-    return e.key();
-  }
-  return "<no throw>";
 }
 
 // Fixed transport delay of n cycles each way: a plain ring of samples.

@@ -1,3 +1,4 @@
+#include "param_key.hpp"
 #include "teleop/plant/environment.hpp"
 
 #include "teleop/core/error.hpp"
@@ -12,14 +13,6 @@ using namespace teleop;
 using namespace teleop::plant;
 
 namespace {
-std::string key_of(const std::function<void()>& f) {
-  try {
-    f();
-  } catch (const core::ParamError& e) {
-    return e.key();
-  }
-  return "<no throw>";
-}
 }  // namespace
 
 TEST(Environment, FreeSpaceIsZero) {

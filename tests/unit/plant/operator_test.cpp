@@ -1,3 +1,4 @@
+#include "param_key.hpp"
 #include "teleop/plant/operator.hpp"
 
 #include "teleop/core/error.hpp"
@@ -24,14 +25,6 @@ std::string config_error(const std::function<void()>& f) {
     f();
   } catch (const core::ConfigError& e) {
     return e.what();
-  }
-  return "<no throw>";
-}
-std::string key_of(const std::function<void()>& f) {
-  try {
-    f();
-  } catch (const core::ParamError& e) {
-    return e.key();
   }
   return "<no throw>";
 }

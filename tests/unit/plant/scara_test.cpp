@@ -1,3 +1,4 @@
+#include "param_key.hpp"
 #include "teleop/plant/scara.hpp"
 
 #include "teleop/core/error.hpp"
@@ -14,14 +15,6 @@ using namespace teleop::plant;
 
 namespace {
 constexpr double kPi = 3.14159265358979323846;
-std::string key_of(const std::function<void()>& f) {
-  try {
-    f();
-  } catch (const core::ParamError& e) {
-    return e.key();
-  }
-  return "<no throw>";
-}
 core::Command volts(double v1, double v2) {
   core::Command c;
   c.effort << v1, v2, 0.0;

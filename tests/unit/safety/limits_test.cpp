@@ -1,3 +1,4 @@
+#include "param_key.hpp"
 #include "teleop/safety/limits.hpp"
 
 #include <gtest/gtest.h>
@@ -16,14 +17,6 @@ using namespace teleop::safety;
 using core::Vec3;
 
 namespace {
-std::string key_of(const std::function<void()>& f) {
-  try {
-    f();
-  } catch (const core::ParamError& e) {
-    return e.key();
-  }
-  return "<no throw>";
-}
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 
 core::Measurement meas(Vec3 x, Vec3 v = Vec3::Zero()) {

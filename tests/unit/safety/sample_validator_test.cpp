@@ -1,3 +1,4 @@
+#include "param_key.hpp"
 #include "teleop/safety/sample_validator.hpp"
 
 #include <gtest/gtest.h>
@@ -36,14 +37,6 @@ using namespace teleop;
 using namespace teleop::safety;
 
 namespace {
-std::string key_of(const std::function<void()>& f) {
-  try {
-    f();
-  } catch (const core::ParamError& e) {
-    return e.key();
-  }
-  return "<no throw>";
-}
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 constexpr double kInf = std::numeric_limits<double>::infinity();
 constexpr std::int64_t kS = 1'000'000'000;

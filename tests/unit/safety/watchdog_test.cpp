@@ -1,3 +1,4 @@
+#include "param_key.hpp"
 #include "teleop/safety/watchdog.hpp"
 
 #include <gtest/gtest.h>
@@ -17,14 +18,6 @@ using namespace teleop;
 using namespace teleop::safety;
 
 namespace {
-std::string key_of(const std::function<void()>& f) {
-  try {
-    f();
-  } catch (const core::ParamError& e) {
-    return e.key();
-  }
-  return "<no throw>";
-}
 constexpr std::int64_t kMs = 1'000'000;
 
 WatchdogParams params(double stale_s, double deadline_s, double lease_s, double recovery_s = 0.0) {
