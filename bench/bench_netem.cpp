@@ -14,6 +14,10 @@
 // each sample on the matching path with its own arrival stamp in hdr.echo_t_mono_ns, so the one-way
 // legs are known too. Baseline = the direct path: same types, QoS, participants and processes.
 //
+// The relay's hop compensation (on by default) brings each
+// release forward by its estimate of the hop out, so the error is centred near 0 and can be
+// negative (err_min_us). Baseline for the error: the spread of one direct DDS hop in the same run.
+//
 // Both this process and the echo apply SCHED_FIFO (when permitted) before creating their
 // participant, as teleop-netem does, so that Cyclone's receive threads run at real-time priority on
 // every hop. Bounded: about 20 s with the defaults; children are ended by PID (the echo also dies
@@ -63,7 +67,7 @@ using teleop::core::mono_ns;
 using nlohmann::json;
 
 struct Pct {
-  double p50 = 0, p99 = 0, max = 0;
+  double min = 0, p50 = 0, p99 = 0, max = 0;
   std::size_t n = 0;
 };
 
@@ -73,6 +77,7 @@ Pct pct(std::vector<double> v) {
   if (v.empty()) return p;
   std::sort(v.begin(), v.end());
   auto at = [&](double q) { return v[std::min(v.size() - 1, static_cast<std::size_t>(q * static_cast<double>(v.size() - 1) + 0.5))]; };
+  p.min = v.front();
   p.p50 = at(0.5);
   p.p99 = at(0.99);
   p.max = v.back();
@@ -236,6 +241,7 @@ struct Bench {
   double seconds = 2.0;
   double spin_us = 100.0;
   bool rt = true;
+  bool hop_comp = true;
   teleop::node::ExperimentConfig cfg;  // the session's (domain, partitions, XML)
 
   std::string write_config(const std::string& name, const std::string& m2s, const std::string& s2m, double dur) {
@@ -250,7 +256,9 @@ struct Bench {
     fs::create_directories(out);
     std::ostringstream spin;
     spin << spin_us;
-    return spawn({bin_dir + "/teleop-netem", "--config", cfgp, "--out", out, "--spin-us", spin.str()}, out + ".log");
+    std::vector<std::string> args = {bin_dir + "/teleop-netem", "--config", cfgp, "--out", out, "--spin-us", spin.str()};
+    if (!hop_comp) args.emplace_back("--no-hop-compensation");
+    return spawn(args, out + ".log");
   }
 };
 
@@ -329,8 +337,9 @@ RttResult run_rtt_phase(Bench& B, tdds::Participant& pp, tdds::Topic<teleop_msg_
                         const tdds::QosProfile& qos, std::uint64_t seq_base, const std::string& self) {
   const auto parts = teleop::node::partitions_for(B.cfg);
   const double warm_s = 0.3;
-  Child relay = B.start_relay("rtt_0ms", "delay 0ms", warm_s + B.seconds + 12.0);
-  const std::string echo_cfg = B.tmp + "/rtt_0ms.yaml";
+  const std::string name = "rtt_0ms";
+  Child relay = B.start_relay(name, "delay 0ms", warm_s + B.seconds + 12.0);
+  const std::string echo_cfg = B.tmp + "/" + name + ".yaml";
   Child echo = spawn({self, "--role", "echo", "--config", echo_cfg, "--parent", std::to_string(getpid()),
                       B.rt ? "--rt" : "--no-rt"},
                      B.tmp + "/echo.log");
@@ -394,7 +403,7 @@ RttResult run_rtt_phase(Bench& B, tdds::Participant& pp, tdds::Topic<teleop_msg_
   r.fwd_relay = pct(rel.b);
   r.rtt_direct = pct(dir.a);
   r.fwd_direct = pct(dir.b);
-  const json nj = read_json(B.tmp + "/rtt_0ms/netem.json");
+  const json nj = read_json(B.tmp + "/" + name + "/netem.json");
   if (nj.is_object() && nj["m2s"]["on_arrival_us"]["p50"].is_number()) {
     r.relay_inside_p50_us = nj["m2s"]["on_arrival_us"]["p50"].get<double>();
     r.relay_inside_p99_us = nj["m2s"]["on_arrival_us"]["p99"].get<double>();
@@ -418,11 +427,13 @@ int main(int argc, char** argv) {
   bool as_json = false, rt = true, keep = false;
   double seconds = 2.0, spin_us = teleop::node::RelayOptions{}.spin_us;
   std::string delays = "1,10,100,1000", role, config;
+  bool no_hop_comp = false;
   int parent = 0;
   app.add_flag("--json", as_json, "end with one JSON line");
   app.add_option("--seconds", seconds, "measured seconds per phase")->check(CLI::Range(0.1, 30.0));
   app.add_option("--delays", delays, "comma-separated delays in ms");
   app.add_option("--spin-us", spin_us, "teleop-netem --spin-us")->check(CLI::Range(0.0, 1000.0));
+  app.add_flag("--no-hop-compensation", no_hop_comp, "teleop-netem --no-hop-compensation");
   app.add_flag("--rt,!--no-rt", rt, "SCHED_FIFO in this process and the echo (when permitted)");
   app.add_flag("--keep", keep, "keep the scratch directory (relay traces, netem.json, logs)");
   app.add_option("--role", role, "internal: echo")->group("");
@@ -438,6 +449,7 @@ int main(int argc, char** argv) {
     B.seconds = seconds;
     B.spin_us = spin_us;
     B.rt = rt;
+    B.hop_comp = !no_hop_comp;
     ScratchDir scratch;
     scratch.keep = keep;
     B.tmp = scratch.path;
@@ -454,63 +466,78 @@ int main(int argc, char** argv) {
     tdds::Topic<teleop_msg_State> topic(pp, "teleop_state");
     const auto qos = tdds::make_qos_profile(B.cfg.dds.qos, B.cfg.dds.deadline_ms, B.cfg.dds.lease_ms, B.cfg.dds.depth);
 
-    std::vector<DelayResult> res;
-    std::uint64_t base = 1'000'000;
-    for (double d : ds) {
-      res.push_back(run_delay_phase(B, pp, topic, qos, d, base));
-      base += 1'000'000;
-    }
-    const RttResult rr = run_rtt_phase(B, pp, topic, qos, base, self);
-
-    std::printf("bench-netem: teleop-netem relay on localhost, State at 1 kHz, %.1f s per phase, spin %.0f us, %s\n",
-                seconds, spin_us, policy.c_str());
-    std::printf("error = arrival - sender stamp - delay (relay release lateness + the hop out of the relay)\n");
-    std::printf("%10s %8s %10s %10s %10s %12s %12s\n", "delay_ms", "n", "err_p50_us", "err_p99_us", "err_max_us",
-                "late_p99_us", "late_max_us");
     json proj, base_j, ratio;
-    bool all_ok = true;
-    for (const auto& r : res) {
-      std::printf("%10g %8zu %10.1f %10.1f %10.1f %12.1f %12.1f\n", r.delay_ms, r.err_us.n, r.err_us.p50, r.err_us.p99,
-                  r.err_us.max, r.late_us.p99, r.late_us.max);
-      const std::string k = "err_" + std::to_string(static_cast<long>(r.delay_ms)) + "ms_";
-      proj[k + "p50_us"] = r.err_us.p50;
-      proj[k + "p99_us"] = r.err_us.p99;
-      proj[k + "max_us"] = r.err_us.max;
-      proj[k + "received"] = r.err_us.n;
-      proj["release_late_" + std::to_string(static_cast<long>(r.delay_ms)) + "ms_p99_us"] = r.late_us.p99;
-      all_ok = all_ok && r.err_us.n > 0 && r.err_us.p99 <= 100.0;
+    bool targets_ok = true;
+    std::uint64_t base = 1'000'000;
+    std::printf("bench-netem: teleop-netem relay on localhost, State at 1 kHz, %.1f s per phase, spin %.0f us, %s, "
+                "hop compensation %s\n",
+                seconds, spin_us, policy.c_str(), B.hop_comp ? "on" : "off");
+    {
+      std::vector<DelayResult> res;
+      for (double d : ds) {
+        res.push_back(run_delay_phase(B, pp, topic, qos, d, base));
+        base += 1'000'000;
+      }
+      const RttResult rr = run_rtt_phase(B, pp, topic, qos, base, self);
+      base += 1'000'000;
+      const std::string sfx;
+      std::printf("error = arrival - sender stamp - delay (release lateness + the hop out of the relay%s)\n",
+                  B.hop_comp ? ", less its estimate" : "");
+      std::printf("%10s %8s %10s %10s %10s %10s %12s\n", "delay_ms", "n", "err_min_us", "err_p50_us", "err_p99_us",
+                  "err_max_us", "late_p99_us");
+      bool err_ok = true;
+      for (const auto& r : res) {
+        std::printf("%10g %8zu %10.1f %10.1f %10.1f %10.1f %12.1f\n", r.delay_ms, r.err_us.n, r.err_us.min, r.err_us.p50,
+                    r.err_us.p99, r.err_us.max, r.late_us.p99);
+        const std::string k = "err_" + std::to_string(static_cast<long>(r.delay_ms)) + "ms_";
+        proj[k + "min_us" + sfx] = r.err_us.min;
+        proj[k + "p50_us" + sfx] = r.err_us.p50;
+        proj[k + "p99_us" + sfx] = r.err_us.p99;
+        proj[k + "max_us" + sfx] = r.err_us.max;
+        proj[k + "received" + sfx] = r.err_us.n;
+        proj["release_late_" + std::to_string(static_cast<long>(r.delay_ms)) + "ms_p99_us" + sfx] = r.late_us.p99;
+        err_ok = err_ok && r.err_us.n > 0 && r.err_us.p99 <= 100.0;
+      }
+      std::printf("zero delay, interleaved pings (one per ms, alternating paths):\n");
+      std::printf("%-22s %8s %10s %10s %10s %14s %14s\n", "path", "n", "rtt_p50_us", "rtt_p99_us", "rtt_max_us",
+                  "there_p50_us", "there_p99_us");
+      std::printf("%-22s %8zu %10.1f %10.1f %10.1f %14.1f %14.1f\n", "relay (delay 0ms)", rr.rtt_relay.n,
+                  rr.rtt_relay.p50, rr.rtt_relay.p99, rr.rtt_relay.max, rr.fwd_relay.p50, rr.fwd_relay.p99);
+      std::printf("%-22s %8zu %10.1f %10.1f %10.1f %14.1f %14.1f\n", "direct (baseline)", rr.rtt_direct.n,
+                  rr.rtt_direct.p50, rr.rtt_direct.p99, rr.rtt_direct.max, rr.fwd_direct.p50, rr.fwd_direct.p99);
+      std::printf("time inside the relay at 0 ms (arrival -> written, m2s): p50 %.1f us, p99 %.1f us\n",
+                  rr.relay_inside_p50_us, rr.relay_inside_p99_us);
+      // What one direct DDS hop jitters in the same run: the floor under any relay's delay error.
+      const double hop_spread = rr.fwd_direct.p99 - rr.fwd_direct.min;
+      const double r50 = rr.rtt_direct.p50 > 0 ? rr.rtt_relay.p50 / rr.rtt_direct.p50 : 0.0;
+      const double r99 = rr.rtt_direct.p99 > 0 ? rr.rtt_relay.p99 / rr.rtt_direct.p99 : 0.0;
+      std::printf("direct one-way hop spread (p99 - min) in this run: %.1f us\n", hop_spread);
+      std::printf("ratio relay/direct: rtt p50 %.2f, p99 %.2f (target <= 1.5); delay error p99 <= 100 us: %s\n", r50,
+                  r99, err_ok ? "yes" : "NO");
+      targets_ok = targets_ok && err_ok && r50 <= 1.5;
+      proj["rtt_relay_0ms_p50_us" + sfx] = rr.rtt_relay.p50;
+      proj["rtt_relay_0ms_p99_us" + sfx] = rr.rtt_relay.p99;
+      proj["rtt_relay_0ms_max_us" + sfx] = rr.rtt_relay.max;
+      proj["one_way_relay_0ms_p50_us" + sfx] = rr.fwd_relay.p50;
+      proj["one_way_relay_0ms_p99_us" + sfx] = rr.fwd_relay.p99;
+      proj["rtt_relay_0ms_n" + sfx] = rr.rtt_relay.n;
+      proj["relay_inside_0ms_p50_us" + sfx] = rr.relay_inside_p50_us;
+      proj["relay_inside_0ms_p99_us" + sfx] = rr.relay_inside_p99_us;
+      base_j["rtt_direct_p50_us" + sfx] = rr.rtt_direct.p50;
+      base_j["rtt_direct_p99_us" + sfx] = rr.rtt_direct.p99;
+      base_j["rtt_direct_max_us" + sfx] = rr.rtt_direct.max;
+      base_j["one_way_direct_min_us" + sfx] = rr.fwd_direct.min;
+      base_j["one_way_direct_p50_us" + sfx] = rr.fwd_direct.p50;
+      base_j["one_way_direct_p99_us" + sfx] = rr.fwd_direct.p99;
+      base_j["one_way_direct_spread_us" + sfx] = hop_spread;
+      base_j["rtt_direct_n" + sfx] = rr.rtt_direct.n;
+      ratio["rtt_p50" + sfx] = r50;
+      ratio["rtt_p99" + sfx] = r99;
     }
-    std::printf("\nzero delay, interleaved pings (one per ms, alternating paths):\n");
-    std::printf("%-22s %8s %10s %10s %10s %14s %14s\n", "path", "n", "rtt_p50_us", "rtt_p99_us", "rtt_max_us",
-                "there_p50_us", "there_p99_us");
-    std::printf("%-22s %8zu %10.1f %10.1f %10.1f %14.1f %14.1f\n", "relay (delay 0ms)", rr.rtt_relay.n, rr.rtt_relay.p50,
-                rr.rtt_relay.p99, rr.rtt_relay.max, rr.fwd_relay.p50, rr.fwd_relay.p99);
-    std::printf("%-22s %8zu %10.1f %10.1f %10.1f %14.1f %14.1f\n", "direct (baseline)", rr.rtt_direct.n,
-                rr.rtt_direct.p50, rr.rtt_direct.p99, rr.rtt_direct.max, rr.fwd_direct.p50, rr.fwd_direct.p99);
-    std::printf("time inside the relay at 0 ms (arrival -> written, m2s): p50 %.1f us, p99 %.1f us\n",
-                rr.relay_inside_p50_us, rr.relay_inside_p99_us);
-    const double r50 = rr.rtt_direct.p50 > 0 ? rr.rtt_relay.p50 / rr.rtt_direct.p50 : 0.0;
-    const double r99 = rr.rtt_direct.p99 > 0 ? rr.rtt_relay.p99 / rr.rtt_direct.p99 : 0.0;
-    std::printf("ratio relay/direct: rtt p50 %.2f, p99 %.2f (target p50 <= 1.5); delay error p99 <= 100 us: %s\n", r50,
-                r99, all_ok ? "yes" : "NO");
-    proj["rtt_relay_0ms_p50_us"] = rr.rtt_relay.p50;
-    proj["rtt_relay_0ms_p99_us"] = rr.rtt_relay.p99;
-    proj["rtt_relay_0ms_max_us"] = rr.rtt_relay.max;
-    proj["one_way_relay_0ms_p50_us"] = rr.fwd_relay.p50;
-    proj["one_way_relay_0ms_p99_us"] = rr.fwd_relay.p99;
-    proj["rtt_relay_0ms_n"] = rr.rtt_relay.n;
-    proj["relay_inside_0ms_p50_us"] = rr.relay_inside_p50_us;
-    proj["relay_inside_0ms_p99_us"] = rr.relay_inside_p99_us;
     proj["spin_us"] = spin_us;
     proj["policy"] = policy;
-    base_j["rtt_direct_p50_us"] = rr.rtt_direct.p50;
-    base_j["rtt_direct_p99_us"] = rr.rtt_direct.p99;
-    base_j["rtt_direct_max_us"] = rr.rtt_direct.max;
-    base_j["one_way_direct_p50_us"] = rr.fwd_direct.p50;
-    base_j["one_way_direct_p99_us"] = rr.fwd_direct.p99;
-    base_j["rtt_direct_n"] = rr.rtt_direct.n;
-    ratio["rtt_p50"] = r50;
-    ratio["rtt_p99"] = r99;
+    proj["hop_compensation"] = B.hop_comp;
+    std::printf("all targets met: %s\n", targets_ok ? "yes" : "NO");
     if (as_json) {
       std::cout << json{{"bench", "netem"}, {"project", proj}, {"baseline", base_j}, {"ratio", ratio}}.dump() << "\n";
     }

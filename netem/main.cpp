@@ -16,7 +16,7 @@ int main(int argc, char** argv) {
                "         --netem-s2m \"loss gemodel 1% 10% 70% 0.1%\""};
   std::string config, out = ".", m2s, s2m;
   std::vector<std::string> sets;
-  bool arrival_anchor = false;
+  bool arrival_anchor = false, no_hop_comp = false;
   double spin_us = teleop::node::RelayOptions{}.spin_us;
   app.add_option("--config", config, "experiment YAML file")->required();
   app.add_option("--out", out, "directory for netem_m2s.csv, netem_s2m.csv and netem.json");
@@ -24,6 +24,8 @@ int main(int argc, char** argv) {
   app.add_option("--netem-m2s", m2s, "netem words for master->slave (overrides network.m2s)");
   app.add_option("--netem-s2m", s2m, "netem words for slave->master (overrides network.s2m)");
   app.add_flag("--anchor-arrival", arrival_anchor, "count delay from arrival at the emulator, not from the sender's stamp");
+  app.add_flag("--no-hop-compensation", no_hop_comp,
+               "do not bring releases forward by the measured DDS hop (receiver sees delay + one hop)");
   app.add_option("--spin-us", spin_us, "busy-wait this long before each release (0 = sleep to it)")
       ->check(CLI::Range(0.0, 1000.0));
   try {
@@ -43,6 +45,7 @@ int main(int argc, char** argv) {
     opt.out_dir = out;
     opt.anchor_sender_stamp = !arrival_anchor;
     opt.spin_us = spin_us;
+    opt.hop_compensation = !no_hop_comp;
     auto& stop = teleop::node::install_stop_signals();
     return teleop::node::run_relay(cfg, opt, stop);
   } catch (const teleop::core::ConfigError& e) {

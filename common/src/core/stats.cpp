@@ -90,4 +90,26 @@ double stddev(std::span<const double> x) noexcept {
   return s.stddev();
 }
 
+WindowQuantile::WindowQuantile(std::size_t window, double q, std::size_t refresh)
+    : q_(q), refresh_(refresh) {
+  require_range("window", static_cast<double>(window), 1.0, 1e7);
+  require_range("q", q, 0.0, 1.0);
+  require_range("refresh", static_cast<double>(refresh), 1.0, static_cast<double>(window));
+  ring_.assign(window, 0.0);
+  scratch_.reserve(window);
+}
+
+void WindowQuantile::add(double x) noexcept {
+  if (!std::isfinite(x)) return;
+  ring_[head_] = x;
+  head_ = (head_ + 1) % ring_.size();
+  if (n_ < ring_.size()) ++n_;
+  if (++since_ < refresh_ && n_ > 1) return;
+  since_ = 0;
+  scratch_.assign(ring_.begin(), ring_.begin() + static_cast<std::ptrdiff_t>(n_));
+  const auto k = static_cast<std::size_t>(q_ * static_cast<double>(n_ - 1));
+  std::nth_element(scratch_.begin(), scratch_.begin() + static_cast<std::ptrdiff_t>(k), scratch_.end());
+  value_ = scratch_[k];
+}
+
 }  // namespace teleop::core

@@ -22,10 +22,6 @@ std::uint32_t to_u32(double frac) {
 }  // namespace
 
 Channel::Compiled Channel::compile(const NetemSpec& s) {
-  if (s.slot.enabled) {
-    throw core::ConfigError("netem \"" + s.to_string() +
-                            "\": 'slot' is parsed but not emulated by teleop's channel (docs/netem.md); remove it");
-  }
   Compiled c;
   c.latency_ns = s.delay_ns;
   c.jitter_ns = static_cast<std::int32_t>(std::min<std::int64_t>(s.jitter_ns, std::numeric_limits<std::int32_t>::max()));
@@ -68,11 +64,48 @@ Channel::Compiled Channel::compile(const NetemSpec& s) {
   c.dup_corr = to_u32(s.duplicate_corr);
   c.reorder_corr = to_u32(s.reorder_corr);
   c.corrupt_corr = to_u32(s.corrupt_corr);
+  if (s.slot.enabled) {
+    const auto& sl = s.slot;
+    if (sl.min_delay_ns < 0 || sl.max_delay_ns < sl.min_delay_ns || sl.max_packets < 0 || sl.max_bytes < 0 ||
+        (sl.use_dist && (sl.dist_jitter_ns <= 0 || sl.dist_jitter_ns > std::numeric_limits<std::int32_t>::max()))) {
+      throw core::ConfigError("netem \"" + s.to_string() +
+                              "\": slot needs 0 <= MIN <= MAX, 0 < JITTER <= 2147483647ns and budgets >= 0");
+    }
+    if (sl.use_dist && sl.dist != Distribution::Uniform && sl.table.ptr == nullptr) {
+      throw core::ConfigError("netem \"" + s.to_string() + "\": slot distribution " + std::string(to_string(sl.dist)) +
+                              " has no table loaded (build specs with parse_netem)");
+    }
+    // get_slot(): slotting is on unless every delay is 0; a 0 budget means INT_MAX.
+    c.slot = sl.use_dist ? sl.dist_jitter_ns != 0 : (sl.min_delay_ns | sl.max_delay_ns) != 0;
+    c.slot_dist = sl.use_dist;
+    c.slot_min_ns = sl.min_delay_ns;
+    c.slot_max_ns = sl.max_delay_ns;
+    c.slot_table = sl.table.ptr.get();
+    c.slot_dist_delay_ns = sl.dist_delay_ns;
+    c.slot_dist_jitter_ns = static_cast<std::int32_t>(sl.dist_jitter_ns);
+    constexpr std::int64_t kIntMax = std::numeric_limits<std::int32_t>::max();
+    c.slot_packets = sl.max_packets != 0 ? sl.max_packets : kIntMax;
+    c.slot_bytes = sl.max_bytes != 0 ? sl.max_bytes : kIntMax;
+  }
   return c;
 }
 
+void Channel::validate(const NetemSpec& spec) { (void)compile(spec); }
+
+void Channel::validate(const Schedule& schedule) {
+  validate_schedule(schedule);
+  for (std::size_t i = 0; i < schedule.entries.size(); ++i) {
+    try {
+      (void)compile(schedule.entries[i].spec);
+    } catch (const core::ConfigError& e) {
+      throw core::ConfigError("schedule[" + std::to_string(i) + "]: " + e.what());
+    }
+  }
+}
+
 Channel::Channel(NetemSpec spec, std::uint64_t seed) : Channel(Schedule::constant(std::move(spec)), seed, 0) {
-  apply(next_entry_++);  // a fixed spec applies from the first send, whatever its time base
+  // A fixed spec applies from the first send, whatever its time base: configured "long before".
+  apply(next_entry_++, std::numeric_limits<std::int64_t>::min());
 }
 
 Channel::Channel(Schedule schedule, std::uint64_t seed, std::int64_t epoch_ns)
@@ -84,14 +117,17 @@ Channel::Channel(Schedule schedule, std::uint64_t seed, std::int64_t epoch_ns)
     max_limit = std::max(max_limit, compiled_.back().limit);
     switch_ns_.push_back(epoch_ns + static_cast<std::int64_t>(std::llround(e.t_s * 1e9)));
   }
-  if (max_limit != 0) in_flight_.reserve(static_cast<std::size_t>(max_limit) + 2);
+  // Reserve for the largest limit + 2, but not gigabytes for a huge `limit` that a real stream
+  // never fills (on_send() then allocates only if the queue really grows that long).
+  constexpr std::size_t kMaxReserve = std::size_t{1} << 16;
+  if (max_limit != 0) in_flight_.reserve(std::min(static_cast<std::size_t>(max_limit) + 2, kMaxReserve));
 }
 
 const NetemSpec& Channel::active_spec() const noexcept {
   return next_entry_ == 0 ? passthrough_ : schedule_.entries[next_entry_ - 1].spec;
 }
 
-void Channel::apply(std::size_t entry) noexcept {
+void Channel::apply(std::size_t entry, std::int64_t config_ns) noexcept {
   // netem_change(): the new options replace the old ones; packets already queued keep their
   // times (max_release_ns_, in_flight_ persist), the reorder counter restarts, the loss chain
   // restarts in its first state, and init_crandom() seeds each correlation with a fresh draw.
@@ -107,6 +143,11 @@ void Channel::apply(std::size_t entry) noexcept {
   ge_ = GeState::Good;
   counter_ = 0;
   cursor_ = c_.trace != nullptr ? TraceCursor(c_.trace, c_.trace_end) : TraceCursor();
+  // get_slot(): full budgets, the first slot "starts" at configuration time. slot_last_ns_ stays:
+  // packets that left through an earlier slot config are still ahead in the queue.
+  slot_next_ns_ = config_ns;
+  slot_packets_left_ = c_.slot_packets;
+  slot_bytes_left_ = c_.slot_bytes;
 }
 
 std::uint32_t Channel::crandom(Crnd& st) noexcept {
@@ -229,8 +270,48 @@ std::int64_t Channel::schedule_copy(std::int64_t send_ns, std::size_t bytes, con
   }
   release = std::max(release, send_ns);  // a negative drawn delay means "now"
   if (c_.order_preserve) release = std::max(release, max_release_ns_);
-  max_release_ns_ = std::max(max_release_ns_, release);
+  max_release_ns_ = std::max(max_release_ns_, release);  // time_to_send: what rate queues behind
+  // Reordered packets sit in the qdisc's head queue, which netem_dequeue() empties before it
+  // looks at the slots: they leave at once and use no slot budget.
+  if (c_.slot && !reordered) release = slot_release(release, send_ns, bytes);
   return release;
+}
+
+void Channel::next_slot(std::int64_t now_ns) noexcept {
+  std::int64_t d = 0;
+  if (!c_.slot_dist) {
+    // min + (U * (max - min) >> 32), the widening product as in mul_u64_u32_shr() (older kernels
+    // overflowed s64 for ranges above ~2.1 s).
+    const u128 span = static_cast<u128>(static_cast<std::uint64_t>(c_.slot_max_ns - c_.slot_min_ns));
+    d = c_.slot_min_ns + static_cast<std::int64_t>((span * rng_.next_u32()) >> 32);
+  } else {
+    // tabledist(dist_delay, dist_jitter, NULL, prng, slot_dist): no correlation state, so a raw
+    // draw; `distribution uniform` has no table, i.e. uniform on [delay - jitter, delay + jitter).
+    d = tabledist(c_.slot_dist_delay_ns, c_.slot_dist_jitter_ns, rng_.next_u32(), c_.slot_table);
+  }
+  slot_next_ns_ = now_ns + d;
+  slot_packets_left_ = c_.slot_packets;
+  slot_bytes_left_ = c_.slot_bytes;
+}
+
+std::int64_t Channel::slot_release(std::int64_t due_ns, std::int64_t send_ns, std::size_t bytes) noexcept {
+  // The first dequeue that sees this packet at the head of the queue: right after the previous
+  // slotted packet left, or at its own send if the link was idle by then. Later wake-ups are the
+  // watchdog's, at max(time_to_send, slot start). netem_dequeue() at each wake-up: a slot that
+  // started before the packet is due is stale and replaced by one drawn from `now`; the packet
+  // leaves once it is due and the slot has started. Three wake-ups at most: after the second,
+  // the slot (re)drawn from due_ns or later is not stale, and the third is at its start.
+  std::int64_t now = std::max(slot_last_ns_, send_ns);
+  for (int wake = 0; wake < 3; ++wake) {
+    if (slot_next_ns_ < due_ns) next_slot(now);
+    if (due_ns <= now && slot_next_ns_ <= now) break;
+    now = std::max(due_ns, slot_next_ns_);
+  }
+  slot_last_ns_ = now;
+  --slot_packets_left_;
+  slot_bytes_left_ -= static_cast<std::int64_t>(bytes);
+  if (slot_packets_left_ <= 0 || slot_bytes_left_ <= 0) next_slot(now);
+  return now;
 }
 
 void Channel::track_in_flight(std::int64_t release_ns) noexcept {
@@ -242,7 +323,10 @@ void Channel::track_in_flight(std::int64_t release_ns) noexcept {
 }
 
 Decision Channel::on_send(std::int64_t send_ns, std::size_t bytes) noexcept {
-  while (next_entry_ < switch_ns_.size() && send_ns >= switch_ns_[next_entry_]) apply(next_entry_++);
+  while (next_entry_ < switch_ns_.size() && send_ns >= switch_ns_[next_entry_]) {
+    apply(next_entry_, switch_ns_[next_entry_]);
+    ++next_entry_;
+  }
   ++stats_.sent;
   Decision d;
 

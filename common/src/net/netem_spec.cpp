@@ -387,6 +387,7 @@ void Parser::parse_slot(NetemSpec& s) {
     sl.use_dist = true;
     const std::string_view d = next_arg(kDistAllowed);
     if (!parse_dist_name(d, sl.dist)) fail_at(i_, "unknown slot distribution", kDistAllowed);
+    sl.table.ptr = load_table(sl.dist, i_);  // tc sends it as TCA_NETEM_SLOT_DIST
     sl.dist_delay_ns = arg_time("slot delay");
     sl.dist_jitter_ns = arg_time("slot jitter");
     if (sl.dist_jitter_ns <= 0 || sl.dist_jitter_ns > std::numeric_limits<std::int32_t>::max()) {

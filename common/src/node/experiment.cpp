@@ -5,6 +5,7 @@
 #include <filesystem>
 
 #include "teleop/dds/security.hpp"
+#include "teleop/net/channel.hpp"
 #include "teleop/net/netem_spec.hpp"
 #include "teleop/net/rng.hpp"
 #include "teleop/node/factory.hpp"
@@ -44,7 +45,9 @@ std::vector<std::pair<double, std::string>> parse_direction(core::ConfigNode& ne
     throw core::ConfigError(net.key_path(key) + ": expected netem words (a string) or a list of {t_s, netem}");
   }
   try {
-    (void)net::parse_schedule(out);
+    // Build-check every entry as the Channel will, so what it would refuse at run time (exit 1)
+    // is a config error naming the key here (exit 2).
+    net::Channel::validate(net::parse_schedule(out));
   } catch (const core::ConfigError& e) {
     throw core::ConfigError(net.key_path(key) + ": " + e.what());
   }

@@ -12,6 +12,7 @@
 #include "teleop/core/error.hpp"
 #include "teleop/core/periodic_loop.hpp"
 #include "teleop/core/realtime.hpp"
+#include "teleop/core/stats.hpp"
 #include "teleop/core/time.hpp"
 #include "teleop/dds/convert.hpp"
 #include "teleop/dds/endpoint.hpp"
@@ -45,6 +46,7 @@ struct Lane {
   const char* name;
   std::uint32_t index;
   bool anchor_sender_stamp;
+  bool hop_compensation;
   std::int64_t epoch;
   dds::Writer<teleop_msg_State> writer;
   std::mutex mu;
@@ -54,6 +56,13 @@ struct Lane {
   net::DelayLine<Held> line;
   std::vector<teleop_msg_State> batch;
   std::vector<double> delay_ms, hop_us, late_us, inline_us;
+  // The hop out of the relay is the same kind of DDS delivery as the hop in, which is measured on
+  // every sample (arrival - sender stamp): its 10th percentile over the last 256 samples is what
+  // a release is brought forward by, so that the receiver sees the set delay, not delay + a hop.
+  // The low quantile keeps early deliveries rare (docs/delay.md).
+  core::WindowQuantile hop_est{256, 0.10, 32};
+  std::int64_t last_raw_ns = std::numeric_limits<std::int64_t>::min();
+  std::int64_t last_adj_ns = std::numeric_limits<std::int64_t>::min();
   double delay_sum_ms = 0, delay_max_ms = 0;
   std::uint64_t released = 0;
   std::int64_t target_ns = kNever;  // what the release thread is sleeping towards
@@ -63,13 +72,14 @@ struct Lane {
   // every member above.
   dds::Reader<teleop_msg_State> reader;
 
-  Lane(const char* n, std::uint32_t idx, bool anchor, net::Schedule sched, std::uint64_t seed, std::int64_t ep,
+  Lane(const char* n, std::uint32_t idx, bool anchor, bool hop_comp, net::Schedule sched, std::uint64_t seed, std::int64_t ep,
        const dds::Participant& pp, const dds::Topic<teleop_msg_State>& topic, const dds::QosProfile& qos,
        const std::string& rx_part, const std::string& tx_part, const std::string& trace_path, int flush_ms,
        std::size_t expected)
       : name(n),
         index(idx),
         anchor_sender_stamp(anchor),
+        hop_compensation(anchor && hop_comp),
         epoch(ep),
         writer(pp, topic, qos, tx_part),
         channel(std::move(sched), seed, ep),
@@ -110,7 +120,11 @@ struct Lane {
       if (anchor_sender_stamp && s.hdr.t_mono_ns <= now && now - s.hdr.t_mono_ns < 10 * core::kNsPerS) {
         anchor = s.hdr.t_mono_ns;
         hop_us.push_back(static_cast<double>(now - anchor) * 1e-3);
+        hop_est.add(static_cast<double>(now - anchor));
       }
+      const std::int64_t comp = (hop_compensation && anchor != now && hop_est.count() > 0)
+                                    ? static_cast<std::int64_t>(hop_est.value())
+                                    : 0;
       const net::Decision d = channel.on_send(anchor, kWireBytes);
       const double t_recv = core::ns_to_s(now - epoch);
       if (d.lost()) {
@@ -119,12 +133,20 @@ struct Lane {
       }
       const double fate = d.duplicated() ? 2.0 : (d.reordered ? 3.0 : 1.0);
       for (std::int64_t r : d.releases()) {
-        line.push(r, Held{s, r});
+        // Brought forward by the hop estimate, never before the send; a copy the channel keeps in
+        // order stays in order when the estimate moves.
+        std::int64_t adj = std::max(anchor, r - comp);
+        if (r >= last_raw_ns) {
+          adj = std::max(adj, last_adj_ns);
+          last_raw_ns = r;
+          last_adj_ns = adj;
+        }
+        line.push(adj, Held{s, adj});
         const double dm = static_cast<double>(r - anchor) * 1e-6;
         delay_ms.push_back(dm);
         delay_sum_ms += dm;
         delay_max_ms = std::max(delay_max_ms, dm);
-        trace.log({static_cast<double>(s.hdr.seq), t_recv, core::ns_to_s(r - epoch), fate});
+        trace.log({static_cast<double>(s.hdr.seq), t_recv, core::ns_to_s(adj - epoch), fate});
       }
     }
     // Already due (no delay, or the hop took longer than the delay): out from here, a hand-off to
@@ -186,6 +208,8 @@ struct Lane {
             {"hop_in_us", us(hop_us)},
             {"release_late_us", us(late_us)},
             {"on_arrival_us", us(inline_us)},
+            {"hop_compensation", hop_compensation},
+            {"hop_out_estimate_us", hop_compensation && hop_est.count() > 0 ? hop_est.value() * 1e-3 : 0.0},
             {"netem", channel.active_spec().to_string()}};
   }
 };
@@ -216,9 +240,9 @@ int run_relay(const ExperimentConfig& cfg, const RelayOptions& opt, std::atomic<
   const int flush_ms = static_cast<int>(cfg.log_flush_ms);
   // Enough for the run at 2 kHz (duplicates) so that the listener does not allocate; capped.
   const auto expected = static_cast<std::size_t>(std::min(cfg.duration_s * 2200.0 + 4096.0, 4.0e6));
-  Lane m2s("m2s", 0, opt.anchor_sender_stamp, net::parse_schedule(cfg.network.m2s), channel_seed(cfg, true), epoch, pp,
+  Lane m2s("m2s", 0, opt.anchor_sender_stamp, opt.hop_compensation, net::parse_schedule(cfg.network.m2s), channel_seed(cfg, true), epoch, pp,
            topic, qos, parts.m2s_tx, parts.m2s_rx, opt.out_dir + "/netem_m2s.csv", flush_ms, expected);
-  Lane s2m("s2m", 1, opt.anchor_sender_stamp, net::parse_schedule(cfg.network.s2m), channel_seed(cfg, false), epoch, pp,
+  Lane s2m("s2m", 1, opt.anchor_sender_stamp, opt.hop_compensation, net::parse_schedule(cfg.network.s2m), channel_seed(cfg, false), epoch, pp,
            topic, qos, parts.s2m_tx, parts.s2m_rx, opt.out_dir + "/netem_s2m.csv", flush_ms, expected);
 
   const auto spin_ns = static_cast<std::int64_t>(opt.spin_us * 1e3);

@@ -95,3 +95,23 @@ TEST(Welford, StableForLargeOffset) {
   EXPECT_NEAR(core::stddev(v), 1.0, 0.02);
   EXPECT_NEAR(core::mean(v), 1e9, 0.02);
 }
+
+TEST(WindowQuantile, TracksTheQuantileOfTheLastWindowOnly) {
+  teleop::core::WindowQuantile wq(100, 0.1, 10);
+  EXPECT_TRUE(std::isnan(wq.value()));
+  wq.add(5.0);
+  EXPECT_EQ(wq.value(), 5.0);  // first sample refreshes at once
+  for (int i = 0; i < 100; ++i) wq.add(static_cast<double>(i));  // 0..99 fill the window
+  // rank floor(0.1 * 99) = 9 of 0..99
+  EXPECT_EQ(wq.value(), 9.0);
+  for (int i = 0; i < 100; ++i) wq.add(1000.0 + i);  // the old samples leave the window
+  EXPECT_EQ(wq.value(), 1009.0);
+  wq.add(NAN);  // ignored
+  EXPECT_EQ(wq.count(), 100u);
+}
+
+TEST(WindowQuantile, RejectsBadParameters) {
+  EXPECT_THROW(teleop::core::WindowQuantile(0, 0.5, 1), teleop::core::ParamError);
+  EXPECT_THROW(teleop::core::WindowQuantile(10, 1.5, 1), teleop::core::ParamError);
+  EXPECT_THROW(teleop::core::WindowQuantile(10, 0.5, 11), teleop::core::ParamError);
+}

@@ -9,6 +9,7 @@
 
 #include "teleop/core/error.hpp"
 #include "teleop/net/delay_line.hpp"
+#include "teleop/net/rng.hpp"
 #include "test_util.hpp"
 
 namespace teleop::net {
@@ -18,6 +19,7 @@ using ::testing::HasSubstr;
 
 constexpr std::int64_t kMs = 1'000'000;
 constexpr std::int64_t kPeriod = kMs;  // a 1 kHz stream
+__extension__ typedef unsigned __int128 U128;  // the kernel's widening u64 x u32 product
 
 Channel make(const std::string& words, std::uint64_t seed = 1) { return Channel(parse_netem(words), seed); }
 
@@ -398,15 +400,222 @@ TEST(Channel, WorksWithDelayLine) {
   EXPECT_GT(got.size(), 900U);
 }
 
-TEST(Channel, RejectsWhatItCannotEmulate) {
+TEST(Channel, RejectsWhatItCannotBuild) {
+  // Specs not made by parse_netem can lack the table their distribution needs.
+  NetemSpec no_table;
+  no_table.delay_ns = 10 * kMs;
+  no_table.jitter_ns = kMs;
+  no_table.distribution = Distribution::Normal;
+  EXPECT_THROW(Channel::validate(no_table), core::ConfigError);
+  EXPECT_THROW(Channel(no_table, 1), core::ConfigError);
+  NetemSpec no_slot_table;
+  no_slot_table.slot.enabled = no_slot_table.slot.use_dist = true;
+  no_slot_table.slot.dist = Distribution::Pareto;
+  no_slot_table.slot.dist_delay_ns = 2 * kMs;
+  no_slot_table.slot.dist_jitter_ns = kMs;
   try {
-    make("slot 1ms 2ms");
+    Channel::validate(Schedule{{ScheduleEntry{0.0, {}}, ScheduleEntry{1.0, no_slot_table}}});
     FAIL();
   } catch (const core::ConfigError& e) {
-    EXPECT_THAT(e.what(), HasSubstr("slot"));
+    EXPECT_THAT(e.what(), HasSubstr("schedule[1]"));
+    EXPECT_THAT(e.what(), HasSubstr("slot distribution pareto"));
   }
   Schedule bad{{ScheduleEntry{5.0, {}}, ScheduleEntry{1.0, {}}}};
+  EXPECT_THROW(Channel::validate(bad), core::ConfigError);
   EXPECT_THROW(Channel(bad, 1), core::ConfigError);
+  // Everything parse_netem accepts builds, slot included.
+  EXPECT_NO_THROW(Channel::validate(parse_netem("delay 10ms 2ms slot 1ms 2ms packets 3 bytes 1500 limit 4294967295")));
+  EXPECT_NO_THROW(Channel::validate(parse_schedule({{0.0, "delay 1ms"}, {2.0, "slot distribution uniform 2ms 1ms"}})));
+}
+
+// ---- slot (sch_netem.c get_slot_next() / netem_dequeue()) ----
+
+/// Slot starts as the kernel draws them for `slot MIN MAX` on a backlogged link whose first packet
+/// is sent at 0: S_k = S_{k-1} + MIN + (U * (MAX - MIN) >> 32), S_{-1} = 0, U from the channel's
+/// stream after apply()'s five init_crandom() draws.
+std::vector<std::int64_t> expected_slot_starts(std::uint64_t seed, std::int64_t min_ns, std::int64_t max_ns,
+                                               std::size_t n) {
+  Rng r(seed);
+  for (int i = 0; i < 5; ++i) r.next_u32();
+  std::vector<std::int64_t> out;
+  std::int64_t t = 0;
+  for (std::size_t k = 0; k < n; ++k) {
+    const auto span = static_cast<std::uint64_t>(max_ns - min_ns);
+    t += min_ns + static_cast<std::int64_t>((static_cast<U128>(span) * r.next_u32()) >> 32);
+    out.push_back(t);
+  }
+  return out;
+}
+
+TEST(ChannelSlot, ReleasesOnlyAtSlotStartsWithExactPacketBudget) {
+  // Backlogged: a packet every 100 us, 4 per slot of 1..3 ms, so every slot leaves full.
+  constexpr std::uint64_t kSeed = 9;
+  constexpr std::size_t kSlots = 100'000, kPerSlot = 4;
+  auto ch = make("slot 1ms 3ms packets 4", kSeed);
+  const auto starts = expected_slot_starts(kSeed, kMs, 3 * kMs, kSlots);
+  std::vector<std::int64_t> rel;
+  rel.reserve(kSlots * kPerSlot);
+  for (std::size_t i = 0; i < kSlots * kPerSlot; ++i) {
+    const auto t = static_cast<std::int64_t>(i) * 100'000;
+    const Decision d = ch.on_send(t, 100);
+    ASSERT_EQ(d.copies, 1);
+    ASSERT_GE(d.release_ns[0], t);
+    rel.push_back(d.release_ns[0]);
+  }
+  for (std::size_t i = 0; i < rel.size(); ++i) ASSERT_EQ(rel[i], starts[i / kPerSlot]) << "packet " << i;
+  // The same from the releases alone: groups of exactly 4, spaced (min + max) / 2 on average.
+  double gap_sum = 0;
+  std::int64_t gap_min = std::numeric_limits<std::int64_t>::max(), gap_max = 0;
+  for (std::size_t k = 0; k < kSlots; ++k) {
+    for (std::size_t j = 1; j < kPerSlot; ++j) ASSERT_EQ(rel[k * kPerSlot + j], rel[k * kPerSlot]);
+    if (k > 0) {
+      const std::int64_t gap = rel[k * kPerSlot] - rel[(k - 1) * kPerSlot];
+      gap_sum += static_cast<double>(gap);
+      gap_min = std::min(gap_min, gap);
+      gap_max = std::max(gap_max, gap);
+    }
+  }
+  const double mean = gap_sum / static_cast<double>(kSlots - 1);
+  EXPECT_NEAR(mean, 2.0 * kMs, 0.05 * 2.0 * kMs);
+  EXPECT_GE(gap_min, kMs);
+  EXPECT_LT(gap_max, 3 * kMs);
+}
+
+/// Packets per slot for `words` with a 10 us stream of packets of `sizes[i % sizes.size()]` bytes.
+std::vector<std::vector<std::size_t>> slot_groups(const std::string& words, const std::vector<std::size_t>& sizes,
+                                                  int n) {
+  auto ch = make(words, 3);
+  std::vector<std::vector<std::size_t>> groups;
+  std::int64_t last = -1;
+  for (int i = 0; i < n; ++i) {
+    const std::size_t b = sizes[static_cast<std::size_t>(i) % sizes.size()];
+    const Decision d = ch.on_send(i * std::int64_t{10'000}, b);
+    if (d.release_ns[0] != last) groups.emplace_back();
+    last = d.release_ns[0];
+    groups.back().push_back(b);
+  }
+  groups.pop_back();  // the last slot may be cut short by the end of the stream
+  return groups;
+}
+
+TEST(ChannelSlot, ByteBudgetClosesTheSlotOnceReached) {
+  // netem_dequeue() lets a packet out while bytes_left > 0 and closes the slot when it drops to
+  // <= 0, so the last packet may overshoot the budget (never by more than itself).
+  for (const auto& g : slot_groups("slot 2ms bytes 1000", {300}, 20'000)) ASSERT_EQ(g.size(), 4U);  // 1200 B
+  for (const auto& g : slot_groups("slot 2ms bytes 1000", {250}, 20'000)) ASSERT_EQ(g.size(), 4U);  // 1000 B
+  const auto mixed = slot_groups("slot 2ms bytes 1000", {90, 700, 310, 64, 1400, 5, 512}, 50'000);
+  ASSERT_GT(mixed.size(), 1000U);
+  for (const auto& g : mixed) {
+    std::size_t before_last = 0;
+    for (std::size_t j = 0; j + 1 < g.size(); ++j) before_last += g[j];
+    ASSERT_LT(before_last, 1000U);
+    ASSERT_GE(before_last + g.back(), 1000U);
+  }
+  // Both budgets: whichever runs out first closes the slot.
+  for (const auto& g : slot_groups("slot 2ms packets 3 bytes 1000", {300}, 20'000)) ASSERT_EQ(g.size(), 3U);
+  for (const auto& g : slot_groups("slot 2ms packets 3 bytes 1000", {600}, 20'000)) ASSERT_EQ(g.size(), 2U);
+}
+
+TEST(ChannelSlot, IdleLinkWaitsAFreshSlotAfterThePacketIsDue) {
+  // slot 5ms, delay 10ms, one packet: drawn at the send (5 ms), stale when the packet is due
+  // (10 ms), redrawn by the watchdog: leaves at 15 ms. A slot longer than the delay is not stale.
+  auto a = make("delay 10ms slot 5ms");
+  EXPECT_EQ(a.on_send(0, 100).release_ns[0], 15 * kMs);
+  EXPECT_EQ(a.on_send(100 * kMs, 100).release_ns[0], 115 * kMs);  // idle again: the same story
+  auto b = make("delay 10ms slot 20ms");
+  EXPECT_EQ(b.on_send(0, 100).release_ns[0], 20 * kMs);
+}
+
+TEST(ChannelSlot, ReleaseIsTheFirstSlotStartAfterTheDueTime) {
+  // A 1 kHz stream, delay 10 ms, slots of exactly 5 ms: the first packet leaves at 15 ms (above)
+  // with those due by then, each later slot starts when the previous one ends.
+  auto ch = make("delay 10ms slot 5ms");
+  for (int i = 0; i < 2000; ++i) {
+    const std::int64_t t = i * kPeriod;
+    const std::int64_t r = ch.on_send(t, 100).release_ns[0];
+    ASSERT_EQ(r % (5 * kMs), 0) << "packet " << i;
+    ASSERT_GE(r, t + 10 * kMs);
+    ASSERT_LT(r, std::max<std::int64_t>(t + 15 * kMs, 15 * kMs + 1));
+  }
+}
+
+TEST(ChannelSlot, ZeroSlotIsNoSlot) {
+  // get_slot(): min = max = 0 leaves slot_next = 0, i.e. slotting off.
+  auto ch = make("delay 3ms slot 0ms");
+  for (int i = 0; i < 100; ++i) ASSERT_EQ(ch.on_send(i * kPeriod, 100).release_ns[0], i * kPeriod + 3 * kMs);
+}
+
+TEST(ChannelSlot, DistributionSpacing) {
+  // slot distribution uniform D J: no table, tabledist() uniform on [D - J, D + J).
+  auto ch = make("slot distribution uniform 2ms 1ms packets 1", 5);
+  std::int64_t prev = ch.on_send(0, 100).release_ns[0];
+  double sum = 0;
+  const int n = 100'000;
+  for (int i = 1; i <= n; ++i) {
+    const std::int64_t r = ch.on_send(i * std::int64_t{100'000}, 100).release_ns[0];  // backlogged
+    ASSERT_GE(r - prev, kMs);
+    ASSERT_LT(r - prev, 3 * kMs);
+    sum += static_cast<double>(r - prev);
+    prev = r;
+  }
+  EXPECT_NEAR(sum / n, 2.0 * kMs, 0.05 * 2.0 * kMs);
+  if (!testing::have_tc_tables()) GTEST_SKIP() << "iproute2 tc tables not installed";
+  auto nd = make("slot distribution normal 2ms 200us packets 1", 5);
+  prev = nd.on_send(0, 100).release_ns[0];
+  sum = 0;
+  for (int i = 1; i <= n; ++i) {
+    const std::int64_t r = nd.on_send(i * std::int64_t{100'000}, 100).release_ns[0];
+    sum += static_cast<double>(r - prev);
+    prev = r;
+  }
+  EXPECT_NEAR(sum / n, 2.0 * kMs, 0.05 * 2.0 * kMs);
+}
+
+TEST(ChannelSlot, ReorderedPacketsBypassTheSlots) {
+  // The reorder path queues at the head of the qdisc, which netem_dequeue() serves first.
+  auto ch = make("delay 10ms reorder 100% gap 5 slot 3ms");
+  int reordered = 0;
+  for (int i = 0; i < 1000; ++i) {
+    const Decision d = ch.on_send(i * kPeriod, 100);
+    if (d.reordered) {
+      ++reordered;
+      ASSERT_EQ(d.release_ns[0], i * kPeriod);
+    } else {
+      ASSERT_GE(d.release_ns[0], i * kPeriod + 10 * kMs);
+    }
+  }
+  EXPECT_EQ(reordered, 200);
+}
+
+TEST(ChannelSlot, ScheduleTurnsSlottingOnAndOff) {
+  Channel ch(parse_schedule({{0.0, "delay 1ms"}, {1.0, "delay 1ms slot 10ms"}, {2.0, "delay 1ms"}}), 1);
+  for (int i = 0; i < 3000; ++i) {
+    const std::int64_t t = i * kPeriod;
+    const std::int64_t r = ch.on_send(t, 100).release_ns[0];
+    if (i < 1000 || i >= 2000) {
+      ASSERT_EQ(r, t + kMs) << "packet " << i;
+    } else {
+      // configured at 1 s: the slot grid starts there (the first slot is stale, redrawn at 1 s)
+      ASSERT_EQ((r - 1000 * kMs) % (10 * kMs), 0) << "packet " << i;
+      ASSERT_GE(r, t + kMs);
+      ASSERT_LT(r, t + 11 * kMs);
+    }
+  }
+}
+
+TEST(ChannelSlot, SameSeedSameReleases) {
+  const std::string words = "delay 20ms 5ms slot 1ms 4ms packets 3 bytes 3000 loss 1% duplicate 1%";
+  auto a = make(words, 77), b = make(words, 77), c = make(words, 78);
+  int differ = 0;
+  for (int i = 0; i < 20'000; ++i) {
+    const std::int64_t t = i * kPeriod;
+    const std::size_t bytes = 100 + static_cast<std::size_t>(i % 7) * 200;
+    const Decision da = a.on_send(t, bytes), db = b.on_send(t, bytes), dc = c.on_send(t, bytes);
+    ASSERT_EQ(da.copies, db.copies);
+    for (std::size_t k = 0; k < da.copies; ++k) ASSERT_EQ(da.release_ns[k], db.release_ns[k]);
+    differ += da.copies != dc.copies || (da.copies > 0 && da.release_ns[0] != dc.release_ns[0]);
+  }
+  EXPECT_GT(differ, 1000);
 }
 
 }  // namespace

@@ -123,6 +123,8 @@ TEST(ParseNetem, SlotLimitSeedEcn) {
     s = parse_netem("slot distribution pareto 10ms 2ms");
     EXPECT_TRUE(s.slot.use_dist);
     EXPECT_EQ(s.slot.dist, Distribution::Pareto);
+    ASSERT_NE(s.slot.table.ptr, nullptr);  // loaded like the delay table (tc's TCA_NETEM_SLOT_DIST)
+    EXPECT_EQ(s.slot.table.ptr->name, "pareto");
   }
 }
 

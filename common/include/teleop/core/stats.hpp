@@ -48,6 +48,24 @@ class RunningStats {
   double max_ = -__builtin_inf();
 };
 
+/// The q-quantile of the last `window` samples, refreshed every `refresh` samples (nth_element on a
+/// preallocated copy: O(window) per refresh, no allocation after construction, usable in a
+/// receive path). Rank = floor(q (n - 1)) of the n <= window samples held (no interpolation).
+/// value() is NaN until the first refresh. Throws ParamError ("window", "q", "refresh").
+class WindowQuantile {
+ public:
+  WindowQuantile(std::size_t window, double q, std::size_t refresh);
+  void add(double x) noexcept;
+  double value() const noexcept { return value_; }
+  std::size_t count() const noexcept { return n_; }
+
+ private:
+  std::vector<double> ring_, scratch_;
+  double q_;
+  std::size_t refresh_, head_ = 0, n_ = 0, since_ = 0;
+  double value_ = __builtin_nan("");
+};
+
 /// Arithmetic mean (Welford); 0 for an empty input.
 double mean(std::span<const double> x) noexcept;
 /// Sample standard deviation (n - 1, Welford); 0 when fewer than two samples.

@@ -12,6 +12,14 @@
 //   loss_event()     random: loss >= crandom(loss_cor); loss_4state(); loss_gilb_ell()
 //   packet_time_ns() (len + overhead, cell rounding) * 1e9 / rate [bytes/s], queued behind the
 //                    latest release still in the queue
+//   netem_dequeue()  `slot`: a packet leaves only when it is due AND the current slot has started;
+//   get_slot_next()  a head packet due after the slot start finds the slot stale and draws a new
+//                    one from the dequeue time: next = now + min + (U * (max - min) >> 32), or
+//                    now + tabledist(delay, jitter, U, slot table); each slot lets out `packets`
+//                    packets / `bytes` bytes (checked after each packet), then the next is drawn.
+//                    Replayed at send time in send order, with the kernel's wake-ups (the
+//                    previous release, the send into an idle link, the watchdog at
+//                    max(time_to_send, slot start)) -- docs/netem.md lists what that leaves out.
 // with U from net::Rng (xoshiro256**) instead of the kernel's prandom (docs/netem.md lists the
 // differences). Extensions: `order preserve` (release = max(drawn, latest release so far)),
 // traces (row delay/lost replace the draws), schedules (the whole spec switches at given times).
@@ -57,15 +65,22 @@ struct ChannelStats {
 class Channel {
  public:
   /// A fixed spec. `seed` seeds the generator unless the spec has its own `seed` word.
-  /// Throws core::ConfigError for what the words allow but the channel cannot emulate (slot).
+  /// Throws core::ConfigError for a spec the channel cannot build (see validate()).
   Channel(NetemSpec spec, std::uint64_t seed);
   /// A schedule: entry i applies to sends with send_ns - epoch_ns >= t_s[i] (perfect link before
   /// the first entry). Throws core::ConfigError if the schedule is invalid.
   Channel(Schedule schedule, std::uint64_t seed, std::int64_t epoch_ns = 0);
 
+  /// Throws core::ConfigError if a Channel could not be built from `spec` (e.g. a distribution
+  /// without its table: specs not made by parse_netem). Cheap: nothing is allocated per packet,
+  /// so config loading can call it to turn a would-be run-time failure into a config error.
+  static void validate(const NetemSpec& spec);
+  /// validate_schedule() and validate() of every entry (errors prefixed "schedule[i]: ").
+  static void validate(const Schedule& schedule);
+
   /// Decides the fate of one packet of `bytes` bytes sent at `send_ns` (any monotonic time base,
   /// non-decreasing across calls). Never throws, never allocates unless `limit` is set and the
-  /// in-flight count grows past what was reserved (limit + 2).
+  /// in-flight count grows past what was reserved (limit + 2, at most 65536).
   Decision on_send(std::int64_t send_ns, std::size_t bytes) noexcept;
 
   const ChannelStats& stats() const noexcept { return stats_; }
@@ -97,10 +112,19 @@ class Channel {
     const Trace* trace = nullptr;
     TraceEnd trace_end = TraceEnd::Cycle;
     std::uint32_t delay_corr = 0, loss_corr = 0, dup_corr = 0, reorder_corr = 0, corrupt_corr = 0;
+    // slot (sch_netem.c slot_config, after get_slot(): 0 budgets -> INT_MAX)
+    bool slot = false;                  // the kernel's slot_next != 0
+    std::int64_t slot_min_ns = 0, slot_max_ns = 0;
+    const DistTable* slot_table = nullptr;
+    bool slot_dist = false;             // `slot distribution`: tabledist instead of min..max
+    std::int64_t slot_dist_delay_ns = 0;
+    std::int32_t slot_dist_jitter_ns = 0;
+    std::int64_t slot_packets = 0, slot_bytes = 0;
   };
 
   static Compiled compile(const NetemSpec& s);
-  void apply(std::size_t entry) noexcept;
+  /// netem_change() with the entry's spec, configured at `config_ns` (the slot's first start).
+  void apply(std::size_t entry, std::int64_t config_ns) noexcept;
   std::uint32_t crandom(Crnd& c) noexcept;
   bool loss_event(const TraceRow* row) noexcept;
   bool loss_4state() noexcept;
@@ -109,6 +133,10 @@ class Channel {
   /// The reorder/delay/rate part of netem_enqueue for one copy; returns its release time.
   std::int64_t schedule_copy(std::int64_t send_ns, std::size_t bytes, const TraceRow* row, bool& reordered) noexcept;
   void track_in_flight(std::int64_t release_ns) noexcept;
+  /// get_slot_next(): the next slot starts a drawn delay after `now_ns`, with full budgets.
+  void next_slot(std::int64_t now_ns) noexcept;
+  /// netem_dequeue() for one packet due at `due_ns`: when it leaves through the slots.
+  std::int64_t slot_release(std::int64_t due_ns, std::int64_t send_ns, std::size_t bytes) noexcept;
 
   Schedule schedule_;
   std::vector<std::int64_t> switch_ns_;  // epoch + t_s of each entry
@@ -124,7 +152,11 @@ class Channel {
   std::uint32_t counter_ = 0;             // packets since the last reorder (sch_netem.c q->counter)
   TraceCursor cursor_;
 
-  std::int64_t max_release_ns_ = std::numeric_limits<std::int64_t>::min();  // latest release so far
+  std::int64_t max_release_ns_ = std::numeric_limits<std::int64_t>::min();  // latest time_to_send so far
+  // slot state (sch_netem.c slotstate) and the time of the last packet that left through a slot
+  std::int64_t slot_next_ns_ = std::numeric_limits<std::int64_t>::min();
+  std::int64_t slot_packets_left_ = 0, slot_bytes_left_ = 0;
+  std::int64_t slot_last_ns_ = std::numeric_limits<std::int64_t>::min();
   std::vector<std::int64_t> in_flight_;   // min-heap of release times, kept only with `limit`
   ChannelStats stats_;
 };

@@ -90,6 +90,7 @@ struct NetemSpec {
     Distribution dist = Distribution::Uniform;
     std::int64_t dist_delay_ns = 0, dist_jitter_ns = 0;
     std::int32_t max_packets = 0, max_bytes = 0;   ///< 0 = unlimited
+    Loaded<DistTable> table;                       ///< `slot distribution NAME`'s table; null for uniform
     bool operator==(const Slot&) const = default;
   } slot;
 

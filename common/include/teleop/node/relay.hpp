@@ -6,9 +6,12 @@
 // Delay anchor: on one host the sender's monotonic stamp is the moment of publication, so the
 // delay is counted from it (DDS's own hop into the relay is absorbed, as netem on the sender's
 // interface would); a stamp from another host's clock (in the future, or more than 10 s old) falls
-// back to the arrival time at the relay. The hop out of the relay (one DDS delivery, tens of µs on
-// localhost) is not compensated: the receiver sees delay + one direct DDS hop, which is what a
-// direct link under kernel netem gives.
+// back to the arrival time at the relay. With that anchor the hop OUT of the relay (one DDS
+// delivery, tens of µs on localhost) is compensated too (hop_compensation): each release is
+// brought forward by the 10th percentile of the recent hops in (same kind of delivery), never
+// before the send, never out of the channel's order — so the receiver sees the set delay itself.
+// Off, or with the arrival anchor, the receiver sees delay + one DDS hop, as a link under kernel
+// netem gives.
 //
 // Timing path (docs/delay.md has the measurements):
 //   - arrivals are taken in a DATA_AVAILABLE listener, i.e. on Cyclone's receive thread: no thread
@@ -35,6 +38,8 @@ namespace teleop::node {
 struct RelayOptions {
   std::string out_dir;
   bool anchor_sender_stamp = true;
+  /// Bring releases forward by the estimated hop out (only with anchor_sender_stamp).
+  bool hop_compensation = true;
   double stats_hz = 10.0;
   /// Busy-wait this long before each release instead of sleeping to it (0..1000 µs): a sleep's
   /// wake-up latency is what the spin removes. 0 = sleep (futex, then clock_nanosleep) to the end.

@@ -21,19 +21,21 @@
 #include <string>
 #include <vector>
 
+#include "teleop/core/rng.hpp"
 #include "teleop/core/types.hpp"
 
 namespace teleop::plant {
 
-/// Portable, seeded PRNG (xoshiro256**, SplitMix64 seeding) with a Box–Muller normal.
+/// The project's seeded generator (core::Rng: xoshiro256**, SplitMix64 seeding) with a
+/// Box–Muller normal.
 class SensorRng {
  public:
-  explicit SensorRng(std::uint64_t seed = 1);
-  std::uint64_t next();
-  double uniform();  ///< in [0, 1)
+  explicit SensorRng(std::uint64_t seed = 1) : rng_(seed) {}
+  std::uint64_t next() { return rng_.next_u64(); }
+  double uniform() { return rng_.next_unit(); }  ///< in [0, 1)
   double normal();   ///< standard normal
  private:
-  std::uint64_t s_[4];
+  core::Rng rng_;
   double spare_ = 0.0;
   bool has_spare_ = false;
 };

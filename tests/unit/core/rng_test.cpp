@@ -1,10 +1,10 @@
-#include "teleop/net/rng.hpp"
+#include "teleop/core/rng.hpp"
 
 #include <gtest/gtest.h>
 
 #include <cmath>
 
-namespace teleop::net {
+namespace teleop::core {
 namespace {
 
 TEST(Rng, SameSeedSameSequence) {
@@ -63,4 +63,4 @@ TEST(Rng, U32CoversBothHalves) {
 }
 
 }  // namespace
-}  // namespace teleop::net
+}  // namespace teleop::core
