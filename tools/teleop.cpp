@@ -24,7 +24,7 @@ std::string fresh_session() {
 int main(int argc, char** argv) {
   using namespace teleop::node;
   CLI::App app{"teleop: bilateral teleoperation over DDS with delay emulation.\n"
-               "  teleop run CONFIG --out DIR [--set key=value]... [--virtual] [--duration S]\n"
+               "  teleop run CONFIG --out DIR [--set key=value]... [--virtual] [--duration S] [--testbed NAME]\n"
                "  teleop sweep SWEEP.yaml --out DIR [--jobs N] [--live]\n"
                "  teleop report DIR\n"
                "Exit codes: 0 success, 1 the experiment ran but faulted or failed its checks, 2 bad usage/config."};
@@ -42,6 +42,9 @@ int main(int argc, char** argv) {
   run->add_option("--netem-m2s", netem_m2s, "netem words for master->slave, e.g. \"delay 100ms 10ms distribution normal\"");
   run->add_option("--netem-s2m", netem_s2m, "netem words for slave->master, e.g. \"loss 5%\"");
   run->add_flag("--quiet", rr.quiet, "no summary on stdout");
+  run->add_option("--testbed", rr.testbed,
+                  "run master, emulator (link mode) and slave in the network namespaces NAME-m, NAME-e,\n"
+                  "NAME-s made by `deploy/netns-testbed.sh up NAME` (root): all traffic crosses the emulator");
 
   SweepRequest sr;
   auto* sweep = app.add_subcommand("sweep", "run a grid of experiments (virtual time unless --live)");

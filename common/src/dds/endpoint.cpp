@@ -25,7 +25,7 @@ EndpointHandles create_writer(const Participant& pp, dds_entity_t topic, const Q
 
 EndpointHandles create_reader(const Participant& pp, dds_entity_t topic, const QosProfile& qos,
                               std::string_view partition) {
-  const QosPtr eq = make_endpoint_qos(qos);
+  const QosPtr eq = make_reader_qos(qos);
   const QosPtr pq = make_partition_qos(partition);
   EndpointHandles h;
   h.group = Entity(check_entity(dds_create_subscriber(pp.handle(), pq.get(), nullptr), "dds_create_subscriber"));

@@ -62,6 +62,12 @@ QosPtr make_endpoint_qos(const QosProfile& p) {
   return q;
 }
 
+QosPtr make_reader_qos(const QosProfile& p) {
+  QosPtr q = make_endpoint_qos(p);
+  if (p.kind == QosKind::Udp) dds_qset_history(q.get(), DDS_HISTORY_KEEP_LAST, kUdpReaderDepth);
+  return q;
+}
+
 QosPtr make_partition_qos(std::string_view partition) {
   QosPtr q(dds_create_qos());
   if (!partition.empty()) dds_qset_partition1(q.get(), std::string(partition).c_str());

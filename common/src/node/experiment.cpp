@@ -139,6 +139,7 @@ ExperimentConfig parse_experiment(const YAML::Node& root_in) {
     cfg.network.m2s = parse_direction(net, "m2s");
     cfg.network.s2m = parse_direction(net, "s2m");
     cfg.network.relay_base_latency_us = net.get_double("base_latency_us", 100.0, 0.0, 1e6);
+    cfg.network.mode = net.get_enum("mode", "relay", {"relay", "link"}) == "link" ? NetworkMode::Link : NetworkMode::Relay;
     net.finish();
   } else {
     top.accept("network");

@@ -4,6 +4,8 @@
 
 #include "teleop/control/cascade_p.hpp"
 #include "teleop/control/pid_coupling.hpp"
+#include "teleop/control/tdpa.hpp"
+#include "teleop/control/wave.hpp"
 #include "teleop/control/zero_controller.hpp"
 #include "teleop/core/config.hpp"
 #include "teleop/hw/sim_device.hpp"
@@ -135,8 +137,52 @@ std::unique_ptr<plant::ScaraPlant> make_scara(ConfigNode d, std::uint64_t seed) 
   return core::with_prefix(d.path(), [&] { return std::make_unique<plant::ScaraPlant>(p); });
 }
 
-std::unique_ptr<control::Controller> make_scara_controller(Role role, ConfigNode s) {
-  const std::string kind = s.get_enum("kind", "pid_coupling", {"pid_coupling", "position_forward", "passivity"});
+// Per-axis gains of the delay-robust schemes: one value = both joints, [link1, link2] otherwise.
+Vec3 joint_gains(ConfigNode& s, const std::string& key, double def, double lo, double hi) {
+  std::vector<double> v = s.get_doubles(key, {def}, lo, hi);
+  if (v.size() > 2) throw ConfigError(s.key_path(key) + ": the scara has 2 joints; give one value or [link1, link2]");
+  if (v.size() == 1) v.push_back(v[0]);
+  return Vec3(v[0], v[1], v[1]);
+}
+
+std::unique_ptr<control::Controller> make_wave(Role role, ConfigNode& s, double torque_per_effort) {
+  // Defaults (docs/schemes.md ## wave): b below the drive's damping limit (kd <= ~0.65 V*s/rad with
+  // the 49 ms dead time), the slave PD at the retuned link-2 pid_coupling gains.
+  control::WaveParams p;
+  p.b = joint_gains(s, "b", 0.3, 1e-6, 1e3);
+  p.kp = joint_gains(s, "kp", 3.0, 0.0, 1e4);
+  p.kd = joint_gains(s, "kd", 0.2, 0.0, 1e4);
+  p.filter_hz = s.get_double("filter_hz", p.filter_hz, 0.0, 1e5);
+  p.drift_gain_per_s = s.get_double("drift_gain_per_s", p.drift_gain_per_s, 0.0, 1e4);
+  p.output_limit = s.get_double_gt("output_limit_V", p.output_limit, 0.0, 1e3);
+  p.torque_per_effort = torque_per_effort;
+  s.finish();
+  if (role == Role::Master) return core::with_prefix(s.path(), [&] { return std::make_unique<control::WaveMaster>(p); });
+  return core::with_prefix(s.path(), [&] { return std::make_unique<control::WaveSlave>(p); });
+}
+
+std::unique_ptr<control::Controller> make_tdpa(Role role, ConfigNode& s, double torque_per_effort) {
+  control::TdpaParams p;
+  const std::string c = s.get_enum("coupling", "position_position", {"position_position", "position_force"});
+  p.coupling = c == "position_force" ? control::TdpaCoupling::PositionForce : control::TdpaCoupling::PositionPosition;
+  p.kp = joint_gains(s, "kp", 3.0, 0.0, 1e4);
+  p.kd = joint_gains(s, "kd", 0.2, 0.0, 1e4);
+  p.force_gain = s.get_double("force_gain", p.force_gain, 0.0, 1e6);
+  p.passivity_controller = s.get_bool("passivity_controller", p.passivity_controller);
+  p.alpha_max = s.get_double_gt("alpha_max", p.alpha_max, 0.0, 1e9);
+  p.output_limit = s.get_double_gt("output_limit_V", p.output_limit, 0.0, 1e3);
+  p.torque_per_effort = torque_per_effort;
+  s.finish();
+  const auto r = role == Role::Master ? control::TdpaRole::Master : control::TdpaRole::Slave;
+  return core::with_prefix(s.path(), [&] { return std::make_unique<control::TdpaController>(r, p); });
+}
+
+// torque_per_effort: N*m per V of the drive's torque-source part (Kt/Ra), for energies in joules.
+std::unique_ptr<control::Controller> make_scara_controller(Role role, ConfigNode s, double torque_per_effort) {
+  const std::string kind =
+      s.get_enum("kind", "pid_coupling", {"pid_coupling", "position_forward", "wave", "tdpa", "passivity"});
+  if (kind == "wave") return make_wave(role, s, torque_per_effort);
+  if (kind == "tdpa") return make_tdpa(role, s, torque_per_effort);
   if (kind == "pid_coupling") {
     control::PidCouplingParams p;
     auto g = s.child("gains");
@@ -168,7 +214,7 @@ std::unique_ptr<control::Controller> make_scara_controller(Role role, ConfigNode
     if (role == Role::Master) return std::make_unique<control::ZeroController>();
     return core::with_prefix(s.path(), [&] { return std::make_unique<control::CascadeP>(p); });
   }
-  throw ConfigError(s.key_path("kind") + ": scheme '" + kind + "' is not available for the scara plant (use pid_coupling or position_forward)");
+  throw ConfigError(s.key_path("kind") + ": scheme '" + kind + "' is not available for the scara plant (use pid_coupling, position_forward, wave or tdpa)");
 }
 
 }  // namespace
@@ -182,6 +228,7 @@ NodeParts build_parts(Role role, const ExperimentConfig& cfg) {
   NodeParts parts;
   if (kind == "scara") {
     auto plant = make_scara(ConfigNode(YAML::Clone(ns.device), dpath), seed);
+    const double torque_per_V = plant->params().motor.torque_constant_Nm_per_A / plant->params().motor.resistance_ohm;
     std::unique_ptr<plant::Environment> world;
     if (master) {
       auto hand = make_operator(ConfigNode(YAML::Clone(ns.world), "master.operator"), "rad", 2.0, 0.05);
@@ -192,7 +239,7 @@ NodeParts build_parts(Role role, const ExperimentConfig& cfg) {
       world = make_environment(ConfigNode(YAML::Clone(ns.world), "slave.environment"), "rad");
     }
     parts.device = std::make_unique<hw::SimDevice>(std::move(plant), std::move(world));
-    parts.controller = make_scara_controller(role, ConfigNode(YAML::Clone(cfg.scheme), "scheme"));
+    parts.controller = make_scara_controller(role, ConfigNode(YAML::Clone(cfg.scheme), "scheme"), torque_per_V);
     return parts;
   }
   return build_mms_parts(role, cfg, kind, seed);
@@ -208,6 +255,10 @@ SetupTraits setup_traits(const ExperimentConfig& cfg) {
     t.position_unit = "rad";
     t.force_unit = "N*m";
     t.divergence_bound = 50.0;  // rad: several turns means the coupling ran away
+    // wave: each node's energy_J is its port energy into the channel, so their sum is the channel's
+    // energy (wave.hpp). tdpa sends E_in only (the peer's observer needs it); the channel's net
+    // energy would also need each side's E_out, which the logs do not carry (docs/schemes.md).
+    t.tracks_energy = t.scheme == "wave";
     return t;
   }
   return mms_traits(cfg, kind);
@@ -219,6 +270,12 @@ void validate_parts(const ExperimentConfig& cfg) {
   if ((mk == "scara") != (sk == "scara")) {
     throw ConfigError("master.device.plant: '" + mk + "' cannot be paired with slave.device.plant '" + sk +
                       "' (scara pairs with scara; phantom with mms)");
+  }
+  if (mk == "scara" && ConfigNode(YAML::Clone(cfg.scheme), "scheme").get_string("kind", "pid_coupling") == "wave" &&
+      cfg.master.rate_hz != cfg.slave.rate_hz) {
+    // The wave receivers budget each arriving sample as one local cycle of wave power.
+    throw ConfigError("slave.rate_hz: " + core::fmt_value(cfg.slave.rate_hz) + " differs from master.rate_hz " +
+                      core::fmt_value(cfg.master.rate_hz) + " (scheme wave needs one rate on both sides)");
   }
   (void)build_parts(Role::Master, cfg);
   (void)build_parts(Role::Slave, cfg);

@@ -145,7 +145,7 @@ NodeParts build_mms_parts(Role role, const ExperimentConfig& cfg, const std::str
     ConfigNode s(YAML::Clone(cfg.scheme), "scheme");
     const std::string kind = s.get_string("kind", "passivity");
     if (kind != "passivity") {
-      throw ConfigError("scheme.kind: '" + kind + "' is not available for the phantom/mms setup (use passivity)");
+      throw ConfigError("scheme.kind: '" + kind + "' is not available for the phantom/mms setup (use passivity; wave and tdpa are built for the scara setup)");
     }
     return core::with_prefix("scheme", [&] { return parse_passivity(s); });
   }();

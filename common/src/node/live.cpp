@@ -25,10 +25,12 @@ namespace teleop::node {
 Partitions partitions_for(const ExperimentConfig& cfg) {
   const std::string base = "teleop/" + std::to_string(cfg.session_id) + "/";
   Partitions p;
-  p.m2s_tx = base + (cfg.network.enabled ? "m2s.tx" : "m2s");
-  p.m2s_rx = base + (cfg.network.enabled ? "m2s.rx" : "m2s");
-  p.s2m_tx = base + (cfg.network.enabled ? "s2m.tx" : "s2m");
-  p.s2m_rx = base + (cfg.network.enabled ? "s2m.rx" : "s2m");
+  // A relay bridges .tx to .rx; a link-mode emulator is a wire the nodes do not see.
+  const bool relay = cfg.network.enabled && cfg.network.mode == NetworkMode::Relay;
+  p.m2s_tx = base + (relay ? "m2s.tx" : "m2s");
+  p.m2s_rx = base + (relay ? "m2s.rx" : "m2s");
+  p.s2m_tx = base + (relay ? "s2m.tx" : "s2m");
+  p.s2m_rx = base + (relay ? "s2m.rx" : "s2m");
   p.control = base + "control";
   return p;
 }

@@ -154,7 +154,10 @@ double interp(const std::vector<double>& t, const std::vector<double>& y, double
 }
 
 json loss_from(const json& rx_summary, const json& netem_dir) {
-  if (netem_dir.is_object() && netem_dir.contains("received") && netem_dir["received"].get<double>() > 0) {
+  // The relay counts samples; link mode counts frames (discovery, heartbeats, fragments too), so
+  // there the receiver's sequence numbers say what was lost.
+  if (netem_dir.is_object() && netem_dir.contains("received") && netem_dir["received"].get<double>() > 0 &&
+      netem_dir.value("mode", "relay") != "link") {
     return netem_dir["dropped"].get<double>() / netem_dir["received"].get<double>();
   }
   if (!rx_summary.is_object() || !rx_summary.contains("seq_last")) return nullptr;

@@ -7,7 +7,11 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <sched.h>
+
+#include <cerrno>
 #include <cmath>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <sstream>
@@ -23,7 +27,32 @@ extern char** environ;
 namespace teleop::node {
 namespace fs = std::filesystem;
 
-ExperimentConfig load_for_run(const RunRequest& req) { return load_experiment(req.config_path, req.overrides); }
+TestbedNames testbed_names(const std::string& name) { return {name + "-m", name + "-e", name + "-s"}; }
+
+void check_testbed(const std::string& name) {
+  if (name.empty() || name.size() > 12 || name.find_first_not_of("abcdefghijklmnopqrstuvwxyz0123456789") != std::string::npos) {
+    throw core::ConfigError("--testbed: '" + name + "' must be 1..12 lowercase letters or digits");
+  }
+  const TestbedNames n = testbed_names(name);
+  for (const auto& ns : {n.master, n.emulator, n.slave}) {
+    if (!fs::exists("/run/netns/" + ns)) {
+      throw core::ConfigError("--testbed " + name + ": no network namespace '" + ns +
+                              "' (create the testbed first: deploy/netns-testbed.sh up " + name + ")");
+    }
+  }
+}
+
+ExperimentConfig load_for_run(const RunRequest& req) {
+  if (req.testbed.empty()) return load_experiment(req.config_path, req.overrides);
+  if (req.is_virtual) throw core::ConfigError("--testbed runs real processes in namespaces; it cannot be --virtual");
+  check_testbed(req.testbed);
+  // Every node talks over the namespace's eth0 with multicast discovery (through the emulator).
+  std::vector<std::string> ov = req.overrides;
+  ov.emplace_back("dds.profile=lan");
+  ov.emplace_back("dds.interface=eth0");
+  ov.emplace_back("network.mode=link");
+  return load_experiment(req.config_path, ov);
+}
 
 void write_resolved_config(const ExperimentConfig& cfg, const std::string& out_dir) {
   std::error_code ec;
@@ -41,7 +70,40 @@ struct Child {
   pid_t pid = -1;
   int status = -1;
   bool done = false;
+  bool term_sent = false;
 };
+
+// In network namespace `netns` (a name under /run/netns): fork, setns, exec. Not posix_spawn: it
+// cannot change namespaces. Everything between fork and exec is async-signal-safe.
+pid_t spawn_in_netns(const std::string& netns, const std::string& exe, const std::vector<std::string>& args,
+                     const std::string& log_path) {
+  const std::string ns_path = "/run/netns/" + netns;
+  const int ns_fd = ::open(ns_path.c_str(), O_RDONLY | O_CLOEXEC);
+  if (ns_fd < 0) throw core::ConfigError("cannot open network namespace '" + ns_path + "': " + std::strerror(errno));
+  const int log_fd = ::open(log_path.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
+  if (log_fd < 0) {
+    ::close(ns_fd);
+    throw core::ConfigError("cannot create '" + log_path + "': " + std::strerror(errno));
+  }
+  std::vector<char*> argv;
+  argv.push_back(const_cast<char*>(exe.c_str()));
+  for (const auto& a : args) argv.push_back(const_cast<char*>(a.c_str()));
+  argv.push_back(nullptr);
+  const pid_t pid = ::fork();
+  if (pid == 0) {
+    if (::setns(ns_fd, CLONE_NEWNET) != 0) _exit(126);
+    ::dup2(log_fd, STDOUT_FILENO);
+    ::dup2(log_fd, STDERR_FILENO);
+    ::close(STDIN_FILENO);
+    ::execve(exe.c_str(), argv.data(), environ);
+    _exit(127);
+  }
+  const int e = errno;
+  ::close(ns_fd);
+  ::close(log_fd);
+  if (pid < 0) throw core::ConfigError("cannot start '" + exe + "': " + std::strerror(e));
+  return pid;
+}
 
 pid_t spawn(const std::string& exe, const std::vector<std::string>& args, const std::string& log_path) {
   posix_spawn_file_actions_t fa;
@@ -74,16 +136,28 @@ int run_live(const RunRequest& req, const ExperimentConfig& cfg) {
   const std::string bin = req.bin_dir.empty() ? fs::read_symlink("/proc/self/exe").parent_path().string() : req.bin_dir;
   std::vector<Child> kids;
   const std::vector<std::string> args = {"--config", req.out_dir + "/config.yaml", "--out", req.out_dir};
-  auto start = [&](const std::string& name) {
+  const bool testbed = !req.testbed.empty();
+  const TestbedNames tb = testbed ? testbed_names(req.testbed) : TestbedNames{};
+  auto start = [&](const std::string& name, const std::string& netns, std::vector<std::string> extra = {}) {
     Child c;
     c.name = name;
-    c.pid = spawn(bin + "/teleop-" + name, args, req.out_dir + "/" + name + ".log");
+    std::vector<std::string> a = args;
+    a.insert(a.end(), extra.begin(), extra.end());
+    const std::string exe = bin + "/teleop-" + name, log = req.out_dir + "/" + name + ".log";
+    c.pid = netns.empty() ? spawn(exe, a, log) : spawn_in_netns(netns, exe, a, log);
     kids.push_back(c);
   };
   // Slave first, then the emulator, then the master: the master's clock starts the experiment.
-  start("slave");
-  if (cfg.network.enabled) start("netem");
-  start("master");
+  // On a testbed the emulator always runs (it is the only path between the namespaces): a perfect
+  // wire when the config has no `network:` section. It is stopped once both nodes are done.
+  start("slave", tb.slave);
+  if (testbed) {
+    const double bound_s = cfg.duration_s + cfg.dds.match_timeout_s + 20.0;
+    start("netem", tb.emulator, {"--link", "m0,s0", "--duration", std::to_string(bound_s)});
+  } else if (cfg.network.enabled && cfg.network.mode == NetworkMode::Relay) {
+    start("netem", "");
+  }
+  start("master", tb.master);
 
   std::atomic<bool>& stop = install_stop_signals();
   const double limit_s = cfg.duration_s + cfg.dds.match_timeout_s + 15.0;
@@ -103,6 +177,16 @@ int run_live(const RunRequest& req, const ExperimentConfig& cfg) {
       }
     }
     if (all) break;
+    if (testbed) {
+      bool nodes_done = true;
+      for (auto& k : kids) if (k.name != "netem" && !k.done) nodes_done = false;
+      for (auto& k : kids) {
+        if (k.name == "netem" && nodes_done && !k.done && !k.term_sent) {
+          kill(k.pid, SIGTERM);
+          k.term_sent = true;
+        }
+      }
+    }
     const double el = core::ns_to_s(core::mono_ns() - t0);
     if ((stop.load() || el > limit_s) && !terminated) {
       for (auto& k : kids) if (!k.done) kill(k.pid, SIGTERM);

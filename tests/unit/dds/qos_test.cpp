@@ -93,6 +93,16 @@ TEST(Qos, EndpointQosCarriesTheProfile) {
   EXPECT_EQ(rk, DDS_RELIABILITY_BEST_EFFORT);
   ASSERT_TRUE(dds_qget_history(u.get(), &hk, &depth));
   EXPECT_EQ(depth, 1);
+  // The reader keeps more, so that a late cycle still counts what arrived; best effort stays.
+  const QosPtr ur = make_reader_qos(parse_qos_profile("udp"));
+  ASSERT_TRUE(dds_qget_history(ur.get(), &hk, &depth));
+  EXPECT_EQ(hk, DDS_HISTORY_KEEP_LAST);
+  EXPECT_EQ(depth, kUdpReaderDepth);
+  ASSERT_TRUE(dds_qget_reliability(ur.get(), &rk, &blocking));
+  EXPECT_EQ(rk, DDS_RELIABILITY_BEST_EFFORT);
+  const QosPtr rr = make_reader_qos(make_qos_profile("reliable", 20.0, 50.0, 4));
+  ASSERT_TRUE(dds_qget_history(rr.get(), &hk, &depth));
+  EXPECT_EQ(depth, 4);
 }
 
 TEST(Qos, PartitionQosHoldsOneName) {

@@ -55,6 +55,10 @@ struct NodeSettings {
   YAML::Node safety;                ///< limits, alignment and hold settings (factory: node_params)
 };
 
+/// Where the emulator sits: a DDS relay between partitions (one host), or a link-mode wire
+/// between interfaces (teleop-netem --link; the nodes then use the direct partitions).
+enum class NetworkMode { Relay, Link };
+
 struct NetworkSettings {
   bool enabled = false;             ///< a `network:` section was given: the emulator runs
   /// Per direction: (t_s, netem words) entries; a plain string in the YAML is one entry at t = 0.
@@ -62,6 +66,7 @@ struct NetworkSettings {
   /// `m2s: [{t_s: 0, netem: "delay 0ms"}, {t_s: 10, netem: "delay 500ms"}]`.
   std::vector<std::pair<double, std::string>> m2s, s2m;
   double relay_base_latency_us = 100.0;  ///< virtual time: what a direct DDS hop costs
+  NetworkMode mode = NetworkMode::Relay;  ///< `network.mode: relay | link`
 };
 
 struct ExperimentConfig {

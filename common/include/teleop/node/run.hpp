@@ -20,7 +20,19 @@ struct RunRequest {
   bool is_virtual = false;
   bool quiet = false;                  ///< no summary on stdout (sweeps)
   std::string bin_dir;                 ///< where teleop-master/-slave/-netem live (live runs)
+  /// Live runs across network namespaces: master in TESTBED-m, slave in TESTBED-s, teleop-netem in
+  /// link mode between m0 and s0 in TESTBED-e (deploy/netns-testbed.sh up TESTBED makes them).
+  /// load_for_run adds dds.profile=lan and dds.interface=eth0. Empty = all on this namespace.
+  std::string testbed;
 };
+
+/// The namespace names of a testbed (deploy/netns-testbed.sh): {NAME-m, NAME-e, NAME-s}.
+struct TestbedNames {
+  std::string master, emulator, slave;
+};
+TestbedNames testbed_names(const std::string& name);
+/// Throws core::ConfigError naming the missing namespace and the command that creates it.
+void check_testbed(const std::string& name);
 
 /// Exit codes of DESIGN.md.
 enum ExitCode : int { kExitOk = 0, kExitFailed = 1, kExitUsage = 2 };
