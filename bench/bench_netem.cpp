@@ -54,6 +54,7 @@
 #include "teleop/dds/dds.hpp"
 #include "teleop/node/experiment.hpp"
 #include "teleop/node/live.hpp"
+#include "teleop/node/process.hpp"
 #include "teleop/node/relay.hpp"
 
 extern char** environ;
@@ -118,20 +119,8 @@ struct Child {
   ~Child() { stop(); }
 };
 
-Child spawn(const std::vector<std::string>& args, const std::string& log_path) {
-  posix_spawn_file_actions_t fa;
-  posix_spawn_file_actions_init(&fa);
-  posix_spawn_file_actions_addopen(&fa, STDOUT_FILENO, log_path.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
-  posix_spawn_file_actions_adddup2(&fa, STDOUT_FILENO, STDERR_FILENO);
-  posix_spawn_file_actions_addopen(&fa, STDIN_FILENO, "/dev/null", O_RDONLY, 0);
-  std::vector<char*> argv;
-  for (const auto& a : args) argv.push_back(const_cast<char*>(a.c_str()));
-  argv.push_back(nullptr);
-  pid_t pid = -1;
-  const int rc = posix_spawn(&pid, argv[0], &fa, nullptr, argv.data(), environ);
-  posix_spawn_file_actions_destroy(&fa);
-  if (rc != 0) throw std::runtime_error("cannot start " + args[0] + ": " + std::strerror(rc));
-  return Child(pid);
+Child spawn(const std::vector<std::string>& args, const std::string& log_path, const std::string& netns = "") {
+  return Child(teleop::node::spawn_process(args.at(0), {args.begin() + 1, args.end()}, log_path, netns));
 }
 
 // The experiment file the relay reads: the SCARA setup (the relay needs a valid experiment), the

@@ -2,7 +2,6 @@
 // Runs the project's executables as a user would and reads what they wrote.
 #include <fcntl.h>
 #include <signal.h>
-#include <spawn.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -14,6 +13,9 @@
 #include <string>
 #include <thread>
 #include <vector>
+
+#include "teleop/core/error.hpp"
+#include "teleop/node/process.hpp"
 
 extern char** environ;
 
@@ -41,19 +43,14 @@ struct TempDir {
   std::string str(const std::string& sub = "") const { return sub.empty() ? path.string() : (path / sub).string(); }
 };
 
-inline pid_t start(const std::vector<std::string>& argv_s, const std::string& out_file) {
-  posix_spawn_file_actions_t fa;
-  posix_spawn_file_actions_init(&fa);
-  posix_spawn_file_actions_addopen(&fa, STDOUT_FILENO, out_file.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
-  posix_spawn_file_actions_adddup2(&fa, STDOUT_FILENO, STDERR_FILENO);
-  posix_spawn_file_actions_addopen(&fa, STDIN_FILENO, "/dev/null", O_RDONLY, 0);
-  std::vector<char*> argv;
-  for (const auto& a : argv_s) argv.push_back(const_cast<char*>(a.c_str()));
-  argv.push_back(nullptr);
-  pid_t pid = -1;
-  if (posix_spawn(&pid, argv[0], &fa, nullptr, argv.data(), environ) != 0) pid = -1;
-  posix_spawn_file_actions_destroy(&fa);
-  return pid;
+/// Starts argv (argv[0] a path) with its output in out_file, in network namespace `netns` when
+/// given; -1 when it cannot start.
+inline pid_t start(const std::vector<std::string>& argv_s, const std::string& out_file, const std::string& netns = "") {
+  try {
+    return teleop::node::spawn_process(argv_s.at(0), {argv_s.begin() + 1, argv_s.end()}, out_file, netns);
+  } catch (const teleop::core::ConfigError&) {
+    return -1;
+  }
 }
 
 inline std::string slurp(const std::string& path) {

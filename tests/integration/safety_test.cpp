@@ -5,6 +5,7 @@
 // so no assertion depends on how fast this shared machine happens to be, only on the stated bounds
 // plus the lateness the loops themselves report.
 #include <gmock/gmock.h>
+#include <spawn.h>
 #include <gtest/gtest.h>
 
 #include <algorithm>
