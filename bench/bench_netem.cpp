@@ -125,16 +125,20 @@ Child spawn(const std::vector<std::string>& args, const std::string& log_path, c
 
 // The experiment file the relay reads: the SCARA setup (the relay needs a valid experiment), the
 // run's session id (partitions, domain) and the phase's netem words.
-std::string config_yaml(std::uint64_t session, const std::string& m2s, const std::string& s2m, double duration_s) {
+// link = true: the testbed's variant (profile lan on eth0, no `network:` section, so the direct
+// partitions: the link-mode emulator is a wire the participants do not see).
+std::string config_yaml(std::uint64_t session, const std::string& m2s, const std::string& s2m, double duration_s,
+                        bool link = false) {
   std::ostringstream y;
   y << "experiment: {name: bench_netem, duration_s: " << duration_s << ", seed: 1, session_id: " << session << "}\n"
-    << "dds: {domain_id: auto, qos: udp, deadline_ms: 5000, lease_ms: 5000, profile: localhost, match_timeout_s: 10}\n"
+    << "dds: {domain_id: auto, qos: udp, deadline_ms: 5000, lease_ms: 5000, "
+    << (link ? "profile: lan, interface: eth0" : "profile: localhost") << ", match_timeout_s: 10}\n"
     << "master:\n  device: {kind: sim, plant: scara}\n"
     << "  operator: {kind: sine, amplitude_rad: [0.5, 0.3], frequency_hz: 0.5}\n"
     << "slave:\n  device: {kind: sim, plant: scara}\n  environment: {kind: free}\n"
     << "scheme:\n  kind: pid_coupling\n  gains: {link1: {kp: 5, ki: 1, kd: 2}, link2: {kp: 8, ki: 2, kd: 3}}\n"
-    << "network: {m2s: \"" << m2s << "\", s2m: \"" << s2m << "\"}\n"
     << "log: {flush_ms: 100}\n";
+  if (!link) y << "network: {m2s: \"" << m2s << "\", s2m: \"" << s2m << "\"}\n";
   return y.str();
 }
 

@@ -247,7 +247,8 @@ TEST(Link, BadLinkArgumentsExitTwo) {
   };
   const std::vector<Case> cases = {
       {{"--link", "lo,lo"}, {"same interface 'lo'", "--link MASTER_IF,SLAVE_IF"}},
-      {{"--link", "lo,nosuchif7"}, {"no interface 'nosuchif7'"}},
+      // The master side is opened first, before any socket: no privilege involved.
+      {{"--link", "nosuchif7,lo"}, {"no interface 'nosuchif7'"}},
       {{"--link", "m0"}, {"'m0'", "MASTER_SIDE_IF,SLAVE_SIDE_IF"}},
   };
   for (const auto& c : cases) {
