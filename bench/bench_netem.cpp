@@ -18,10 +18,22 @@
 // release forward by its estimate of the hop out, so the error is centred near 0 and can be
 // negative (err_min_us). Baseline for the error: the spread of one direct DDS hop in the same run.
 //
+// Link pass (--link, default on as root; --no-link skips it, and it says why when it cannot run):
+// teleop-netem --link on the netns testbed (deploy/netns-testbed.sh: NAME-m -- m0 [NAME-e] s0 --
+// NAME-s). A pinger (--role pinger) in NAME-m sends one State a millisecond to the echo in NAME-s
+// over eth0 (profile lan, direct partitions); between m0 and s0 alternately the kernel bridge
+// (`bridge NAME`, the baseline) and the emulator at 0 ms, phases bridge / link / bridge / link with
+// the same processes and participants throughout, so the ratio is "same run". Then two link phases
+// with "delay 10ms" / "delay 100ms" m2s: one-way error = echo arrival - sender stamp - delay - the
+// bridge's one-way p50 (the namespaces share CLOCK_MONOTONIC). Each link phase has its own emulator
+// process (started after `unbridge`, stopped before `bridge`), whose netem.json gives the release
+// lateness.
+//
 // Both this process and the echo apply SCHED_FIFO (when permitted) before creating their
 // participant, as teleop-netem does, so that Cyclone's receive threads run at real-time priority on
-// every hop. Bounded: about 20 s with the defaults; children are ended by PID (the echo also dies
-// with us, PR_SET_PDEATHSIG); the relay ends by itself after the phase's duration in any case.
+// every hop. Bounded: about 35 s with the defaults; children are ended by PID (the echo and the
+// pinger also die with us, PR_SET_PDEATHSIG); the relay and the link emulator end by themselves
+// after their duration in any case; the testbed is taken down however the pass ends.
 #include <fcntl.h>
 #include <signal.h>
 #include <spawn.h>
@@ -404,6 +416,307 @@ RttResult run_rtt_phase(Bench& B, tdds::Participant& pp, tdds::Topic<teleop_msg_
   return r;
 }
 
+// ---------------------------------------------------------------------------------------------
+// Link pass: the DDS round trip through teleop-netem --link at 0 ms against the kernel bridge, on
+// the netns testbed (deploy/netns-testbed.sh): echo in NAME-s, pinger in NAME-m, alternately the
+// bridge and the emulator between m0 and s0 in NAME-e. The same processes and participants answer
+// in every phase (they stay matched across the switch, lease 5 s), so the ratio is "same run".
+
+// --role pinger: one ping a millisecond on the direct partition until SIGTERM or --duration;
+// writes every ping (send stamp, the echo's arrival stamp, back; 0 = no answer) to --out.
+// Ready (out + ".ready") once 20 pings came back.
+int run_pinger(const std::string& config_path, pid_t parent, bool rt, const std::string& out, double duration_s) {
+  prctl(PR_SET_PDEATHSIG, SIGTERM);
+  if (getppid() != parent) return 1;
+  auto& stop = teleop::node::install_stop_signals();
+  apply_rt(rt);
+  const auto cfg = teleop::node::load_experiment(config_path, {});
+  const auto parts = teleop::node::partitions_for(cfg);
+  struct Ping {
+    std::int64_t sent = 0, echo = 0, back = 0;
+  };
+  const auto n = static_cast<std::size_t>(duration_s * 1000.0) + 16;
+  std::vector<Ping> pings(n);
+  std::mutex mu;
+  std::size_t answered = 0;
+  tdds::Participant pp(teleop::node::effective_domain(cfg), teleop::node::cyclone_xml_for(cfg));
+  tdds::Topic<teleop_msg_State> topic(pp, "teleop_state");
+  const auto qos = tdds::make_qos_profile(cfg.dds.qos, cfg.dds.deadline_ms, cfg.dds.lease_ms, cfg.dds.depth);
+  tdds::Writer<teleop_msg_State> w(pp, topic, qos, parts.m2s_tx);
+  tdds::Reader<teleop_msg_State> r(pp, topic, qos, parts.s2m_rx);
+  r.on_data([&] {
+    const std::int64_t t = mono_ns();
+    std::vector<teleop_msg_State> b;
+    b.reserve(8);
+    r.take_all(b);
+    std::lock_guard<std::mutex> lk(mu);
+    for (const auto& s : b) {
+      if (s.hdr.session_id != cfg.session_id || s.hdr.seq >= n) continue;
+      Ping& p = pings[s.hdr.seq];
+      if (p.back != 0 || p.sent != s.hdr.t_mono_ns) continue;  // a duplicate, or not ours
+      p.back = t;
+      p.echo = s.hdr.echo_t_mono_ns;
+      ++answered;
+    }
+  });
+  teleop_msg_State s{};
+  s.hdr.session_id = cfg.session_id;
+  bool ready = false;
+  std::int64_t next = mono_ns() + 1'000'000;
+  for (std::size_t i = 0; i < n && !stop.load() && getppid() == parent; ++i) {
+    teleop::core::sleep_until_ns(next);
+    next += 1'000'000;
+    const std::int64_t t = mono_ns();
+    {
+      std::lock_guard<std::mutex> lk(mu);
+      pings[i].sent = t;
+      if (!ready && answered >= 20) {
+        std::ofstream(out + ".ready") << "ready\n";
+        ready = true;
+      }
+    }
+    s.hdr.seq = i;
+    s.hdr.t_mono_ns = t;
+    w.write(s);
+  }
+  std::this_thread::sleep_for(50ms);  // the last answers
+  std::lock_guard<std::mutex> lk(mu);
+  std::ofstream f(out + ".tmp");
+  f << "sent_ns,echo_ns,back_ns\n";
+  for (const auto& p : pings) {
+    if (p.sent != 0) f << p.sent << "," << p.echo << "," << p.back << "\n";
+  }
+  f.close();
+  fs::rename(out + ".tmp", out);
+  return 0;
+}
+
+struct ScriptResult {
+  int rc = -1;
+  std::string output;
+};
+
+// Runs deploy/netns-testbed.sh ARGS (bounded: killed by PID after 30 s).
+ScriptResult run_script(const std::string& script, const std::vector<std::string>& args, const std::string& log) {
+  ScriptResult r;
+  std::vector<std::string> a = {script};
+  a.insert(a.end(), args.begin(), args.end());
+  Child c = spawn(a, log);
+  int st = 0;
+  const std::int64_t end = mono_ns() + teleop::core::s_to_ns(30.0);
+  for (;;) {
+    if (waitpid(c.pid, &st, WNOHANG) == c.pid) {
+      c.pid = -1;
+      r.rc = WIFEXITED(st) ? WEXITSTATUS(st) : 128 + WTERMSIG(st);
+      break;
+    }
+    if (mono_ns() > end) break;  // ~Child ends it
+    std::this_thread::sleep_for(5ms);
+  }
+  std::ifstream in(log);
+  std::stringstream ss;
+  ss << in.rdbuf();
+  r.output = ss.str();
+  while (!r.output.empty() && r.output.back() == '\n') r.output.pop_back();
+  return r;
+}
+
+// The testbed of the link pass; `down` however the pass ends.
+struct TestbedGuard {
+  std::string script, name, log;
+  bool up = false;
+  ~TestbedGuard() {
+    if (!up) return;
+    const ScriptResult r = run_script(script, {"down", name}, log);
+    if (r.rc != 0) std::fprintf(stderr, "bench-netem: netns-testbed.sh down %s failed: %s\n", name.c_str(), r.output.c_str());
+  }
+};
+
+// deploy/netns-testbed.sh next to the build tree (build*/bin/bench-netem -> ../../deploy).
+std::string find_testbed_script(const std::string& bin_dir) {
+  fs::path p = fs::path(bin_dir);
+  for (int i = 0; i < 4 && !p.empty(); ++i, p = p.parent_path()) {
+    const fs::path c = p / "deploy" / "netns-testbed.sh";
+    if (fs::exists(c)) return c.string();
+  }
+  return "";
+}
+
+struct LinkPhase {
+  std::string label;
+  bool link = false;         // emulator (true) or kernel bridge
+  std::string m2s;           // emulator's m2s words ("" = perfect wire)
+  double delay_ms = 0;
+  std::int64_t t0 = 0, t1 = 0;  // measured window (send stamps)
+  std::size_t sent = 0;
+  std::vector<double> rtt_us, fwd_us;
+  Pct late_us;  // emulator m2s release lateness (netem.json)
+};
+
+struct LinkResult {
+  std::vector<LinkPhase> phases;
+  Pct rtt_link, rtt_bridge, fwd_link, fwd_bridge, late_link;
+  std::size_t sent_link = 0, sent_bridge = 0;
+};
+
+struct LinkBench {
+  Bench& B;
+  std::string script, self;
+  double phase_s = 1.5;
+  std::atomic<bool>* stop = nullptr;
+
+  void check_stop() const {
+    if (stop && stop->load()) throw std::runtime_error("interrupted");
+  }
+  void sleep_s(double s) const {
+    const std::int64_t end = mono_ns() + teleop::core::s_to_ns(s);
+    while (mono_ns() < end) {
+      check_stop();
+      std::this_thread::sleep_for(std::chrono::nanoseconds(std::min<std::int64_t>(10'000'000, std::max<std::int64_t>(0, end - mono_ns()))));
+    }
+  }
+  void script_or_throw(const std::vector<std::string>& args, const std::string& tag) const {
+    const ScriptResult r = run_script(script, args, B.tmp + "/testbed_" + tag + ".log");
+    if (r.rc != 0) throw std::runtime_error("netns-testbed.sh " + args.at(0) + " failed (exit " + std::to_string(r.rc) + "): " + r.output);
+  }
+
+  // false (with `skip` saying why) when the testbed cannot be made here: as root, only when the
+  // kernel refuses network namespaces (or iproute2 is missing).
+  bool run(const std::string& name, LinkResult& res, std::string& skip) {
+    TestbedGuard tb{script, name, B.tmp + "/testbed_down.log"};
+    {
+      const ScriptResult r = run_script(script, {"up", name}, B.tmp + "/testbed_up.log");
+      if (r.rc != 0) {
+        skip = "netns-testbed.sh up " + name + " failed (exit " + std::to_string(r.rc) + "): " + r.output;
+        return false;
+      }
+      tb.up = true;
+    }
+    const std::string ns_m = name + "-m", ns_e = name + "-e", ns_s = name + "-s";
+    const std::string cfgp = B.tmp + "/link.yaml";
+    std::ofstream(cfgp) << config_yaml(B.session + 2, "", "", 10, true);
+    script_or_throw({"bridge", name}, "bridge0");
+    bool bridged = true;
+
+    res.phases = {{"bridge", false, "", 0}, {"link 0ms", true, "", 0}, {"bridge", false, "", 0}, {"link 0ms", true, "", 0},
+                  {"link m2s 10ms", true, "delay 10ms", 10}, {"link m2s 100ms", true, "delay 100ms", 100}};
+    double planned_s = 20.0;
+    for (const auto& p : res.phases) planned_s += phase_s + 1.0 + p.delay_ms * 1e-3;
+    const std::string parent = std::to_string(getpid()), rtf = B.rt ? "--rt" : "--no-rt";
+    const std::string pings_csv = B.tmp + "/link_pings.csv";
+    Child echo = spawn({self, "--role", "echo", "--config", cfgp, "--parent", parent, rtf}, B.tmp + "/link_echo.log", ns_s);
+    std::ostringstream dur;
+    dur << planned_s;
+    Child pinger = spawn({self, "--role", "pinger", "--config", cfgp, "--parent", parent, rtf, "--ping-out", pings_csv,
+                          "--ping-duration", dur.str()},
+                         B.tmp + "/link_pinger.log", ns_m);
+    // Discovery over the bridge, then answers: both participants are matched.
+    const std::int64_t ready_by = mono_ns() + teleop::core::s_to_ns(15.0);
+    while (!fs::exists(pings_csv + ".ready")) {
+      if (mono_ns() > ready_by) throw std::runtime_error("link pass: no echo over the bridge within 15 s (logs in " + B.tmp + ")");
+      sleep_s(0.01);
+    }
+    Child emu;
+    int emu_count = 0;
+    std::string emu_out;
+    auto stop_emulator = [&](LinkPhase* p) {
+      if (emu.pid <= 0) return;
+      emu.stop();
+      const json nj = read_json(emu_out + "/netem.json");
+      if (p && nj.is_object() && nj["m2s"]["release_late_us"]["p99"].is_number()) {
+        const auto& l = nj["m2s"]["release_late_us"];
+        p->late_us.p50 = l["p50"].get<double>();
+        p->late_us.p99 = l["p99"].get<double>();
+        p->late_us.max = l["max"].get<double>();
+        p->late_us.n = l["n"].get<std::size_t>();
+      }
+    };
+    LinkPhase* running = nullptr;  // the phase whose emulator runs
+    for (auto& p : res.phases) {
+      check_stop();
+      if (emu.pid > 0) stop_emulator(running);  // every link phase gets its own emulator (and netem.json)
+      running = nullptr;
+      if (p.link) {
+        if (bridged) script_or_throw({"unbridge", name}, "unbridge" + std::to_string(emu_count));
+        bridged = false;
+        emu_out = B.tmp + "/link_emu" + std::to_string(emu_count++);
+        fs::create_directories(emu_out);
+        std::ostringstream spin, bound;
+        spin << B.spin_us;
+        bound << phase_s + p.delay_ms * 1e-3 + 15.0;  // never outlives the pass by much
+        std::vector<std::string> a = {B.bin_dir + "/teleop-netem", "--link", "m0,s0", "--out", emu_out, "--spin-us",
+                                      spin.str(), "--duration", bound.str()};
+        if (!p.m2s.empty()) a.insert(a.end(), {"--netem-m2s", p.m2s});
+        emu = spawn(a, emu_out + ".log", ns_e);
+        running = &p;
+        // Forwarding once it logged its interfaces (both sockets open).
+        const std::int64_t by = mono_ns() + teleop::core::s_to_ns(5.0);
+        for (;;) {
+          std::ifstream in(emu_out + ".log");
+          std::stringstream ss;
+          ss << in.rdbuf();
+          if (ss.str().find("netem link:") != std::string::npos) break;
+          int st = 0;
+          if (waitpid(emu.pid, &st, WNOHANG) == emu.pid) {
+            emu.pid = -1;
+            throw std::runtime_error("link pass: teleop-netem --link exited at start: " + ss.str());
+          }
+          if (mono_ns() > by) throw std::runtime_error("link pass: teleop-netem --link not forwarding within 5 s (" + emu_out + ".log)");
+          sleep_s(0.005);
+        }
+      } else if (!bridged) {
+        script_or_throw({"bridge", name}, "bridge" + std::to_string(emu_count));
+        bridged = true;
+      }
+      sleep_s(0.15 + p.delay_ms * 1e-3);  // settle: pings sent before the switch are back or lost
+      p.t0 = mono_ns();
+      sleep_s(phase_s);
+      p.t1 = mono_ns();
+      sleep_s(0.03 + p.delay_ms * 1e-3);  // the window's last pings come back
+    }
+    stop_emulator(running);
+    pinger.stop(10000ms);
+    echo.stop();
+
+    std::ifstream in(pings_csv);
+    if (!in) throw std::runtime_error("link pass: the pinger wrote no " + pings_csv + " (log " + B.tmp + "/link_pinger.log)");
+    std::string line;
+    std::getline(in, line);
+    while (std::getline(in, line)) {
+      long long sent = 0, echo_t = 0, back = 0;
+      if (std::sscanf(line.c_str(), "%lld,%lld,%lld", &sent, &echo_t, &back) != 3) continue;
+      for (auto& p : res.phases) {
+        if (sent < p.t0 || sent > p.t1) continue;
+        ++p.sent;
+        if (back > 0) {
+          p.rtt_us.push_back(static_cast<double>(back - sent) * 1e-3);
+          p.fwd_us.push_back(static_cast<double>(echo_t - sent) * 1e-3);
+        }
+      }
+    }
+    std::vector<double> rl, rb, fl, fb;
+    for (const auto& p : res.phases) {
+      if (p.delay_ms != 0) continue;
+      auto& r = p.link ? rl : rb;
+      auto& f = p.link ? fl : fb;
+      r.insert(r.end(), p.rtt_us.begin(), p.rtt_us.end());
+      f.insert(f.end(), p.fwd_us.begin(), p.fwd_us.end());
+      (p.link ? res.sent_link : res.sent_bridge) += p.sent;
+      if (p.link) {
+        res.late_link.p50 = std::max(res.late_link.p50, p.late_us.p50);
+        res.late_link.p99 = std::max(res.late_link.p99, p.late_us.p99);
+        res.late_link.max = std::max(res.late_link.max, p.late_us.max);
+        res.late_link.n += p.late_us.n;
+      }
+    }
+    res.rtt_link = pct(rl);
+    res.rtt_bridge = pct(rb);
+    res.fwd_link = pct(fl);
+    res.fwd_bridge = pct(fb);
+    return true;
+  }
+};
+
 std::vector<double> parse_list(const std::string& s) {
   std::vector<double> v;
   std::stringstream ss(s);
@@ -422,6 +735,9 @@ int main(int argc, char** argv) {
   std::string delays = "1,10,100,1000", role, config;
   bool no_hop_comp = false;
   int parent = 0;
+  bool link = true;
+  double link_seconds = 1.5, ping_duration = 60.0;
+  std::string testbed_script, ping_out;
   app.add_flag("--json", as_json, "end with one JSON line");
   app.add_option("--seconds", seconds, "measured seconds per phase")->check(CLI::Range(0.1, 30.0));
   app.add_option("--delays", delays, "comma-separated delays in ms");
@@ -429,12 +745,20 @@ int main(int argc, char** argv) {
   app.add_flag("--no-hop-compensation", no_hop_comp, "teleop-netem --no-hop-compensation");
   app.add_flag("--rt,!--no-rt", rt, "SCHED_FIFO in this process and the echo (when permitted)");
   app.add_flag("--keep", keep, "keep the scratch directory (relay traces, netem.json, logs)");
-  app.add_option("--role", role, "internal: echo")->group("");
+  app.add_flag("--link,!--no-link", link,
+               "link pass: round trip through teleop-netem --link at 0 ms against the kernel bridge on a netns "
+               "testbed (default on; needs root and network namespaces)");
+  app.add_option("--link-seconds", link_seconds, "measured seconds per link-pass phase")->check(CLI::Range(0.2, 30.0));
+  app.add_option("--testbed-script", testbed_script, "deploy/netns-testbed.sh (default: found above the binary)");
+  app.add_option("--role", role, "internal: echo | pinger")->group("");
+  app.add_option("--ping-out", ping_out, "internal")->group("");
+  app.add_option("--ping-duration", ping_duration, "internal")->group("");
   app.add_option("--config", config, "internal")->group("");
   app.add_option("--parent", parent, "internal")->group("");
   CLI11_PARSE(app, argc, argv);
   try {
     if (role == "echo") return run_echo(config, static_cast<pid_t>(parent), rt);
+    if (role == "pinger") return run_pinger(config, static_cast<pid_t>(parent), rt, ping_out, ping_duration);
 
     const std::string self = fs::read_symlink("/proc/self/exe").string();
     Bench B;
@@ -526,6 +850,92 @@ int main(int argc, char** argv) {
       base_j["rtt_direct_n" + sfx] = rr.rtt_direct.n;
       ratio["rtt_p50" + sfx] = r50;
       ratio["rtt_p99" + sfx] = r99;
+    }
+    // Link pass (after the relay passes, which it does not touch: its processes are children in
+    // the testbed's namespaces).
+    std::string link_skip;
+    if (!link) {
+      link_skip = "--no-link";
+    } else if (geteuid() != 0) {
+      link_skip = "not root (network namespaces and AF_PACKET need root)";
+    } else {
+      if (testbed_script.empty()) testbed_script = find_testbed_script(B.bin_dir);
+      if (testbed_script.empty() || !fs::exists(testbed_script)) {
+        link_skip = "deploy/netns-testbed.sh not found (give --testbed-script)";
+      }
+    }
+    LinkResult lr;
+    if (link_skip.empty()) {
+      LinkBench L{B, testbed_script, self, link_seconds, &teleop::node::install_stop_signals()};
+      L.run("bn" + std::to_string(getpid() % 1000000000), lr, link_skip);
+    }
+    if (!link_skip.empty()) {
+      std::printf("link pass skipped: %s\n", link_skip.c_str());
+      proj["link_skipped"] = link_skip;
+    } else {
+      std::printf("link mode on a netns testbed (%s), pings at 1 kHz from NAME-m to the echo in NAME-s, phases of %.1f s, "
+                  "the same participants throughout:\n",
+                  testbed_script.c_str(), link_seconds);
+      std::printf("%-16s %6s %6s %10s %10s %10s %12s %12s %12s\n", "phase", "sent", "back", "rtt_p50_us", "rtt_p99_us",
+                  "rtt_max_us", "there_p50_us", "there_p99_us", "late_p99_us");
+      for (const auto& p : lr.phases) {
+        const Pct r = pct(p.rtt_us), f = pct(p.fwd_us);
+        std::printf("%-16s %6zu %6zu %10.1f %10.1f %10.1f %12.1f %12.1f %12.1f\n", p.label.c_str(), p.sent, r.n, r.p50,
+                    r.p99, r.max, f.p50, f.p99, p.link ? p.late_us.p99 : 0.0);
+      }
+      const double r50 = lr.rtt_bridge.p50 > 0 ? lr.rtt_link.p50 / lr.rtt_bridge.p50 : 0.0;
+      const double r99 = lr.rtt_bridge.p99 > 0 ? lr.rtt_link.p99 / lr.rtt_bridge.p99 : 0.0;
+      std::printf("%-22s %8s %10s %10s %10s %14s %14s\n", "path (both phases)", "n", "rtt_p50_us", "rtt_p99_us",
+                  "rtt_max_us", "there_p50_us", "there_p99_us");
+      std::printf("%-22s %8zu %10.1f %10.1f %10.1f %14.1f %14.1f\n", "link (delay 0ms)", lr.rtt_link.n, lr.rtt_link.p50,
+                  lr.rtt_link.p99, lr.rtt_link.max, lr.fwd_link.p50, lr.fwd_link.p99);
+      std::printf("%-22s %8zu %10.1f %10.1f %10.1f %14.1f %14.1f\n", "bridge (baseline)", lr.rtt_bridge.n,
+                  lr.rtt_bridge.p50, lr.rtt_bridge.p99, lr.rtt_bridge.max, lr.fwd_bridge.p50, lr.fwd_bridge.p99);
+      std::printf("emulator release lateness at 0 ms (m2s, worst phase): p50 %.1f us, p99 %.1f us, max %.1f us\n",
+                  lr.late_link.p50, lr.late_link.p99, lr.late_link.max);
+      std::printf("ratio link/bridge: rtt p50 %.2f, p99 %.2f (target <= 1.5)\n", r50, r99);
+      targets_ok = targets_ok && lr.rtt_link.n > 0 && r50 <= 1.5;
+      proj["rtt_link_0ms_p50_us"] = lr.rtt_link.p50;
+      proj["rtt_link_0ms_p99_us"] = lr.rtt_link.p99;
+      proj["rtt_link_0ms_max_us"] = lr.rtt_link.max;
+      proj["rtt_link_0ms_n"] = lr.rtt_link.n;
+      proj["rtt_link_0ms_sent"] = lr.sent_link;
+      proj["one_way_link_0ms_p50_us"] = lr.fwd_link.p50;
+      proj["one_way_link_0ms_p99_us"] = lr.fwd_link.p99;
+      proj["link_release_late_0ms_p50_us"] = lr.late_link.p50;
+      proj["link_release_late_0ms_p99_us"] = lr.late_link.p99;
+      proj["link_release_late_0ms_max_us"] = lr.late_link.max;
+      base_j["rtt_bridge_p50_us"] = lr.rtt_bridge.p50;
+      base_j["rtt_bridge_p99_us"] = lr.rtt_bridge.p99;
+      base_j["rtt_bridge_max_us"] = lr.rtt_bridge.max;
+      base_j["rtt_bridge_n"] = lr.rtt_bridge.n;
+      base_j["rtt_bridge_sent"] = lr.sent_bridge;
+      base_j["one_way_bridge_p50_us"] = lr.fwd_bridge.p50;
+      base_j["one_way_bridge_p99_us"] = lr.fwd_bridge.p99;
+      ratio["rtt_link_p50"] = r50;
+      ratio["rtt_link_p99"] = r99;
+      // Delay accuracy through the link: one way (both namespaces read the same CLOCK_MONOTONIC),
+      // less the bridge's one-way p50 (the DDS hop without an emulator) and the configured delay.
+      std::printf("link delay error = (echo arrival - sender stamp) - delay - bridge one-way p50 (%.1f us):\n",
+                  lr.fwd_bridge.p50);
+      std::printf("%10s %8s %10s %10s %10s %10s %12s\n", "delay_ms", "n", "err_min_us", "err_p50_us", "err_p99_us",
+                  "err_max_us", "late_p99_us");
+      for (const auto& p : lr.phases) {
+        if (p.delay_ms == 0) continue;
+        std::vector<double> e;
+        e.reserve(p.fwd_us.size());
+        for (double f : p.fwd_us) e.push_back(f - p.delay_ms * 1e3 - lr.fwd_bridge.p50);
+        const Pct ep = pct(e);
+        std::printf("%10g %8zu %10.1f %10.1f %10.1f %10.1f %12.1f\n", p.delay_ms, ep.n, ep.min, ep.p50, ep.p99, ep.max,
+                    p.late_us.p99);
+        const std::string k = "err_link_" + std::to_string(static_cast<long>(p.delay_ms)) + "ms_";
+        proj[k + "min_us"] = ep.min;
+        proj[k + "p50_us"] = ep.p50;
+        proj[k + "p99_us"] = ep.p99;
+        proj[k + "max_us"] = ep.max;
+        proj[k + "received"] = ep.n;
+        proj["link_release_late_" + std::to_string(static_cast<long>(p.delay_ms)) + "ms_p99_us"] = p.late_us.p99;
+      }
     }
     proj["spin_us"] = spin_us;
     proj["policy"] = policy;

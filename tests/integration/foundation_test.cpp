@@ -17,7 +17,9 @@ TEST(Foundation, ScaraMasterSlaveTwoProcessesLocalhost) {
                                "--set", "dds.qos=udp", "--set", "master.operator.amplitude_rad=[0.5, 0.0]",
                                // The shared test machine stalls processes for up to ~100 ms under load;
                                // the 50 ms default would (correctly) fault the run. Safety tests cover that.
-                               "--set", "master.stale_timeout_ms=500", "--set", "slave.stale_timeout_ms=500"},
+                               // The DDS deadline and lease feed the same watchdog (20/50 ms by default).
+                               "--set", "master.stale_timeout_ms=500", "--set", "slave.stale_timeout_ms=500",
+                               "--set", "dds.deadline_ms=500", "--set", "dds.lease_ms=500"},
                               90);
   ASSERT_EQ(r.exit_code, 0) << r.output;
   EXPECT_THAT(r.output, HasSubstr("tracking"));

@@ -178,8 +178,9 @@ TEST(Link, Delay100msEachWayAcrossNamespaces) {
   EXPECT_EQ(m["netem"]["m2s"]["netem"], "delay 100ms");
   EXPECT_EQ(m["netem"]["s2m"]["netem"], "delay 100ms");
   EXPECT_EQ(num(m["netem"]["m2s"]["dropped"]), 0.0);
-  EXPECT_DOUBLE_EQ(num(m["loss"]["m2s"]), 0.0);
-  EXPECT_DOUBLE_EQ(num(m["loss"]["s2m"]), 0.0);
+  EXPECT_EQ(num(m["netem"]["s2m"]["dropped"]), 0.0);
+  EXPECT_DOUBLE_EQ(num(m["loss"]["m2s"]), 0.0) << m.dump(2) << harness::slurp(run.out + "/slave.json");
+  EXPECT_DOUBLE_EQ(num(m["loss"]["s2m"]), 0.0) << harness::slurp(run.out + "/master.json");
 }
 
 TEST(Link, Loss20PercentSlaveToMaster) {
