@@ -865,11 +865,22 @@ int main(int argc, char** argv) {
       }
     }
     LinkResult lr;
+    std::string link_error;  // the pass failed: reported, the relay results still printed, exit 1
     if (link_skip.empty()) {
       LinkBench L{B, testbed_script, self, link_seconds, &teleop::node::install_stop_signals()};
-      L.run("bn" + std::to_string(getpid() % 1000000000), lr, link_skip);
+      try {
+        L.run("bn" + std::to_string(getpid() % 1000000000), lr, link_skip);
+      } catch (const std::exception& e) {
+        link_error = e.what();
+      }
     }
-    if (!link_skip.empty()) {
+    if (!link_error.empty()) {
+      std::fprintf(stderr, "bench-netem: link pass failed: %s\n", link_error.c_str());
+      std::printf("link pass FAILED: %s\n", link_error.c_str());
+      proj["link_error"] = link_error;
+      targets_ok = false;
+      scratch.keep = true;  // its logs say why
+    } else if (!link_skip.empty()) {
       std::printf("link pass skipped: %s\n", link_skip.c_str());
       proj["link_skipped"] = link_skip;
     } else {
@@ -880,8 +891,10 @@ int main(int argc, char** argv) {
                   "rtt_max_us", "there_p50_us", "there_p99_us", "late_p99_us");
       for (const auto& p : lr.phases) {
         const Pct r = pct(p.rtt_us), f = pct(p.fwd_us);
-        std::printf("%-16s %6zu %6zu %10.1f %10.1f %10.1f %12.1f %12.1f %12.1f\n", p.label.c_str(), p.sent, r.n, r.p50,
-                    r.p99, r.max, f.p50, f.p99, p.link ? p.late_us.p99 : 0.0);
+        char late[32] = "-";  // no emulator in a bridge phase
+        if (p.link) std::snprintf(late, sizeof late, "%.1f", p.late_us.p99);
+        std::printf("%-16s %6zu %6zu %10.1f %10.1f %10.1f %12.1f %12.1f %12s\n", p.label.c_str(), p.sent, r.n, r.p50,
+                    r.p99, r.max, f.p50, f.p99, late);
       }
       const double r50 = lr.rtt_bridge.p50 > 0 ? lr.rtt_link.p50 / lr.rtt_bridge.p50 : 0.0;
       const double r99 = lr.rtt_bridge.p99 > 0 ? lr.rtt_link.p99 / lr.rtt_bridge.p99 : 0.0;
@@ -944,7 +957,7 @@ int main(int argc, char** argv) {
     if (as_json) {
       std::cout << json{{"bench", "netem"}, {"project", proj}, {"baseline", base_j}, {"ratio", ratio}}.dump() << "\n";
     }
-    return 0;
+    return link_error.empty() ? 0 : 1;
   } catch (const std::exception& e) {
     std::fprintf(stderr, "bench-netem: %s\n", e.what());
     return 1;

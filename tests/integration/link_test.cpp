@@ -28,9 +28,12 @@ std::string netns_unavailable() {
   static const std::string why = [] {
     if (geteuid() != 0) return std::string("not root: the netns testbed needs root (ip netns, AF_PACKET)");
     const std::string probe = "ltprobe" + std::to_string(getpid() % 100000);
-    const auto r = harness::run({"/usr/sbin/ip", "netns", "add", probe}, 20);
-    if (r.exit_code != 0) return "`ip netns add` refused (exit " + std::to_string(r.exit_code) + "): " + r.output;
-    harness::run({"/usr/sbin/ip", "netns", "del", probe}, 20);
+    const auto r = harness::run({"/bin/sh", "-c", "ip netns add " + probe}, 20);
+    // No iproute2 (127) is a broken setup, not a missing kernel capability: the tests run and fail.
+    if (r.exit_code != 0 && r.exit_code != 127) {
+      return "`ip netns add` refused (exit " + std::to_string(r.exit_code) + "): " + r.output;
+    }
+    harness::run({"/bin/sh", "-c", "ip netns del " + probe}, 20);
     return std::string();
   }();
   return why;
@@ -177,10 +180,17 @@ TEST(Link, Delay100msEachWayAcrossNamespaces) {
   EXPECT_EQ(m["netem"]["mode"], "link");
   EXPECT_EQ(m["netem"]["m2s"]["netem"], "delay 100ms");
   EXPECT_EQ(m["netem"]["s2m"]["netem"], "delay 100ms");
-  EXPECT_EQ(num(m["netem"]["m2s"]["dropped"]), 0.0);
-  EXPECT_EQ(num(m["netem"]["s2m"]["dropped"]), 0.0);
-  EXPECT_DOUBLE_EQ(num(m["loss"]["m2s"]), 0.0) << m.dump(2) << harness::slurp(run.out + "/slave.json");
-  EXPECT_DOUBLE_EQ(num(m["loss"]["s2m"]), 0.0) << harness::slurp(run.out + "/master.json");
+  // The emulator forwarded every frame: nothing dropped, nothing refused by the device.
+  for (const char* d : {"m2s", "s2m"}) {
+    for (const char* k : {"dropped", "overflow", "send_busy", "send_errors", "too_big"}) {
+      EXPECT_EQ(num(m["netem"][d][k]), 0.0) << d << "." << k << "\n" << m["netem"].dump(2);
+    }
+  }
+  // Realized loss comes from the receivers' sequence numbers, so a node whose cycle stalls for
+  // longer than its reader history (16 samples: 16 ms; seen on this shared 2-core machine, master
+  // lateness max 20 ms) loses a few samples the network delivered: at most 1 %, not exactly 0.
+  EXPECT_LE(num(m["loss"]["m2s"]), 0.01) << harness::slurp(run.out + "/slave.json");
+  EXPECT_LE(num(m["loss"]["s2m"]), 0.01) << harness::slurp(run.out + "/master.json");
 }
 
 TEST(Link, Loss20PercentSlaveToMaster) {
@@ -197,7 +207,8 @@ TEST(Link, Loss20PercentSlaveToMaster) {
             << num(m["netem"]["s2m"]["received"]) << " of which dropped " << num(m["netem"]["s2m"]["dropped"]) << "\n";
   // About 5000 samples: the binomial standard deviation is 0.6 points, the bound 3 points.
   EXPECT_NEAR(num(m["loss"]["s2m"]), 0.20, 0.03) << m.dump(2);
-  EXPECT_DOUBLE_EQ(num(m["loss"]["m2s"]), 0.0) << "m2s has no condition";
+  // m2s has no condition: what is lost there is a stalled receiver's (see the delay test), <= 1 %.
+  EXPECT_LE(num(m["loss"]["m2s"]), 0.01) << "m2s has no condition";
   // The emulator drew the loss per frame (DDS data, heartbeats, ARP alike): also about 20 %.
   EXPECT_NEAR(num(m["netem"]["s2m"]["dropped"]) / num(m["netem"]["s2m"]["received"]), 0.20, 0.03) << m.dump(2);
   EXPECT_EQ(num(m["netem"]["m2s"]["dropped"]), 0.0);
