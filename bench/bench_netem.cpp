@@ -35,6 +35,8 @@
 // pinger also die with us, PR_SET_PDEATHSIG); the relay and the link emulator end by themselves
 // after their duration in any case; the testbed is taken down however the pass ends.
 #include <fcntl.h>
+#include <pthread.h>
+#include <sched.h>
 #include <signal.h>
 #include <spawn.h>
 #include <sys/prctl.h>
@@ -247,6 +249,7 @@ struct Bench {
   double spin_us = 100.0;
   bool rt = true;
   bool hop_comp = true;
+  bool link_busy_poll = false;
   teleop::node::ExperimentConfig cfg;  // the session's (domain, partitions, XML)
 
   std::string write_config(const std::string& name, const std::string& m2s, const std::string& s2m, double dur) {
@@ -647,6 +650,7 @@ struct LinkBench {
         std::vector<std::string> a = {B.bin_dir + "/teleop-netem", "--link", "m0,s0", "--out", emu_out, "--spin-us",
                                       spin.str(), "--duration", bound.str()};
         if (!p.m2s.empty()) a.insert(a.end(), {"--netem-m2s", p.m2s});
+        if (B.link_busy_poll) a.emplace_back("--busy-poll");
         emu = spawn(a, emu_out + ".log", ns_e);
         running = &p;
         // Forwarding once it logged its interfaces (both sockets open).
@@ -668,10 +672,28 @@ struct LinkBench {
         script_or_throw({"bridge", name}, "bridge" + std::to_string(emu_count));
         bridged = true;
       }
+      // With --link-busy-poll the emulator keeps one CPU awake, which speeds every wake-up on the
+      // host (a halted vCPU is slow to wake); the bridge phases then get the same SCHED_OTHER
+      // spinner, so that the baseline is not handicapped by idle CPUs.
+      std::atomic<bool> spin_stop{false};
+      std::thread spinner;
+      if (!p.link && B.link_busy_poll) {
+        spinner = std::thread([&spin_stop] {
+          sched_param sp{};
+          (void)pthread_setschedparam(pthread_self(), SCHED_OTHER, &sp);
+          while (!spin_stop.load(std::memory_order_relaxed)) {
+#if defined(__x86_64__) || defined(__i386__)
+            __builtin_ia32_pause();
+#endif
+          }
+        });
+      }
       sleep_s(0.15 + p.delay_ms * 1e-3);  // settle: pings sent before the switch are back or lost
       p.t0 = mono_ns();
       sleep_s(phase_s);
       p.t1 = mono_ns();
+      spin_stop = true;
+      if (spinner.joinable()) spinner.join();
       sleep_s(0.03 + p.delay_ms * 1e-3);  // the window's last pings come back
     }
     stop_emulator(running);
@@ -737,6 +759,7 @@ int main(int argc, char** argv) {
   int parent = 0;
   bool link = true;
   double link_seconds = 1.5, ping_duration = 60.0;
+  bool link_busy_poll_flag = false;
   std::string testbed_script, ping_out;
   app.add_flag("--json", as_json, "end with one JSON line");
   app.add_option("--seconds", seconds, "measured seconds per phase")->check(CLI::Range(0.1, 30.0));
@@ -748,6 +771,7 @@ int main(int argc, char** argv) {
   app.add_flag("--link,!--no-link", link,
                "link pass: round trip through teleop-netem --link at 0 ms against the kernel bridge on a netns "
                "testbed (default on; needs root and network namespaces)");
+  app.add_flag("--link-busy-poll", link_busy_poll_flag, "teleop-netem --link ... --busy-poll in the link pass");
   app.add_option("--link-seconds", link_seconds, "measured seconds per link-pass phase")->check(CLI::Range(0.2, 30.0));
   app.add_option("--testbed-script", testbed_script, "deploy/netns-testbed.sh (default: found above the binary)");
   app.add_option("--role", role, "internal: echo | pinger")->group("");
@@ -767,6 +791,7 @@ int main(int argc, char** argv) {
     B.spin_us = spin_us;
     B.rt = rt;
     B.hop_comp = !no_hop_comp;
+    B.link_busy_poll = link_busy_poll_flag;
     ScratchDir scratch;
     scratch.keep = keep;
     B.tmp = scratch.path;

@@ -18,7 +18,7 @@ namespace {
 
 int run_link_mode(const std::string& link, const std::string& config, const std::vector<std::string>& sets,
                   const std::string& m2s, const std::string& s2m, const std::string& out, double duration_s,
-                  double spin_us, std::uint64_t seed, bool seed_given) {
+                  double spin_us, std::uint64_t seed, bool seed_given, bool busy_poll) {
   using namespace teleop;
   const auto comma = link.find(',');
   if (comma == std::string::npos || comma == 0 || comma + 1 == link.size()) {
@@ -31,6 +31,7 @@ int run_link_mode(const std::string& link, const std::string& config, const std:
   opt.out_dir = out;
   opt.duration_s = duration_s;
   opt.spin_us = spin_us;
+  opt.busy_poll = busy_poll;
   std::vector<std::pair<double, std::string>> w_m2s{{0.0, ""}}, w_s2m{{0.0, ""}};
   if (!config.empty()) {
     std::vector<std::string> all = sets;
@@ -97,6 +98,10 @@ int main(int argc, char** argv) {
   app.add_option("--duration", duration_s, "link mode: stop after this many seconds (0 = until SIGINT/SIGTERM)")
       ->check(CLI::Range(0.0, 1e7))
       ->needs(link_opt);
+  bool busy_poll = false;
+  app.add_flag("--busy-poll", busy_poll,
+               "link mode: one thread polls both interfaces without sleeping (no wake-up per frame; one CPU busy)")
+      ->needs(link_opt);
   auto* seed_opt = app.add_option("--seed", seed, "link mode: seed of the channel models (default: the config's, else 1)")
                        ->needs(link_opt);
   try {
@@ -106,7 +111,7 @@ int main(int argc, char** argv) {
   }
   try {
     if (!link.empty()) {
-      return run_link_mode(link, config, sets, m2s, s2m, out, duration_s, spin_us, seed, seed_opt->count() > 0);
+      return run_link_mode(link, config, sets, m2s, s2m, out, duration_s, spin_us, seed, seed_opt->count() > 0, busy_poll);
     }
     if (config.empty()) {
       spdlog::error("--config is required in relay mode (or give --link MASTER_IF,SLAVE_IF for link mode)");

@@ -1,6 +1,8 @@
 #include "teleop/node/link.hpp"
 
 #include <poll.h>
+#include <pthread.h>
+#include <sched.h>
 #include <spdlog/spdlog.h>
 
 #include <algorithm>
@@ -88,6 +90,13 @@ class Forwarder {
       if (!read_burst()) break;
       release_due(core::mono_ns());
     }
+  }
+
+  // Busy-poll mode: one pass without sleeping. false: stop (failure).
+  bool poll_once() {
+    if (!read_burst()) return false;
+    release_due(core::mono_ns());
+    return true;
   }
 
   nlohmann::json summary() const {
@@ -260,10 +269,24 @@ int run_link(const LinkOptions& opt, std::atomic<bool>& stop) {
                words(opt.s2m),
                opt.duration_s > 0 ? fmt::format(", for {} s", opt.duration_s) : std::string(", until SIGINT/SIGTERM"));
   std::atomic<bool> halt{false};
-  std::thread t1([&] { m2s.run(stop, halt, end); });
-  std::thread t2([&] { s2m.run(stop, halt, end); });
-  t1.join();
-  t2.join();
+  if (opt.busy_poll) {
+    // One thread for both directions, never sleeping, at SCHED_OTHER: the nodes' SCHED_FIFO
+    // threads preempt it the moment they wake, so it only takes otherwise idle CPU time.
+    std::thread t([&] {
+      sched_param sp{};
+      (void)pthread_setschedparam(pthread_self(), SCHED_OTHER, &sp);
+      while (!stop.load(std::memory_order_relaxed) && core::mono_ns() < end) {
+        if (!m2s.poll_once() || !s2m.poll_once()) break;
+        cpu_relax();
+      }
+    });
+    t.join();
+  } else {
+    std::thread t1([&] { m2s.run(stop, halt, end); });
+    std::thread t2([&] { s2m.run(stop, halt, end); });
+    t1.join();
+    t2.join();
+  }
   m2s.close_trace();
   s2m.close_trace();
   nlohmann::json nj;
@@ -272,6 +295,7 @@ int run_link(const LinkOptions& opt, std::atomic<bool>& stop) {
   nj["s2m"] = s2m.summary();
   nj["policy"] = rt.policy_string();
   nj["spin_us"] = opt.spin_us;
+  nj["busy_poll"] = opt.busy_poll;
   nj["anchor"] = "arrival";
   write_file_atomic(opt.out_dir + "/netem.json", nj.dump(2) + "\n");
   return m2s.failed() || s2m.failed() ? 1 : 0;

@@ -37,6 +37,9 @@ struct LinkOptions {
   double spin_us = 100.0;      ///< busy-wait before each release (0..1000 µs)
   int priority = 85;           ///< SCHED_FIFO priority when permitted
   std::size_t max_held_frames = 1 << 16;
+  /// One thread polls both interfaces without ever sleeping (SCHED_OTHER, so the nodes' real-time
+  /// threads preempt it): no wake-up on the forwarding path, at the cost of one CPU kept busy.
+  bool busy_poll = false;
   double flush_ms = 100.0;     ///< trace CSV flush period
 };
 
