@@ -164,18 +164,25 @@ ExperimentConfig parse_experiment(const YAML::Node& root_in) {
 }
 
 ExperimentConfig load_experiment(const std::string& path, const std::vector<std::string>& overrides) {
-  YAML::Node root = core::load_yaml_file(path);
-  for (const auto& o : overrides) core::apply_override(root, o);
-  // Files named in the config are relative to the config file, and made absolute here so that the
-  // resolved copy a run writes into its output directory still finds them.
-  for (const char* key : {"master.operator.trace"}) {
-    if (auto v = core::lookup(root, key); v && v->IsScalar() && !v->Scalar().empty()) {
-      const std::filesystem::path f(v->Scalar());
-      if (f.is_relative()) {
-        core::assign(root, key, YAML::Node(std::filesystem::absolute(std::filesystem::path(path).parent_path() / f).lexically_normal().string()));
+  // Files named in the config FILE are relative to the file (a config kept next to its credentials
+  // or trace works from any directory); files named in a --set override are relative to the current
+  // directory, as on any command line. Both are made absolute so that the resolved copy a run
+  // writes into its output directory still finds them.
+  static constexpr const char* kPathKeys[] = {"master.operator.trace", "dds.security.dir", "dds.config_file"};
+  auto absolutize = [](YAML::Node& root, const std::filesystem::path& base) {
+    for (const char* key : kPathKeys) {
+      if (auto v = core::lookup(root, key); v && v->IsScalar() && !v->Scalar().empty()) {
+        const std::filesystem::path f(v->Scalar());
+        if (f.is_relative()) {
+          core::assign(root, key, YAML::Node(std::filesystem::absolute(base / f).lexically_normal().string()));
+        }
       }
     }
-  }
+  };
+  YAML::Node root = core::load_yaml_file(path);
+  absolutize(root, std::filesystem::path(path).parent_path());
+  for (const auto& o : overrides) core::apply_override(root, o);
+  absolutize(root, std::filesystem::current_path());
   return parse_experiment(root);
 }
 

@@ -4,6 +4,9 @@
 
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
+#include <unistd.h>
+
+#include <filesystem>
 
 #include "teleop/core/error.hpp"
 
@@ -73,6 +76,40 @@ TEST(Experiment, ErrorsNameTheKey) {
   EXPECT_THAT(error_of({"dds.profile=peers"}), HasSubstr("dds.peers"));
   EXPECT_THAT(error_of({"scheme.gains.link1.kp=-1"}), HasSubstr("scheme.gains.link1.kp"));
   EXPECT_THAT(error_of({"slave.device.plant=robot"}), HasSubstr("slave.device.plant"));
+}
+
+}  // namespace
+}  // namespace teleop::node
+
+namespace teleop::node {
+namespace {
+
+// A file named in the config is found relative to the config file from any working directory;
+// one given with --set relative to the working directory, as on any command line.
+TEST(Experiment, PathsInTheFileAreRelativeToItAndOverridesToTheWorkingDirectory) {
+  char tmpl[] = "/tmp/teleop-paths-XXXXXX";
+  const std::filesystem::path dir = ::mkdtemp(tmpl);
+  const std::filesystem::path ex = std::filesystem::path(TELEOP_SOURCE_DIR) / "examples";
+  std::filesystem::create_directories(dir / "cfg");
+  std::filesystem::copy_file(ex / "mms_passivity.yaml", dir / "cfg/exp.yaml");
+  std::filesystem::copy_file(ex / "mms_contact_trace.csv", dir / "cfg/mms_contact_trace.csv");
+  std::filesystem::copy_file(ex / "mms_contact_trace.csv", dir / "other.csv");
+  const auto cwd = std::filesystem::current_path();
+  std::filesystem::current_path(dir);  // not the config's directory
+  std::string from_file, from_set, err;
+  try {
+    const auto a = load_experiment("cfg/exp.yaml", {});
+    from_file = a.resolved["master"]["operator"]["trace"].as<std::string>();
+    const auto b = load_experiment("cfg/exp.yaml", {"master.operator.trace=other.csv"});
+    from_set = b.resolved["master"]["operator"]["trace"].as<std::string>();
+  } catch (const std::exception& e) {
+    err = e.what();
+  }
+  std::filesystem::current_path(cwd);
+  std::filesystem::remove_all(dir);
+  EXPECT_EQ(err, "");
+  EXPECT_EQ(from_file, (dir / "cfg/mms_contact_trace.csv").string());
+  EXPECT_EQ(from_set, (dir / "other.csv").string());
 }
 
 }  // namespace

@@ -47,12 +47,13 @@ using QosPtr = std::unique_ptr<dds_qos_t, QosDeleter>;
 /// The dds_qos_t of a profile (validated first). `partition` empty = the default partition.
 QosPtr make_endpoint_qos(const QosProfile& p);
 /// A reader's QoS: as make_endpoint_qos, but `udp` readers keep the last kUdpReaderDepth samples
-/// (the writer keeps 1). A 1 kHz loop that wakes late then still sees every sample that arrived —
+/// (the writer keeps 1). A 1 kHz loop that wakes late (host stalls of 20-100 ms were measured on
+/// the development VM) then still sees every sample that arrived —
 /// it acts on the newest, as with depth 1, but realized loss counts only what the network lost,
 /// not what the reader cache overwrote (which was ~5 % on a loaded host). History is not a
 /// matched QoS, so this changes no compatibility.
 QosPtr make_reader_qos(const QosProfile& p);
-inline constexpr std::int32_t kUdpReaderDepth = 16;
+inline constexpr std::int32_t kUdpReaderDepth = 128;  // a 128 ms stall at 1 kHz
 /// A publisher/subscriber QoS holding one partition name (none if empty).
 QosPtr make_partition_qos(std::string_view partition);
 
