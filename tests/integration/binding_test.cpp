@@ -200,7 +200,8 @@ TEST(Binding, NodesListenOnlyOnTheConfiguredInterface) {
   const auto out = tmp.str("run");
   const pid_t run = harness::start({tb.ip, "netns", "exec", tb.node_ns, bin("teleop"), "run", src("examples/scara_pid.yaml"),
                                     "--out", out, "--duration", "10", "--set", "dds.profile=localhost", "--set",
-                                    "master.stale_timeout_ms=500", "--set", "slave.stale_timeout_ms=500"},
+                                    "master.stale_timeout_ms=500", "--set", "slave.stale_timeout_ms=500", "--set",
+                                    "dds.deadline_ms=500", "--set", "dds.lease_ms=500"},
                                    tmp.str("run.log"));
   ASSERT_GT(run, 0);
   struct Reap {

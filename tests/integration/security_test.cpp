@@ -28,8 +28,10 @@ namespace {
 
 // The shared test machine stalls processes for up to ~100 ms under load; the 50 ms default
 // would (correctly) fault the run (the foundation test does the same).
-const std::vector<std::string> kLenient = {"--set", "master.stale_timeout_ms=500", "--set",
-                                           "slave.stale_timeout_ms=500"};
+// Host stalls of 20-100 ms happen on the shared test machine; the watchdog (staleness and the DDS
+// deadline/lease, 50/20/50 ms by default) would correctly fault such a run. Safety tests own those.
+const std::vector<std::string> kLenient = {"--set", "master.stale_timeout_ms=500", "--set", "slave.stale_timeout_ms=500",
+                                           "--set", "dds.deadline_ms=500",          "--set", "dds.lease_ms=500"};
 
 class Security : public testing::Test {
  protected:
