@@ -122,6 +122,11 @@ StabilityVerdict classify_stability(const StabilityInput& in) {
     return {false, "position " + core::fmt_value(in.max_abs_position) + " beyond divergence bound " +
                        core::fmt_value(in.divergence_bound)};
   }
+  if (in.reference_amplitude > 0 && in.master_late_amplitude > kAmplification * in.reference_amplitude) {
+    return {false, "limit cycle: the master swings to " + core::fmt_value(in.master_late_amplitude) + ", " +
+                       core::fmt_value(in.master_late_amplitude / in.reference_amplitude) +
+                       " x the operator's reference amplitude " + core::fmt_value(in.reference_amplitude)};
+  }
   const std::size_t n = in.error_norm.size();
   if (n < 8) return {true, "too short to judge growth"};
   double q2 = 0, q4 = 0;
@@ -209,6 +214,22 @@ json compute_metrics(const std::string& dir, const ExperimentConfig& cfg, bool i
   }
   StabilityInput si;
   si.divergence_bound = tr.divergence_bound;
+  // Operator reference against the master's own motion (master units); a log without `ref`
+  // columns (older runs) is not judged by this rule.
+  if (m.col("ref0") >= 0 && !m.rows.empty()) {
+    int refc[3];
+    for (int a = 0; a < 3; ++a) refc[a] = m.col("ref" + std::to_string(a));
+    const double t_half = 0.5 * (m.rows.front()[mt] + m.rows.back()[mt]);
+    for (const auto& r : m.rows) {
+      double ref2 = 0, x2 = 0;
+      for (int a = 0; a < tr.dof; ++a) {
+        if (refc[a] >= 0 && std::isfinite(r[refc[a]])) ref2 += r[refc[a]] * r[refc[a]];
+        if (std::isfinite(r[mxc[a]])) x2 += r[mxc[a]] * r[mxc[a]];
+      }
+      si.reference_amplitude = std::max(si.reference_amplitude, std::sqrt(ref2));
+      if (r[mt] >= t_half) si.master_late_amplitude = std::max(si.master_late_amplitude, std::sqrt(x2));
+    }
+  }
   std::vector<double> err;
   double amp = 0;
   bool engaged_seen = false;

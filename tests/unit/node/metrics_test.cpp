@@ -244,3 +244,24 @@ TEST(ComputeMetrics, NanInTheSlaveLogIsUnstable) {
 
 }  // namespace
 }  // namespace teleop::node
+
+namespace teleop::node {
+namespace {
+
+// A limit cycle capped by the drive limits from the start never "grows", so rule 3 misses it;
+// the master swinging far beyond what the operator asks is what gives it away.
+TEST(ClassifyStability, AMasterSwingingBeyondThreeTimesTheReferenceIsALimitCycle) {
+  auto in = ramp_input(1000, 0.1, 0.1, 0.5);
+  in.reference_amplitude = 0.5;
+  in.master_late_amplitude = 1.49;
+  EXPECT_TRUE(classify_stability(in).stable);
+  in.master_late_amplitude = 2.8;
+  const auto v = classify_stability(in);
+  EXPECT_FALSE(v.stable);
+  EXPECT_THAT(v.reason, HasSubstr("limit cycle"));
+  in.reference_amplitude = 0;  // no reference: not judged
+  EXPECT_TRUE(classify_stability(in).stable);
+}
+
+}  // namespace
+}  // namespace teleop::node

@@ -28,8 +28,9 @@ nlohmann::json to_json(const Percentiles& p);
 
 /// Stability classification (docs/sweeps.md, "Stability"):
 /// unstable if any logged position/force is non-finite, if |position| exceeds the setup's
-/// divergence bound, or if the tracking error keeps growing: the max error in the last quarter of
-/// the run exceeds 2x the max in the second quarter plus an absolute floor (5 % of the motion
+/// divergence bound, if the master swings beyond kAmplification x the operator's reference (a limit
+/// cycle), or if the tracking error keeps growing: the max error in the last quarter of the run
+/// exceeds 2x the max in the second quarter plus an absolute floor (5 % of the motion
 /// amplitude). For schemes that track channel energy, a channel that generated energy beyond a
 /// tolerance is reported too (energy.channel_J < -tol).
 struct StabilityInput {
@@ -39,7 +40,14 @@ struct StabilityInput {
   bool non_finite = false;
   double motion_amplitude = 0;
   double divergence_bound = 1e3;
+  /// Limit cycles the drive limits cap early (so the error never "grows"): max |operator
+  /// reference| over the run and max |master position| over its second half, both in master
+  /// units. The run is unstable when the master swings beyond kAmplification x the reference.
+  /// reference_amplitude <= 0: not judged (no reference logged, or the operator stands still).
+  double reference_amplitude = 0;
+  double master_late_amplitude = 0;
 };
+inline constexpr double kAmplification = 3.0;
 struct StabilityVerdict {
   bool stable = true;
   std::string reason;
