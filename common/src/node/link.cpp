@@ -7,6 +7,7 @@
 
 #include <algorithm>
 #include <cstring>
+#include <filesystem>
 #include <limits>
 #include <nlohmann/json.hpp>
 #include <thread>
@@ -250,6 +251,10 @@ int run_link(const LinkOptions& opt, std::atomic<bool>& stop) {
   net::Channel::validate(opt.m2s);
   net::Channel::validate(opt.s2m);
   net::PacketSocket a(opt.if_master), b(opt.if_slave);
+  // Only once everything is known to be valid: a refused start leaves no directory behind.
+  std::error_code ec;
+  std::filesystem::create_directories(opt.out_dir, ec);
+  if (ec) throw core::ConfigError("--out " + opt.out_dir + ": cannot create directory: " + ec.message());
 
   core::RealtimeOptions rto;
   rto.priority = opt.priority;

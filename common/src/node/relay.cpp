@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <condition_variable>
+#include <filesystem>
 #include <limits>
 #include <mutex>
 #include <thread>
@@ -226,6 +227,9 @@ int run_relay(const ExperimentConfig& cfg, const RelayOptions& opt, std::atomic<
   const core::RealtimeReport rt = core::apply_realtime(rto);
   if (!rt.warning.empty()) spdlog::warn("netem: {}", rt.warning);
 
+  std::error_code ec;
+  std::filesystem::create_directories(opt.out_dir, ec);  // a hand-started relay's --out, like teleop run's
+  if (ec) throw core::ConfigError("--out " + opt.out_dir + ": cannot create directory: " + ec.message());
   const Partitions parts = partitions_for(cfg);
   dds::Participant pp(effective_domain(cfg), cyclone_xml_for(cfg, "netem"));
   dds::Topic<teleop_msg_State> topic(pp, "teleop_state");
