@@ -1,11 +1,17 @@
 // The delay-robust schemes through the real factory and runner (`teleop run … --virtual`):
 // examples/scara_wave.yaml (SCARA, soft operator grip, 250 ms each way) with wave variables, against
-// the existing pid_coupling in the same setup. docs/schemes.md (## wave) has the numbers.
+// the existing pid_coupling in the same setup; examples/mms_wave.yaml (PHANToM -> MMS contact,
+// 100 ms each way) against the passivity scheme in the same condition. docs/schemes.md (## wave)
+// has the numbers.
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
 #include <nlohmann/json.hpp>
 
 #include "harness.hpp"
+#include "teleop/node/metrics.hpp"
 
 using harness::bin;
 using harness::src;
@@ -48,9 +54,93 @@ TEST(Schemes, UnknownSchemeKeyAndMmsKindAreRejectedWithExit2) {
                         60);
   EXPECT_EQ(r.exit_code, 2) << r.output;
   EXPECT_NE(r.output.find("scheme.b"), std::string::npos) << r.output;
+  // tdpa is built for the scara only (wave is available for the MMS since mms_wave.yaml).
   r = harness::run({bin("teleop"), "run", src("examples/mms_passivity.yaml"), "--out", tmp.str("b"), "--virtual", "--set",
-                    "scheme.kind=wave"},
+                    "scheme.kind=tdpa"},
                    60);
   EXPECT_EQ(r.exit_code, 2) << r.output;
   EXPECT_NE(r.output.find("scheme.kind"), std::string::npos) << r.output;
+  // The MMS wave scheme validates its own keys: b must be positive, passivity keys are unknown.
+  r = harness::run({bin("teleop"), "run", src("examples/mms_wave.yaml"), "--out", tmp.str("c"), "--virtual", "--set", "scheme.b=0"},
+                   60);
+  EXPECT_EQ(r.exit_code, 2) << r.output;
+  EXPECT_NE(r.output.find("scheme.b"), std::string::npos) << r.output;
+  r = harness::run({bin("teleop"), "run", src("examples/mms_wave.yaml"), "--out", tmp.str("d"), "--virtual", "--set", "scheme.K_e=10"},
+                   60);
+  EXPECT_EQ(r.exit_code, 2) << r.output;
+  EXPECT_NE(r.output.find("K_e"), std::string::npos) << r.output;
+}
+
+namespace {
+
+// Contact indicators of docs/schemes.md from slave.csv / master.csv: max penetration into the
+// object (surface 20 µm), contact breaks in the hold (4–9 s: in contact = x > surface + 0.2 µm,
+// broken = back below surface − 0.2 µm; the band keeps the 61 nm position LSB from counting), and
+// the master's speed rms in the hold (the operator's hand shaken by the bouncing).
+struct ContactIndicators {
+  double penetration_m = 0.0;
+  int breaks_in_hold = 0;
+  double master_speed_rms_mps = 0.0;
+};
+
+ContactIndicators contact_indicators(const std::string& dir) {
+  constexpr double kSurface = 20e-6, kBand = 0.2e-6;
+  const auto s = teleop::node::read_csv(dir + "/slave.csv");
+  const auto m = teleop::node::read_csv(dir + "/master.csv");
+  ContactIndicators c;
+  const int st = s.col("t_s"), sx = s.col("x0"), mt = m.col("t_s"), mv = m.col("v0");
+  bool in = false;
+  for (const auto& r : s.rows) {
+    c.penetration_m = std::max(c.penetration_m, r[sx] - kSurface);
+    if (r[sx] > kSurface + kBand) in = true;
+    if (in && r[sx] < kSurface - kBand) {
+      in = false;
+      if (r[st] >= 4.0 && r[st] <= 9.0) ++c.breaks_in_hold;
+    }
+  }
+  double v2 = 0;
+  int n = 0;
+  for (const auto& r : m.rows) {
+    if (r[mt] < 4.0 || r[mt] > 9.0) continue;
+    v2 += r[mv] * r[mv];
+    ++n;
+  }
+  c.master_speed_rms_mps = n ? std::sqrt(v2 / n) : 0.0;
+  return c;
+}
+
+}  // namespace
+
+// Measured (virtual, 100 ms each way; docs/schemes.md "### wave for the micromanipulation setup"):
+//   wave (example: b 5, 5 Hz filter): stable, channel_J +0.0062 J, max penetration 1.34 µm,
+//     0 contact breaks in the hold, master speed 4.4 mm/s rms in the hold;
+//   passivity (mms_passivity.yaml): stable (bounded) but bouncing: penetration 9.21 µm, 9 breaks,
+//     93 mm/s.
+// Bounds with margin: wave penetration < 0.5 x passivity's, no break in the hold against >= 3,
+// master speed < 0.25 x passivity's.
+TEST(Schemes, MmsWaveHoldsTheContactWherePassivityBouncesAt100ms) {
+  harness::TempDir tmp;
+  auto r = harness::run({bin("teleop"), "run", src("examples/mms_wave.yaml"), "--out", tmp.str("wave"), "--virtual", "--quiet"}, 300);
+  ASSERT_TRUE(r.exit_code == 0 || r.exit_code == 1) << r.output;
+  r = harness::run({bin("teleop"), "run", src("examples/mms_passivity.yaml"), "--out", tmp.str("pass"), "--virtual", "--quiet",
+                    "--netem-m2s", "delay 100ms", "--netem-s2m", "delay 100ms"},
+                   300);
+  ASSERT_TRUE(r.exit_code == 0 || r.exit_code == 1) << r.output;
+  const auto wave = harness::read_json(tmp.str("wave/metrics.json"));
+  EXPECT_EQ(wave["scheme"], "wave");
+  EXPECT_TRUE(wave["stable"].get<bool>()) << wave["stability_reason"];
+  ASSERT_TRUE(wave["energy"]["channel_J"].is_number()) << wave.dump(2);
+  EXPECT_GE(wave["energy"]["channel_J"].get<double>(), -1e-3);  // passive channel
+  EXPECT_DOUBLE_EQ(wave["force"]["master_per_slave"].get<double>(), -1e4);  // -a_f
+  const ContactIndicators w = contact_indicators(tmp.str("wave"));
+  const ContactIndicators p = contact_indicators(tmp.str("pass"));
+  std::printf("[schemes] mms contact, 100 ms each way: wave penetration %.2f um, %d breaks, %.1f mm/s; passivity %.2f um, "
+              "%d breaks, %.1f mm/s\n",
+              w.penetration_m * 1e6, w.breaks_in_hold, w.master_speed_rms_mps * 1e3, p.penetration_m * 1e6, p.breaks_in_hold,
+              p.master_speed_rms_mps * 1e3);
+  EXPECT_GT(w.penetration_m, 0.0);  // it did reach the object
+  EXPECT_LT(w.penetration_m, 0.5 * p.penetration_m);
+  EXPECT_EQ(w.breaks_in_hold, 0);
+  EXPECT_GE(p.breaks_in_hold, 3);
+  EXPECT_LT(w.master_speed_rms_mps, 0.25 * p.master_speed_rms_mps);
 }

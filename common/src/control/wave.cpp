@@ -155,4 +155,53 @@ Outgoing WaveSlave::outgoing(const core::Measurement& local) const {
   return o;
 }
 
+// ---------------------------------------------------------------- MMS slave (channel in master units)
+namespace {
+WaveParams mms_channel_params(const MmsWaveSlaveParams& p) {
+  core::require_positive("a_x", p.a_x);
+  core::require_positive("a_f", p.a_f);
+  return p.wave;
+}
+}  // namespace
+
+MmsWaveSlave::MmsWaveSlave(const MmsWaveSlaveParams& p) : p_(p), wave_(mms_channel_params(p)), est_(p.model, p.estimator) {}
+
+void MmsWaveSlave::reset() {
+  wave_.reset();
+  est_.restart();  // the Dahl copy and the sensing persist, as in PassivitySlave::reset
+  pd_N_.setZero();
+}
+
+core::Command MmsWaveSlave::step(const core::Measurement& local, const core::RemoteView& remote, double dt_s) {
+  est_.update(local, dt_s);
+  const core::Vec3& y = local.position;
+  const core::Vec3& vh = est_.velocity();
+  // The slave's port in channel (master) units: one power pair (F^m, ẋ^m) on both sides.
+  core::Measurement m = local;
+  m.position = p_.a_x * y;
+  m.velocity = p_.a_x * vh;
+  const core::Command cw = wave_.step(m, remote, dt_s);
+  pd_N_ = cw.effort / p_.a_f;
+  const double K = est_.K(), D = est_.D();
+  core::Command c;
+  for (int i = 0; i < 3; ++i) {
+    // Cancel the flexure (K y + D ẋ) so the PD only moves the stage's mass against the object.
+    c.effort(i) = est_.command_V(i, K * y(i) + D * vh(i) + pd_N_(i));  // adds −F̂hs, clamps 0–10 V
+  }
+  if (!c.effort.allFinite()) {
+    for (int i = 0; i < 3; ++i) c.effort(i) = local.effort(i);  // hold the last applied voltage
+  }
+  return c;
+}
+
+Outgoing MmsWaveSlave::outgoing(const core::Measurement& local) const {
+  Outgoing o;
+  o.position = local.position;
+  o.velocity = est_.velocity();
+  o.force = est_.force_N();
+  o.wave = wave_.wave_out();
+  o.energy_J = wave_.energy_J();
+  return o;
+}
+
 }  // namespace teleop::control

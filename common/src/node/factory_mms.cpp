@@ -1,6 +1,7 @@
 #include "teleop/node/factory_mms.hpp"
 
 #include "teleop/control/passivity.hpp"
+#include "teleop/control/wave.hpp"
 #include "teleop/core/config.hpp"
 #include "teleop/hw/sim_device.hpp"
 #include "teleop/plant/contact.hpp"
@@ -102,6 +103,17 @@ std::unique_ptr<plant::Environment> make_mms_environment(ConfigNode n) {
   return core::with_prefix(n.path(), [&] { return std::make_unique<plant::ContactSurface>(p); });
 }
 
+// Slave-side estimation keys shared by the passivity and the wave slaves (control::MmsEstimator).
+void parse_estimator(ConfigNode& s, control::MmsEstimatorParams& e) {
+  e.compensator_drive =
+      s.get_enum("compensator_drive", "command", {"command", "observed_velocity"}) == "command" ? control::DahlDrive::Command
+                                                                                              : control::DahlDrive::ObservedVelocity;
+  e.hysteresis_compensation = s.get_bool("hysteresis_compensation", true);
+  e.redundant_sensing = s.get_bool("redundant_sensing", true);
+  e.observer_pole_rad_s = s.get_double_gt("observer_pole_rad_s", 10.0, 0.0, 1e6);
+  e.observer_bias_pole_rad_s = s.get_double("observer_bias_pole_rad_s", e.observer_bias_pole_rad_s, 0.0, 1e6);
+}
+
 struct PassivityConfig {
   control::PassivityMasterParams master;
   control::PassivitySlaveParams slave;
@@ -117,14 +129,49 @@ PassivityConfig parse_passivity(ConfigNode s) {
   c.slave.K_s = s.get_double("K_s", 10.0, 0.0, 1e9);
   c.master.damping_Ns_per_m = s.get_double("damping_Ns_per_m", 0.1, 0.0, 1e6);
   c.slave.feedforward_hz = s.get_double("feedforward_hz", c.slave.feedforward_hz, 0.0, 1e5);
-  c.slave.estimator.compensator_drive =
-      s.get_enum("compensator_drive", "command", {"command", "observed_velocity"}) == "command" ? control::DahlDrive::Command
-                                                                                              : control::DahlDrive::ObservedVelocity;
-  c.slave.estimator.hysteresis_compensation = s.get_bool("hysteresis_compensation", true);
-  c.slave.estimator.redundant_sensing = s.get_bool("redundant_sensing", true);
-  c.slave.estimator.observer_pole_rad_s = s.get_double_gt("observer_pole_rad_s", 10.0, 0.0, 1e6);
-  c.slave.estimator.observer_bias_pole_rad_s =
-      s.get_double("observer_bias_pole_rad_s", c.slave.estimator.observer_bias_pole_rad_s, 0.0, 1e6);
+  parse_estimator(s, c.slave.estimator);
+  s.finish();
+  return c;
+}
+
+// Per-axis channel gains: one value = every axis, or [x, y, z].
+Vec3 axis_gains(ConfigNode& s, const std::string& key, double def, double lo, double hi) {
+  const std::vector<double> v = s.get_doubles(key, {def}, lo, hi);
+  if (v.size() == 1) return Vec3::Constant(v[0]);
+  if (v.size() != 3) throw ConfigError(s.key_path(key) + ": give one value (every axis) or [x, y, z]");
+  return Vec3(v[0], v[1], v[2]);
+}
+
+struct WaveConfig {
+  control::WaveParams master;
+  control::MmsWaveSlaveParams slave;
+};
+
+// Wave variables for the PHANToM/MMS pair. Convention: the channel lives in MASTER units after
+// scaling (m, N): the slave side converts its position/velocity with a_x (x^m = a_x y_s) and its
+// force with a_f (F^m = a_f F_s), so both ports exchange one power variable pair and b, kp, kd,
+// output_limit_N are master-side quantities (N*s/m, N/m, N*s/m, N). control/wave.hpp (MmsWaveSlave).
+WaveConfig parse_wave(ConfigNode s) {
+  WaveConfig c;
+  s.get_enum("kind", "wave", {"wave"});
+  c.slave.a_x = s.get_double("a_x", c.slave.a_x, -1e12, 1e12);
+  // a_f = 1e4 by default: the passivity scheme's K_e*a_f, the same amplification on the operator.
+  c.slave.a_f = s.get_double("a_f", c.slave.a_f, -1e12, 1e12);
+  control::WaveParams& w = c.master;
+  // b = 5 N*s/m: in contact at delay T the channel is a spring b/T (50 N/m at 100 ms, about the
+  // hand's 100 N/m), in free motion a mass b*T (0.5 kg, about the hand + stylus); docs/schemes.md.
+  w.b = axis_gains(s, "b", 5.0, -1e9, 1e9);
+  // The 5 Hz wave filter (N&S 2004 §4.1): passive (|H| <= 1), keeps the reflected waves from
+  // exciting the 6 Hz, zeta 0.01 flexure and the observer.
+  w.filter_hz = s.get_double("filter_hz", 5.0, -1e6, 1e6);
+  w.drift_gain_per_s = s.get_double("drift_gain_per_s", 0.0, -1e6, 1e6);
+  // Slave PD in master units: kd 50 N*s/m = 6 N*s/m on the stage (M/kd = 8 ms), kp/kd = 50 rad/s.
+  w.kp = axis_gains(s, "kp", 2500.0, -1e12, 1e12);
+  w.kd = axis_gains(s, "kd", 50.0, -1e12, 1e12);
+  w.output_limit = s.get_double("output_limit_N", 10.0, -1e6, 1e6);
+  w.torque_per_effort = 1.0;  // N and m on both ports (master units)
+  c.slave.wave = w;
+  parse_estimator(s, c.slave.estimator);
   s.finish();
   return c;
 }
@@ -141,14 +188,23 @@ NodeParts build_mms_parts(Role role, const ExperimentConfig& cfg, const std::str
   if (!master && plant_kind != "mms") {
     throw ConfigError("slave.device.plant: '" + plant_kind + "' cannot be a slave here (the micromanipulation slave is mms)");
   }
-  const PassivityConfig pc = [&] {
-    ConfigNode s(YAML::Clone(cfg.scheme), "scheme");
-    const std::string kind = s.get_string("kind", "passivity");
-    if (kind != "passivity") {
-      throw ConfigError("scheme.kind: '" + kind + "' is not available for the phantom/mms setup (use passivity; wave and tdpa are built for the scara setup)");
-    }
-    return core::with_prefix("scheme", [&] { return parse_passivity(s); });
-  }();
+  const std::string scheme_kind = ConfigNode(YAML::Clone(cfg.scheme), "scheme").get_string("kind", "passivity");
+  if (scheme_kind != "passivity" && scheme_kind != "wave") {
+    throw ConfigError("scheme.kind: '" + scheme_kind + "' is not available for the phantom/mms setup (use passivity or wave; tdpa is built for the scara setup)");
+  }
+  const bool wave = scheme_kind == "wave";
+  if (wave && cfg.master.rate_hz != cfg.slave.rate_hz) {
+    // The wave receivers budget each arriving sample as one local cycle of wave power.
+    throw ConfigError("slave.rate_hz: " + core::fmt_value(cfg.slave.rate_hz) + " differs from master.rate_hz " +
+                      core::fmt_value(cfg.master.rate_hz) + " (scheme wave needs one rate on both sides)");
+  }
+  PassivityConfig pc;
+  WaveConfig wc;
+  if (wave) {
+    wc = parse_wave(ConfigNode(YAML::Clone(cfg.scheme), "scheme"));
+  } else {
+    pc = core::with_prefix("scheme", [&] { return parse_passivity(ConfigNode(YAML::Clone(cfg.scheme), "scheme")); });
+  }
   NodeParts parts;
   if (master) {
     auto plant = make_phantom(ConfigNode(YAML::Clone(ns.device), dpath));
@@ -178,17 +234,28 @@ NodeParts build_mms_parts(Role role, const ExperimentConfig& cfg, const std::str
     const plant::ReferenceTrajectory ref = hand->reference();
     parts.reference = [ref](double t) { return ref.sample(t).position; };
     parts.device = std::make_unique<hw::SimDevice>(std::move(plant), std::move(hand));
-    parts.controller = core::with_prefix("scheme", [&] { return std::make_unique<control::PassivityMaster>(pc.master); });
+    if (wave) {
+      parts.controller = core::with_prefix("scheme", [&] { return std::make_unique<control::WaveMaster>(wc.master); });
+    } else {
+      parts.controller = core::with_prefix("scheme", [&] { return std::make_unique<control::PassivityMaster>(pc.master); });
+    }
     return parts;
   }
   auto plant = make_mms(ConfigNode(YAML::Clone(ns.device), dpath), seed);
-  control::PassivitySlaveParams sp = pc.slave;
-  sp.model = plant->params();  // the model-based slave law uses the same (exact) model
+  const plant::MmsParams model = plant->params();  // the model-based slave laws use the same (exact) model
   auto env = make_mms_environment(ConfigNode(YAML::Clone(ns.world), "slave.environment"));
   hw::SimDeviceParams dp;
   dp.force_from_plant = true;  // strain gauge + capacitive sensor models, faults included
   parts.device = std::make_unique<hw::SimDevice>(std::move(plant), std::move(env), dp);
-  parts.controller = core::with_prefix("scheme", [&] { return std::make_unique<control::PassivitySlave>(sp); });
+  if (wave) {
+    control::MmsWaveSlaveParams wp = wc.slave;
+    wp.model = model;
+    parts.controller = core::with_prefix("scheme", [&] { return std::make_unique<control::MmsWaveSlave>(wp); });
+  } else {
+    control::PassivitySlaveParams sp = pc.slave;
+    sp.model = model;
+    parts.controller = core::with_prefix("scheme", [&] { return std::make_unique<control::PassivitySlave>(sp); });
+  }
   return parts;
 }
 
@@ -197,17 +264,20 @@ SetupTraits mms_traits(const ExperimentConfig& cfg, const std::string& plant_kin
   ConfigNode s(YAML::Clone(cfg.scheme), "scheme");
   SetupTraits t;
   t.scheme = s.get_string("kind", "passivity");
+  const bool wave = t.scheme == "wave";
   const double a_x = s.get_double_gt("a_x", 1.2e3, 0.0, 1e9);
-  const double a_f = s.get_double_gt("a_f", 1e3, 0.0, 1e9);
-  const double K_e = s.get_double("K_e", 10.0, 0.0, 1e9);
+  const double a_f = s.get_double_gt("a_f", wave ? 1e4 : 1e3, 0.0, 1e9);
+  const double K_e = wave ? 1.0 : s.get_double("K_e", 10.0, 0.0, 1e9);
   t.dof = 3;
   t.position_unit = "m";
   t.force_unit = "N";
   t.slave_per_master = 1.0 / a_x;
-  t.force_master_per_slave = -K_e * a_f;  // eq. 29 as reconstructed: u_m = -K_e a_f f_s - R(x_m')
+  // passivity, eq. 29 as reconstructed: u_m = -K_e a_f f_s - R(x_m'); wave: u_m = -F_m = -a_f F_s at rest.
+  t.force_master_per_slave = -K_e * a_f;
   t.master_force_column = "u";
   t.has_force = true;
-  t.tracks_energy = false;
+  // wave: each node's energy_J is its channel-port energy in master units (wave.hpp, MmsWaveSlave).
+  t.tracks_energy = wave;
   t.divergence_bound = 150e-6;  // the MMS has 200 um of fine travel: beyond 150 um it ran away
   return t;
 }

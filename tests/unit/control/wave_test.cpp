@@ -210,3 +210,50 @@ TEST(Wave, InvalidRemoteRendersADamper) {
   EXPECT_NEAR(c.effort[0], -0.4, 1e-12);
   EXPECT_NEAR(c.effort[1], 0.2, 1e-12);
 }
+
+// ---- MMS wave slave (channel in master units; factory_mms.cpp, docs/schemes.md) ----------------
+
+TEST(Wave, MmsSlaveParamsValidatedNamingTheKey) {
+  MmsWaveSlaveParams p;
+  p.a_x = 0.0;
+  EXPECT_EQ(key_of([&] { MmsWaveSlave s(p); }), "a_x");
+  p = MmsWaveSlaveParams{};
+  p.a_f = -1.0;
+  EXPECT_EQ(key_of([&] { MmsWaveSlave s(p); }), "a_f");
+  p = MmsWaveSlaveParams{};
+  p.wave.b = core::Vec3::Zero();
+  EXPECT_EQ(key_of([&] { MmsWaveSlave s(p); }), "b");
+}
+
+// The slave's port is the plain WaveSlave fed x^m = a_x y_s, ẋ^m = a_x x̂̇_s; its PD effort comes back
+// to the stage divided by a_f, and the D/A command stays in 0–10 V.
+TEST(Wave, MmsSlaveScalesIntoMasterUnits) {
+  MmsWaveSlaveParams p;
+  p.wave.b = core::Vec3::Constant(5.0);
+  p.wave.kp = core::Vec3::Constant(2500.0);
+  p.wave.kd = core::Vec3::Constant(50.0);
+  MmsWaveSlave s(p);
+  WaveSlave ref(p.wave);
+  core::Measurement local;
+  local.position = core::Vec3(2e-6, 0.0, -1e-6);
+  local.effort = core::Vec3::Constant(plant::dac_command_V(p.model, 0.0));
+  core::RemoteView r;
+  r.valid = true;
+  r.seq = 1;
+  r.position = core::Vec3(3e-3, 0.0, 0.0);  // master 3 mm = slave 2.5 µm: x_sd starts there
+  r.wave = core::Vec3(0.01, 0.0, -0.02);
+  const core::Command c = s.step(local, r, 1e-3);
+  core::Measurement scaled = local;
+  scaled.position = p.a_x * local.position;
+  scaled.velocity = p.a_x * s.estimator().velocity();
+  const core::Command cr = ref.step(scaled, r, 1e-3);
+  for (int i = 0; i < 3; ++i) {
+    EXPECT_NEAR(s.pd_force_N()[i] * p.a_f, cr.effort[i], 1e-12 * (1.0 + std::abs(cr.effort[i])));
+    EXPECT_GE(c.effort[i], 0.0);
+    EXPECT_LE(c.effort[i], 10.0);
+  }
+  EXPECT_GT(s.pd_force_N()[0], 0.0);  // x_sd ahead of the slave: push towards it
+  EXPECT_DOUBLE_EQ(s.outgoing(local).energy_J, ref.energy_J());
+  EXPECT_TRUE(s.outgoing(local).wave.isApprox(ref.wave_out()));
+  EXPECT_TRUE(s.outgoing(local).position.isApprox(local.position));  // slave SI in the logs
+}

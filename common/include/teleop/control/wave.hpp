@@ -40,6 +40,7 @@
 #include <cstdint>
 
 #include "teleop/control/controller.hpp"
+#include "teleop/control/passivity.hpp"
 
 namespace teleop::control {
 
@@ -119,6 +120,54 @@ class WaveSlave : public Controller {
   core::Vec3 x_sd_ = core::Vec3::Zero(), xd_sd_ = core::Vec3::Zero();
   core::Vec3 v_ = core::Vec3::Zero(), u_used_ = core::Vec3::Zero(), f_ = core::Vec3::Zero();
   double energy_J_ = 0.0;
+};
+
+/// Wave slave for the micromanipulation setup (PHANToM master -> piezo MMS, seed 000 §5: the case
+/// that needs it; docs/schemes.md "### wave for the micromanipulation setup").
+/// Convention: the channel lives in MASTER units (m, N). The slave converts its side into them:
+///     x_s^m = a_x y_s,  ẋ_s^m = a_x x̂̇_s  (y_s measured, x̂̇_s from the MMS observer)
+///     F_s    = F^m / a_f                     (F^m = the WaveSlave PD effort, master N)
+/// so the channel sees one power variable pair (F^m, ẋ^m) on both ports, F^m ẋ^m = a_x a_f F_s ẋ_s,
+/// and WaveSlave/WaveMaster run unchanged with b, kp, kd, output_limit in master units (N·s/m,
+/// N/m, N·s/m, N). energy_J is the channel-side port energy (master J: the slave's physical
+/// energy times a_x a_f), so master.energy_J + slave.energy_J is the channel's energy E(t).
+/// The stage's local control: the actuator force is the model-based cancellation of the flexure and
+/// the hysteresis (as PassivitySlave step 6) plus the PD effort,
+///     Fs_act = K y_s + D x̂̇_s − F̂hs + F^m / a_f,    v = dac_command_V(Fs_act) clamped to 0–10 V,
+/// so the PD acts on the stage's mass (and the object) only. [R] the cancellation is ours, reused
+/// from the passivity slave; without it the 71 N/m flexure would be felt through the channel.
+struct MmsWaveSlaveParams {
+  WaveParams wave{};  ///< channel (master-unit) parameters; torque_per_effort stays 1 (N, m)
+  double a_x = 1.2e3;  ///< master m per slave m
+  double a_f = 1e4;    ///< master N per slave N
+  MmsEstimatorParams estimator{};
+  plant::MmsParams model{};
+};
+
+class MmsWaveSlave : public Controller {
+ public:
+  /// Throws ParamError naming "a_x", "a_f" or a WaveParams key.
+  explicit MmsWaveSlave(const MmsWaveSlaveParams& p);
+  /// local: MMS measurement (m, D/A V in effort); remote: the master's sample (x_m, u_m).
+  core::Command step(const core::Measurement& local, const core::RemoteView& remote, double dt_s) override;
+  /// position y_s, velocity x̂̇_s (slave SI, as PassivitySlave); force f_s (N, fused sensors);
+  /// wave v_s; energy_J = channel-side port energy (master J).
+  Outgoing outgoing(const core::Measurement& local) const override;
+  void reset() override;
+  const char* fault_event() const override {
+    return est_.sensing().fault_detected_this_step() ? "primary force sensor fault: switched to the secondary (eq. 13)" : nullptr;
+  }
+
+  const WaveSlave& wave() const { return wave_; }
+  const MmsEstimator& estimator() const { return est_; }
+  /// PD effort this cycle in slave N (F^m / a_f).
+  const core::Vec3& pd_force_N() const { return pd_N_; }
+
+ private:
+  MmsWaveSlaveParams p_;
+  WaveSlave wave_;
+  MmsEstimator est_;
+  core::Vec3 pd_N_ = core::Vec3::Zero();
 };
 
 }  // namespace teleop::control
