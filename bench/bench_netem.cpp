@@ -681,11 +681,7 @@ struct LinkBench {
         spinner = std::thread([&spin_stop] {
           sched_param sp{};
           (void)pthread_setschedparam(pthread_self(), SCHED_OTHER, &sp);
-          while (!spin_stop.load(std::memory_order_relaxed)) {
-#if defined(__x86_64__) || defined(__i386__)
-            __builtin_ia32_pause();
-#endif
-          }
+          while (!spin_stop.load(std::memory_order_relaxed)) teleop::core::cpu_relax();
         });
       }
       sleep_s(0.15 + p.delay_ms * 1e-3);  // settle: pings sent before the switch are back or lost

@@ -32,12 +32,6 @@ constexpr int kMaxBurst = 256;                  // frames read per pass, so that
 
 enum class Fate { Lost = 0, Delivered = 1, Duplicate = 2, Reordered = 3, EmulatorDrop = 4 };
 
-inline void cpu_relax() noexcept {
-#if defined(__x86_64__) || defined(__i386__)
-  __builtin_ia32_pause();
-#endif
-}
-
 class Forwarder {
  public:
   Forwarder(const char* name, net::PacketSocket& in, net::PacketSocket& out, net::Schedule sched, std::uint64_t seed,
@@ -86,7 +80,7 @@ class Forwarder {
       } else if (next > now) {
         // Close to a release: look at the socket without sleeping, then spin to the release.
         if (!read_burst()) break;
-        while (core::mono_ns() < next) cpu_relax();
+        while (core::mono_ns() < next) core::cpu_relax();
       }
       if (!read_burst()) break;
       release_due(core::mono_ns());
@@ -282,7 +276,7 @@ int run_link(const LinkOptions& opt, std::atomic<bool>& stop) {
       (void)pthread_setschedparam(pthread_self(), SCHED_OTHER, &sp);
       while (!stop.load(std::memory_order_relaxed) && core::mono_ns() < end) {
         if (!m2s.poll_once() || !s2m.poll_once()) break;
-        cpu_relax();
+        core::cpu_relax();
       }
     });
     t.join();

@@ -35,12 +35,6 @@ struct Held {
   std::int64_t release_ns;
 };
 
-inline void cpu_relax() noexcept {
-#if defined(__x86_64__) || defined(__i386__)
-  __builtin_ia32_pause();
-#endif
-}
-
 // One direction. Everything below `mu` is guarded by it: the listener (Cyclone's receive thread)
 // and the release thread both touch the channel, the line, the trace and the statistics.
 struct Lane {
@@ -175,7 +169,7 @@ struct Lane {
         }
         if (now < next) {
           lk.unlock();
-          while (core::mono_ns() < next) cpu_relax();  // bounded by spin_ns
+          while (core::mono_ns() < next) core::cpu_relax();  // bounded by spin_ns
           lk.lock();
         }
       } else {

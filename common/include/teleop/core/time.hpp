@@ -18,5 +18,12 @@ inline timespec to_timespec(std::int64_t ns) {
 }
 inline double ns_to_s(std::int64_t ns) { return static_cast<double>(ns) * 1e-9; }
 inline std::int64_t s_to_ns(double s) { return static_cast<std::int64_t>(s * 1e9 + (s >= 0 ? 0.5 : -0.5)); }
+/// One iteration of a busy-wait: the CPU's spin hint (`pause` on x86), which saves power and
+/// hands an SMT sibling its share while a thread spins to a deadline.
+inline void cpu_relax() noexcept {
+#if defined(__x86_64__) || defined(__i386__)
+  __builtin_ia32_pause();
+#endif
+}
 
 }  // namespace teleop::core
