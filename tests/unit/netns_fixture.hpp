@@ -13,7 +13,7 @@
 #include <fstream>
 #include <string>
 
-namespace teleop::testing {
+namespace teleop::test_support {
 
 /// Returns "" when the process is now in a fresh network namespace, else the reason it is not.
 inline std::string enter_private_netns() {
@@ -32,10 +32,10 @@ inline ::testing::AssertionResult make_veth(const std::string& a, const std::str
   return ::testing::AssertionSuccess();
 }
 
-}  // namespace teleop::testing
+}  // namespace teleop::test_support
 
 #define TELEOP_REQUIRE_PRIVATE_NETNS()                                                     \
   do {                                                                                     \
-    const std::string why_ = ::teleop::testing::enter_private_netns();                     \
+    const std::string why_ = ::teleop::test_support::enter_private_netns();                     \
     if (!why_.empty()) GTEST_SKIP() << "needs a network namespace of its own: " << why_;   \
   } while (0)

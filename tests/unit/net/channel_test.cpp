@@ -299,7 +299,8 @@ TEST(Channel, LimitDropsWhenQueueFull) {
 }
 
 TEST(Channel, TraceReplaysExactly) {
-  const auto dir = testing::scratch_dir();
+  const test_support::TempDir scratch("net");
+  const auto& dir = scratch.path;
   testing::write_file(dir / "t.csv", "t_s,delay_ms,lost\n0,10,0\n0,20.5,0\n0,0,1\n0,3,0\n");
   auto ch = Channel(parse_netem("trace t.csv", ParseOptions{dir, {}}), 1);
   const std::array<std::int64_t, 4> delays{10 * kMs, 20'500'000, -1, 3 * kMs};

@@ -12,7 +12,6 @@ namespace teleop::net {
 namespace {
 
 using ::testing::HasSubstr;
-using testing::scratch_dir;
 using testing::write_file;
 
 TEST(Tabledist, ZeroSigmaIsMu) { EXPECT_EQ(tabledist(1000, 0, 12345, nullptr), 1000); }
@@ -63,7 +62,8 @@ TEST(DistTable, LoadsShippedTables) {
 }
 
 TEST(DistTable, MissingTableIsAClearConfigError) {
-  const auto dir = scratch_dir();
+  const test_support::TempDir scratch("net");
+  const auto& dir = scratch.path;
   try {
     load_dist_table("normal", dir);
     FAIL() << "no throw";
@@ -75,7 +75,8 @@ TEST(DistTable, MissingTableIsAClearConfigError) {
 }
 
 TEST(DistTable, EnvOverrideIsTheOnlyPlaceSearched) {
-  const auto dir = scratch_dir();
+  const test_support::TempDir scratch("net");
+  const auto& dir = scratch.path;
   write_file(dir / "normal.dist", "# mine\n100 200\n");
   ::setenv("TELEOP_TC_DIST_DIR", dir.c_str(), 1);
   const auto dirs = tc_dist_dirs();

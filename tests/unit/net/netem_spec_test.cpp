@@ -146,7 +146,8 @@ TEST(ParseNetem, Distributions) {
 
 TEST(ParseNetem, Extensions) {
   EXPECT_TRUE(parse_netem("delay 10ms 5ms order preserve").order_preserve);
-  const auto dir = testing::scratch_dir();
+  const test_support::TempDir scratch("net");
+  const auto& dir = scratch.path;
   testing::write_file(dir / "t.csv", "delay_ms,lost\n1,0\n2,1\n");
   const auto s = parse_netem("trace t.csv hold", ParseOptions{dir, {}});
   EXPECT_EQ(s.trace_file, "t.csv");
@@ -224,7 +225,8 @@ TEST(ParseNetemErrors, UnknownDistribution) {
 }
 
 TEST(ParseNetemErrors, MissingTable) {
-  const auto dir = testing::scratch_dir();
+  const test_support::TempDir scratch("net");
+  const auto& dir = scratch.path;
   const auto m = error_of("delay 10ms 5ms distribution pareto", ParseOptions{{}, dir});
   EXPECT_THAT(m, HasSubstr("pareto.dist"));
   EXPECT_THAT(m, HasSubstr(dir.string()));
@@ -264,7 +266,8 @@ TEST(ParseNetemErrors, TcConsistencyRules) {
 }
 
 TEST(ParseNetemErrors, MalformedTraceLineNamesFileAndLine) {
-  const auto dir = testing::scratch_dir();
+  const test_support::TempDir scratch("net");
+  const auto& dir = scratch.path;
   testing::write_file(dir / "bad.csv", "delay_ms,lost\n1,0\n2,0\nzz,0\n");
   const auto m = error_of("trace bad.csv", ParseOptions{dir, {}});
   EXPECT_THAT(m, HasSubstr((dir / "bad.csv").string() + ":4"));

@@ -81,7 +81,7 @@ TEST(PacketSocket, MissingInterfaceIsAConfigErrorNamingIt) {
 
 TEST(PacketSocket, AFrameSentOnOneEndArrivesWholeOnTheOtherAndNotBackOnItself) {
   TELEOP_REQUIRE_PRIVATE_NETNS();
-  ASSERT_TRUE(teleop::testing::make_veth("pa0", "pb0"));
+  ASSERT_TRUE(teleop::test_support::make_veth("pa0", "pb0"));
   PacketSocket a("pa0"), b("pb0");
   EXPECT_GT(a.ifindex(), 0);
   EXPECT_EQ(a.mtu(), 1500);
@@ -99,7 +99,7 @@ TEST(PacketSocket, AFrameSentOnOneEndArrivesWholeOnTheOtherAndNotBackOnItself) {
 
 TEST(PacketSocket, AFrameLongerThanTheBufferIsReportedWithItsLengthNotTorn) {
   TELEOP_REQUIRE_PRIVATE_NETNS();
-  ASSERT_TRUE(teleop::testing::make_veth("pa0", "pb0"));
+  ASSERT_TRUE(teleop::test_support::make_veth("pa0", "pb0"));
   PacketSocket a("pa0"), b("pb0");
   const auto f = frame_with(500, 0x11);
   ASSERT_EQ(a.send(f), IoStatus::Ok);
@@ -116,7 +116,7 @@ TEST(PacketSocket, AFrameLongerThanTheBufferIsReportedWithItsLengthNotTorn) {
 
 TEST(PacketSocket, AFrameAboveTheMtuIsRefusedAsTooBig) {
   TELEOP_REQUIRE_PRIVATE_NETNS();
-  ASSERT_TRUE(teleop::testing::make_veth("pa0", "pb0"));
+  ASSERT_TRUE(teleop::test_support::make_veth("pa0", "pb0"));
   PacketSocket a("pa0");
   EXPECT_EQ(a.send(frame_with(3000, 0x22)), IoStatus::TooBig);
   EXPECT_EQ(a.send(frame_with(1500, 0x22)), IoStatus::Ok);  // exactly the MTU of payload

@@ -1,24 +1,16 @@
 #pragma once
-// Shared helpers for the net tests: a per-test scratch directory and file writer.
+// Shared helpers for the net tests: a file writer and the tc-table check; the scratch directory
+// is test_support::TempDir (temp_dir.hpp, included here), which also removes itself.
 #include <gtest/gtest.h>
-#include <unistd.h>
 
 #include <filesystem>
 #include <fstream>
 #include <string>
 
+#include "temp_dir.hpp"
 #include "teleop/net/dist_table.hpp"
 
 namespace teleop::net::testing {
-
-inline std::filesystem::path scratch_dir() {
-  const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
-  const std::string name = std::string("teleop-net-") + info->test_suite_name() + "-" + info->name() + "-" +
-                           std::to_string(::getpid());
-  const auto dir = std::filesystem::temp_directory_path() / name;
-  std::filesystem::create_directories(dir);
-  return dir;
-}
 
 inline std::filesystem::path write_file(const std::filesystem::path& p, const std::string& text) {
   std::ofstream(p, std::ios::binary) << text;

@@ -70,7 +70,8 @@ TEST(Trace, MissingFileNamesIt) {
 }
 
 TEST(Trace, LoadsFromFile) {
-  const auto p = testing::write_file(testing::scratch_dir() / "t.csv", "delay_ms,lost\n5,0\n6,1\n");
+  const test_support::TempDir scratch("net");
+  const auto p = testing::write_file(scratch.path / "t.csv", "delay_ms,lost\n5,0\n6,1\n");
   const auto t = load_trace(p);
   EXPECT_EQ(t.rows.size(), 2U);
   EXPECT_EQ(t.file, p);

@@ -4,6 +4,8 @@
 
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
+
+#include "temp_dir.hpp"
 #include <unistd.h>
 
 #include <filesystem>
@@ -87,8 +89,8 @@ namespace {
 // A file named in the config is found relative to the config file from any working directory;
 // one given with --set relative to the working directory, as on any command line.
 TEST(Experiment, PathsInTheFileAreRelativeToItAndOverridesToTheWorkingDirectory) {
-  char tmpl[] = "/tmp/teleop-paths-XXXXXX";
-  const std::filesystem::path dir = ::mkdtemp(tmpl);
+  const teleop::test_support::TempDir tmp("paths");
+  const std::filesystem::path& dir = tmp.path;
   const std::filesystem::path ex = std::filesystem::path(TELEOP_SOURCE_DIR) / "examples";
   std::filesystem::create_directories(dir / "cfg");
   std::filesystem::copy_file(ex / "mms_passivity.yaml", dir / "cfg/exp.yaml");
@@ -106,7 +108,6 @@ TEST(Experiment, PathsInTheFileAreRelativeToItAndOverridesToTheWorkingDirectory)
     err = e.what();
   }
   std::filesystem::current_path(cwd);
-  std::filesystem::remove_all(dir);
   EXPECT_EQ(err, "");
   EXPECT_EQ(from_file, (dir / "cfg/mms_contact_trace.csv").string());
   EXPECT_EQ(from_set, (dir / "other.csv").string());

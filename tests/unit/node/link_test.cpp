@@ -5,6 +5,8 @@
 #include "teleop/node/link.hpp"
 
 #include <gtest/gtest.h>
+
+#include "temp_dir.hpp"
 #include <poll.h>
 
 #include <array>
@@ -78,13 +80,9 @@ teleop::node::LinkOptions options(const std::string& out, const std::string& m2s
   return o;
 }
 
-struct Bed {
-  std::string out;
-  Bed() {
-    char tmpl[] = "/tmp/teleop-link-XXXXXX";
-    out = ::mkdtemp(tmpl);
-  }
-  ~Bed() { std::filesystem::remove_all(out); }
+struct Bed : teleop::test_support::TempDir {
+  Bed() : TempDir("link") {}
+  const std::string out = str();
 };
 
 }  // namespace
@@ -104,8 +102,8 @@ TEST(RunLink, RefusesTheSameInterfaceTwiceAndMissingInterfaces) {
 
 TEST(RunLink, ForwardsEveryFrameAfterTheDelayBothWays) {
   TELEOP_REQUIRE_PRIVATE_NETNS();
-  ASSERT_TRUE(teleop::testing::make_veth("tx0", "lm0"));
-  ASSERT_TRUE(teleop::testing::make_veth("ls0", "rx0"));
+  ASSERT_TRUE(teleop::test_support::make_veth("tx0", "lm0"));
+  ASSERT_TRUE(teleop::test_support::make_veth("ls0", "rx0"));
   Bed bed;
   std::atomic<bool> stop{false};
   int rc = -1;
@@ -143,8 +141,8 @@ TEST(RunLink, ForwardsEveryFrameAfterTheDelayBothWays) {
 
 TEST(RunLink, FullLossForwardsNothingAndCountsEveryFrame) {
   TELEOP_REQUIRE_PRIVATE_NETNS();
-  ASSERT_TRUE(teleop::testing::make_veth("tx0", "lm0"));
-  ASSERT_TRUE(teleop::testing::make_veth("ls0", "rx0"));
+  ASSERT_TRUE(teleop::test_support::make_veth("tx0", "lm0"));
+  ASSERT_TRUE(teleop::test_support::make_veth("ls0", "rx0"));
   Bed bed;
   std::atomic<bool> stop{false};
   int rc = -1;

@@ -5,6 +5,8 @@
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
+#include "temp_dir.hpp"
+
 #include <cmath>
 #include <cstdlib>
 #include <filesystem>
@@ -21,21 +23,8 @@ namespace {
 namespace fs = std::filesystem;
 using testing::HasSubstr;
 
-struct TmpDir {
-  fs::path p;
-  TmpDir() {
-    char t[] = "/tmp/teleop-metrics-XXXXXX";
-    p = mkdtemp(t);
-  }
-  ~TmpDir() {
-    std::error_code ec;
-    fs::remove_all(p, ec);
-  }
-  std::string file(const std::string& name, const std::string& text) const {
-    const std::string path = (p / name).string();
-    std::ofstream(path) << text;
-    return path;
-  }
+struct TmpDir : teleop::test_support::TempDir {
+  TmpDir() : TempDir("metrics") {}
 };
 
 StabilityInput ramp_input(std::size_t n, double q2_level, double q4_level, double amplitude) {
@@ -174,7 +163,7 @@ TEST(ReadCsv, ReportsACorruptMiddleLineWithFileAndLine) {
 TEST(ReadCsv, MissingOrEmptyFileNamesIt) {
   TmpDir d;
   try {
-    (void)read_csv((d.p / "none.csv").string());
+    (void)read_csv((d.path / "none.csv").string());
     FAIL();
   } catch (const core::ConfigError& e) {
     EXPECT_THAT(e.what(), HasSubstr("none.csv"));
@@ -188,7 +177,7 @@ TEST(ReadCsv, MissingOrEmptyFileNamesIt) {
 void write_run(const TmpDir& d, const std::function<double(double)>& slave, double engage_at_s) {
   const auto& cols = Node::columns();
   for (const char* role : {"master", "slave"}) {
-    std::ofstream f(d.p / (std::string(role) + ".csv"));
+    std::ofstream f(d.path / (std::string(role) + ".csv"));
     f.precision(17);  // round-trip exact, like the runners' logs
     for (std::size_t i = 0; i < cols.size(); ++i) f << (i ? "," : "") << cols[i];
     f << "\n";
@@ -214,7 +203,7 @@ TEST(ComputeMetrics, TrackingRmsFromTheFirstEngagedCycle) {
   TmpDir d;
   // Slave off by a constant 0.1 rad once engaged at 0.5 s; before that it is far off (ignored).
   write_run(d, [](double t) { return t < 0.5 ? 5.0 : 0.5 * std::sin(2 * std::numbers::pi * t) + 0.1; }, 0.5);
-  const auto m = compute_metrics(d.p.string(), scara_config(), true);
+  const auto m = compute_metrics(d.path.string(), scara_config(), true);
   EXPECT_EQ(m["scheme"], "pid_coupling");
   EXPECT_EQ(m["virtual"], true);
   EXPECT_EQ(m["cycles"]["master"], 2000);
@@ -229,7 +218,7 @@ TEST(ComputeMetrics, TrackingRmsFromTheFirstEngagedCycle) {
 TEST(ComputeMetrics, NeverEngagedIsNotStable) {
   TmpDir d;
   write_run(d, [](double) { return 0.0; }, 1e9);
-  const auto m = compute_metrics(d.p.string(), scara_config(), true);
+  const auto m = compute_metrics(d.path.string(), scara_config(), true);
   EXPECT_FALSE(m["stable"].get<bool>());
   EXPECT_THAT(m["stability_reason"].get<std::string>(), HasSubstr("never engaged"));
 }
@@ -237,7 +226,7 @@ TEST(ComputeMetrics, NeverEngagedIsNotStable) {
 TEST(ComputeMetrics, NanInTheSlaveLogIsUnstable) {
   TmpDir d;
   write_run(d, [](double t) { return t > 1.5 ? NAN : 0.0; }, 0.0);
-  const auto m = compute_metrics(d.p.string(), scara_config(), true);
+  const auto m = compute_metrics(d.path.string(), scara_config(), true);
   EXPECT_FALSE(m["stable"].get<bool>());
   EXPECT_THAT(m["stability_reason"].get<std::string>(), HasSubstr("non-finite"));
 }

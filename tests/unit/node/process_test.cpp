@@ -3,6 +3,8 @@
 #include "teleop/node/process.hpp"
 
 #include <gtest/gtest.h>
+
+#include "temp_dir.hpp"
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -28,13 +30,9 @@ int wait_exit(pid_t pid) {
   return WIFEXITED(st) ? WEXITSTATUS(st) : 128 + WTERMSIG(st);
 }
 
-struct Tmp {
-  std::string dir;
-  Tmp() {
-    char t[] = "/tmp/teleop-proc-XXXXXX";
-    dir = ::mkdtemp(t);
-  }
-  ~Tmp() { std::filesystem::remove_all(dir); }
+struct Tmp : teleop::test_support::TempDir {
+  Tmp() : TempDir("proc") {}
+  const std::string dir = str();
 };
 
 }  // namespace

@@ -6,6 +6,8 @@
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
+#include "temp_dir.hpp"
+
 #include <atomic>
 #include <filesystem>
 #include <fstream>
@@ -20,21 +22,11 @@ namespace fs = std::filesystem;
 using testing::ElementsAre;
 using testing::HasSubstr;
 
-struct TmpDir {
-  fs::path p;
-  TmpDir() {
-    char t[] = "/tmp/teleop-sweep-XXXXXX";
-    p = mkdtemp(t);
-  }
-  ~TmpDir() {
-    std::error_code ec;
-    fs::remove_all(p, ec);
-  }
-  /// A sweep file whose base is the repository's SCARA example.
+// A scratch directory with a sweep file whose base is the repository's SCARA example.
+struct TmpDir : teleop::test_support::TempDir {
+  TmpDir() : TempDir("sweep") {}
   std::string sweep(const std::string& body) const {
-    const std::string path = (p / "sweep.yaml").string();
-    std::ofstream(path) << "base: " << TELEOP_SOURCE_DIR << "/examples/scara_pid.yaml\n" << body;
-    return path;
+    return file("sweep.yaml", "base: " + std::string(TELEOP_SOURCE_DIR) + "/examples/scara_pid.yaml\n" + body);
   }
 };
 
@@ -174,7 +166,7 @@ TEST(PlanSweep, StructuralErrors) {
   EXPECT_THAT(config_error(d.sweep("axes:\n  - values: [1]\n")), HasSubstr("axes[0]"));
   EXPECT_THAT(config_error(d.sweep("mode: zigzag\naxes:\n  - {key: seed, values: [1]}\n")), HasSubstr("mode"));
   EXPECT_THAT(config_error(d.sweep("axes:\n  - {key: experiment.seed, values: [1]}\nbogus: 1\n")), HasSubstr("bogus"));
-  const std::string nobase = (d.p / "nobase.yaml").string();
+  const std::string nobase = (d.path / "nobase.yaml").string();
   std::ofstream(nobase) << "axes:\n  - {key: experiment.seed, values: [1]}\n";
   EXPECT_THAT(config_error(nobase), HasSubstr("base"));
 }
@@ -197,26 +189,26 @@ axes:
 )");
   SweepRequest rq;
   rq.sweep_path = path;
-  rq.out_dir = (d.p / "out").string();
+  rq.out_dir = (d.path / "out").string();
   rq.jobs = 2;
   rq.quiet = true;
   std::atomic<bool> stop{false};
   ASSERT_EQ(run_sweep(rq, &stop), 0);
-  const std::string summary = slurp(d.p / "out/summary.csv");
+  const std::string summary = slurp(d.path / "out/summary.csv");
   std::vector<std::string> lines;
   std::stringstream ss(summary);
   for (std::string l; std::getline(ss, l);) lines.push_back(l);
   ASSERT_EQ(lines.size(), 4u) << summary;
   EXPECT_THAT(lines[0], testing::StartsWith("point,status,delay_ms,scheme,tracking_rms"));
   EXPECT_THAT(lines[2], testing::StartsWith("p0001,done,20,pid_coupling,"));
-  for (const char* p : {"p0000", "p0001", "p0002"}) EXPECT_TRUE(fs::exists(d.p / "out" / p / "metrics.json")) << p;
+  for (const char* p : {"p0000", "p0001", "p0002"}) EXPECT_TRUE(fs::exists(d.path / "out" / p / "metrics.json")) << p;
 
   // A partial point (no metrics.json) is redone; finished ones are left alone.
-  const auto t_before = fs::last_write_time(d.p / "out/p0000/metrics.json");
-  fs::remove(d.p / "out/p0002/metrics.json");
+  const auto t_before = fs::last_write_time(d.path / "out/p0000/metrics.json");
+  fs::remove(d.path / "out/p0002/metrics.json");
   ASSERT_EQ(run_sweep(rq, &stop), 0);
-  EXPECT_EQ(fs::last_write_time(d.p / "out/p0000/metrics.json"), t_before);
-  EXPECT_TRUE(fs::exists(d.p / "out/p0002/metrics.json"));
+  EXPECT_EQ(fs::last_write_time(d.path / "out/p0000/metrics.json"), t_before);
+  EXPECT_TRUE(fs::exists(d.path / "out/p0002/metrics.json"));
 }
 
 TEST(RunSweep, AStopBeforeStartRunsNothingAndSaysInterrupted) {
@@ -224,13 +216,13 @@ TEST(RunSweep, AStopBeforeStartRunsNothingAndSaysInterrupted) {
   const auto path = d.sweep("set: {experiment.duration_s: 0.5}\naxes:\n  - {key: experiment.seed, values: [1, 2]}\n");
   SweepRequest rq;
   rq.sweep_path = path;
-  rq.out_dir = (d.p / "out").string();
+  rq.out_dir = (d.path / "out").string();
   rq.jobs = 1;
   rq.quiet = true;
   std::atomic<bool> stop{true};
   EXPECT_EQ(run_sweep(rq, &stop), 1);
-  EXPECT_FALSE(fs::exists(d.p / "out/p0000/metrics.json"));
-  EXPECT_THAT(slurp(d.p / "out/summary.csv"), HasSubstr("p0001,pending"));
+  EXPECT_FALSE(fs::exists(d.path / "out/p0000/metrics.json"));
+  EXPECT_THAT(slurp(d.path / "out/summary.csv"), HasSubstr("p0001,pending"));
 }
 
 }  // namespace
