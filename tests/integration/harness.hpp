@@ -14,6 +14,7 @@
 #include <thread>
 #include <vector>
 
+#include "../unit/temp_dir.hpp"
 #include "teleop/core/error.hpp"
 #include "teleop/node/process.hpp"
 
@@ -29,19 +30,8 @@ struct Result {
   std::string output;  ///< stdout + stderr
 };
 
-/// A fresh directory under /tmp, removed by the destructor.
-struct TempDir {
-  std::filesystem::path path;
-  TempDir() {
-    char tmpl[] = "/tmp/teleop-test-XXXXXX";
-    path = mkdtemp(tmpl);
-  }
-  ~TempDir() {
-    std::error_code ec;
-    std::filesystem::remove_all(path, ec);
-  }
-  std::string str(const std::string& sub = "") const { return sub.empty() ? path.string() : (path / sub).string(); }
-};
+/// A fresh directory under /tmp, removed by the destructor (the unit tests' helper).
+using TempDir = teleop::test_support::TempDir;
 
 /// Starts argv (argv[0] a path) with its output in out_file, in network namespace `netns` when
 /// given; -1 when it cannot start.

@@ -1,5 +1,5 @@
 #pragma once
-// One scratch directory for unit tests: made fresh under /tmp, removed with its contents by the
+// One scratch directory for the unit and integration tests: made fresh under /tmp, removed with its contents by the
 // destructor (also when an assertion ends the test early).
 #include <stdlib.h>
 
@@ -13,7 +13,7 @@ namespace teleop::test_support {
 struct TempDir {
   std::filesystem::path path;
 
-  explicit TempDir(const std::string& tag = "unit") {
+  explicit TempDir(const std::string& tag = "test") {
     std::string tmpl = "/tmp/teleop-" + tag + "-XXXXXX";
     if (::mkdtemp(tmpl.data()) == nullptr) throw std::runtime_error("mkdtemp(" + tmpl + ") failed");
     path = tmpl;
