@@ -62,14 +62,16 @@
 #include <utility>
 #include <vector>
 
+#include "teleop/setup/dds.hpp"
+#include "teleop/core/signals.hpp"
 #include "teleop/core/periodic_loop.hpp"
 #include "teleop/core/realtime.hpp"
 #include "teleop/core/time.hpp"
 #include "teleop/dds/dds.hpp"
-#include "teleop/node/experiment.hpp"
-#include "teleop/node/live.hpp"
-#include "teleop/node/process.hpp"
-#include "teleop/node/relay.hpp"
+#include "teleop/setup/experiment.hpp"
+#include "teleop/runner/live.hpp"
+#include "teleop/runner/process.hpp"
+#include "teleop/emulator/relay.hpp"
 
 extern char** environ;
 
@@ -134,7 +136,7 @@ struct Child {
 };
 
 Child spawn(const std::vector<std::string>& args, const std::string& log_path, const std::string& netns = "") {
-  return Child(teleop::node::spawn_process(args.at(0), {args.begin() + 1, args.end()}, log_path, netns));
+  return Child(teleop::runner::spawn_process(args.at(0), {args.begin() + 1, args.end()}, log_path, netns));
 }
 
 // The experiment file the relay reads: the SCARA setup (the relay needs a valid experiment), the
@@ -156,8 +158,8 @@ std::string config_yaml(std::uint64_t session, const std::string& m2s, const std
   return y.str();
 }
 
-std::string direct_m2s(const teleop::node::ExperimentConfig& c) { return "teleop/" + std::to_string(c.session_id) + "/bench.m2s"; }
-std::string direct_s2m(const teleop::node::ExperimentConfig& c) { return "teleop/" + std::to_string(c.session_id) + "/bench.s2m"; }
+std::string direct_m2s(const teleop::setup::ExperimentConfig& c) { return "teleop/" + std::to_string(c.session_id) + "/bench.m2s"; }
+std::string direct_s2m(const teleop::setup::ExperimentConfig& c) { return "teleop/" + std::to_string(c.session_id) + "/bench.s2m"; }
 
 std::string apply_rt(bool rt) {
   if (!rt) return "SCHED_OTHER (--no-rt)";
@@ -173,11 +175,11 @@ std::string apply_rt(bool rt) {
 int run_echo(const std::string& config_path, pid_t parent, bool rt) {
   prctl(PR_SET_PDEATHSIG, SIGTERM);
   if (getppid() != parent) return 1;
-  auto& stop = teleop::node::install_stop_signals();
+  auto& stop = teleop::core::install_stop_signals();
   apply_rt(rt);
-  const auto cfg = teleop::node::load_experiment(config_path, {});
-  const auto parts = teleop::node::partitions_for(cfg);
-  tdds::Participant pp(teleop::node::effective_domain(cfg), teleop::node::cyclone_xml_for(cfg));
+  const auto cfg = teleop::setup::load_experiment(config_path, {});
+  const auto parts = teleop::setup::partitions_for(cfg);
+  tdds::Participant pp(teleop::setup::effective_domain(cfg), teleop::setup::cyclone_xml_for(cfg));
   tdds::Topic<teleop_msg_State> topic(pp, "teleop_state");
   const auto qos = tdds::make_qos_profile(cfg.dds.qos, cfg.dds.deadline_ms, cfg.dds.lease_ms, cfg.dds.depth);
   tdds::Writer<teleop_msg_State> w_relay(pp, topic, qos, parts.s2m_tx), w_direct(pp, topic, qos, direct_s2m(cfg));
@@ -250,7 +252,7 @@ struct Bench {
   bool rt = true;
   bool hop_comp = true;
   bool link_busy_poll = false;
-  teleop::node::ExperimentConfig cfg;  // the session's (domain, partitions, XML)
+  teleop::setup::ExperimentConfig cfg;  // the session's (domain, partitions, XML)
 
   std::string write_config(const std::string& name, const std::string& m2s, const std::string& s2m, double dur) {
     const std::string p = tmp + "/" + name + ".yaml";
@@ -278,7 +280,7 @@ struct DelayResult {
 
 DelayResult run_delay_phase(Bench& B, tdds::Participant& pp, tdds::Topic<teleop_msg_State>& topic,
                             const tdds::QosProfile& qos, double delay_ms, std::uint64_t seq_base) {
-  const auto parts = teleop::node::partitions_for(B.cfg);
+  const auto parts = teleop::setup::partitions_for(B.cfg);
   std::ostringstream w;
   w << "delay " << delay_ms << "ms";
   const std::string name = "delay_" + std::to_string(static_cast<long>(delay_ms)) + "ms";
@@ -343,7 +345,7 @@ struct RttResult {
 
 RttResult run_rtt_phase(Bench& B, tdds::Participant& pp, tdds::Topic<teleop_msg_State>& topic,
                         const tdds::QosProfile& qos, std::uint64_t seq_base, const std::string& self) {
-  const auto parts = teleop::node::partitions_for(B.cfg);
+  const auto parts = teleop::setup::partitions_for(B.cfg);
   const double warm_s = 0.3;
   const std::string name = "rtt_0ms";
   Child relay = B.start_relay(name, "delay 0ms", warm_s + B.seconds + 12.0);
@@ -431,10 +433,10 @@ RttResult run_rtt_phase(Bench& B, tdds::Participant& pp, tdds::Topic<teleop_msg_
 int run_pinger(const std::string& config_path, pid_t parent, bool rt, const std::string& out, double duration_s) {
   prctl(PR_SET_PDEATHSIG, SIGTERM);
   if (getppid() != parent) return 1;
-  auto& stop = teleop::node::install_stop_signals();
+  auto& stop = teleop::core::install_stop_signals();
   apply_rt(rt);
-  const auto cfg = teleop::node::load_experiment(config_path, {});
-  const auto parts = teleop::node::partitions_for(cfg);
+  const auto cfg = teleop::setup::load_experiment(config_path, {});
+  const auto parts = teleop::setup::partitions_for(cfg);
   struct Ping {
     std::int64_t sent = 0, echo = 0, back = 0;
   };
@@ -442,7 +444,7 @@ int run_pinger(const std::string& config_path, pid_t parent, bool rt, const std:
   std::vector<Ping> pings(n);
   std::mutex mu;
   std::size_t answered = 0;
-  tdds::Participant pp(teleop::node::effective_domain(cfg), teleop::node::cyclone_xml_for(cfg));
+  tdds::Participant pp(teleop::setup::effective_domain(cfg), teleop::setup::cyclone_xml_for(cfg));
   tdds::Topic<teleop_msg_State> topic(pp, "teleop_state");
   const auto qos = tdds::make_qos_profile(cfg.dds.qos, cfg.dds.deadline_ms, cfg.dds.lease_ms, cfg.dds.depth);
   tdds::Writer<teleop_msg_State> w(pp, topic, qos, parts.m2s_tx);
@@ -749,7 +751,7 @@ int main(int argc, char** argv) {
   CLI::App app{"bench-netem: realized delay error of teleop-netem (1 kHz State stream) and its zero-delay round "
                "trip against direct DDS"};
   bool as_json = false, rt = true, keep = false;
-  double seconds = 2.0, spin_us = teleop::node::RelayOptions{}.spin_us;
+  double seconds = 2.0, spin_us = teleop::emulator::RelayOptions{}.spin_us;
   std::string delays = "1,10,100,1000", role, config;
   bool no_hop_comp = false;
   int parent = 0;
@@ -793,14 +795,14 @@ int main(int argc, char** argv) {
     B.tmp = scratch.path;
     std::random_device rd;
     B.session = ((static_cast<std::uint64_t>(rd()) << 20) ^ static_cast<std::uint64_t>(getpid())) | 1u;
-    B.cfg = teleop::node::load_experiment(B.write_config("session", "delay 0ms", "delay 0ms", 10), {});
+    B.cfg = teleop::setup::load_experiment(B.write_config("session", "delay 0ms", "delay 0ms", 10), {});
     const std::vector<double> ds = parse_list(delays);
     for (double d : ds) {
       if (!(d > 0 && d <= 5000)) throw std::runtime_error("--delays: each delay must be in (0, 5000] ms");
     }
 
     const std::string policy = apply_rt(rt);
-    tdds::Participant pp(teleop::node::effective_domain(B.cfg), teleop::node::cyclone_xml_for(B.cfg));
+    tdds::Participant pp(teleop::setup::effective_domain(B.cfg), teleop::setup::cyclone_xml_for(B.cfg));
     tdds::Topic<teleop_msg_State> topic(pp, "teleop_state");
     const auto qos = tdds::make_qos_profile(B.cfg.dds.qos, B.cfg.dds.deadline_ms, B.cfg.dds.lease_ms, B.cfg.dds.depth);
 
@@ -888,7 +890,7 @@ int main(int argc, char** argv) {
     LinkResult lr;
     std::string link_error;  // the pass failed: reported, the relay results still printed, exit 1
     if (link_skip.empty()) {
-      LinkBench L{B, testbed_script, self, link_seconds, &teleop::node::install_stop_signals()};
+      LinkBench L{B, testbed_script, self, link_seconds, &teleop::core::install_stop_signals()};
       try {
         L.run("bn" + std::to_string(getpid() % 1000000000), lr, link_skip);
       } catch (const std::exception& e) {

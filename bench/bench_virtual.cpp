@@ -26,11 +26,12 @@
 #include <vector>
 
 #include "teleop/core/time.hpp"
-#include "teleop/node/run.hpp"
-#include "teleop/node/sweep.hpp"
+#include "teleop/runner/run.hpp"
+#include "teleop/runner/sweep.hpp"
 
 namespace fs = std::filesystem;
-namespace node = teleop::node;
+namespace runner = teleop::runner;
+namespace setup = teleop::setup;
 namespace core = teleop::core;
 
 namespace {
@@ -69,16 +70,16 @@ Timing virtual_run_s(const std::string& config, double sim_s, const std::vector<
                      const std::string& dir, int reps) {
   std::vector<std::string> ov = {"experiment.duration_s=" + std::to_string(sim_s)};
   ov.insert(ov.end(), extra.begin(), extra.end());
-  node::RunRequest rr;
+  runner::RunRequest rr;
   rr.config_path = config;
   rr.overrides = ov;
   rr.out_dir = dir;
   rr.is_virtual = true;
   rr.quiet = true;
-  const auto cfg = node::load_for_run(rr);
+  const auto cfg = runner::load_for_run(rr);
   Timing best{1e300, 1e300};
   for (int i = 0; i < reps; ++i) {
-    const Timing t = time_of([&] { (void)node::run_experiment(rr, cfg); });
+    const Timing t = time_of([&] { (void)runner::run_experiment(rr, cfg); });
     best.wall_s = std::min(best.wall_s, t.wall_s);
     best.cpu_s = std::min(best.cpu_s, t.cpu_s);
   }
@@ -155,14 +156,14 @@ int main(int argc, char** argv) {
       for (int i = 0; i < points; ++i) f << (i ? ", " : "") << (points > 1 ? 1500.0 * i / (points - 1) : 0.0);
       f << "]\n    set: {network.m2s: \"delay {}ms\", network.s2m: \"delay {}ms\"}\n";
     }
-    node::SweepRequest sr;
+    runner::SweepRequest sr;
     sr.sweep_path = sweep;
     sr.out_dir = (tmp / "sweep").string();
     sr.jobs = jobs;
     sr.quiet = true;
     std::atomic<bool> stop{false};
     int s_rc = -1;
-    const Timing st = time_of([&] { s_rc = node::run_sweep(sr, &stop); });
+    const Timing st = time_of([&] { s_rc = runner::run_sweep(sr, &stop); });
     const double s_wall = st.wall_s, s_cpu = st.cpu_s;
     const double serial = one_s * points;
 

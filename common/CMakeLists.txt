@@ -21,5 +21,15 @@ teleop_module(control DEPS teleop::core teleop::plant)
 teleop_module(hw      DEPS teleop::core teleop::plant)
 teleop_module(safety  DEPS teleop::core)
 teleop_module(dds     DEPS teleop::core teleop_idl CycloneDDS::ddsc)
-# node: composition of the above into master/slave nodes, experiment config, live and virtual runners.
-teleop_module(node    DEPS teleop::core teleop::net teleop::plant teleop::control teleop::hw teleop::safety teleop::dds CLI11::CLI11)
+# The glue, one way: node <- setup <- {runner, emulator}; runner -> metrics (docs/architecture.md;
+# tests/check_layering.py fails the build's tests on an include that points the wrong way).
+# node: the control cycle of one node (Node), DDS-free.
+teleop_module(node     DEPS teleop::core teleop::plant teleop::control teleop::hw teleop::safety)
+# setup: the typed experiment config and the per-setup factories.
+teleop_module(setup    DEPS teleop::node teleop::net teleop::dds)
+# metrics: metrics.json, summaries and reports from a run directory.
+teleop_module(metrics  DEPS teleop::setup)
+# emulator: teleop-netem's relay and link modes.
+teleop_module(emulator DEPS teleop::setup)
+# runner: live, virtual-time and sweep runners, process launch, node main.
+teleop_module(runner   DEPS teleop::setup teleop::metrics CLI11::CLI11)

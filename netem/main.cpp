@@ -1,18 +1,19 @@
 // teleop-netem: the delay/loss emulator between master and slave.
-// Relay mode (default): over DDS, per direction, for one experiment (teleop/node/relay.hpp).
-// Link mode (--link): a wire between two interfaces, every Ethernet frame (teleop/node/link.hpp).
+// Relay mode (default): over DDS, per direction, for one experiment (teleop/emulator/relay.hpp).
+// Link mode (--link): a wire between two interfaces, every Ethernet frame (teleop/emulator/link.hpp).
 // Thin: parses flags and composes the library. Netem words per direction come from the experiment
 // file's `network:` section or from --netem-m2s / --netem-s2m (the same words `tc ... netem` takes).
 #include <CLI/CLI.hpp>
 #include <spdlog/spdlog.h>
 
+#include "teleop/core/signals.hpp"
 #include "teleop/core/error.hpp"
 #include "teleop/core/rng.hpp"
 #include "teleop/net/netem_spec.hpp"
-#include "teleop/node/link.hpp"
-#include "teleop/node/live.hpp"
-#include "teleop/node/relay.hpp"
-#include "teleop/node/run.hpp"
+#include "teleop/emulator/link.hpp"
+#include "teleop/runner/live.hpp"
+#include "teleop/emulator/relay.hpp"
+#include "teleop/runner/run.hpp"
 
 namespace {
 
@@ -23,9 +24,9 @@ int run_link_mode(const std::string& link, const std::string& config, const std:
   const auto comma = link.find(',');
   if (comma == std::string::npos || comma == 0 || comma + 1 == link.size()) {
     spdlog::error("--link: '{}' must be MASTER_SIDE_IF,SLAVE_SIDE_IF (two interface names)", link);
-    return node::kExitUsage;
+    return core::kExitUsage;
   }
-  node::LinkOptions opt;
+  emulator::LinkOptions opt;
   opt.if_master = link.substr(0, comma);
   opt.if_slave = link.substr(comma + 1);
   opt.out_dir = out;
@@ -37,16 +38,16 @@ int run_link_mode(const std::string& link, const std::string& config, const std:
     std::vector<std::string> all = sets;
     if (!m2s.empty()) all.push_back("network.m2s=" + m2s);
     if (!s2m.empty()) all.push_back("network.s2m=" + s2m);
-    const auto cfg = node::load_experiment(config, all);
+    const auto cfg = setup::load_experiment(config, all);
     if (!cfg.network.m2s.empty()) w_m2s = cfg.network.m2s;
     if (!cfg.network.s2m.empty()) w_s2m = cfg.network.s2m;
-    opt.seed_m2s = node::channel_seed(cfg, true);
-    opt.seed_s2m = node::channel_seed(cfg, false);
+    opt.seed_m2s = setup::channel_seed(cfg, true);
+    opt.seed_s2m = setup::channel_seed(cfg, false);
     opt.flush_ms = cfg.log_flush_ms;
   } else {
     if (!sets.empty()) {
       spdlog::error("--set needs --config (in link mode without a config, give --netem-m2s/--netem-s2m)");
-      return node::kExitUsage;
+      return core::kExitUsage;
     }
     w_m2s = {{0.0, m2s}};
     w_s2m = {{0.0, s2m}};
@@ -64,8 +65,8 @@ int run_link_mode(const std::string& link, const std::string& config, const std:
   };
   opt.m2s = parse("--netem-m2s", w_m2s);
   opt.s2m = parse("--netem-s2m", w_s2m);
-  auto& stop = node::install_stop_signals();
-  return node::run_link(opt, stop);
+  auto& stop = core::install_stop_signals();
+  return emulator::run_link(opt, stop);
 }
 
 }  // namespace
@@ -82,7 +83,7 @@ int main(int argc, char** argv) {
   std::string config, out = ".", m2s, s2m, link;
   std::vector<std::string> sets;
   bool arrival_anchor = false, no_hop_comp = false;
-  double spin_us = teleop::node::RelayOptions{}.spin_us, duration_s = 0.0;
+  double spin_us = teleop::emulator::RelayOptions{}.spin_us, duration_s = 0.0;
   std::uint64_t seed = 1;
   app.add_option("--config", config, "experiment YAML file (required in relay mode)");
   app.add_option("--out", out, "directory for the traces and netem.json");
@@ -107,7 +108,7 @@ int main(int argc, char** argv) {
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
-    return app.exit(e) == 0 ? 0 : teleop::node::kExitUsage;
+    return app.exit(e) == 0 ? 0 : teleop::core::kExitUsage;
   }
   try {
     if (!link.empty()) {
@@ -115,34 +116,34 @@ int main(int argc, char** argv) {
     }
     if (config.empty()) {
       spdlog::error("--config is required in relay mode (or give --link MASTER_IF,SLAVE_IF for link mode)");
-      return teleop::node::kExitUsage;
+      return teleop::core::kExitUsage;
     }
     if (!m2s.empty()) sets.push_back("network.m2s=" + m2s);
     if (!s2m.empty()) sets.push_back("network.s2m=" + s2m);
-    const auto cfg = teleop::node::load_experiment(config, sets);
-    if (cfg.network.mode == teleop::node::NetworkMode::Link) {
+    const auto cfg = teleop::setup::load_experiment(config, sets);
+    if (cfg.network.mode == teleop::setup::NetworkMode::Link) {
       spdlog::error("{}: network.mode is link: run teleop-netem --link MASTER_IF,SLAVE_IF on the host in the middle", config);
-      return teleop::node::kExitUsage;
+      return teleop::core::kExitUsage;
     }
     if (!cfg.network.enabled) {
       spdlog::error("{}: no `network:` section and no --netem-m2s/--netem-s2m: nothing to emulate", config);
-      return teleop::node::kExitUsage;
+      return teleop::core::kExitUsage;
     }
-    teleop::node::RelayOptions opt;
+    teleop::emulator::RelayOptions opt;
     opt.out_dir = out;
     opt.anchor_sender_stamp = !arrival_anchor;
     opt.spin_us = spin_us;
     opt.hop_compensation = !no_hop_comp;
-    auto& stop = teleop::node::install_stop_signals();
-    return teleop::node::run_relay(cfg, opt, stop);
+    auto& stop = teleop::core::install_stop_signals();
+    return teleop::emulator::run_relay(cfg, opt, stop);
   } catch (const teleop::core::ConfigError& e) {
     spdlog::error("{}", e.what());
-    return teleop::node::kExitUsage;
+    return teleop::core::kExitUsage;
   } catch (const teleop::core::ParamError& e) {
     spdlog::error("{}", e.what());
-    return teleop::node::kExitUsage;
+    return teleop::core::kExitUsage;
   } catch (const std::exception& e) {
     spdlog::error("teleop-netem failed: {}", e.what());
-    return teleop::node::kExitFailed;
+    return teleop::core::kExitFailed;
   }
 }

@@ -1,5 +1,5 @@
 // teleop-slave: one slave node process (DDS, periodic loop, device, scheme). Thin: composes the
-// library (teleop/node/node_main.hpp); `teleop run` starts it, or run it by hand on its own machine.
-#include "teleop/node/node_main.hpp"
+// library (teleop/runner/node_main.hpp); `teleop run` starts it, or run it by hand on its own machine.
+#include "teleop/runner/node_main.hpp"
 
-int main(int argc, char** argv) { return teleop::node::node_main(teleop::node::Role::Slave, argc, argv); }
+int main(int argc, char** argv) { return teleop::runner::node_main(teleop::node::Role::Slave, argc, argv); }

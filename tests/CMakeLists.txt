@@ -25,3 +25,7 @@ endif()
 find_package(Python3 COMPONENTS Interpreter)
 add_test(NAME report-selftest COMMAND /usr/bin/python3 ${PROJECT_SOURCE_DIR}/tools/test_teleop_report.py)
 set_tests_properties(report-selftest PROPERTIES LABELS "unit;python" TIMEOUT 180)
+
+# Module layering (docs/architecture.md): an include that points the wrong way fails this test.
+add_test(NAME layering COMMAND /usr/bin/python3 ${PROJECT_SOURCE_DIR}/tests/check_layering.py ${PROJECT_SOURCE_DIR})
+set_tests_properties(layering PROPERTIES LABELS "unit;python" TIMEOUT 60)

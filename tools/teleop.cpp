@@ -7,9 +7,9 @@
 #include <random>
 
 #include "teleop/core/error.hpp"
-#include "teleop/node/report.hpp"
-#include "teleop/node/run.hpp"
-#include "teleop/node/sweep.hpp"
+#include "teleop/metrics/report.hpp"
+#include "teleop/runner/run.hpp"
+#include "teleop/runner/sweep.hpp"
 
 namespace {
 
@@ -22,7 +22,7 @@ std::string fresh_session() {
 }  // namespace
 
 int main(int argc, char** argv) {
-  using namespace teleop::node;
+  using namespace teleop;
   CLI::App app{"teleop: bilateral teleoperation over DDS with delay emulation.\n"
                "  teleop run CONFIG --out DIR [--set key=value]... [--virtual] [--duration S] [--testbed NAME]\n"
                "  teleop sweep SWEEP.yaml --out DIR [--jobs N] [--live]\n"
@@ -30,7 +30,7 @@ int main(int argc, char** argv) {
                "Exit codes: 0 success, 1 the experiment ran but faulted or failed its checks, 2 bad usage/config."};
   app.require_subcommand(1);
 
-  RunRequest rr;
+  runner::RunRequest rr;
   double duration = 0;
   std::string netem_m2s, netem_s2m;
   auto* run = app.add_subcommand("run", "run one experiment (all processes, or in virtual time)");
@@ -46,7 +46,7 @@ int main(int argc, char** argv) {
                   "run master, emulator (link mode) and slave in the network namespaces NAME-m, NAME-e,\n"
                   "NAME-s made by `deploy/netns-testbed.sh up NAME` (root): all traffic crosses the emulator");
 
-  SweepRequest sr;
+  runner::SweepRequest sr;
   auto* sweep = app.add_subcommand("sweep", "run a grid of experiments (virtual time unless --live)");
   sweep->add_option("sweep", sr.sweep_path, "sweep YAML file (base config + axes)")->required();
   sweep->add_option("--out", sr.out_dir, "sweep directory (summary.csv + one run directory per point)")->required();
@@ -61,7 +61,7 @@ int main(int argc, char** argv) {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
     const int rc = app.exit(e);
-    return rc == 0 ? 0 : kExitUsage;
+    return rc == 0 ? 0 : core::kExitUsage;
   }
   try {
     if (*run) {
@@ -69,17 +69,17 @@ int main(int argc, char** argv) {
       if (!netem_m2s.empty()) rr.overrides.push_back("network.m2s=" + netem_m2s);
       if (!netem_s2m.empty()) rr.overrides.push_back("network.s2m=" + netem_s2m);
       rr.overrides.push_back("experiment.session_id=" + fresh_session());
-      const auto cfg = load_for_run(rr);  // validates everything before anything is written
-      return run_experiment(rr, cfg);
+      const auto cfg = runner::load_for_run(rr);  // validates everything before anything is written
+      return runner::run_experiment(rr, cfg);
     }
-    if (*sweep) return run_sweep(sr);
-    if (*report) return make_report(report_dir);
+    if (*sweep) return runner::run_sweep(sr);
+    if (*report) return metrics::make_report(report_dir);
   } catch (const teleop::core::ConfigError& e) {
     spdlog::error("{}", e.what());
-    return kExitUsage;
+    return core::kExitUsage;
   } catch (const std::exception& e) {
     spdlog::error("teleop failed: {}", e.what());
-    return kExitFailed;
+    return core::kExitFailed;
   }
-  return kExitUsage;
+  return core::kExitUsage;
 }

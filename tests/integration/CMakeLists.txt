@@ -1,7 +1,7 @@
 # Multi-process tests: the real executables over DDS on localhost (and network namespaces).
 file(GLOB _srcs CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*_test.cpp)
 add_executable(test-integration ${_srcs})
-target_link_libraries(test-integration PRIVATE teleop::node GTest::gtest GTest::gmock GTest::gtest_main teleop_warnings)
+target_link_libraries(test-integration PRIVATE teleop::runner teleop::emulator GTest::gtest GTest::gmock GTest::gtest_main teleop_warnings)
 target_compile_definitions(test-integration PRIVATE TELEOP_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
                                                     TELEOP_BIN_DIR="${CMAKE_BINARY_DIR}/bin")
 add_dependencies(test-integration teleop teleop-master teleop-slave teleop-netem)

@@ -16,7 +16,7 @@
 
 #include "../unit/temp_dir.hpp"
 #include "teleop/core/error.hpp"
-#include "teleop/node/process.hpp"
+#include "teleop/runner/process.hpp"
 
 extern char** environ;
 
@@ -37,7 +37,7 @@ using TempDir = teleop::test_support::TempDir;
 /// given; -1 when it cannot start.
 inline pid_t start(const std::vector<std::string>& argv_s, const std::string& out_file, const std::string& netns = "") {
   try {
-    return teleop::node::spawn_process(argv_s.at(0), {argv_s.begin() + 1, argv_s.end()}, out_file, netns);
+    return teleop::runner::spawn_process(argv_s.at(0), {argv_s.begin() + 1, argv_s.end()}, out_file, netns);
   } catch (const teleop::core::ConfigError&) {
     return -1;
   }

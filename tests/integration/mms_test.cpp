@@ -9,7 +9,7 @@
 #include <cstdio>
 
 #include "harness.hpp"
-#include "teleop/node/metrics.hpp"
+#include "teleop/metrics/metrics.hpp"
 
 using harness::bin;
 using harness::src;
@@ -54,7 +54,7 @@ std::vector<std::string> operator+(std::vector<std::string> a, const std::vector
   return a;
 }
 
-double column_max_abs(const teleop::node::CsvTable& t, const std::string& c, double from_s = 0.0) {
+double column_max_abs(const teleop::metrics::CsvTable& t, const std::string& c, double from_s = 0.0) {
   const int ci = t.col(c), ti = t.col("t_s");
   double m = 0;
   for (const auto& r : t.rows) {
@@ -73,7 +73,7 @@ TEST(Mms, FreeSpaceSlaveFollowsTheScaledMasterVirtual) {
   const auto m = harness::read_json(out + "/metrics.json");
   ASSERT_TRUE(m["tracking"]["rms"].is_number()) << m.dump(2);
   const double rms = m["tracking"]["rms"].get<double>(), mx = m["tracking"]["max"].get<double>();
-  const auto s = teleop::node::read_csv(out + "/slave.csv");
+  const auto s = teleop::metrics::read_csv(out + "/slave.csv");
   const double peak = column_max_abs(s, "x0");
   std::printf("[mms] free space, virtual, no delay: slave peak %.1f um, tracking rms %.3f um, max %.3f um\n", peak * 1e6,
               rms * 1e6, mx * 1e6);
@@ -93,8 +93,8 @@ TEST(Mms, ContactForceHasTheSignAndScaleOfAfVirtual) {
   const auto m = harness::read_json(out + "/metrics.json");
   ASSERT_TRUE(m["force"]["rms"].is_number()) << m.dump(2);
   EXPECT_DOUBLE_EQ(m["force"]["master_per_slave"].get<double>(), -kKeAf);
-  const auto s = teleop::node::read_csv(out + "/slave.csv");
-  const auto ms = teleop::node::read_csv(out + "/master.csv");
+  const auto s = teleop::metrics::read_csv(out + "/slave.csv");
+  const auto ms = teleop::metrics::read_csv(out + "/master.csv");
   ASSERT_EQ(s.rows.size(), ms.rows.size());  // virtual: both on the same 1 kHz grid
   const int t = s.col("t_s"), sx = s.col("x0"), sy = s.col("x1"), sf = s.col("f0"), mu = ms.col("u0"), my = ms.col("x1");
   // Press window (3–6.5 s): rendered master force against the slave's sensed force.
@@ -145,8 +145,8 @@ TEST(Mms, PrimarySensorFaultSwitchesToSecondaryVirtual) {
   const double t_inj = 4.5, dt = 1e-3;  // examples/mms_sensor_fault.yaml
   // Spike: the force the slave transmits (the master's rf0, one cycle later) against the true
   // contact force k_e·δ from the logged slave position, within 100 ms after the fault.
-  const auto s = teleop::node::read_csv(out + "/slave.csv");
-  const auto ms = teleop::node::read_csv(out + "/master.csv");
+  const auto s = teleop::metrics::read_csv(out + "/slave.csv");
+  const auto ms = teleop::metrics::read_csv(out + "/master.csv");
   const int t = s.col("t_s"), sx = s.col("x0"), rf = ms.col("rf0"), f0 = s.col("f0");
   double spike = 0, before = 0, primary_jump = 0;
   for (std::size_t k = 0; k + 1 < s.rows.size() && k + 1 < ms.rows.size(); ++k) {
@@ -181,7 +181,7 @@ TEST(Mms, DelayOutcomeIsRecordedVirtual) {
       ASSERT_EQ(r.exit_code, 0) << r.output;
       const auto m = harness::read_json(out + "/metrics.json");
       ASSERT_TRUE(m["stable"].is_boolean()) << m.dump(2);
-      const auto s = teleop::node::read_csv(out + "/slave.csv");
+      const auto s = teleop::metrics::read_csv(out + "/slave.csv");
       double pen = 0;  // max penetration into the object (contact runs)
       for (const auto& row : s.rows) pen = std::max(pen, row[static_cast<std::size_t>(s.col("x0"))] - kSurface);
       std::printf("[mms] one-way %3d ms, %s: stable %s (%s); tracking rms %.2f um (delay-compensated %.2f um); "

@@ -16,12 +16,13 @@
 #include <random>
 
 #include "harness.hpp"
+#include "teleop/setup/dds.hpp"
 #include "teleop/core/periodic_loop.hpp"
 #include "teleop/core/time.hpp"
 #include "teleop/dds/convert.hpp"
 #include "teleop/dds/endpoint.hpp"
-#include "teleop/node/experiment.hpp"
-#include "teleop/node/live.hpp"
+#include "teleop/setup/experiment.hpp"
+#include "teleop/runner/live.hpp"
 
 using harness::bin;
 
@@ -382,11 +383,11 @@ TEST(Safety, FuzzedSamplesIntoALiveSlaveAreAllRejectedAndCounted) {
             "dds.depth=2000"},
            tmp.str("run.log"), true);
   ASSERT_TRUE(wait_for_state(out + "/slave.csv", kEngaged, 1.0, 30.0)) << harness::slurp(tmp.str("run.log"));
-  const teleop::node::ExperimentConfig cfg = teleop::node::load_experiment(out + "/config.yaml", {});
-  teleop::dds::Participant pp(teleop::node::effective_domain(cfg), teleop::node::cyclone_xml_for(cfg, "netem"));
+  const teleop::setup::ExperimentConfig cfg = teleop::setup::load_experiment(out + "/config.yaml", {});
+  teleop::dds::Participant pp(teleop::setup::effective_domain(cfg), teleop::setup::cyclone_xml_for(cfg, "netem"));
   teleop::dds::Topic<teleop_msg_State> topic(pp, "teleop_state");
   const auto qos = teleop::dds::make_qos_profile(cfg.dds.qos, cfg.dds.deadline_ms, cfg.dds.lease_ms, cfg.dds.depth);
-  teleop::dds::Writer<teleop_msg_State> w(pp, topic, qos, teleop::node::partitions_for(cfg).m2s_rx);
+  teleop::dds::Writer<teleop_msg_State> w(pp, topic, qos, teleop::setup::partitions_for(cfg).m2s_rx);
   ASSERT_TRUE(w.wait_matched(1, std::chrono::seconds(10)));
 
   std::mt19937_64 rng(12345);
@@ -529,11 +530,11 @@ TEST(Safety, EstopMessageBringsBothNodesSafeAndEndsTheRunCleanly) {
   ASSERT_TRUE(wait_for_state(out + "/slave.csv", kEngaged, 1.0, 30.0)) << harness::slurp(tmp.str("run.log"));
   ASSERT_TRUE(wait_for_state(out + "/master.csv", kEngaged, 1.0, 30.0)) << harness::slurp(tmp.str("run.log"));
   {
-    const auto cfg = teleop::node::load_experiment(out + "/config.yaml", {});
-    teleop::dds::Participant pp(teleop::node::effective_domain(cfg), teleop::node::cyclone_xml_for(cfg, "netem"));
+    const auto cfg = teleop::setup::load_experiment(out + "/config.yaml", {});
+    teleop::dds::Participant pp(teleop::setup::effective_domain(cfg), teleop::setup::cyclone_xml_for(cfg, "netem"));
     teleop::dds::Topic<teleop_msg_Control> topic(pp, "teleop_control");
     const auto qos = teleop::dds::make_qos_profile("reliable", 1e6, 1e6, 16);  // as live.cpp
-    teleop::dds::Writer<teleop_msg_Control> w(pp, topic, qos, teleop::node::partitions_for(cfg).control);
+    teleop::dds::Writer<teleop_msg_Control> w(pp, topic, qos, teleop::setup::partitions_for(cfg).control);
     ASSERT_TRUE(w.wait_matched(2, std::chrono::seconds(10)));  // master and slave
     teleop::core::ControlMsg c;
     c.seq = 1;

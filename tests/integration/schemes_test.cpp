@@ -11,7 +11,8 @@
 #include <nlohmann/json.hpp>
 
 #include "harness.hpp"
-#include "teleop/node/metrics.hpp"
+#include "teleop/runner/virtual.hpp"
+#include "teleop/metrics/metrics.hpp"
 
 using harness::bin;
 using harness::src;
@@ -85,8 +86,8 @@ struct ContactIndicators {
 
 ContactIndicators contact_indicators(const std::string& dir) {
   constexpr double kSurface = 20e-6, kBand = 0.2e-6;
-  const auto s = teleop::node::read_csv(dir + "/slave.csv");
-  const auto m = teleop::node::read_csv(dir + "/master.csv");
+  const auto s = teleop::metrics::read_csv(dir + "/slave.csv");
+  const auto m = teleop::metrics::read_csv(dir + "/master.csv");
   ContactIndicators c;
   const int st = s.col("t_s"), sx = s.col("x0"), mt = m.col("t_s"), mv = m.col("v0");
   bool in = false;

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <nlohmann/json.hpp>
 
 #include "teleop/core/error.hpp"
 
@@ -21,8 +22,8 @@ double interpolate(const std::vector<double>& v, double q) {
   const auto lo = static_cast<std::size_t>(std::floor(h));
   const std::size_t hi = std::min(lo + 1, v.size() - 1);
   const double frac = h - static_cast<double>(lo);
-  if (frac == 0.0) return v[lo];  // also avoids inf - inf = NaN at an exact rank
-  return v[lo] + frac * (v[hi] - v[lo]);
+  if (frac == 0.0) return v[lo];  // also avoids inf * 0 = NaN at an exact rank
+  return v[lo] * (1.0 - frac) + v[hi] * frac;
 }
 
 void drop_nan_and_sort(std::vector<double>& v) {
@@ -45,6 +46,24 @@ std::vector<double> percentiles(std::vector<double> values, std::span<const doub
   out.reserve(qs.size());
   for (double q : qs) out.push_back(interpolate(values, q));
   return out;
+}
+
+Percentiles percentile_summary(std::vector<double> values) {
+  values.erase(std::remove_if(values.begin(), values.end(), [](double x) { return !std::isfinite(x); }), values.end());
+  Percentiles p;
+  p.n = values.size();
+  if (values.empty()) return p;
+  std::sort(values.begin(), values.end());
+  p.p50 = interpolate(values, 0.5);
+  p.p99 = interpolate(values, 0.99);
+  p.max = values.back();
+  return p;
+}
+
+nlohmann::json to_json(const Percentiles& p) {
+  using nlohmann::json;
+  if (p.n == 0) return json{{"p50", nullptr}, {"p99", nullptr}, {"max", nullptr}, {"n", 0}};
+  return json{{"p50", p.p50}, {"p99", p.p99}, {"max", p.max}, {"n", p.n}};
 }
 
 double rms(std::span<const double> x) noexcept {

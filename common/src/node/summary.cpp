@@ -1,12 +1,8 @@
 #include "teleop/node/summary.hpp"
 
-#include <cerrno>
-#include <cstdio>
-#include <cstring>
-#include <fstream>
-
 #include "teleop/core/error.hpp"
-#include "teleop/node/metrics.hpp"
+#include "teleop/core/file.hpp"
+#include "teleop/core/stats.hpp"
 
 namespace teleop::node {
 
@@ -30,8 +26,8 @@ void SummaryBuilder::finish(const Node& node, const core::LoopStats& loop, const
   j_["rejected"] = rej;
   j_["device_errors"] = node.device_errors();
   j_["remote_restarts"] = node.remote_restarts();
-  j_["rtt_ms"] = to_json(percentiles(node.rtt_ms()));
-  j_["one_way_ms"] = to_json(percentiles(node.one_way_ms()));
+  j_["rtt_ms"] = core::to_json(core::percentile_summary(node.rtt_ms()));
+  j_["one_way_ms"] = core::to_json(core::percentile_summary(node.one_way_ms()));
   json faults = json::array();
   for (const auto& f : node.faults()) faults.push_back(json{{"t_s", f.t_s}, {"node", to_string(role_)}, {"cause", f.cause}});
   j_["faults"] = faults;
@@ -41,19 +37,6 @@ void SummaryBuilder::finish(const Node& node, const core::LoopStats& loop, const
   j_["interrupted"] = interrupted;
 }
 
-void write_file_atomic(const std::string& path, const std::string& text) {
-  const std::string tmp = path + ".tmp";
-  {
-    std::ofstream out(tmp, std::ios::trunc);
-    if (!out) throw core::ConfigError("cannot write '" + tmp + "': " + std::strerror(errno));
-    out << text;
-    if (!out.flush()) throw core::ConfigError("cannot write '" + tmp + "': " + std::strerror(errno));
-  }
-  if (std::rename(tmp.c_str(), path.c_str()) != 0) {
-    throw core::ConfigError("cannot rename '" + tmp + "' to '" + path + "': " + std::strerror(errno));
-  }
-}
-
-void SummaryBuilder::write(const std::string& path) const { write_file_atomic(path, j_.dump(2) + "\n"); }
+void SummaryBuilder::write(const std::string& path) const { core::write_file_atomic(path, j_.dump(2) + "\n"); }
 
 }  // namespace teleop::node

@@ -26,6 +26,10 @@ class ConfigError : public std::runtime_error {
   using std::runtime_error::runtime_error;
 };
 
+/// Exit codes of every executable: 0 success; 1 the experiment ran but faulted or failed its own
+/// checks; 2 bad usage, bad config or missing input.
+enum ExitCode : int { kExitOk = 0, kExitFailed = 1, kExitUsage = 2 };
+
 inline std::string fmt_value(double v) {
   std::ostringstream os;
   os << v;

@@ -1,6 +1,8 @@
 #pragma once
 // Small statistics helpers for metrics.json and the benchmarks (not for the control loop: some
 // allocate). Pure functions of their input.
+#include <nlohmann/json_fwd.hpp>
+
 #include <cstddef>
 #include <span>
 #include <vector>
@@ -16,6 +18,16 @@ double percentile(std::vector<double> values, double q);
 
 /// Several percentiles with one sort; same definition as percentile(). One result per q.
 std::vector<double> percentiles(std::vector<double> values, std::span<const double> qs);
+
+/// p50, p99 and max of the finite samples (NaN and +-inf dropped), by percentile()'s definition;
+/// n = how many were finite. What metrics.json, node summaries and the emulator report.
+struct Percentiles {
+  double p50 = 0, p99 = 0, max = 0;
+  std::size_t n = 0;
+};
+Percentiles percentile_summary(std::vector<double> values);
+/// {"p50", "p99", "max", "n"}; the three figures are null when n = 0 (nothing measured is not 0).
+nlohmann::json to_json(const Percentiles& p);
 
 /// sqrt(mean(x^2)); 0 for an empty input; a NaN sample makes the result NaN (an unstable run
 /// must not look good).

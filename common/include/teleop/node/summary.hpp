@@ -24,7 +24,4 @@ class SummaryBuilder {
   nlohmann::json j_;
 };
 
-/// Writes text to path atomically (path.tmp, then rename). Throws ConfigError on failure.
-void write_file_atomic(const std::string& path, const std::string& text);
-
 }  // namespace teleop::node

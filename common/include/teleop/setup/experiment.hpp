@@ -1,0 +1,97 @@
+#pragma once
+// The experiment file (one YAML per experiment; every CLI flag can override a key with --set).
+// parse_experiment() validates everything, including a dry-run construction of both nodes' devices
+// and controllers, so a bad file fails with exit code 2 before any process starts.
+#include <yaml-cpp/yaml.h>
+
+#include <cstdint>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "teleop/core/config.hpp"
+#include "teleop/node/node.hpp"
+
+namespace teleop::setup {
+
+struct DdsSettings {
+  int domain_id = -1;               ///< -1 = auto (derived from the session id: runs never cross-talk)
+  std::string qos = "udp";          ///< udp | reliable
+  double deadline_ms = 20.0;
+  double lease_ms = 50.0;
+  int depth = 8;                    ///< history depth for `reliable`
+  std::string profile = "localhost";///< localhost | lan | peers | file
+  std::string interface;            ///< network interface to pin (lan/peers)
+  std::vector<std::string> peers;   ///< unicast peers (profile peers)
+  std::string config_file;          ///< Cyclone XML (profile file)
+  double match_timeout_s = 10.0;    ///< wait this long for the peer before giving up
+  /// Cyclone's receive/delivery/timer threads SCHED_FIFO at thread_priority, when this process may
+  /// (else they stay SCHED_OTHER and the node logs why). Not for profile `file` (the file rules).
+  bool realtime_threads = true;
+  int thread_priority = 70;         ///< just below the node loop's default 80
+  /// lan/peers: restrict the receive sockets to dds.interface (SO_BINDTODEVICE; localhost always
+  /// binds to lo). Breaks two nodes on one host talking over that interface's address.
+  bool bind_interface = false;
+  struct Security {
+    std::string dir;                ///< credentials (deploy/security/make-credentials.sh); empty = off
+    std::string identity = "auto";  ///< DIR/<identity>/...; auto = the role (master, slave, netem)
+    std::string plugin_dir;         ///< Cyclone's security plugins; empty = found next to libddsc
+    bool enabled() const { return !dir.empty(); }
+  } security;
+};
+
+struct RealtimeSettings {
+  bool fifo = true;
+  int priority = 80;
+  bool lock_memory = true;
+};
+
+struct NodeSettings {
+  double rate_hz = 1000.0;
+  double stale_timeout_ms = 50.0;
+  RealtimeSettings rt;
+  YAML::Node device;                ///< parsed by the factory (kind-specific keys)
+  YAML::Node world;                 ///< master: `operator`, slave: `environment`
+  YAML::Node safety;                ///< limits, alignment and hold settings (factory: node_params)
+};
+
+/// Where the emulator sits: a DDS relay between partitions (one host), or a link-mode wire
+/// between interfaces (teleop-netem --link; the nodes then use the direct partitions).
+enum class NetworkMode { Relay, Link };
+
+struct NetworkSettings {
+  bool enabled = false;             ///< a `network:` section was given: the emulator runs
+  /// Per direction: (t_s, netem words) entries; a plain string in the YAML is one entry at t = 0.
+  /// `m2s: "delay 100ms 10ms distribution normal"` or
+  /// `m2s: [{t_s: 0, netem: "delay 0ms"}, {t_s: 10, netem: "delay 500ms"}]`.
+  std::vector<std::pair<double, std::string>> m2s, s2m;
+  double relay_base_latency_us = 100.0;  ///< virtual time: what a direct DDS hop costs
+  NetworkMode mode = NetworkMode::Relay;  ///< `network.mode: relay | link`
+};
+
+struct ExperimentConfig {
+  std::string name = "experiment";
+  double duration_s = 10.0;
+  std::uint64_t seed = 1;
+  std::uint64_t session_id = 0;     ///< 0 = draw one at start (written back to the resolved config)
+  DdsSettings dds;
+  NodeSettings master, slave;
+  YAML::Node scheme;
+  NetworkSettings network;
+  double log_flush_ms = 100.0;
+  YAML::Node resolved;              ///< the whole config as run (with defaults and overrides)
+};
+
+/// Parses and validates; throws core::ConfigError (exit 2) naming the key, the value and the range.
+ExperimentConfig parse_experiment(const YAML::Node& root);
+/// load + overrides + parse, the way every executable does it.
+ExperimentConfig load_experiment(const std::string& path, const std::vector<std::string>& overrides);
+
+/// The seed of one direction's channel model (m2s or s2m), the same for the live relay and for
+/// virtual time, so both draw the same sequence of decisions for a given experiment.seed.
+std::uint64_t channel_seed(const ExperimentConfig& cfg, bool m2s);
+
+/// The DDS domain a run uses (explicit, or derived from the session id).
+std::uint32_t effective_domain(const ExperimentConfig& cfg);
+
+}  // namespace teleop::setup

@@ -1,0 +1,323 @@
+#include "teleop/emulator/relay.hpp"
+
+#include <spdlog/spdlog.h>
+
+#include <algorithm>
+#include <condition_variable>
+#include <filesystem>
+#include <limits>
+#include <mutex>
+#include <thread>
+
+#include <nlohmann/json.hpp>
+
+#include "teleop/core/file.hpp"
+#include "teleop/core/csv_logger.hpp"
+#include "teleop/core/error.hpp"
+#include "teleop/core/periodic_loop.hpp"
+#include "teleop/core/realtime.hpp"
+#include "teleop/core/stats.hpp"
+#include "teleop/core/time.hpp"
+#include "teleop/dds/convert.hpp"
+#include "teleop/dds/endpoint.hpp"
+#include "teleop/net/channel.hpp"
+#include "teleop/net/delay_line.hpp"
+#include "teleop/setup/dds.hpp"
+
+namespace teleop::emulator {
+namespace {
+
+// What one sample costs on the wire for `rate`: payload + RTPS DATA submessage + UDP/IP headers.
+constexpr std::size_t kWireBytes = sizeof(teleop_msg_State) + 28 + 20 + 8;
+constexpr std::int64_t kNever = std::numeric_limits<std::int64_t>::max();
+
+struct Held {
+  teleop_msg_State s;
+  std::int64_t release_ns;
+};
+
+// One direction. Everything below `mu` is guarded by it: the listener (Cyclone's receive thread)
+// and the release thread both touch the channel, the line, the trace and the statistics.
+struct Lane {
+  const char* name;
+  std::uint32_t index;
+  bool anchor_sender_stamp;
+  bool hop_compensation;
+  std::int64_t epoch;
+  dds::Writer<teleop_msg_State> writer;
+  std::mutex mu;
+  std::condition_variable cv;
+  net::Channel channel;
+  core::CsvLogger trace;
+  net::DelayLine<Held> line;
+  std::vector<teleop_msg_State> batch;
+  std::vector<double> delay_ms, hop_us, late_us, inline_us;
+  // The hop out of the relay is the same kind of DDS delivery as the hop in, which is measured on
+  // every sample (arrival - sender stamp): its 10th percentile over the last 256 samples is what
+  // a release is brought forward by, so that the receiver sees the set delay, not delay + a hop.
+  // The low quantile keeps early deliveries rare (docs/delay.md).
+  core::WindowQuantile hop_est{256, 0.10, 32};
+  std::int64_t last_raw_ns = std::numeric_limits<std::int64_t>::min();
+  std::int64_t last_adj_ns = std::numeric_limits<std::int64_t>::min();
+  double delay_sum_ms = 0, delay_max_ms = 0;
+  std::uint64_t released = 0;
+  std::int64_t target_ns = kNever;  // what the release thread is sleeping towards
+  bool closed = false;              // no more ingest (shutdown)
+  bool done = false;                // release thread: exit
+  // Declared last, destroyed first: deleting the reader waits for a running listener, which uses
+  // every member above.
+  dds::Reader<teleop_msg_State> reader;
+
+  Lane(const char* n, std::uint32_t idx, bool anchor, bool hop_comp, net::Schedule sched, std::uint64_t seed, std::int64_t ep,
+       const dds::Participant& pp, const dds::Topic<teleop_msg_State>& topic, const dds::QosProfile& qos,
+       const std::string& rx_part, const std::string& tx_part, const std::string& trace_path, int flush_ms,
+       std::size_t expected)
+      : name(n),
+        index(idx),
+        anchor_sender_stamp(anchor),
+        hop_compensation(anchor && hop_comp),
+        epoch(ep),
+        writer(pp, topic, qos, tx_part),
+        channel(std::move(sched), seed, ep),
+        trace(trace_path, {"seq", "t_recv_s", "t_release_s", "fate"}, 1 << 16, flush_ms),
+        reader(pp, topic, qos, rx_part) {
+    line.reserve(std::min<std::size_t>(expected, 1 << 16));
+    batch.reserve(256);
+    delay_ms.reserve(expected);
+    hop_us.reserve(expected);
+    late_us.reserve(expected);
+    inline_us.reserve(expected);
+  }
+
+  // Writes every copy due at `now`; returns how many. Called with `mu` held, so two threads never
+  // interleave their writes out of release order.
+  std::size_t release_due(std::int64_t now) {
+    Held h;
+    std::size_t n = 0;
+    while (line.pop_due(now, h)) {
+      const std::int64_t t = core::mono_ns();
+      writer.write(h.s);
+      late_us.push_back(static_cast<double>(t - h.release_ns) * 1e-3);
+      ++released;
+      ++n;
+    }
+    return n;
+  }
+
+  // DATA_AVAILABLE listener, on Cyclone's receive thread.
+  void on_arrival() {
+    std::lock_guard<std::mutex> lk(mu);
+    if (closed) return;
+    batch.clear();
+    reader.take_all(batch);
+    const std::int64_t now = core::mono_ns();
+    for (const auto& s : batch) {
+      std::int64_t anchor = now;
+      if (anchor_sender_stamp && s.hdr.t_mono_ns <= now && now - s.hdr.t_mono_ns < 10 * core::kNsPerS) {
+        anchor = s.hdr.t_mono_ns;
+        hop_us.push_back(static_cast<double>(now - anchor) * 1e-3);
+        hop_est.add(static_cast<double>(now - anchor));
+      }
+      const std::int64_t comp = (hop_compensation && anchor != now && hop_est.count() > 0)
+                                    ? static_cast<std::int64_t>(hop_est.value())
+                                    : 0;
+      const net::Decision d = channel.on_send(anchor, kWireBytes);
+      const double t_recv = core::ns_to_s(now - epoch);
+      if (d.lost()) {
+        trace.log({static_cast<double>(s.hdr.seq), t_recv, NAN, 0.0});
+        continue;
+      }
+      const double fate = d.duplicated() ? 2.0 : (d.reordered ? 3.0 : 1.0);
+      for (std::int64_t r : d.releases()) {
+        // Brought forward by the hop estimate, never before the send; a copy the channel keeps in
+        // order stays in order when the estimate moves.
+        std::int64_t adj = std::max(anchor, r - comp);
+        if (r >= last_raw_ns) {
+          adj = std::max(adj, last_adj_ns);
+          last_raw_ns = r;
+          last_adj_ns = adj;
+        }
+        line.push(adj, Held{s, adj});
+        const double dm = static_cast<double>(r - anchor) * 1e-6;
+        delay_ms.push_back(dm);
+        delay_sum_ms += dm;
+        delay_max_ms = std::max(delay_max_ms, dm);
+        trace.log({static_cast<double>(s.hdr.seq), t_recv, core::ns_to_s(adj - epoch), fate});
+      }
+    }
+    // Already due (no delay, or the hop took longer than the delay): out from here, a hand-off to
+    // the release thread would add its wake-up. on_arrival_us: arrival to written, for those.
+    if (release_due(core::mono_ns()) > 0) inline_us.push_back(static_cast<double>(core::mono_ns() - now) * 1e-3);
+    if (!line.empty() && line.next_release_ns() < target_ns) cv.notify_one();
+  }
+
+  void release_loop(std::int64_t spin_ns) {
+    std::unique_lock<std::mutex> lk(mu);
+    while (!done) {
+      const std::int64_t next = line.next_release_ns();
+      if (next == kNever) {
+        target_ns = kNever;
+        cv.wait_for(lk, std::chrono::milliseconds(20));
+        continue;
+      }
+      target_ns = next;
+      const std::int64_t now = core::mono_ns();
+      if (spin_ns > 0) {
+        if (now < next - spin_ns) {
+          // Woken early by an earlier arrival or at the deadline: either way, look again.
+          cv.wait_until(lk, std::chrono::steady_clock::time_point(std::chrono::nanoseconds(next - spin_ns)));
+          continue;
+        }
+        if (now < next) {
+          lk.unlock();
+          while (core::mono_ns() < next) core::cpu_relax();  // bounded by spin_ns
+          lk.lock();
+        }
+      } else {
+        // Condition variable to 150 µs before, then an absolute clock_nanosleep to the release.
+        if (now < next - 150'000) {
+          cv.wait_until(lk, std::chrono::steady_clock::time_point(std::chrono::nanoseconds(next - 150'000)));
+          continue;
+        }
+        if (now < next) {
+          lk.unlock();
+          core::sleep_until_ns(next);
+          lk.lock();
+        }
+      }
+      release_due(core::mono_ns());
+    }
+  }
+
+  nlohmann::json summary() const {
+    const auto& st = channel.stats();
+    auto us = [](const std::vector<double>& v) { return core::to_json(core::percentile_summary(v)); };
+    return {{"received", st.sent},
+            {"dropped", st.dropped},
+            {"duplicated", st.duplicated},
+            {"reordered", st.reordered},
+            {"corrupted", st.corrupted},
+            {"overlimit", st.overlimit},
+            {"released", released},
+            {"held_at_exit", line.size()},
+            {"delay_ms", core::to_json(core::percentile_summary(delay_ms))},
+            {"hop_in_us", us(hop_us)},
+            {"release_late_us", us(late_us)},
+            {"on_arrival_us", us(inline_us)},
+            {"hop_compensation", hop_compensation},
+            {"hop_out_estimate_us", hop_compensation && hop_est.count() > 0 ? hop_est.value() * 1e-3 : 0.0},
+            {"netem", channel.active_spec().to_string()}};
+  }
+};
+
+}  // namespace
+
+int run_relay(const setup::ExperimentConfig& cfg, const RelayOptions& opt, std::atomic<bool>& stop) {
+  core::require_range("spin_us", opt.spin_us, 0.0, 1000.0);
+  core::require_range("stats_hz", opt.stats_hz, 0.1, 1000.0);
+  // Before the participant: Cyclone's receive threads (which run the arrival listener) inherit
+  // the policy, the priority and the timer slack of the thread that creates them.
+  core::RealtimeOptions rto;
+  rto.priority = opt.priority;
+  const core::RealtimeReport rt = core::apply_realtime(rto);
+  if (!rt.warning.empty()) spdlog::warn("netem: {}", rt.warning);
+
+  std::error_code ec;
+  std::filesystem::create_directories(opt.out_dir, ec);  // a hand-started relay's --out, like teleop run's
+  if (ec) throw core::ConfigError("--out " + opt.out_dir + ": cannot create directory: " + ec.message());
+  const setup::Partitions parts = setup::partitions_for(cfg);
+  dds::Participant pp(setup::effective_domain(cfg), setup::cyclone_xml_for(cfg, "netem"));
+  dds::Topic<teleop_msg_State> topic(pp, "teleop_state");
+  dds::Topic<teleop_msg_Control> ctl_topic(pp, "teleop_control");
+  dds::Topic<teleop_msg_NetemStats> stats_topic(pp, "teleop_netem_stats");
+  const dds::QosProfile qos = dds::make_qos_profile(cfg.dds.qos, cfg.dds.deadline_ms, cfg.dds.lease_ms, cfg.dds.depth);
+  const dds::QosProfile ctl_qos = dds::make_qos_profile("reliable", 1e6, 1e6, 16);
+  dds::Reader<teleop_msg_Control> ctl_reader(pp, ctl_topic, ctl_qos, parts.control);
+  dds::Writer<teleop_msg_NetemStats> stats_writer(pp, stats_topic, ctl_qos, parts.control);
+
+  const std::int64_t epoch = core::mono_ns();
+  const int flush_ms = static_cast<int>(cfg.log_flush_ms);
+  // Enough for the run at 2 kHz (duplicates) so that the listener does not allocate; capped.
+  const auto expected = static_cast<std::size_t>(std::min(cfg.duration_s * 2200.0 + 4096.0, 4.0e6));
+  Lane m2s("m2s", 0, opt.anchor_sender_stamp, opt.hop_compensation, net::parse_schedule(cfg.network.m2s), setup::channel_seed(cfg, true), epoch, pp,
+           topic, qos, parts.m2s_tx, parts.m2s_rx, opt.out_dir + "/netem_m2s.csv", flush_ms, expected);
+  Lane s2m("s2m", 1, opt.anchor_sender_stamp, opt.hop_compensation, net::parse_schedule(cfg.network.s2m), setup::channel_seed(cfg, false), epoch, pp,
+           topic, qos, parts.s2m_tx, parts.s2m_rx, opt.out_dir + "/netem_s2m.csv", flush_ms, expected);
+
+  const auto spin_ns = static_cast<std::int64_t>(opt.spin_us * 1e3);
+  std::thread rel_m2s([&] { m2s.release_loop(spin_ns); });
+  std::thread rel_s2m([&] { s2m.release_loop(spin_ns); });
+  m2s.reader.on_data([&m2s] { m2s.on_arrival(); });
+  s2m.reader.on_data([&s2m] { s2m.on_arrival(); });
+  // Samples that arrived before the listeners were installed.
+  m2s.on_arrival();
+  s2m.on_arrival();
+
+  std::vector<teleop_msg_Control> ctl;
+  ctl.reserve(16);
+  const std::int64_t hard_end = epoch + core::s_to_ns(cfg.duration_s + cfg.dds.match_timeout_s + 10.0);
+  std::int64_t drain_until = -1;
+  std::int64_t next_stats = epoch;
+  std::uint64_t stats_seq = 0;
+  const std::int64_t stats_period = core::s_to_ns(1.0 / opt.stats_hz);
+  auto publish_stats = [&](Lane& lane) {
+    core::NetemStatsMsg st;
+    st.seq = ++stats_seq;
+    st.session_id = cfg.session_id;
+    st.t_mono_ns = core::mono_ns();
+    st.direction = lane.index;
+    {
+      std::lock_guard<std::mutex> lk(lane.mu);
+      const auto& cs = lane.channel.stats();
+      st.received = cs.sent;
+      st.dropped = cs.dropped;
+      st.duplicated = cs.duplicated;
+      st.reordered = cs.reordered;
+      st.released = lane.released;
+      st.delay_mean_ms = lane.delay_ms.empty() ? 0.0 : lane.delay_sum_ms / static_cast<double>(lane.delay_ms.size());
+      st.delay_max_ms = lane.delay_max_ms;
+    }
+    stats_writer.write(dds::to_dds(st));
+  };
+
+  while (!stop.load()) {
+    ctl_reader.wait(std::chrono::milliseconds(10));
+    const std::int64_t now = core::mono_ns();
+    if (now >= next_stats) {
+      publish_stats(m2s);
+      publish_stats(s2m);
+      next_stats = std::max(next_stats + stats_period, now);
+    }
+    ctl.clear();
+    ctl_reader.take_all(ctl);
+    for (const auto& c : ctl) {
+      if (c.session_id == cfg.session_id && (c.command == teleop_msg_CMD_STOP || c.command == teleop_msg_CMD_ESTOP) &&
+          drain_until < 0) {
+        drain_until = now + core::s_to_ns(0.2);  // the nodes are stopping: a short drain, then exit
+      }
+    }
+    if ((drain_until >= 0 && now >= drain_until) || now >= hard_end) break;
+  }
+  for (Lane* l : {&m2s, &s2m}) {
+    std::lock_guard<std::mutex> lk(l->mu);
+    l->closed = true;
+    l->done = true;
+    l->cv.notify_all();
+  }
+  rel_m2s.join();
+  rel_s2m.join();
+
+  nlohmann::json nj;
+  for (Lane* l : {&m2s, &s2m}) {
+    std::lock_guard<std::mutex> lk(l->mu);
+    l->trace.close();
+    nj[l->name] = l->summary();
+  }
+  nj["policy"] = rt.policy_string();
+  nj["spin_us"] = opt.spin_us;
+  nj["anchor"] = opt.anchor_sender_stamp ? "sender_stamp" : "arrival";
+  core::write_file_atomic(opt.out_dir + "/netem.json", nj.dump(2) + "\n");
+  return 0;
+}
+
+}  // namespace teleop::emulator

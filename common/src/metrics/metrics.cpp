@@ -1,0 +1,346 @@
+#include "teleop/metrics/metrics.hpp"
+
+#include <algorithm>
+#include <charconv>
+#include <cmath>
+#include <cstring>
+#include <fstream>
+#include <iterator>
+#include <string_view>
+#include <sstream>
+
+#include "teleop/core/error.hpp"
+#include "teleop/setup/factory.hpp"
+
+namespace teleop::metrics {
+
+using nlohmann::json;
+
+int CsvTable::col(const std::string& name) const {
+  for (std::size_t i = 0; i < columns.size(); ++i) {
+    if (columns[i] == name) return static_cast<int>(i);
+  }
+  return -1;
+}
+
+CsvTable read_csv(const std::string& path) {
+  // The whole file at once, parsed in place (a 30 s run is 30000 rows a node; line-by-line
+  // streams cost more than the number parsing).
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw core::ConfigError("log file '" + path + "': cannot be opened");
+  in.seekg(0, std::ios::end);
+  std::string text(static_cast<std::size_t>(std::max<std::streamoff>(in.tellg(), 0)), '\0');
+  in.seekg(0, std::ios::beg);
+  in.read(text.data(), static_cast<std::streamsize>(text.size()));
+  text.resize(static_cast<std::size_t>(in.gcount()));
+  CsvTable t;
+  const char* p = text.data();
+  const char* const eof = p + text.size();
+  auto line_end = [&](const char* from) {
+    const void* nl = std::memchr(from, '\n', static_cast<std::size_t>(eof - from));
+    return nl ? static_cast<const char*>(nl) : eof;
+  };
+  if (p == eof) throw core::ConfigError("log file '" + path + "': empty (no header line)");
+  {
+    const char* e = line_end(p);
+    std::string_view hdr(p, static_cast<std::size_t>(e - p));
+    if (!hdr.empty() && hdr.back() == '\r') hdr.remove_suffix(1);
+    for (std::size_t s0 = 0;;) {
+      const std::size_t c = hdr.find(',', s0);
+      t.columns.emplace_back(hdr.substr(s0, c == std::string_view::npos ? std::string_view::npos : c - s0));
+      if (c == std::string_view::npos) break;
+      s0 = c + 1;
+    }
+    p = e == eof ? eof : e + 1;
+  }
+  const std::size_t ncol = t.columns.size();
+  t.rows.reserve(static_cast<std::size_t>(std::count(p, eof, '\n')) + 1);
+  std::size_t lineno = 1;
+  while (p < eof) {
+    ++lineno;
+    const char* e = line_end(p);
+    const bool last = e == eof || e + 1 == eof;  // the file's final line (with or without newline)
+    const char* le = (e > p && e[-1] == '\r') ? e - 1 : e;
+    std::vector<double> row;
+    row.reserve(ncol);
+    bool ok = true;
+    for (const char* q = p;;) {
+      const char* comma = std::find(q, le, ',');
+      const std::string_view cell(q, static_cast<std::size_t>(comma - q));
+      double v = NAN;
+      if (cell == "nan" || cell == "-nan" || cell == "NaN") {
+        v = NAN;
+      } else if (cell == "inf" || cell == "-inf") {
+        v = cell[0] == '-' ? -INFINITY : INFINITY;
+      } else {
+        auto r = std::from_chars(cell.data(), cell.data() + cell.size(), v);
+        if (r.ec != std::errc() || r.ptr != cell.data() + cell.size()) ok = false;
+      }
+      row.push_back(v);
+      if (comma == le) break;
+      q = comma + 1;
+    }
+    if (!ok || row.size() != ncol) {
+      // The last line of a log cut by a crash may be partial; anything else is corruption.
+      if (!last) {
+        throw core::ConfigError("log file '" + path + "', line " + std::to_string(lineno) + ": expected " +
+                                std::to_string(ncol) + " numeric columns");
+      }
+    } else {
+      t.rows.push_back(std::move(row));
+    }
+    p = e == eof ? eof : e + 1;
+  }
+  return t;
+}
+
+StabilityVerdict classify_stability(const StabilityInput& in) {
+  if (in.non_finite) return {false, "non-finite position or force logged"};
+  if (in.max_abs_position > in.divergence_bound) {
+    return {false, "position " + core::fmt_value(in.max_abs_position) + " beyond divergence bound " +
+                       core::fmt_value(in.divergence_bound)};
+  }
+  if (in.reference_amplitude > 0 && in.master_late_amplitude > kAmplification * in.reference_amplitude) {
+    return {false, "limit cycle: the master swings to " + core::fmt_value(in.master_late_amplitude) + ", " +
+                       core::fmt_value(in.master_late_amplitude / in.reference_amplitude) +
+                       " x the operator's reference amplitude " + core::fmt_value(in.reference_amplitude)};
+  }
+  const std::size_t n = in.error_norm.size();
+  if (n < 8) return {true, "too short to judge growth"};
+  double q2 = 0, q4 = 0;
+  for (std::size_t i = n / 4; i < n / 2; ++i) q2 = std::max(q2, in.error_norm[i]);
+  for (std::size_t i = 3 * n / 4; i < n; ++i) q4 = std::max(q4, in.error_norm[i]);
+  const double floor = 0.05 * in.motion_amplitude;
+  if (q4 > 2.0 * q2 + floor) {
+    return {false, "tracking error growing: last-quarter max " + core::fmt_value(q4) + " > 2 x second-quarter max " +
+                       core::fmt_value(q2) + " + " + core::fmt_value(floor)};
+  }
+  return {true, "bounded"};
+}
+
+namespace {
+
+json read_json_if(const std::string& path) {
+  std::ifstream in(path);
+  if (!in) return json();
+  return json::parse(in, nullptr, /*allow_exceptions=*/false);
+}
+
+double interp(const std::vector<double>& t, const std::vector<double>& y, double at) {
+  if (t.empty()) return NAN;
+  if (at <= t.front()) return y.front();
+  if (at >= t.back()) return y.back();
+  auto it = std::upper_bound(t.begin(), t.end(), at);
+  const std::size_t i = static_cast<std::size_t>(it - t.begin());
+  const double f = (at - t[i - 1]) / (t[i] - t[i - 1]);
+  return y[i - 1] + f * (y[i] - y[i - 1]);
+}
+
+json loss_from(const json& rx_summary, const json& netem_dir) {
+  // The relay counts samples; link mode counts frames (discovery, heartbeats, fragments too), so
+  // there the receiver's sequence numbers say what was lost.
+  if (netem_dir.is_object() && netem_dir.contains("received") && netem_dir["received"].get<double>() > 0 &&
+      netem_dir.value("mode", "relay") != "link") {
+    return netem_dir["dropped"].get<double>() / netem_dir["received"].get<double>();
+  }
+  if (!rx_summary.is_object() || !rx_summary.contains("seq_last")) return nullptr;
+  const double first = rx_summary["seq_first"].get<double>();
+  const double last = rx_summary["seq_last"].get<double>();
+  const double acc = rx_summary["accepted"].get<double>();
+  if (last < first || acc <= 0) return nullptr;
+  return std::clamp(1.0 - acc / (last - first + 1.0), 0.0, 1.0);
+}
+
+}  // namespace
+
+json compute_metrics(const std::string& dir, const setup::ExperimentConfig& cfg, bool is_virtual) {
+  const setup::SetupTraits tr = setup::setup_traits(cfg);
+  const CsvTable m = read_csv(dir + "/master.csv");
+  const CsvTable s = read_csv(dir + "/slave.csv");
+  const json ms = read_json_if(dir + "/master.json");
+  const json ss = read_json_if(dir + "/slave.json");
+  const json nj = read_json_if(dir + "/netem.json");
+
+  json out;
+  out["scheme"] = tr.scheme;
+  out["virtual"] = is_virtual;
+  out["duration_s"] = cfg.duration_s;
+  out["cycles"] = json{{"master", m.rows.size()}, {"slave", s.rows.size()}};
+
+  // Tracking: slave position against the (scaled) master position at the same instant, both on
+  // CLOCK_MONOTONIC of one host (or the virtual clock). Only from the slave's first engaged cycle.
+  // Column indices once (not a string lookup per row: this runs over every logged cycle); a log
+  // without a needed column is malformed, named here rather than read out of bounds.
+  auto need = [&](const CsvTable& t, const char* role, const std::string& name) {
+    const int c = t.col(name);
+    if (c < 0) throw core::ConfigError("log file '" + dir + "/" + role + ".csv': no column '" + name + "'");
+    return c;
+  };
+  const int mt = need(m, "master", "t_mono_s"), st = need(s, "slave", "t_mono_s"), sst = need(s, "slave", "state");
+  int mxc[3], mfc[3], sxc[3], sfc[3];
+  for (int a = 0; a < 3; ++a) {
+    mxc[a] = need(m, "master", "x" + std::to_string(a));
+    mfc[a] = need(m, "master", tr.master_force_column + std::to_string(a));
+    sxc[a] = need(s, "slave", "x" + std::to_string(a));
+    sfc[a] = need(s, "slave", "f" + std::to_string(a));
+  }
+  std::vector<double> tm, ts_all;
+  std::vector<std::vector<double>> xm(3);
+  for (const auto& r : m.rows) {
+    tm.push_back(r[mt]);
+    for (int a = 0; a < 3; ++a) xm[a].push_back(r[mxc[a]] * tr.slave_per_master);
+  }
+  StabilityInput si;
+  si.divergence_bound = tr.divergence_bound;
+  // Operator reference against the master's own motion (master units); a log without `ref`
+  // columns (older runs) is not judged by this rule.
+  if (m.col("ref0") >= 0 && !m.rows.empty()) {
+    int refc[3];
+    for (int a = 0; a < 3; ++a) refc[a] = m.col("ref" + std::to_string(a));
+    const double t_half = 0.5 * (m.rows.front()[mt] + m.rows.back()[mt]);
+    for (const auto& r : m.rows) {
+      double ref2 = 0, x2 = 0;
+      for (int a = 0; a < tr.dof; ++a) {
+        if (refc[a] >= 0 && std::isfinite(r[refc[a]])) ref2 += r[refc[a]] * r[refc[a]];
+        if (std::isfinite(r[mxc[a]])) x2 += r[mxc[a]] * r[mxc[a]];
+      }
+      si.reference_amplitude = std::max(si.reference_amplitude, std::sqrt(ref2));
+      if (r[mt] >= t_half) si.master_late_amplitude = std::max(si.master_late_amplitude, std::sqrt(x2));
+    }
+  }
+  std::vector<double> err;
+  double amp = 0;
+  bool engaged_seen = false;
+  double t0 = NAN;
+  for (const auto& r : s.rows) {
+    for (int a = 0; a < 3; ++a) {
+      const double x = r[sxc[a]];
+      const double f = r[sfc[a]];
+      if (!std::isfinite(x) || !std::isfinite(f)) si.non_finite = true;
+      si.max_abs_position = std::max(si.max_abs_position, std::abs(x));
+    }
+    if (!engaged_seen && r[sst] == static_cast<double>(node::NodeState::Engaged)) {
+      engaged_seen = true;
+      t0 = r[st];
+    }
+    if (!engaged_seen || tm.empty() || r[st] > tm.back()) continue;
+    double e2 = 0;
+    for (int a = 0; a < tr.dof; ++a) {
+      const double xmi = interp(tm, xm[a], r[st]);
+      amp = std::max(amp, std::abs(xmi));
+      const double e = r[sxc[a]] - xmi;
+      e2 += e * e;
+    }
+    err.push_back(std::sqrt(e2));
+    si.t_s.push_back(r[st] - t0);
+  }
+  for (const auto& r : m.rows) {
+    for (int a = 0; a < 3; ++a) {
+      const double x = r[mxc[a]];
+      if (!std::isfinite(x)) si.non_finite = true;
+      si.max_abs_position = std::max(si.max_abs_position, std::abs(x) * tr.slave_per_master);
+    }
+  }
+  double sum2 = 0, emax = 0;
+  for (double e : err) {
+    sum2 += e * e;
+    emax = std::max(emax, e);
+  }
+  const bool have_err = !err.empty();
+  out["tracking"] = json{{"rms", have_err ? json(std::sqrt(sum2 / static_cast<double>(err.size()))) : json(nullptr)},
+                         {"max", have_err ? json(emax) : json(nullptr)},
+                         {"unit", tr.position_unit},
+                         {"samples", err.size()}};
+  si.error_norm = err;
+  si.motion_amplitude = amp;
+
+  // The same against the master delayed by the realised m2s one-way delay (p50): what the slave
+  // could at best do given the network, so schemes can be compared apart from the delay itself.
+  {
+    double d_s = 0;
+    if (ss.is_object() && ss.contains("one_way_ms") && ss["one_way_ms"].contains("p50") && ss["one_way_ms"]["p50"].is_number()) {
+      d_s = ss["one_way_ms"]["p50"].get<double>() * 1e-3;
+    }
+    double c2 = 0, cmax = 0;
+    std::size_t nc = 0;
+    bool seen = false;
+    for (const auto& r : s.rows) {
+      if (!seen && r[sst] == static_cast<double>(node::NodeState::Engaged)) seen = true;
+      if (!seen || tm.empty() || r[st] - d_s > tm.back() || r[st] - d_s < tm.front()) continue;
+      double e2 = 0;
+      for (int a = 0; a < tr.dof; ++a) {
+        const double e = r[sxc[a]] - interp(tm, xm[a], r[st] - d_s);
+        e2 += e * e;
+      }
+      c2 += e2;
+      cmax = std::max(cmax, std::sqrt(e2));
+      ++nc;
+    }
+    out["tracking_delay_compensated"] = json{{"rms", nc ? json(std::sqrt(c2 / static_cast<double>(nc))) : json(nullptr)},
+                                             {"max", nc ? json(cmax) : json(nullptr)},
+                                             {"unit", tr.position_unit},
+                                             {"delay_ms", d_s * 1e3}};
+  }
+  out["tracking"]["slave_per_master"] = tr.slave_per_master;
+
+  if (tr.has_force) {
+    // Force: what the master renders against the scaled force the slave senses, same instant.
+    std::vector<double> fs_t, fs[3];
+    for (const auto& r : s.rows) {
+      fs_t.push_back(r[st]);
+      for (int a = 0; a < 3; ++a) fs[a].push_back(r[sfc[a]]);
+    }
+    double f2 = 0, fmax = 0;
+    std::size_t nf = 0;
+    for (const auto& r : m.rows) {
+      if (fs_t.empty() || r[mt] < fs_t.front() || r[mt] > fs_t.back()) continue;
+      double e2 = 0;
+      for (int a = 0; a < tr.dof; ++a) {
+        const double e = r[mfc[a]] - interp(fs_t, fs[a], r[mt]) * tr.force_master_per_slave;
+        e2 += e * e;
+      }
+      f2 += e2;
+      fmax = std::max(fmax, std::sqrt(e2));
+      ++nf;
+    }
+    out["force"] = json{{"rms", nf ? json(std::sqrt(f2 / static_cast<double>(nf))) : json(nullptr)},
+                        {"max", nf ? json(fmax) : json(nullptr)},
+                        {"unit", tr.force_unit},
+                        {"master_per_slave", tr.force_master_per_slave}};
+  }
+
+  auto pick = [](const json& j, const char* k) { return j.is_object() && j.contains(k) ? j[k] : json(nullptr); };
+  out["rtt_ms"] = pick(ms, "rtt_ms");
+  out["rtt_ms_slave"] = pick(ss, "rtt_ms");
+  out["one_way_ms"] = json{{"m2s", pick(ss, "one_way_ms")}, {"s2m", pick(ms, "one_way_ms")}};
+  out["loss"] = json{{"m2s", loss_from(ss, pick(nj, "m2s"))}, {"s2m", loss_from(ms, pick(nj, "s2m"))}};
+  out["overruns"] = json{{"master", pick(ms, "overruns")}, {"slave", pick(ss, "overruns")}};
+  out["lateness_us"] = json{{"master", pick(ms, "lateness_us")}, {"slave", pick(ss, "lateness_us")}};
+  out["rejected"] = json{{"master", pick(ms, "rejected")}, {"slave", pick(ss, "rejected")}};
+  json faults = json::array();
+  for (const auto* sj : {&ms, &ss}) {
+    if (sj->is_object() && sj->contains("faults")) {
+      for (const auto& f : (*sj)["faults"]) faults.push_back(f);
+    }
+  }
+  out["faults"] = faults;
+  if (nj.is_object()) out["netem"] = nj;
+
+  double channel_J = NAN;
+  if (tr.tracks_energy) {
+    const int me = m.col("energy_J"), se = s.col("energy_J");
+    if (!m.rows.empty() && !s.rows.empty()) channel_J = m.rows.back()[me] + s.rows.back()[se];
+    out["energy"] = json{{"channel_J", std::isfinite(channel_J) ? json(channel_J) : json(nullptr)}};
+  }
+
+  StabilityVerdict v = classify_stability(si);
+  if (v.stable && tr.tracks_energy && std::isfinite(channel_J) && channel_J < -1e-3) {
+    v = {false, "channel generated energy: " + core::fmt_value(channel_J) + " J"};
+  }
+  if (!engaged_seen) v = {false, "slave never engaged (no valid master sample)"};
+  out["stable"] = v.stable;
+  out["stability_reason"] = v.reason;
+  return out;
+}
+
+}  // namespace teleop::metrics

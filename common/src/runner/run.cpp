@@ -1,0 +1,202 @@
+#include "teleop/runner/run.hpp"
+
+#include <fcntl.h>
+#include <signal.h>
+#include <spawn.h>
+#include <spdlog/spdlog.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <sched.h>
+
+#include <cerrno>
+#include <cmath>
+#include <cstring>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+#include <thread>
+
+#include "teleop/core/signals.hpp"
+#include "teleop/core/error.hpp"
+#include "teleop/metrics/format.hpp"
+#include "teleop/runner/virtual.hpp"
+#include "teleop/core/file.hpp"
+#include "teleop/core/time.hpp"
+#include "teleop/runner/live.hpp"
+#include "teleop/metrics/metrics.hpp"
+#include "teleop/runner/process.hpp"
+#include "teleop/node/summary.hpp"
+
+extern char** environ;
+
+namespace teleop::runner {
+namespace fs = std::filesystem;
+
+TestbedNames testbed_names(const std::string& name) { return {name + "-m", name + "-e", name + "-s"}; }
+
+void check_testbed(const std::string& name) {
+  if (name.empty() || name.size() > 12 || name.find_first_not_of("abcdefghijklmnopqrstuvwxyz0123456789") != std::string::npos) {
+    throw core::ConfigError("--testbed: '" + name + "' must be 1..12 lowercase letters or digits");
+  }
+  const TestbedNames n = testbed_names(name);
+  for (const auto& ns : {n.master, n.emulator, n.slave}) {
+    if (!fs::exists("/run/netns/" + ns)) {
+      throw core::ConfigError("--testbed " + name + ": no network namespace '" + ns +
+                              "' (create the testbed first: deploy/netns-testbed.sh up " + name + ")");
+    }
+  }
+}
+
+setup::ExperimentConfig load_for_run(const RunRequest& req) {
+  if (req.testbed.empty()) return setup::load_experiment(req.config_path, req.overrides);
+  if (req.is_virtual) throw core::ConfigError("--testbed runs real processes in namespaces; it cannot be --virtual");
+  check_testbed(req.testbed);
+  // Every node talks over the namespace's eth0 with multicast discovery (through the emulator).
+  std::vector<std::string> ov = req.overrides;
+  ov.emplace_back("dds.profile=lan");
+  ov.emplace_back("dds.interface=eth0");
+  ov.emplace_back("network.mode=link");
+  return setup::load_experiment(req.config_path, ov);
+}
+
+void write_resolved_config(const setup::ExperimentConfig& cfg, const std::string& out_dir) {
+  std::error_code ec;
+  fs::create_directories(out_dir, ec);
+  if (ec) throw core::ConfigError("--out " + out_dir + ": cannot create directory: " + ec.message());
+  YAML::Emitter em;
+  em << cfg.resolved;
+  core::write_file_atomic(out_dir + "/config.yaml", std::string(em.c_str()) + "\n");
+}
+
+namespace {
+
+struct Child {
+  std::string name;
+  pid_t pid = -1;
+  int status = -1;
+  bool done = false;
+  bool term_sent = false;
+};
+
+std::string tail_of(const std::string& path, std::size_t max_lines) {
+  std::ifstream in(path);
+  std::vector<std::string> lines;
+  std::string l;
+  while (std::getline(in, l)) lines.push_back(l);
+  std::string out;
+  for (std::size_t i = lines.size() > max_lines ? lines.size() - max_lines : 0; i < lines.size(); ++i) out += "    " + lines[i] + "\n";
+  return out;
+}
+
+int run_live(const RunRequest& req, const setup::ExperimentConfig& cfg) {
+  const std::string bin = req.bin_dir.empty() ? fs::read_symlink("/proc/self/exe").parent_path().string() : req.bin_dir;
+  std::vector<Child> kids;
+  const std::vector<std::string> args = {"--config", req.out_dir + "/config.yaml", "--out", req.out_dir};
+  const bool testbed = !req.testbed.empty();
+  const TestbedNames tb = testbed ? testbed_names(req.testbed) : TestbedNames{};
+  auto start = [&](const std::string& name, const std::string& netns, std::vector<std::string> extra = {}) {
+    Child c;
+    c.name = name;
+    std::vector<std::string> a = args;
+    a.insert(a.end(), extra.begin(), extra.end());
+    const std::string exe = bin + "/teleop-" + name, log = req.out_dir + "/" + name + ".log";
+    c.pid = spawn_process(exe, a, log, netns);
+    kids.push_back(c);
+  };
+  // Slave first, then the emulator, then the master: the master's clock starts the experiment.
+  // On a testbed the emulator always runs (it is the only path between the namespaces): a perfect
+  // wire when the config has no `network:` section. It is stopped once both nodes are done.
+  start("slave", tb.slave);
+  if (testbed) {
+    const double bound_s = cfg.duration_s + cfg.dds.match_timeout_s + 20.0;
+    start("netem", tb.emulator, {"--link", "m0,s0", "--duration", std::to_string(bound_s)});
+  } else if (cfg.network.enabled && cfg.network.mode == setup::NetworkMode::Relay) {
+    start("netem", "");
+  }
+  start("master", tb.master);
+
+  std::atomic<bool>& stop = core::install_stop_signals();
+  const double limit_s = cfg.duration_s + cfg.dds.match_timeout_s + 15.0;
+  const std::int64_t t0 = core::mono_ns();
+  bool terminated = false, killed = false;
+  for (;;) {
+    bool all = true;
+    for (auto& k : kids) {
+      if (k.done) continue;
+      int st = 0;
+      const pid_t r = waitpid(k.pid, &st, WNOHANG);
+      if (r == k.pid) {
+        k.done = true;
+        k.status = st;
+      } else {
+        all = false;
+      }
+    }
+    if (all) break;
+    if (testbed) {
+      bool nodes_done = true;
+      for (auto& k : kids) if (k.name != "netem" && !k.done) nodes_done = false;
+      for (auto& k : kids) {
+        if (k.name == "netem" && nodes_done && !k.done && !k.term_sent) {
+          kill(k.pid, SIGTERM);
+          k.term_sent = true;
+        }
+      }
+    }
+    const double el = core::ns_to_s(core::mono_ns() - t0);
+    if ((stop.load() || el > limit_s) && !terminated) {
+      for (auto& k : kids) if (!k.done) kill(k.pid, SIGTERM);
+      terminated = true;
+    }
+    if (terminated && el > limit_s + 5.0 && !killed) {
+      for (auto& k : kids) if (!k.done) kill(k.pid, SIGKILL);
+      killed = true;
+    }
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  }
+  int rc = core::kExitOk;
+  std::string why;
+  for (const auto& k : kids) {
+    const bool ok = WIFEXITED(k.status) && WEXITSTATUS(k.status) == 0;
+    if (!ok) {
+      rc = core::kExitFailed;
+      why += "teleop-" + k.name + " " +
+             (WIFEXITED(k.status) ? "exited with code " + std::to_string(WEXITSTATUS(k.status))
+                                  : "killed by signal " + std::to_string(WTERMSIG(k.status))) +
+             "; last lines of " + k.name + ".log:\n" + tail_of(req.out_dir + "/" + k.name + ".log", 5);
+    }
+  }
+  if (terminated) why = "run exceeded its time limit or was interrupted\n" + why;
+  if (rc != core::kExitOk) core::write_file_atomic(req.out_dir + "/FAILED", why);
+  if (!why.empty()) spdlog::error("{}", why);
+  return rc;
+}
+
+}  // namespace
+
+int run_experiment(const RunRequest& req, const setup::ExperimentConfig& cfg, nlohmann::json* metrics_out,
+                   const std::atomic<bool>* stop) {
+  std::error_code ec;
+  fs::remove(req.out_dir + "/metrics.json", ec);
+  fs::remove(req.out_dir + "/FAILED", ec);
+  write_resolved_config(cfg, req.out_dir);
+  int rc = core::kExitOk;
+  if (req.is_virtual) {
+    if (!run_virtual(cfg, req.out_dir, stop)) {
+      core::write_file_atomic(req.out_dir + "/FAILED", "interrupted\n");
+      return core::kExitFailed;
+    }
+  } else {
+    rc = run_live(req, cfg);
+    if (rc != core::kExitOk) return rc;
+  }
+  nlohmann::json m = metrics::compute_metrics(req.out_dir, cfg, req.is_virtual);
+  core::write_file_atomic(req.out_dir + "/metrics.json", m.dump(2) + "\n");
+  if (!req.quiet) std::fputs(metrics::format_summary(m, req.out_dir).c_str(), stdout);
+  if (metrics_out) *metrics_out = m;
+  if (!m.value("stable", false) || !m["faults"].empty()) rc = core::kExitFailed;
+  return rc;
+}
+
+}  // namespace teleop::runner

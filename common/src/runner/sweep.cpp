@@ -1,0 +1,359 @@
+#include "teleop/runner/sweep.hpp"
+
+#include <unistd.h>
+#include <spdlog/spdlog.h>
+
+#include <chrono>
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <mutex>
+#include <sstream>
+#include <thread>
+
+#include "teleop/core/error.hpp"
+#include "teleop/core/signals.hpp"
+#include "teleop/core/file.hpp"
+#include "teleop/core/config.hpp"
+#include "teleop/core/time.hpp"
+#include "teleop/runner/live.hpp"
+#include "teleop/runner/run.hpp"
+#include "teleop/node/summary.hpp"
+
+namespace teleop::runner {
+namespace fs = std::filesystem;
+using nlohmann::json;
+
+namespace {
+
+std::string scalar_text(const YAML::Node& n) {
+  if (n.IsScalar()) return n.Scalar();
+  YAML::Emitter em;
+  em << YAML::Flow << n;
+  return em.c_str();
+}
+
+std::string fill(const std::string& tmpl, const std::string& value) {
+  std::string out = tmpl;
+  for (std::size_t pos; (pos = out.find("{}")) != std::string::npos;) out.replace(pos, 2, value);
+  return out;
+}
+
+SweepAxis parse_axis(const YAML::Node& a, std::size_t i) {
+  const std::string where = "axes[" + std::to_string(i) + "]";
+  if (!a.IsMap()) throw core::ConfigError(where + ": expected a map with key/name and values");
+  SweepAxis ax;
+  core::ConfigNode n(a, where);
+  const std::string key = n.get_string("key", "");
+  ax.name = n.get_string("name", key);
+  if (ax.name.empty()) throw core::ConfigError(where + ": needs `key:` (a config key) or `name:` with `set:`");
+  auto vals = n.get_node("values");
+  if (!vals || !vals->IsSequence()) throw core::ConfigError("axis '" + ax.name + "': `values` must be a list");
+  if (vals->size() == 0) throw core::ConfigError("axis '" + ax.name + "': empty axis (no values)");
+  for (const auto& v : *vals) ax.values.push_back(v);
+  if (auto set = n.get_node("set")) {
+    if (!set->IsMap()) throw core::ConfigError("axis '" + ax.name + "': `set` must be a map key -> template");
+    for (auto it = set->begin(); it != set->end(); ++it) ax.templated.emplace_back(it->first.Scalar(), scalar_text(it->second));
+  } else {
+    if (key.empty()) throw core::ConfigError("axis '" + ax.name + "': needs `key:` or `set:`");
+    ax.templated.emplace_back(key, "");
+  }
+  n.finish();
+  return ax;
+}
+
+std::string override_for(const std::string& key, const std::string& tmpl, const YAML::Node& value) {
+  if (tmpl.empty()) return key + "=" + scalar_text(value);
+  return key + "=" + fill(tmpl, scalar_text(value));
+}
+
+}  // namespace
+
+SweepPlan plan_sweep(const std::string& sweep_path) {
+  SweepPlan plan;
+  YAML::Node root = core::load_yaml_file(sweep_path);
+  core::ConfigNode top(root, "");
+  const fs::path dir = fs::path(sweep_path).parent_path();
+  if (auto inl = top.get_node("base_config")) {
+    plan.base = *inl;
+  } else {
+    const std::string base = top.get_string("base", "");
+    if (base.empty()) throw core::ConfigError(sweep_path + ": needs `base:` (an experiment file) or `base_config:`");
+    plan.base_path = fs::path(base).is_absolute() ? base : (dir / base).string();
+    plan.base = core::load_yaml_file(plan.base_path);
+  }
+  if (auto set = top.get_node("set")) {
+    if (!set->IsMap()) throw core::ConfigError("set: expected a map key -> value");
+    for (auto it = set->begin(); it != set->end(); ++it) {
+      plan.common_overrides.push_back(it->first.Scalar() + "=" + scalar_text(it->second));
+    }
+  }
+  const std::string mode = top.get_enum("mode", "grid", {"grid", "list"});
+  auto axes = top.get_node("axes");
+  if (!axes || !axes->IsSequence() || axes->size() == 0) throw core::ConfigError("axes: need a non-empty list of axes");
+  for (std::size_t i = 0; i < axes->size(); ++i) plan.axes.push_back(parse_axis((*axes)[i], i));
+
+  if (mode == "grid") {
+    std::size_t total = 1;
+    for (const auto& a : plan.axes) total *= a.values.size();
+    if (total > 100000) throw core::ConfigError("axes: the grid has " + std::to_string(total) + " points (limit 100000)");
+    for (std::size_t p = 0; p < total; ++p) {
+      SweepPoint pt;
+      pt.index = p;
+      std::size_t rem = p;
+      for (std::size_t ai = plan.axes.size(); ai-- > 0;) {
+        const auto& ax = plan.axes[ai];
+        const std::size_t vi = rem % ax.values.size();
+        rem /= ax.values.size();
+        pt.values.insert(pt.values.begin(), scalar_text(ax.values[vi]));
+        // Axes are visited last to first, so each axis's block goes in front, its keys in order.
+        std::vector<std::string> block;
+        for (const auto& [k, t] : ax.templated) block.push_back(override_for(k, t, ax.values[vi]));
+        pt.overrides.insert(pt.overrides.begin(), block.begin(), block.end());
+      }
+      plan.points.push_back(pt);
+    }
+  } else {
+    auto pts = top.get_node("points");
+    if (!pts || !pts->IsSequence() || pts->size() == 0) throw core::ConfigError("points: mode list needs a non-empty list");
+    for (std::size_t p = 0; p < pts->size(); ++p) {
+      SweepPoint pt;
+      pt.index = p;
+      const YAML::Node& m = (*pts)[p];
+      if (!m.IsMap()) throw core::ConfigError("points[" + std::to_string(p) + "]: expected a map axis -> value");
+      for (const auto& ax : plan.axes) {
+        if (!m[ax.name]) throw core::ConfigError("points[" + std::to_string(p) + "]: no value for axis '" + ax.name + "'");
+        pt.values.push_back(scalar_text(m[ax.name]));
+        for (const auto& [k, t] : ax.templated) pt.overrides.push_back(override_for(k, t, m[ax.name]));
+      }
+      plan.points.push_back(pt);
+    }
+  }
+  if (mode == "grid") top.accept("points");
+  top.finish();
+
+  char id[16];
+  for (auto& pt : plan.points) {
+    std::snprintf(id, sizeof id, "p%04zu", pt.index);
+    pt.id = id;
+  }
+  // Validate every point now, so a bad axis fails before any run starts.
+  for (const auto& pt : plan.points) {
+    YAML::Node cfg = YAML::Clone(plan.base);
+    for (const auto& o : plan.common_overrides) core::apply_override(cfg, o);
+    for (std::size_t ai = 0, oi = 0; ai < plan.axes.size(); ++ai) {
+      for (std::size_t k = 0; k < plan.axes[ai].templated.size(); ++k, ++oi) {
+        try {
+          core::apply_override(cfg, pt.overrides[oi]);
+        } catch (const core::ConfigError& e) {
+          throw core::ConfigError("axis '" + plan.axes[ai].name + "': " + e.what());
+        }
+      }
+    }
+    try {
+      (void)setup::parse_experiment(cfg);
+    } catch (const core::ConfigError& e) {
+      // Name the axis whose key the message mentions, if any: the key itself or, for an unknown
+      // key below a known map ("unknown key 'scheme.gains.link9'" for scheme.gains.link9.kp), its
+      // longest parent path of two or more parts that the message mentions.
+      std::string axis;
+      std::size_t best = 0;
+      const std::string what = e.what();
+      for (const auto& ax : plan.axes) {
+        for (const auto& [k, t] : ax.templated) {
+          for (std::string p = k; p.find('.') != std::string::npos; p = p.substr(0, p.rfind('.'))) {
+            if (p.size() > best && what.find(p) != std::string::npos) {
+              best = p.size();
+              axis = ax.name;
+            }
+          }
+        }
+      }
+      throw core::ConfigError((axis.empty() ? std::string("sweep point ") + pt.id : "axis '" + axis + "' (point " + pt.id + ")") +
+                              ": " + e.what());
+    }
+  }
+  return plan;
+}
+
+namespace {
+
+std::string csv_cell(const json& v) {
+  if (v.is_null()) return "";
+  if (v.is_boolean()) return v.get<bool>() ? "1" : "0";
+  if (v.is_number()) {
+    std::ostringstream os;
+    os.precision(10);
+    os << v.get<double>();
+    return os.str();
+  }
+  std::string s = v.is_string() ? v.get<std::string>() : v.dump();
+  if (s.find_first_of(",\"\n") != std::string::npos) {
+    std::string q = "\"";
+    for (char c : s) q += (c == '"') ? std::string("\"\"") : std::string(1, c == '\n' ? ' ' : c);
+    return q + "\"";
+  }
+  return s;
+}
+
+json at(const json& j, std::initializer_list<const char*> path) {
+  const json* cur = &j;
+  for (const char* p : path) {
+    if (!cur->is_object() || !cur->contains(p)) return nullptr;
+    cur = &(*cur)[p];
+  }
+  return *cur;
+}
+
+void write_summary(const SweepPlan& plan, const std::string& out_dir) {
+  std::ostringstream os;
+  os << "point,status";
+  for (const auto& a : plan.axes) os << "," << csv_cell(a.name);
+  os << ",scheme,tracking_rms,tracking_max,tracking_unit,force_rms,rtt_p50_ms,rtt_p99_ms,one_way_m2s_p50_ms,"
+        "one_way_s2m_p50_ms,loss_m2s,loss_s2m,overruns_master,overruns_slave,faults,energy_channel_J,stable,"
+        "stability_reason,dir,cause\n";
+  for (const auto& pt : plan.points) {
+    const std::string pdir = out_dir + "/" + pt.id;
+    std::ifstream mj(pdir + "/metrics.json");
+    json m;
+    std::string status = "pending", cause;
+    if (mj) {
+      m = json::parse(mj, nullptr, false);
+      status = "done";
+    } else if (fs::exists(pdir + "/FAILED")) {
+      status = "failed";
+      std::ifstream f(pdir + "/FAILED");
+      std::getline(f, cause);
+    }
+    os << pt.id << "," << status;
+    for (const auto& v : pt.values) os << "," << csv_cell(v);
+    os << "," << csv_cell(at(m, {"scheme"})) << "," << csv_cell(at(m, {"tracking", "rms"})) << ","
+       << csv_cell(at(m, {"tracking", "max"})) << "," << csv_cell(at(m, {"tracking", "unit"})) << ","
+       << csv_cell(at(m, {"force", "rms"})) << "," << csv_cell(at(m, {"rtt_ms", "p50"})) << ","
+       << csv_cell(at(m, {"rtt_ms", "p99"})) << "," << csv_cell(at(m, {"one_way_ms", "m2s", "p50"})) << ","
+       << csv_cell(at(m, {"one_way_ms", "s2m", "p50"})) << "," << csv_cell(at(m, {"loss", "m2s"})) << ","
+       << csv_cell(at(m, {"loss", "s2m"})) << "," << csv_cell(at(m, {"overruns", "master"})) << ","
+       << csv_cell(at(m, {"overruns", "slave"})) << ","
+       << (m.is_object() && m.contains("faults") ? std::to_string(m["faults"].size()) : std::string()) << ","
+       << csv_cell(at(m, {"energy", "channel_J"})) << "," << csv_cell(at(m, {"stable"})) << ","
+       << csv_cell(at(m, {"stability_reason"})) << "," << pt.id << "," << csv_cell(json(cause)) << "\n";
+  }
+  core::write_file_atomic(out_dir + "/summary.csv", os.str());
+}
+
+std::string hms(double s) {
+  if (!std::isfinite(s) || s < 0) return "--:--";
+  char b[32];
+  const int t = static_cast<int>(s + 0.5);
+  if (t >= 3600) std::snprintf(b, sizeof b, "%d:%02d:%02d", t / 3600, (t / 60) % 60, t % 60);
+  else std::snprintf(b, sizeof b, "%02d:%02d", t / 60, t % 60);
+  return b;
+}
+
+}  // namespace
+
+int run_sweep(const SweepRequest& req, std::atomic<bool>* stop_in) {
+  SweepPlan plan = plan_sweep(req.sweep_path);
+  std::error_code ec;
+  fs::create_directories(req.out_dir, ec);
+  if (ec) throw core::ConfigError("--out " + req.out_dir + ": cannot create directory: " + ec.message());
+  {
+    std::ifstream in(req.sweep_path);
+    core::write_file_atomic(req.out_dir + "/sweep.yaml", std::string(std::istreambuf_iterator<char>(in), {}));
+  }
+  std::atomic<bool>& stop = stop_in ? *stop_in : core::install_stop_signals();
+
+  // Finished points are kept; partial ones (no metrics.json) are cleared and redone.
+  std::vector<const SweepPoint*> todo;
+  std::size_t already = 0;
+  for (const auto& pt : plan.points) {
+    const std::string pdir = req.out_dir + "/" + pt.id;
+    if (fs::exists(pdir + "/metrics.json")) {
+      ++already;
+    } else {
+      fs::remove_all(pdir, ec);
+      todo.push_back(&pt);
+    }
+  }
+  write_summary(plan, req.out_dir);
+  const int jobs = req.jobs > 0 ? req.jobs : std::max(1, static_cast<int>(std::thread::hardware_concurrency()));
+  const int workers = req.live ? 1 : jobs;  // live points share the machine's clock: one at a time
+  const bool tty = isatty(STDOUT_FILENO) && !req.quiet;
+  if (!req.quiet) {
+    std::printf("sweep: %zu points (%zu already done, %zu to run), %d job(s), %s\n", plan.points.size(), already,
+                todo.size(), workers, req.live ? "live" : "virtual time");
+    std::fflush(stdout);
+  }
+
+  std::mutex mu;
+  std::size_t next = 0, done = 0, failed = 0;
+  const std::int64_t t0 = core::mono_ns();
+  auto worker = [&] {
+    for (;;) {
+      const SweepPoint* pt = nullptr;
+      {
+        std::lock_guard<std::mutex> lk(mu);
+        if (stop.load() || next >= todo.size()) return;
+        pt = todo[next++];
+      }
+      RunRequest rr;
+      rr.out_dir = req.out_dir + "/" + pt->id;
+      rr.is_virtual = !req.live;
+      rr.quiet = true;
+      rr.bin_dir = req.bin_dir;
+      int rc = core::kExitFailed;
+      std::string cause;
+      try {
+        YAML::Node cfgn = YAML::Clone(plan.base);
+        for (const auto& o : plan.common_overrides) core::apply_override(cfgn, o);
+        for (const auto& o : pt->overrides) core::apply_override(cfgn, o);
+        core::apply_override(cfgn, "experiment.session_id=" + std::to_string(((core::mono_ns() * 2654435761ull) ^ pt->index) % (1ull << 60) + 1));
+        const setup::ExperimentConfig cfg = setup::parse_experiment(cfgn);
+        rc = run_experiment(rr, cfg, nullptr, &stop);
+        if (rc == core::kExitFailed && fs::exists(rr.out_dir + "/metrics.json")) rc = core::kExitOk;  // ran; unstable is a result
+      } catch (const std::exception& e) {
+        cause = e.what();
+      }
+      std::lock_guard<std::mutex> lk(mu);
+      if (rc != core::kExitOk) {
+        if (stop.load() && !fs::exists(rr.out_dir + "/metrics.json")) {
+          fs::remove_all(rr.out_dir, ec);  // interrupted: partial, redo next time
+          continue;
+        }
+        ++failed;
+        fs::create_directories(rr.out_dir, ec);
+        if (!fs::exists(rr.out_dir + "/FAILED")) core::write_file_atomic(rr.out_dir + "/FAILED", (cause.empty() ? "run failed" : cause) + "\n");
+        spdlog::warn("sweep point {} failed: {}", pt->id, cause.empty() ? "see " + rr.out_dir + "/FAILED" : cause);
+      }
+      ++done;
+      write_summary(plan, req.out_dir);
+      if (!req.quiet) {
+        const double el = core::ns_to_s(core::mono_ns() - t0);
+        const double eta = el / static_cast<double>(done) * static_cast<double>(todo.size() - done);
+        if (tty) {
+          std::printf("\r[%zu/%zu] %3.0f%%  elapsed %s  ETA %s  failed %zu   ", done + already, plan.points.size(),
+                      100.0 * static_cast<double>(done + already) / static_cast<double>(plan.points.size()), hms(el).c_str(),
+                      hms(eta).c_str(), failed);
+        } else {
+          std::printf("point %s done (%zu/%zu), elapsed %.1f s, ETA %.1f s\n", pt->id.c_str(), done + already,
+                      plan.points.size(), el, eta);
+        }
+        std::fflush(stdout);
+      }
+    }
+  };
+  std::vector<std::thread> pool;
+  for (int i = 0; i < workers; ++i) pool.emplace_back(worker);
+  for (auto& t : pool) t.join();
+  write_summary(plan, req.out_dir);
+  if (tty) std::printf("\n");
+  if (stop.load()) {
+    std::printf("sweep interrupted: %zu of %zu points finished; rerun the same command to resume\n", done + already,
+                plan.points.size());
+    return core::kExitFailed;
+  }
+  if (!req.quiet) std::printf("sweep done: %zu points, %zu failed; %s/summary.csv\n", plan.points.size(), failed, req.out_dir.c_str());
+  return failed ? core::kExitFailed : core::kExitOk;
+}
+
+}  // namespace teleop::runner

@@ -1,0 +1,162 @@
+// run_link (teleop-netem link mode) on two veth pairs in a network namespace of the test's own:
+//   tx0 ─veth─ lm0 [run_link] ls0 ─veth─ rx0
+// Frames written on tx0 must come out of rx0 after the channel's delay, all of them without loss,
+// none with 100 % loss, and both directions work; bad options throw before anything runs.
+#include "teleop/emulator/link.hpp"
+
+#include <gtest/gtest.h>
+
+#include "temp_dir.hpp"
+#include <poll.h>
+
+#include <array>
+#include <atomic>
+#include <cstring>
+#include <filesystem>
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <thread>
+#include <vector>
+
+#include "netns_fixture.hpp"
+#include "teleop/core/error.hpp"
+#include "teleop/core/time.hpp"
+#include "teleop/net/packet_socket.hpp"
+
+using teleop::net::IoStatus;
+using teleop::net::PacketSocket;
+
+namespace {
+
+constexpr std::uint16_t kType = 0x88B5;
+
+std::vector<std::uint8_t> frame(std::uint32_t id) {
+  std::vector<std::uint8_t> f(PacketSocket::kHeaderBytes + 14 + 64, 0);
+  std::uint8_t* e = f.data() + PacketSocket::kHeaderBytes;
+  std::fill_n(e, 6, 0xFF);
+  e[6] = 0x02;
+  e[11] = 0x07;
+  e[12] = kType >> 8;
+  e[13] = kType & 0xFF;
+  std::memcpy(e + 14, &id, sizeof id);
+  return f;
+}
+
+struct Got {
+  std::vector<std::uint32_t> ids;
+  std::vector<std::int64_t> t_ns;
+};
+
+// Collects test frames from `s` until `until_ns`.
+Got collect(PacketSocket& s, std::int64_t until_ns) {
+  Got g;
+  std::vector<std::uint8_t> buf(70000);
+  while (teleop::core::mono_ns() < until_ns) {
+    pollfd p{s.fd(), POLLIN, 0};
+    ::poll(&p, 1, 5);
+    for (;;) {
+      const auto r = s.recv(buf);
+      if (r.status != IoStatus::Ok) break;
+      const std::span<const std::uint8_t> f(buf.data(), r.length);
+      if (teleop::net::ethertype_of(f.subspan(PacketSocket::kHeaderBytes)) != kType) continue;
+      std::uint32_t id = 0;
+      std::memcpy(&id, f.data() + PacketSocket::kHeaderBytes + 14, sizeof id);
+      g.ids.push_back(id);
+      g.t_ns.push_back(teleop::core::mono_ns());
+    }
+  }
+  return g;
+}
+
+teleop::emulator::LinkOptions options(const std::string& out, const std::string& m2s, const std::string& s2m,
+                                  double duration_s) {
+  teleop::emulator::LinkOptions o;
+  o.if_master = "lm0";
+  o.if_slave = "ls0";
+  o.out_dir = out;
+  o.m2s = teleop::net::parse_schedule({{0.0, m2s}});
+  o.s2m = teleop::net::parse_schedule({{0.0, s2m}});
+  o.duration_s = duration_s;
+  return o;
+}
+
+struct Bed : teleop::test_support::TempDir {
+  Bed() : TempDir("link") {}
+  const std::string out = str();
+};
+
+}  // namespace
+
+TEST(RunLink, RefusesTheSameInterfaceTwiceAndMissingInterfaces) {
+  std::atomic<bool> stop{false};
+  auto o = options("/tmp", "", "", 0.1);
+  o.if_slave = o.if_master;
+  EXPECT_THROW(teleop::emulator::run_link(o, stop), teleop::core::ConfigError);
+  o.if_master = "nosuch-if1";
+  o.if_slave = "nosuch-if2";
+  EXPECT_THROW(teleop::emulator::run_link(o, stop), teleop::core::ConfigError);
+  o = options("/tmp", "", "", 0.1);
+  o.spin_us = 5000;
+  EXPECT_THROW(teleop::emulator::run_link(o, stop), teleop::core::ParamError);
+}
+
+TEST(RunLink, ForwardsEveryFrameAfterTheDelayBothWays) {
+  TELEOP_REQUIRE_PRIVATE_NETNS();
+  ASSERT_TRUE(teleop::test_support::make_veth("tx0", "lm0"));
+  ASSERT_TRUE(teleop::test_support::make_veth("ls0", "rx0"));
+  Bed bed;
+  std::atomic<bool> stop{false};
+  int rc = -1;
+  std::thread emu([&] { rc = teleop::emulator::run_link(options(bed.out, "delay 20ms", "delay 5ms", 1.5), stop); });
+  std::this_thread::sleep_for(std::chrono::milliseconds(200));  // sockets open
+  PacketSocket tx("tx0"), rx("rx0");
+  std::vector<std::int64_t> sent;
+  for (std::uint32_t i = 0; i < 50; ++i) {
+    sent.push_back(teleop::core::mono_ns());
+    ASSERT_EQ(tx.send(frame(i)), IoStatus::Ok);
+    std::this_thread::sleep_for(std::chrono::milliseconds(2));
+  }
+  ASSERT_EQ(rx.send(frame(1000)), IoStatus::Ok);  // the other direction
+  const Got fwd = collect(rx, teleop::core::mono_ns() + 300'000'000);
+  const Got back = collect(tx, teleop::core::mono_ns() + 50'000'000);
+  emu.join();
+  EXPECT_EQ(rc, 0);
+  ASSERT_EQ(fwd.ids.size(), 50u);
+  for (std::size_t k = 0; k < fwd.ids.size(); ++k) {
+    EXPECT_EQ(fwd.ids[k], k) << "out of order";  // constant delay never reorders
+    // A lower bound only: the emulator never releases early (an upper bound would time the host).
+    EXPECT_GE(fwd.t_ns[k] - sent[fwd.ids[k]], 20'000'000) << "frame " << k << " came early";
+  }
+  ASSERT_EQ(back.ids.size(), 1u);
+  EXPECT_EQ(back.ids[0], 1000u);
+  // netem.json counts what it did; the trace has one row per frame it saw.
+  std::ifstream in(bed.out + "/netem.json");
+  const auto j = nlohmann::json::parse(in);
+  EXPECT_EQ(j["mode"], "link");
+  EXPECT_GE(j["m2s"]["released"].get<int>(), 50);
+  EXPECT_EQ(j["m2s"]["dropped"].get<int>(), 0);
+  EXPECT_GE(j["s2m"]["released"].get<int>(), 1);
+  EXPECT_NEAR(j["m2s"]["delay_ms"]["p50"].get<double>(), 20.0, 1e-6);  // the drawn delay is exact
+}
+
+TEST(RunLink, FullLossForwardsNothingAndCountsEveryFrame) {
+  TELEOP_REQUIRE_PRIVATE_NETNS();
+  ASSERT_TRUE(teleop::test_support::make_veth("tx0", "lm0"));
+  ASSERT_TRUE(teleop::test_support::make_veth("ls0", "rx0"));
+  Bed bed;
+  std::atomic<bool> stop{false};
+  int rc = -1;
+  std::thread emu([&] { rc = teleop::emulator::run_link(options(bed.out, "loss 100%", "", 0.8), stop); });
+  std::this_thread::sleep_for(std::chrono::milliseconds(200));
+  PacketSocket tx("tx0"), rx("rx0");
+  for (std::uint32_t i = 0; i < 20; ++i) ASSERT_EQ(tx.send(frame(i)), IoStatus::Ok);
+  const Got fwd = collect(rx, teleop::core::mono_ns() + 300'000'000);
+  stop = true;
+  emu.join();
+  EXPECT_EQ(rc, 0);
+  EXPECT_TRUE(fwd.ids.empty());
+  std::ifstream in(bed.out + "/netem.json");
+  const auto j = nlohmann::json::parse(in);
+  EXPECT_GE(j["m2s"]["dropped"].get<int>(), 20);
+  EXPECT_EQ(j["m2s"]["released"].get<int>(), 0);
+}

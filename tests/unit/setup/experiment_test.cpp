@@ -1,0 +1,117 @@
+// The experiment file: defaults, overrides, the network section, the session id, and errors that
+// name the key (exit code 2 upstream).
+#include "teleop/setup/experiment.hpp"
+
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+
+#include "temp_dir.hpp"
+#include <unistd.h>
+
+#include <filesystem>
+
+#include "teleop/core/error.hpp"
+
+namespace teleop::setup {
+namespace {
+
+using testing::HasSubstr;
+
+const std::string kScara = std::string(TELEOP_SOURCE_DIR) + "/examples/scara_pid.yaml";
+
+std::string error_of(const std::vector<std::string>& overrides) {
+  try {
+    (void)load_experiment(kScara, overrides);
+  } catch (const core::ConfigError& e) {
+    return e.what();
+  }
+  return "(no error)";
+}
+
+TEST(Experiment, LoadsTheScaraExampleWithDefaults) {
+  const auto cfg = load_experiment(kScara, {});
+  EXPECT_EQ(cfg.name, "scara_pid");
+  EXPECT_DOUBLE_EQ(cfg.master.rate_hz, 1000.0);
+  EXPECT_DOUBLE_EQ(cfg.slave.stale_timeout_ms, 50.0) << "default";
+  EXPECT_FALSE(cfg.network.enabled) << "no network section: direct";
+  EXPECT_EQ(cfg.dds.qos, "udp");
+  EXPECT_EQ(cfg.dds.domain_id, -1) << "auto";
+}
+
+TEST(Experiment, OverridesApplyInOrder) {
+  const auto cfg = load_experiment(kScara, {"experiment.duration_s=3", "experiment.duration_s=4", "slave.stale_timeout_ms=1000"});
+  EXPECT_DOUBLE_EQ(cfg.duration_s, 4.0);
+  EXPECT_DOUBLE_EQ(cfg.slave.stale_timeout_ms, 1000.0);
+  EXPECT_DOUBLE_EQ(cfg.resolved["experiment"]["duration_s"].as<double>(), 4.0) << "resolved config records overrides";
+}
+
+TEST(Experiment, NetworkAsStringOrSchedule) {
+  const auto a = load_experiment(kScara, {"network.m2s=delay 100ms", "network.s2m=delay 50ms loss 1%"});
+  EXPECT_TRUE(a.network.enabled);
+  ASSERT_EQ(a.network.m2s.size(), 1u);
+  EXPECT_EQ(a.network.m2s[0].second, "delay 100ms");
+  EXPECT_DOUBLE_EQ(a.network.relay_base_latency_us, 100.0);
+  const auto b = load_experiment(kScara, {"network.m2s=[{t_s: 0, netem: delay 0ms}, {t_s: 5, netem: delay 500ms}]"});
+  ASSERT_EQ(b.network.m2s.size(), 2u);
+  EXPECT_DOUBLE_EQ(b.network.m2s[1].first, 5.0);
+  EXPECT_EQ(b.network.s2m[0].second, "") << "an absent direction is direct";
+}
+
+TEST(Experiment, SessionIdIsDeterministicUnlessGiven) {
+  const auto a = load_experiment(kScara, {});
+  const auto b = load_experiment(kScara, {});
+  EXPECT_NE(a.session_id, 0u);
+  EXPECT_EQ(a.session_id, b.session_id) << "two nodes started by hand from one file agree";
+  const auto c = load_experiment(kScara, {"experiment.seed=2"});
+  EXPECT_NE(a.session_id, c.session_id);
+  const auto d = load_experiment(kScara, {"experiment.session_id=12345"});
+  EXPECT_EQ(d.session_id, 12345u);
+  EXPECT_EQ(effective_domain(d), 1u + 12345u % 229u);
+  EXPECT_EQ(effective_domain(load_experiment(kScara, {"dds.domain_id=7"})), 7u);
+}
+
+TEST(Experiment, ErrorsNameTheKey) {
+  EXPECT_THAT(error_of({"master.rat_hz=100"}), HasSubstr("master.rat_hz"));
+  EXPECT_THAT(error_of({"master.rate_hz=fast"}), HasSubstr("master.rate_hz"));
+  EXPECT_THAT(error_of({"experiment.duration_s=-1"}), HasSubstr("experiment.duration_s"));
+  EXPECT_THAT(error_of({"network.m2s=delay soon"}), HasSubstr("network.m2s"));
+  EXPECT_THAT(error_of({"dds.profile=peers"}), HasSubstr("dds.peers"));
+  EXPECT_THAT(error_of({"scheme.gains.link1.kp=-1"}), HasSubstr("scheme.gains.link1.kp"));
+  EXPECT_THAT(error_of({"slave.device.plant=robot"}), HasSubstr("slave.device.plant"));
+}
+
+}  // namespace
+}  // namespace teleop::setup
+
+namespace teleop::setup {
+namespace {
+
+// A file named in the config is found relative to the config file from any working directory;
+// one given with --set relative to the working directory, as on any command line.
+TEST(Experiment, PathsInTheFileAreRelativeToItAndOverridesToTheWorkingDirectory) {
+  const teleop::test_support::TempDir tmp("paths");
+  const std::filesystem::path& dir = tmp.path;
+  const std::filesystem::path ex = std::filesystem::path(TELEOP_SOURCE_DIR) / "examples";
+  std::filesystem::create_directories(dir / "cfg");
+  std::filesystem::copy_file(ex / "mms_passivity.yaml", dir / "cfg/exp.yaml");
+  std::filesystem::copy_file(ex / "mms_contact_trace.csv", dir / "cfg/mms_contact_trace.csv");
+  std::filesystem::copy_file(ex / "mms_contact_trace.csv", dir / "other.csv");
+  const auto cwd = std::filesystem::current_path();
+  std::filesystem::current_path(dir);  // not the config's directory
+  std::string from_file, from_set, err;
+  try {
+    const auto a = load_experiment("cfg/exp.yaml", {});
+    from_file = a.resolved["master"]["operator"]["trace"].as<std::string>();
+    const auto b = load_experiment("cfg/exp.yaml", {"master.operator.trace=other.csv"});
+    from_set = b.resolved["master"]["operator"]["trace"].as<std::string>();
+  } catch (const std::exception& e) {
+    err = e.what();
+  }
+  std::filesystem::current_path(cwd);
+  EXPECT_EQ(err, "");
+  EXPECT_EQ(from_file, (dir / "cfg/mms_contact_trace.csv").string());
+  EXPECT_EQ(from_set, (dir / "other.csv").string());
+}
+
+}  // namespace
+}  // namespace teleop::setup
