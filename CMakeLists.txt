@@ -16,7 +16,7 @@ option(TELEOP_BUILD_BENCH "Build the benchmarks in bench/" ON)
 option(TELEOP_BUILD_TESTS "Build the tests" ON)
 option(TELEOP_BUILD_VM_TESTS "Register the QEMU real-kernel tests (tests/system)" ON)
 
-# Every executable lands in build/bin (DESIGN.md contract).
+# Every executable lands in build/bin (docs/architecture.md, Contracts).
 set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
 set(CMAKE_LIBRARY_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/lib)
 set(CMAKE_ARCHIVE_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/lib)

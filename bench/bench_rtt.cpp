@@ -3,7 +3,7 @@
 //
 // Project side: a "master" (this process) writes State on partition m2s; a "slave" echo (a forked
 // child, so two processes as in a real run) takes it and republishes on s2m with the echo fields
-// filled; the master computes RTT = now - echo_t_mono_ns - echo_hold_ns (DESIGN.md: the header's
+// filled; the master computes RTT = now - echo_t_mono_ns - echo_hold_ns (docs/architecture.md: the header's
 // echo lets each side measure round trip without synchronized clocks). One sample in flight at a
 // time, as ddsperf's ping does. Measured twice: with Reader::on_data (the sample handled on
 // Cyclone's delivery thread, ddsperf's default "listener" mode: the headline and the ratio) and

@@ -8,68 +8,9 @@
 
 #include "teleop/core/signals.hpp"
 #include "teleop/core/error.hpp"
-#include "teleop/core/rng.hpp"
-#include "teleop/net/netem_spec.hpp"
+#include "teleop/core/main.hpp"
 #include "teleop/emulator/link.hpp"
-#include "teleop/runner/live.hpp"
 #include "teleop/emulator/relay.hpp"
-#include "teleop/runner/run.hpp"
-
-namespace {
-
-int run_link_mode(const std::string& link, const std::string& config, const std::vector<std::string>& sets,
-                  const std::string& m2s, const std::string& s2m, const std::string& out, double duration_s,
-                  double spin_us, std::uint64_t seed, bool seed_given, bool busy_poll) {
-  using namespace teleop;
-  const auto comma = link.find(',');
-  if (comma == std::string::npos || comma == 0 || comma + 1 == link.size()) {
-    spdlog::error("--link: '{}' must be MASTER_SIDE_IF,SLAVE_SIDE_IF (two interface names)", link);
-    return core::kExitUsage;
-  }
-  emulator::LinkOptions opt;
-  opt.if_master = link.substr(0, comma);
-  opt.if_slave = link.substr(comma + 1);
-  opt.out_dir = out;
-  opt.duration_s = duration_s;
-  opt.spin_us = spin_us;
-  opt.busy_poll = busy_poll;
-  std::vector<std::pair<double, std::string>> w_m2s{{0.0, ""}}, w_s2m{{0.0, ""}};
-  if (!config.empty()) {
-    std::vector<std::string> all = sets;
-    if (!m2s.empty()) all.push_back("network.m2s=" + m2s);
-    if (!s2m.empty()) all.push_back("network.s2m=" + s2m);
-    const auto cfg = setup::load_experiment(config, all);
-    if (!cfg.network.m2s.empty()) w_m2s = cfg.network.m2s;
-    if (!cfg.network.s2m.empty()) w_s2m = cfg.network.s2m;
-    opt.seed_m2s = setup::channel_seed(cfg, true);
-    opt.seed_s2m = setup::channel_seed(cfg, false);
-    opt.flush_ms = cfg.log_flush_ms;
-  } else {
-    if (!sets.empty()) {
-      spdlog::error("--set needs --config (in link mode without a config, give --netem-m2s/--netem-s2m)");
-      return core::kExitUsage;
-    }
-    w_m2s = {{0.0, m2s}};
-    w_s2m = {{0.0, s2m}};
-  }
-  if (seed_given) {
-    opt.seed_m2s = core::splitmix64(seed);
-    opt.seed_s2m = core::splitmix64(seed);
-  }
-  auto parse = [](const char* key, const std::vector<std::pair<double, std::string>>& w) {
-    try {
-      return net::parse_schedule(w);
-    } catch (const core::ConfigError& e) {
-      throw core::ConfigError(std::string(key) + ": " + e.what());
-    }
-  };
-  opt.m2s = parse("--netem-m2s", w_m2s);
-  opt.s2m = parse("--netem-s2m", w_s2m);
-  auto& stop = core::install_stop_signals();
-  return emulator::run_link(opt, stop);
-}
-
-}  // namespace
 
 int main(int argc, char** argv) {
   CLI::App app{"teleop-netem: emulate delay, jitter, loss, duplication, reordering and rate limits between\n"
@@ -110,16 +51,24 @@ int main(int argc, char** argv) {
   } catch (const CLI::ParseError& e) {
     return app.exit(e) == 0 ? 0 : teleop::core::kExitUsage;
   }
-  try {
+  return teleop::core::guarded_main("teleop-netem", [&]() -> int {
+    using namespace teleop;
     if (!link.empty()) {
-      return run_link_mode(link, config, sets, m2s, s2m, out, duration_s, spin_us, seed, seed_opt->count() > 0, busy_poll);
+      emulator::LinkRequest req{link, config, sets, m2s, s2m, std::nullopt};
+      if (seed_opt->count() > 0) req.seed = seed;
+      emulator::LinkOptions opt = emulator::make_link_options(req);
+      opt.out_dir = out;
+      opt.duration_s = duration_s;
+      opt.spin_us = spin_us;
+      opt.busy_poll = busy_poll;
+      auto& stop = core::install_stop_signals();
+      return emulator::run_link(opt, stop);
     }
     if (config.empty()) {
       spdlog::error("--config is required in relay mode (or give --link MASTER_IF,SLAVE_IF for link mode)");
       return teleop::core::kExitUsage;
     }
-    if (!m2s.empty()) sets.push_back("network.m2s=" + m2s);
-    if (!s2m.empty()) sets.push_back("network.s2m=" + s2m);
+    for (auto& o : setup::netem_overrides(m2s, s2m)) sets.push_back(std::move(o));
     const auto cfg = teleop::setup::load_experiment(config, sets);
     if (cfg.network.mode == teleop::setup::NetworkMode::Link) {
       spdlog::error("{}: network.mode is link: run teleop-netem --link MASTER_IF,SLAVE_IF on the host in the middle", config);
@@ -136,14 +85,5 @@ int main(int argc, char** argv) {
     opt.hop_compensation = !no_hop_comp;
     auto& stop = teleop::core::install_stop_signals();
     return teleop::emulator::run_relay(cfg, opt, stop);
-  } catch (const teleop::core::ConfigError& e) {
-    spdlog::error("{}", e.what());
-    return teleop::core::kExitUsage;
-  } catch (const teleop::core::ParamError& e) {
-    spdlog::error("{}", e.what());
-    return teleop::core::kExitUsage;
-  } catch (const std::exception& e) {
-    spdlog::error("teleop-netem failed: {}", e.what());
-    return teleop::core::kExitFailed;
-  }
+  });
 }

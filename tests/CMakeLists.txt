@@ -29,3 +29,6 @@ set_tests_properties(report-selftest PROPERTIES LABELS "unit;python" TIMEOUT 180
 # Module layering (docs/architecture.md): an include that points the wrong way fails this test.
 add_test(NAME layering COMMAND /usr/bin/python3 ${PROJECT_SOURCE_DIR}/tests/check_layering.py ${PROJECT_SOURCE_DIR})
 set_tests_properties(layering PROPERTIES LABELS "unit;python" TIMEOUT 60)
+# The repository never refers to files outside it.
+add_test(NAME self-contained COMMAND /bin/bash ${PROJECT_SOURCE_DIR}/tests/check_self_contained.sh ${PROJECT_SOURCE_DIR})
+set_tests_properties(self-contained PROPERTIES LABELS unit TIMEOUT 60)

@@ -7,8 +7,10 @@
 #include <random>
 
 #include "teleop/core/error.hpp"
+#include "teleop/core/main.hpp"
 #include "teleop/metrics/report.hpp"
 #include "teleop/runner/run.hpp"
+#include "teleop/setup/experiment.hpp"
 #include "teleop/runner/sweep.hpp"
 
 namespace {
@@ -63,23 +65,16 @@ int main(int argc, char** argv) {
     const int rc = app.exit(e);
     return rc == 0 ? 0 : core::kExitUsage;
   }
-  try {
+  return core::guarded_main("teleop", [&]() -> int {
     if (*run) {
       if (duration != 0) rr.overrides.push_back("experiment.duration_s=" + std::to_string(duration));
-      if (!netem_m2s.empty()) rr.overrides.push_back("network.m2s=" + netem_m2s);
-      if (!netem_s2m.empty()) rr.overrides.push_back("network.s2m=" + netem_s2m);
+      for (auto& o : setup::netem_overrides(netem_m2s, netem_s2m)) rr.overrides.push_back(std::move(o));
       rr.overrides.push_back("experiment.session_id=" + fresh_session());
       const auto cfg = runner::load_for_run(rr);  // validates everything before anything is written
       return runner::run_experiment(rr, cfg);
     }
     if (*sweep) return runner::run_sweep(sr);
     if (*report) return metrics::make_report(report_dir);
-  } catch (const teleop::core::ConfigError& e) {
-    spdlog::error("{}", e.what());
     return core::kExitUsage;
-  } catch (const std::exception& e) {
-    spdlog::error("teleop failed: {}", e.what());
-    return core::kExitFailed;
-  }
-  return core::kExitUsage;
+  });
 }

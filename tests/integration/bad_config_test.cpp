@@ -51,6 +51,12 @@ TEST_P(BadConfigs, ExitTwoNamingTheKey) {
   const auto r = harness::run(argv, 30);
   EXPECT_EQ(r.exit_code, 2) << r.output;
   EXPECT_THAT(r.output, HasSubstr(c.key)) << "the message must name the key";
+  EXPECT_THAT(r.output, HasSubstr(cfg + ":")) << "the message must name the file";
+  if (c.yaml) {
+    // The broken key is in the file, so its line is known (yaml-cpp's mark of the key's node, or of
+    // its section for a key that is missing there).
+    EXPECT_THAT(r.output, testing::ContainsRegex("bad\\.yaml:[0-9]+: ")) << "the message must give the line";
+  }
   EXPECT_FALSE(std::filesystem::exists(tmp.str("out"))) << "nothing is written for a run that never started";
 }
 

@@ -384,7 +384,7 @@ TEST(Safety, FuzzedSamplesIntoALiveSlaveAreAllRejectedAndCounted) {
            tmp.str("run.log"), true);
   ASSERT_TRUE(wait_for_state(out + "/slave.csv", kEngaged, 1.0, 30.0)) << harness::slurp(tmp.str("run.log"));
   const teleop::setup::ExperimentConfig cfg = teleop::setup::load_experiment(out + "/config.yaml", {});
-  teleop::dds::Participant pp(teleop::setup::effective_domain(cfg), teleop::setup::cyclone_xml_for(cfg, "netem"));
+  teleop::dds::Participant pp(teleop::setup::effective_domain(cfg), teleop::setup::cyclone_xml_for(cfg, teleop::setup::Participant::Netem));
   teleop::dds::Topic<teleop_msg_State> topic(pp, "teleop_state");
   const auto qos = teleop::dds::make_qos_profile(cfg.dds.qos, cfg.dds.deadline_ms, cfg.dds.lease_ms, cfg.dds.depth);
   teleop::dds::Writer<teleop_msg_State> w(pp, topic, qos, teleop::setup::partitions_for(cfg).m2s_rx);
@@ -531,7 +531,7 @@ TEST(Safety, EstopMessageBringsBothNodesSafeAndEndsTheRunCleanly) {
   ASSERT_TRUE(wait_for_state(out + "/master.csv", kEngaged, 1.0, 30.0)) << harness::slurp(tmp.str("run.log"));
   {
     const auto cfg = teleop::setup::load_experiment(out + "/config.yaml", {});
-    teleop::dds::Participant pp(teleop::setup::effective_domain(cfg), teleop::setup::cyclone_xml_for(cfg, "netem"));
+    teleop::dds::Participant pp(teleop::setup::effective_domain(cfg), teleop::setup::cyclone_xml_for(cfg, teleop::setup::Participant::Netem));
     teleop::dds::Topic<teleop_msg_Control> topic(pp, "teleop_control");
     const auto qos = teleop::dds::make_qos_profile("reliable", 1e6, 1e6, 16);  // as live.cpp
     teleop::dds::Writer<teleop_msg_Control> w(pp, topic, qos, teleop::setup::partitions_for(cfg).control);

@@ -116,13 +116,13 @@ void apply_override(YAML::Node& root, const std::string& assignment) {
 ConfigNode::ConfigNode(YAML::Node node, std::string path) : node_(std::move(node)), path_(std::move(path)) {
   if (!node_.IsDefined() || node_.IsNull()) node_ = YAML::Node(YAML::NodeType::Map);
   if (!node_.IsMap()) {
-    throw ConfigError((path_.empty() ? std::string("config") : path_) + ": expected a map of keys, found " +
+    throw ConfigError(path_, (path_.empty() ? std::string("config") : path_) + ": expected a map of keys, found " +
                       type_name(node_));
   }
 }
 
 void ConfigNode::fail(const std::string& key, const std::string& what) const {
-  throw ConfigError(key_path(key) + ": " + what);
+  throw ConfigError(key_path(key), key_path(key) + ": " + what);
 }
 
 bool ConfigNode::has(const std::string& key) const {
@@ -285,7 +285,7 @@ void ConfigNode::finish() const {
   if (unknown.empty()) return;
   std::string allowed;
   for (const auto& u : used_) allowed += (allowed.empty() ? "" : ", ") + u;
-  throw ConfigError("unknown key '" + key_path(unknown.front()) + "'" +
+  throw ConfigError(key_path(unknown.front()), "unknown key '" + key_path(unknown.front()) + "'" +
                     (allowed.empty() ? std::string() : " (allowed here: " + allowed + ")"));
 }
 

@@ -31,6 +31,10 @@ QosProfile make_qos_profile(std::string_view name, double deadline_ms, double le
   return p;
 }
 
+QosProfile make_qos_profile(QosKind kind, double deadline_ms, double lease_ms, std::int32_t depth) {
+  return make_qos_profile(to_string(kind), deadline_ms, lease_ms, depth);
+}
+
 void validate_qos_profile(const QosProfile& p) {
   core::require_positive("dds.deadline_ms", p.deadline_ms);
   core::require_positive("dds.lease_ms", p.lease_ms);

@@ -22,6 +22,8 @@
 #include "teleop/net/channel.hpp"
 #include "teleop/net/delay_line.hpp"
 #include "teleop/net/packet_socket.hpp"
+#include "teleop/core/rng.hpp"
+#include "teleop/setup/experiment.hpp"
 
 namespace teleop::emulator {
 namespace {
@@ -298,6 +300,50 @@ int run_link(const LinkOptions& opt, std::atomic<bool>& stop) {
   nj["anchor"] = "arrival";
   core::write_file_atomic(opt.out_dir + "/netem.json", nj.dump(2) + "\n");
   return m2s.failed() || s2m.failed() ? 1 : 0;
+}
+
+LinkOptions make_link_options(const LinkRequest& req) {
+  const auto comma = req.link.find(',');
+  if (comma == std::string::npos || comma == 0 || comma + 1 == req.link.size()) {
+    throw core::ConfigError("--link: '" + req.link + "' must be MASTER_SIDE_IF,SLAVE_SIDE_IF (two interface names)");
+  }
+  LinkOptions opt;
+  opt.m2s = opt.s2m = net::parse_schedule({{0.0, ""}});  // no network section: a plain wire
+  opt.if_master = req.link.substr(0, comma);
+  opt.if_slave = req.link.substr(comma + 1);
+  if (!req.config.empty()) {
+    std::vector<std::string> all = req.sets;
+    for (auto& o : setup::netem_overrides(req.m2s_words, req.s2m_words)) all.push_back(std::move(o));
+    const auto cfg = setup::load_experiment(req.config, all);
+    if (cfg.network.enabled) {
+      opt.m2s = cfg.network.m2s;
+      opt.s2m = cfg.network.s2m;
+    }
+    opt.seed_m2s = setup::channel_seed(cfg, true);
+    opt.seed_s2m = setup::channel_seed(cfg, false);
+    opt.flush_ms = cfg.log_flush_ms;
+  } else {
+    if (!req.sets.empty()) {
+      throw core::ConfigError("--set: needs --config (in link mode without a config, give --netem-m2s/--netem-s2m)");
+    }
+    auto parse = [](const char* flag, const std::string& words) {
+      try {
+        const auto sched = net::parse_schedule({{0.0, words}});
+        net::Channel::validate(sched);
+        return sched;
+      } catch (const core::ConfigError& e) {
+        throw core::ConfigError(std::string(flag) + ": " + e.what());
+      }
+    };
+    opt.m2s = parse("--netem-m2s", req.m2s_words);
+    opt.s2m = parse("--netem-s2m", req.s2m_words);
+  }
+  if (req.seed) {
+    std::uint64_t state = *req.seed;  // one stream: the two directions draw different seeds
+    opt.seed_m2s = core::splitmix64(state);
+    opt.seed_s2m = core::splitmix64(state);
+  }
+  return opt;
 }
 
 }  // namespace teleop::emulator

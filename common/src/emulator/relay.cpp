@@ -68,19 +68,32 @@ struct Lane {
   // every member above.
   dds::Reader<teleop_msg_State> reader;
 
-  Lane(const char* n, std::uint32_t idx, bool anchor, bool hop_comp, net::Schedule sched, std::uint64_t seed, std::int64_t ep,
-       const dds::Participant& pp, const dds::Topic<teleop_msg_State>& topic, const dds::QosProfile& qos,
-       const std::string& rx_part, const std::string& tx_part, const std::string& trace_path, int flush_ms,
-       std::size_t expected)
-      : name(n),
-        index(idx),
-        anchor_sender_stamp(anchor),
-        hop_compensation(anchor && hop_comp),
-        epoch(ep),
-        writer(pp, topic, qos, tx_part),
-        channel(std::move(sched), seed, ep),
-        trace(trace_path, {"seq", "t_recv_s", "t_release_s", "fate"}, 1 << 16, flush_ms),
-        reader(pp, topic, qos, rx_part) {
+  /// Everything one direction's lane is built from.
+  struct Options {
+    const char* name;            ///< "m2s" / "s2m"
+    std::uint32_t index;         ///< 0 / 1, in NetemStats
+    bool anchor_sender_stamp;
+    bool hop_compensation;       ///< only with anchor_sender_stamp
+    net::Schedule schedule;
+    std::uint64_t seed;
+    std::int64_t epoch_ns;
+    std::string rx_partition, tx_partition;  ///< the sender's .tx (read here), the receiver's .rx
+    std::string trace_path;
+    int flush_ms;
+    std::size_t expected_samples;  ///< preallocated, so the listener does not allocate
+  };
+
+  Lane(Options o, const dds::Participant& pp, const dds::Topic<teleop_msg_State>& topic, const dds::QosProfile& qos)
+      : name(o.name),
+        index(o.index),
+        anchor_sender_stamp(o.anchor_sender_stamp),
+        hop_compensation(o.anchor_sender_stamp && o.hop_compensation),
+        epoch(o.epoch_ns),
+        writer(pp, topic, qos, o.tx_partition),
+        channel(std::move(o.schedule), o.seed, o.epoch_ns),
+        trace(o.trace_path, {"seq", "t_recv_s", "t_release_s", "fate"}, 1 << 16, o.flush_ms),
+        reader(pp, topic, qos, o.rx_partition) {
+    const std::size_t expected = o.expected_samples;
     line.reserve(std::min<std::size_t>(expected, 1 << 16));
     batch.reserve(256);
     delay_ms.reserve(expected);
@@ -226,7 +239,7 @@ int run_relay(const setup::ExperimentConfig& cfg, const RelayOptions& opt, std::
   std::filesystem::create_directories(opt.out_dir, ec);  // a hand-started relay's --out, like teleop run's
   if (ec) throw core::ConfigError("--out " + opt.out_dir + ": cannot create directory: " + ec.message());
   const setup::Partitions parts = setup::partitions_for(cfg);
-  dds::Participant pp(setup::effective_domain(cfg), setup::cyclone_xml_for(cfg, "netem"));
+  dds::Participant pp(setup::effective_domain(cfg), setup::cyclone_xml_for(cfg, setup::Participant::Netem));
   dds::Topic<teleop_msg_State> topic(pp, "teleop_state");
   dds::Topic<teleop_msg_Control> ctl_topic(pp, "teleop_control");
   dds::Topic<teleop_msg_NetemStats> stats_topic(pp, "teleop_netem_stats");
@@ -239,10 +252,12 @@ int run_relay(const setup::ExperimentConfig& cfg, const RelayOptions& opt, std::
   const int flush_ms = static_cast<int>(cfg.log_flush_ms);
   // Enough for the run at 2 kHz (duplicates) so that the listener does not allocate; capped.
   const auto expected = static_cast<std::size_t>(std::min(cfg.duration_s * 2200.0 + 4096.0, 4.0e6));
-  Lane m2s("m2s", 0, opt.anchor_sender_stamp, opt.hop_compensation, net::parse_schedule(cfg.network.m2s), setup::channel_seed(cfg, true), epoch, pp,
-           topic, qos, parts.m2s_tx, parts.m2s_rx, opt.out_dir + "/netem_m2s.csv", flush_ms, expected);
-  Lane s2m("s2m", 1, opt.anchor_sender_stamp, opt.hop_compensation, net::parse_schedule(cfg.network.s2m), setup::channel_seed(cfg, false), epoch, pp,
-           topic, qos, parts.s2m_tx, parts.s2m_rx, opt.out_dir + "/netem_s2m.csv", flush_ms, expected);
+  Lane m2s({"m2s", 0, opt.anchor_sender_stamp, opt.hop_compensation, cfg.network.m2s, setup::channel_seed(cfg, true),
+            epoch, parts.m2s_tx, parts.m2s_rx, opt.out_dir + "/netem_m2s.csv", flush_ms, expected},
+           pp, topic, qos);
+  Lane s2m({"s2m", 1, opt.anchor_sender_stamp, opt.hop_compensation, cfg.network.s2m, setup::channel_seed(cfg, false),
+            epoch, parts.s2m_tx, parts.s2m_rx, opt.out_dir + "/netem_s2m.csv", flush_ms, expected},
+           pp, topic, qos);
 
   const auto spin_ns = static_cast<std::int64_t>(opt.spin_us * 1e3);
   std::thread rel_m2s([&] { m2s.release_loop(spin_ns); });

@@ -34,7 +34,7 @@ Node::Node(NodeParams p, std::unique_ptr<hw::Device> device, std::unique_ptr<con
       aligner_(p.aligner),
       limiter_(p.limits),
       hold_(p.hold) {
-  core::require_range("rate_hz", p_.rate_hz, 1e-3, 1e5);
+  core::require_range("rate_hz", p_.rate_hz, kMinRate_hz, kMaxRate_hz);
   core::require_positive("slave_per_master", p_.slave_per_master);
   if (!device_) throw core::ParamError("device", "is required");
   if (!controller_) throw core::ParamError("scheme", "is required");

@@ -33,7 +33,7 @@ int run_live_node(node::Role role, const setup::ExperimentConfig& cfg, const std
   node.reserve(expected_cycles);
 
   const setup::Partitions parts_names = setup::partitions_for(cfg);
-  dds::Participant pp(setup::effective_domain(cfg), setup::cyclone_xml_for(cfg, to_string(role)));
+  dds::Participant pp(setup::effective_domain(cfg), setup::cyclone_xml_for(cfg, setup::participant_of(role)));
   dds::Topic<teleop_msg_State> topic(pp, "teleop_state");
   dds::Topic<teleop_msg_Control> ctl_topic(pp, "teleop_control");
   const dds::QosProfile qos = dds::make_qos_profile(cfg.dds.qos, cfg.dds.deadline_ms, cfg.dds.lease_ms, cfg.dds.depth);
@@ -51,11 +51,7 @@ int run_live_node(node::Role role, const setup::ExperimentConfig& cfg, const std
     return 1;
   }
 
-  core::RealtimeOptions rto;
-  rto.fifo = ns.rt.fifo;
-  rto.priority = ns.rt.priority;
-  rto.lock_memory = ns.rt.lock_memory;
-  const core::RealtimeReport rt = core::apply_realtime(rto);
+  const core::RealtimeReport rt = core::apply_realtime(ns.rt);
   if (!rt.warning.empty()) spdlog::warn("{}: {}", to_string(role), rt.warning);
 
   core::CsvLogger log(out_dir + "/" + to_string(role) + ".csv", node::Node::columns(), 1 << 16,

@@ -5,6 +5,7 @@
 
 #include "teleop/core/signals.hpp"
 #include "teleop/core/error.hpp"
+#include "teleop/core/main.hpp"
 #include "teleop/runner/live.hpp"
 #include "teleop/runner/run.hpp"
 
@@ -26,17 +27,12 @@ int node_main(node::Role role, int argc, char** argv) {
   } catch (const CLI::ParseError& e) {
     return app.exit(e) == 0 ? 0 : core::kExitUsage;
   }
-  try {
+  const std::string program = "teleop-" + r;
+  return core::guarded_main(program, [&]() -> int {
     const auto cfg = setup::load_experiment(config, sets);
     auto& stop = core::install_stop_signals();
     return run_live_node(role, cfg, out, stop);
-  } catch (const core::ConfigError& e) {
-    spdlog::error("{}", e.what());
-    return core::kExitUsage;
-  } catch (const std::exception& e) {
-    spdlog::error("teleop-{} failed: {}", r, e.what());
-    return core::kExitFailed;
-  }
+  });
 }
 
 }  // namespace teleop::runner

@@ -90,8 +90,8 @@ bool run_virtual(const setup::ExperimentConfig& cfg, const std::string& out_dir,
   const std::int64_t base_ns = core::s_to_ns(cfg.network.relay_base_latency_us * 1e-6);
   Direction m2s{"m2s", nullptr, {}, {}, nullptr}, s2m{"s2m", nullptr, {}, {}, nullptr};
   if (cfg.network.enabled) {
-    m2s.channel = std::make_unique<net::Channel>(net::parse_schedule(cfg.network.m2s), setup::channel_seed(cfg, true), epoch);
-    s2m.channel = std::make_unique<net::Channel>(net::parse_schedule(cfg.network.s2m), setup::channel_seed(cfg, false), epoch);
+    m2s.channel = std::make_unique<net::Channel>(cfg.network.m2s, setup::channel_seed(cfg, true), epoch);
+    s2m.channel = std::make_unique<net::Channel>(cfg.network.s2m, setup::channel_seed(cfg, false), epoch);
     const std::vector<std::string> tcols = {"seq", "t_recv_s", "t_release_s", "fate"};
     m2s.trace = std::make_unique<SyncCsv>(out_dir + "/netem_m2s.csv", tcols);
     s2m.trace = std::make_unique<SyncCsv>(out_dir + "/netem_s2m.csv", tcols);

@@ -25,21 +25,22 @@ Partitions partitions_for(const ExperimentConfig& cfg) {
   return p;
 }
 
-std::string cyclone_xml_for(const ExperimentConfig& cfg, std::string_view role) {
-  if (cfg.dds.profile == "file") {
+std::string cyclone_xml_for(const ExperimentConfig& cfg, Participant who) {
+  const std::string_view role = who == Participant::Tool ? std::string_view{} : to_string(who);
+  if (cfg.dds.profile == DdsProfile::File) {
     std::ifstream in(cfg.dds.config_file);
     if (!in) throw core::ConfigError("dds.config_file: cannot open '" + cfg.dds.config_file + "'");
     return std::string(std::istreambuf_iterator<char>(in), {});
   }
   dds::NetConfig n;
-  n.localhost_only = cfg.dds.profile == "localhost";
+  n.localhost_only = cfg.dds.profile == DdsProfile::Localhost;
   n.interface = cfg.dds.interface;
-  n.allow_multicast = cfg.dds.profile == "lan";
+  n.allow_multicast = cfg.dds.profile == DdsProfile::Lan;
   n.peers = cfg.dds.peers;
   if (cfg.dds.bind_interface) n.bind_device = cfg.dds.interface;
   // Only for the nodes: the relay sets its own policy before creating its participant and
   // Cyclone's threads inherit it (relay.cpp); other callers (benchmarks) keep Cyclone's default.
-  if (cfg.dds.realtime_threads && (role == "master" || role == "slave")) {
+  if (cfg.dds.realtime_threads && (who == Participant::Master || who == Participant::Slave)) {
     if (dds::fifo_threads_permitted(cfg.dds.thread_priority)) {
       n.thread_fifo_priority = cfg.dds.thread_priority;
     } else {

@@ -2,8 +2,6 @@
 
 #include <filesystem>
 
-#include <filesystem>
-
 #include "teleop/dds/security.hpp"
 #include "teleop/net/channel.hpp"
 #include "teleop/net/netem_spec.hpp"
@@ -14,7 +12,7 @@ namespace teleop::setup {
 namespace {
 
 void parse_node(core::ConfigNode n, NodeSettings& s, const char* world_key) {
-  s.rate_hz = n.get_double_gt("rate_hz", 1000.0, 0.0, 100000.0);
+  s.rate_hz = n.get_double("rate_hz", 1000.0, node::kMinRate_hz, node::kMaxRate_hz);
   s.stale_timeout_ms = n.get_double_gt("stale_timeout_ms", 50.0, 0.0, 60000.0);
   auto rt = n.child("realtime");
   s.rt.fifo = rt.get_bool("fifo", true);
@@ -27,7 +25,9 @@ void parse_node(core::ConfigNode n, NodeSettings& s, const char* world_key) {
   n.finish();
 }
 
-std::vector<std::pair<double, std::string>> parse_direction(core::ConfigNode& net, const std::string& key) {
+/// One direction's schedule: the user's words (kept for logs) and the parsed, Channel-checked form.
+void parse_direction(core::ConfigNode& net, const std::string& key, std::vector<std::pair<double, std::string>>& words,
+                     net::Schedule& schedule) {
   std::vector<std::pair<double, std::string>> out;
   auto n = net.get_node(key);
   if (!n) {
@@ -47,11 +47,163 @@ std::vector<std::pair<double, std::string>> parse_direction(core::ConfigNode& ne
   try {
     // Build-check every entry as the Channel will, so what it would refuse at run time (exit 1)
     // is a config error naming the key here (exit 2).
-    net::Channel::validate(net::parse_schedule(out));
+    schedule = net::parse_schedule(out);
+    net::Channel::validate(schedule);
   } catch (const core::ConfigError& e) {
-    throw core::ConfigError(net.key_path(key) + ": " + e.what());
+    throw core::ConfigError(net.key_path(key), net.key_path(key) + ": " + e.what());
   }
+  words = std::move(out);
+}
+
+DdsProfile parse_profile(const std::string& s) {
+  if (s == "lan") return DdsProfile::Lan;
+  if (s == "peers") return DdsProfile::Peers;
+  if (s == "file") return DdsProfile::File;
+  return DdsProfile::Localhost;
+}
+
+/// "FILE:LINE: " for a dotted key that is in the loaded file (yaml-cpp keeps each node's mark);
+/// "FILE: " when the key is not in it (a default, or an override from the command line).
+std::string locate(const std::string& path, const YAML::Node& file_root, const std::string& key) {
+  std::string at = path + ": ";
+  if (key.empty()) return at;
+  // The longest prefix of the key that the file has: an unknown key's own node, or the section
+  // of a missing one. "a.b[2].c" is looked up as a.b, then index 2, then c.
+  YAML::Node cur;
+  cur.reset(file_root);
+  int line = -1;
+  std::string part;
+  auto step = [&](const std::string& p) {
+    if (p.empty() || !cur) return false;
+    YAML::Node next;
+    if (cur.IsMap()) {
+      next = cur[p];
+    } else {
+      return false;
+    }
+    if (!next) return false;
+    cur.reset(next);  // not `cur = next`: yaml-cpp's assignment writes into the tree
+    if (cur.Mark().line >= 0) line = cur.Mark().line + 1;
+    return true;
+  };
+  std::size_t i = 0;
+  bool ok = true;
+  while (ok && i <= key.size()) {
+    const std::size_t j = key.find_first_of(".[", i);
+    const std::string p = key.substr(i, j == std::string::npos ? std::string::npos : j - i);
+    if (!p.empty()) ok = step(p);
+    if (j == std::string::npos) break;
+    if (key[j] == '[') {
+      const std::size_t k = key.find(']', j);
+      if (k == std::string::npos) break;
+      const std::size_t idx = static_cast<std::size_t>(std::stoul(key.substr(j + 1, k - j - 1)));
+      if (ok && cur.IsSequence() && idx < cur.size()) {
+        const YAML::Node elem = cur[idx];
+        cur.reset(elem);
+        if (cur.Mark().line >= 0) line = cur.Mark().line + 1;
+      } else {
+        ok = false;
+      }
+      i = k + 1;
+      if (i < key.size() && key[i] == '.') ++i;
+    } else {
+      i = j + 1;
+    }
+  }
+  if (line > 0) at = path + ":" + std::to_string(line) + ": ";
+  return at;
+}
+
+/// dds: domain, QoS, profile, real-time threads, security (whose dir is made absolute in `root`).
+DdsSettings parse_dds(core::ConfigNode& top, YAML::Node& root) {
+  DdsSettings out;
+  auto d = top.child("dds");
+  if (d.has("domain_id")) {
+    const std::string v = d.get_string("domain_id", "auto");
+    if (v == "auto") {
+      out.domain_id = -1;
+    } else {
+      out.domain_id = static_cast<int>(d.get_int("domain_id", -1, 0, 232));
+    }
+  }
+  out.qos = d.get_enum("qos", "udp", {"udp", "reliable"}) == "reliable" ? dds::QosKind::Reliable : dds::QosKind::Udp;
+  out.deadline_ms = d.get_double_gt("deadline_ms", 20.0, 0.0, 60000.0);
+  out.lease_ms = d.get_double_gt("lease_ms", 50.0, 0.0, 60000.0);
+  out.depth = static_cast<int>(d.get_int("depth", 8, 1, 10000));
+  out.profile = parse_profile(d.get_enum("profile", "localhost", {"localhost", "lan", "peers", "file"}));
+  out.interface = d.get_string("interface", "");
+  out.peers = d.get_strings("peers", {});
+  out.config_file = d.get_string("config_file", "");
+  out.match_timeout_s = d.get_double_gt("match_timeout_s", 10.0, 0.0, 3600.0);
+  if (out.profile == DdsProfile::Peers && out.peers.empty()) {
+    throw core::ConfigError("dds.peers: profile 'peers' needs at least one peer address");
+  }
+  if (out.profile == DdsProfile::File && out.config_file.empty()) {
+    throw core::ConfigError("dds.config_file: profile 'file' needs a Cyclone XML file");
+  }
+  out.realtime_threads = d.get_bool("realtime_threads", true);
+  out.thread_priority = static_cast<int>(d.get_int("thread_priority", 70, 1, 99));
+  out.bind_interface = d.get_bool("bind_interface", false);
+  if (out.bind_interface && out.profile != DdsProfile::Localhost && out.profile != DdsProfile::File && out.interface.empty()) {
+    throw core::ConfigError("dds.bind_interface: needs dds.interface (the interface to bind to)");
+  }
+  if (d.has("security")) {
+    auto sec = d.child("security");
+    out.security.dir = sec.get_string("dir", "");
+    out.security.identity = sec.get_string("identity", "auto");
+    out.security.plugin_dir = sec.get_string("plugin_dir", "");
+    sec.finish();
+  }
+  if (out.security.enabled()) {
+    if (out.profile == DdsProfile::File) {
+      throw core::ConfigError("dds.security: not generated for profile 'file'; put a <Security> block in " +
+                              out.config_file + " instead");
+    }
+    if (out.domain_id > 230) {
+      throw core::ConfigError("dds.domain_id: " + std::to_string(out.domain_id) +
+                              " is above 230, the largest DDS Security allows");
+    }
+    // Every identity the run will use must be there now (exit 2 before anything starts).
+    std::vector<std::string> ids;
+    if (out.security.identity != "auto") {
+      ids = {out.security.identity};
+    } else {
+      ids = {"master", "slave"};
+      if (top.has("network")) ids.emplace_back("netem");
+    }
+    for (const auto& id : ids) (void)dds::security_from_dir(out.security.dir, id);
+    // Absolute in the resolved config: the node processes and a re-run find the same files.
+    out.security.dir = std::filesystem::absolute(out.security.dir).lexically_normal().string();
+    root["dds"]["security"]["dir"] = out.security.dir;
+  }
+  d.finish();
   return out;
+}
+
+/// network: absent = direct; else a schedule per direction and the emulator's mode.
+NetworkSettings parse_network(core::ConfigNode& top) {
+  NetworkSettings out;
+  if (top.has("network")) {
+    auto net = top.child("network");
+    out.enabled = true;
+    parse_direction(net, "m2s", out.m2s_words, out.m2s);
+    parse_direction(net, "s2m", out.s2m_words, out.s2m);
+    out.relay_base_latency_us = net.get_double("base_latency_us", 100.0, 0.0, 1e6);
+    out.mode = net.get_enum("mode", "relay", {"relay", "link"}) == "link" ? NetworkMode::Link : NetworkMode::Relay;
+    net.finish();
+  } else {
+    top.accept("network");
+  }
+
+  return out;
+}
+
+/// Deterministic, so nodes started by hand on two machines from the same file agree; `teleop run`
+/// and sweeps set a fresh random id so that runs of the same file never cross-talk.
+std::uint64_t default_session_id(const std::string& name, std::uint64_t seed) {
+  std::uint64_t h = 1469598103934665603ull;  // FNV-1a over name and seed
+  for (char c : name + "#" + std::to_string(seed)) h = (h ^ static_cast<unsigned char>(c)) * 1099511628211ull;
+  return (h >> 2) | 1u;
 }
 
 }  // namespace
@@ -68,82 +220,11 @@ ExperimentConfig parse_experiment(const YAML::Node& root_in) {
   cfg.session_id = static_cast<std::uint64_t>(ex.get_int("session_id", 0, 0, (1LL << 62)));
   ex.finish();
 
-  auto d = top.child("dds");
-  if (d.has("domain_id")) {
-    const std::string v = d.get_string("domain_id", "auto");
-    if (v == "auto") {
-      cfg.dds.domain_id = -1;
-    } else {
-      cfg.dds.domain_id = static_cast<int>(d.get_int("domain_id", -1, 0, 232));
-    }
-  }
-  cfg.dds.qos = d.get_enum("qos", "udp", {"udp", "reliable"});
-  cfg.dds.deadline_ms = d.get_double_gt("deadline_ms", 20.0, 0.0, 60000.0);
-  cfg.dds.lease_ms = d.get_double_gt("lease_ms", 50.0, 0.0, 60000.0);
-  cfg.dds.depth = static_cast<int>(d.get_int("depth", 8, 1, 10000));
-  cfg.dds.profile = d.get_enum("profile", "localhost", {"localhost", "lan", "peers", "file"});
-  cfg.dds.interface = d.get_string("interface", "");
-  cfg.dds.peers = d.get_strings("peers", {});
-  cfg.dds.config_file = d.get_string("config_file", "");
-  cfg.dds.match_timeout_s = d.get_double_gt("match_timeout_s", 10.0, 0.0, 3600.0);
-  if (cfg.dds.profile == "peers" && cfg.dds.peers.empty()) {
-    throw core::ConfigError("dds.peers: profile 'peers' needs at least one peer address");
-  }
-  if (cfg.dds.profile == "file" && cfg.dds.config_file.empty()) {
-    throw core::ConfigError("dds.config_file: profile 'file' needs a Cyclone XML file");
-  }
-  cfg.dds.realtime_threads = d.get_bool("realtime_threads", true);
-  cfg.dds.thread_priority = static_cast<int>(d.get_int("thread_priority", 70, 1, 99));
-  cfg.dds.bind_interface = d.get_bool("bind_interface", false);
-  if (cfg.dds.bind_interface && cfg.dds.profile != "localhost" && cfg.dds.profile != "file" && cfg.dds.interface.empty()) {
-    throw core::ConfigError("dds.bind_interface: needs dds.interface (the interface to bind to)");
-  }
-  if (d.has("security")) {
-    auto sec = d.child("security");
-    cfg.dds.security.dir = sec.get_string("dir", "");
-    cfg.dds.security.identity = sec.get_string("identity", "auto");
-    cfg.dds.security.plugin_dir = sec.get_string("plugin_dir", "");
-    sec.finish();
-  }
-  if (cfg.dds.security.enabled()) {
-    if (cfg.dds.profile == "file") {
-      throw core::ConfigError("dds.security: not generated for profile 'file'; put a <Security> block in " +
-                              cfg.dds.config_file + " instead");
-    }
-    if (cfg.dds.domain_id > 230) {
-      throw core::ConfigError("dds.domain_id: " + std::to_string(cfg.dds.domain_id) +
-                              " is above 230, the largest DDS Security allows");
-    }
-    // Every identity the run will use must be there now (exit 2 before anything starts).
-    std::vector<std::string> ids;
-    if (cfg.dds.security.identity != "auto") {
-      ids = {cfg.dds.security.identity};
-    } else {
-      ids = {"master", "slave"};
-      if (top.has("network")) ids.emplace_back("netem");
-    }
-    for (const auto& id : ids) (void)dds::security_from_dir(cfg.dds.security.dir, id);
-    // Absolute in the resolved config: the node processes and a re-run find the same files.
-    cfg.dds.security.dir = std::filesystem::absolute(cfg.dds.security.dir).lexically_normal().string();
-    root["dds"]["security"]["dir"] = cfg.dds.security.dir;
-  }
-  d.finish();
-
+  cfg.dds = parse_dds(top, root);
   parse_node(top.child("master"), cfg.master, "operator");
   parse_node(top.child("slave"), cfg.slave, "environment");
   cfg.scheme = YAML::Clone(top.child("scheme").raw());
-
-  if (top.has("network")) {
-    auto net = top.child("network");
-    cfg.network.enabled = true;
-    cfg.network.m2s = parse_direction(net, "m2s");
-    cfg.network.s2m = parse_direction(net, "s2m");
-    cfg.network.relay_base_latency_us = net.get_double("base_latency_us", 100.0, 0.0, 1e6);
-    cfg.network.mode = net.get_enum("mode", "relay", {"relay", "link"}) == "link" ? NetworkMode::Link : NetworkMode::Relay;
-    net.finish();
-  } else {
-    top.accept("network");
-  }
+  cfg.network = parse_network(top);
 
   auto log = top.child("log");
   cfg.log_flush_ms = log.get_double_gt("flush_ms", 100.0, 0.0, 100.0);
@@ -151,11 +232,7 @@ ExperimentConfig parse_experiment(const YAML::Node& root_in) {
   top.finish();
 
   if (cfg.session_id == 0) {
-    // Deterministic, so nodes started by hand on two machines from the same file agree; `teleop run`
-    // and sweeps set a fresh random id so that runs of the same file never cross-talk.
-    std::uint64_t h = 1469598103934665603ull;  // FNV-1a over name and seed
-    for (char c : cfg.name + "#" + std::to_string(cfg.seed)) h = (h ^ static_cast<unsigned char>(c)) * 1099511628211ull;
-    cfg.session_id = (h >> 2) | 1u;
+    cfg.session_id = default_session_id(cfg.name, cfg.seed);
     root["experiment"]["session_id"] = cfg.session_id;
   }
   cfg.resolved = root;
@@ -179,12 +256,60 @@ ExperimentConfig load_experiment(const std::string& path, const std::vector<std:
       }
     }
   };
-  YAML::Node root = core::load_yaml_file(path);
+  YAML::Node root = core::load_yaml_file(path);  // names file, line and column itself
+  const YAML::Node as_loaded = core::load_yaml_file(path);  // a second parse: Clone() drops the line marks
   absolutize(root, std::filesystem::path(path).parent_path());
   for (const auto& o : overrides) core::apply_override(root, o);
   absolutize(root, std::filesystem::current_path());
-  return parse_experiment(root);
+  // One place turns a key's error into "FILE:LINE: key: ..." for every executable; a value that
+  // came from the command line says so instead of pointing at the file's line it replaced.
+  auto where = [&](const std::string& key) {
+    for (const auto& o : overrides) {
+      if (!key.empty() && o.rfind(key + "=", 0) == 0) return path + ": --set " + o + ": ";
+    }
+    return locate(path, as_loaded, key);
+  };
+  try {
+    return parse_experiment(root);
+  } catch (const core::ParamError& e) {
+    throw core::ConfigError(e.key(), where(e.key()) + e.what());
+  } catch (const core::ConfigError& e) {
+    throw core::ConfigError(e.key(), where(e.key()) + e.what());
+  }
 }
+
+std::vector<std::string> netem_overrides(const std::string& m2s_words, const std::string& s2m_words) {
+  std::vector<std::string> out;
+  if (!m2s_words.empty()) out.push_back("network.m2s=" + m2s_words);
+  if (!s2m_words.empty()) out.push_back("network.s2m=" + s2m_words);
+  return out;
+}
+
+std::string_view to_string(DdsProfile p) noexcept {
+  switch (p) {
+    case DdsProfile::Localhost: return "localhost";
+    case DdsProfile::Lan: return "lan";
+    case DdsProfile::Peers: return "peers";
+    case DdsProfile::File: return "file";
+  }
+  return "?";
+}
+
+std::string_view to_string(Participant p) noexcept {
+  switch (p) {
+    case Participant::Master: return "master";
+    case Participant::Slave: return "slave";
+    case Participant::Netem: return "netem";
+    case Participant::Tool: return "tool";
+  }
+  return "?";
+}
+
+Participant participant_of(node::Role role) noexcept {
+  return role == node::Role::Master ? Participant::Master : Participant::Slave;
+}
+
+std::string_view to_string(NetworkMode m) noexcept { return m == NetworkMode::Link ? "link" : "relay"; }
 
 std::uint64_t channel_seed(const ExperimentConfig& cfg, bool m2s) {
   std::uint64_t x = cfg.seed * 2 + (m2s ? 1 : 2);

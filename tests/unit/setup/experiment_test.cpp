@@ -11,6 +11,7 @@
 #include <filesystem>
 
 #include "teleop/core/error.hpp"
+#include "teleop/net/netem_spec.hpp"
 
 namespace teleop::setup {
 namespace {
@@ -34,7 +35,8 @@ TEST(Experiment, LoadsTheScaraExampleWithDefaults) {
   EXPECT_DOUBLE_EQ(cfg.master.rate_hz, 1000.0);
   EXPECT_DOUBLE_EQ(cfg.slave.stale_timeout_ms, 50.0) << "default";
   EXPECT_FALSE(cfg.network.enabled) << "no network section: direct";
-  EXPECT_EQ(cfg.dds.qos, "udp");
+  EXPECT_EQ(cfg.dds.qos, dds::QosKind::Udp);
+  EXPECT_EQ(cfg.dds.profile, DdsProfile::Localhost);
   EXPECT_EQ(cfg.dds.domain_id, -1) << "auto";
 }
 
@@ -48,13 +50,44 @@ TEST(Experiment, OverridesApplyInOrder) {
 TEST(Experiment, NetworkAsStringOrSchedule) {
   const auto a = load_experiment(kScara, {"network.m2s=delay 100ms", "network.s2m=delay 50ms loss 1%"});
   EXPECT_TRUE(a.network.enabled);
-  ASSERT_EQ(a.network.m2s.size(), 1u);
-  EXPECT_EQ(a.network.m2s[0].second, "delay 100ms");
+  ASSERT_EQ(a.network.m2s_words.size(), 1u);
+  EXPECT_EQ(a.network.m2s_words[0].second, "delay 100ms");
+  ASSERT_EQ(a.network.m2s.entries.size(), 1u) << "parsed once, in the config";
+  EXPECT_EQ(a.network.m2s.entries[0].spec, net::parse_netem("delay 100ms"));
   EXPECT_DOUBLE_EQ(a.network.relay_base_latency_us, 100.0);
   const auto b = load_experiment(kScara, {"network.m2s=[{t_s: 0, netem: delay 0ms}, {t_s: 5, netem: delay 500ms}]"});
-  ASSERT_EQ(b.network.m2s.size(), 2u);
-  EXPECT_DOUBLE_EQ(b.network.m2s[1].first, 5.0);
-  EXPECT_EQ(b.network.s2m[0].second, "") << "an absent direction is direct";
+  ASSERT_EQ(b.network.m2s_words.size(), 2u);
+  EXPECT_DOUBLE_EQ(b.network.m2s_words[1].first, 5.0);
+  ASSERT_EQ(b.network.m2s.entries.size(), 2u);
+  EXPECT_DOUBLE_EQ(b.network.m2s.entries[1].t_s, 5.0);
+  EXPECT_EQ(b.network.s2m_words[0].second, "") << "an absent direction is direct";
+}
+
+TEST(Experiment, ErrorsNameFileLineAndKey) {
+  test_support::TempDir dir;
+  const std::string path = dir.file("bad.yaml", "experiment: {name: x, duration_s: 1}\nmaster:\n  rate_hz: -5\n");
+  try {
+    (void)load_experiment(path, {});
+    FAIL() << "a negative rate must be refused";
+  } catch (const core::ConfigError& e) {
+    const std::string m = e.what();
+    EXPECT_NE(m.find(path + ":3: "), std::string::npos) << m;
+    EXPECT_NE(m.find("master.rate_hz"), std::string::npos) << m;
+  }
+  try {
+    (void)load_experiment(path, {"master.rate_hz=100", "slave.rat_hz=1"});
+    FAIL() << "an unknown key must be refused";
+  } catch (const core::ConfigError& e) {
+    const std::string m = e.what();
+    EXPECT_NE(m.find(path + ": "), std::string::npos) << "an override's key has no line, but the file is named: " << m;
+    EXPECT_NE(m.find("slave.rat_hz"), std::string::npos) << m;
+  }
+}
+
+TEST(Experiment, NetemFlagsBecomeOverrides) {
+  EXPECT_EQ(netem_overrides("", ""), std::vector<std::string>{});
+  EXPECT_EQ(netem_overrides("delay 5ms", ""), std::vector<std::string>{"network.m2s=delay 5ms"});
+  EXPECT_EQ(netem_overrides("", "loss 1%"), std::vector<std::string>{"network.s2m=loss 1%"});
 }
 
 TEST(Experiment, SessionIdIsDeterministicUnlessGiven) {

@@ -36,7 +36,7 @@ struct PidCouplingGains {
 /// 15.9 Hz pot filter) the printed gains read in V/rad make joint 2 oscillate (kd = 3 V·s/rad is
 /// ~5× the velocity-loop limit ≈ 0.65 set by the dead time). This set, found by a grid search on
 /// the same plant for a 0.5 Hz tracking task, is stable on both joints: link 1 (5, 1, 0.8),
-/// link 2 (3, 0.6, 0.2). The printed set stays the default (DESIGN.md: "gains as printed").
+/// link 2 (3, 0.6, 0.2). The printed set stays the default (docs/architecture.md: "gains as printed").
 inline PidCouplingGains scara_retuned_gains() { return {{5.0, 1.0, 0.8}, {3.0, 0.6, 0.2}}; }
 
 enum class CouplingSign { Stabilizing, AsPrinted };

@@ -79,7 +79,7 @@ auto with_prefix(const std::string& prefix, F&& f) -> decltype(f()) {
   try {
     return f();
   } catch (const ParamError& e) {
-    throw ConfigError(prefix + "." + e.key() + ": " + e.detail());
+    throw ConfigError(prefix + "." + e.key(), prefix + "." + e.key() + ": " + e.detail());
   }
 }
 

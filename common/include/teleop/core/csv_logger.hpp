@@ -1,5 +1,5 @@
 #pragma once
-// Per-cycle CSV log written from a real-time loop (DESIGN.md "per-node CSV, one row per cycle").
+// Per-cycle CSV log written from a real-time loop (docs/architecture.md "per-node CSV, one row per cycle").
 //
 // log() only copies the row into a preallocated SPSC ring: no allocation, no lock, no system call,
 // so it is safe inside a SCHED_FIFO loop. A writer thread wakes every flush_ms / 2, drains the ring,

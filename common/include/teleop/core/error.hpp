@@ -21,9 +21,27 @@ class ParamError : public std::invalid_argument {
 };
 
 /// Bad configuration or missing input (exit code 2). The message names the key or file.
+/// `key()` is the dotted config key when known (empty otherwise): the loader uses it to add the
+/// file's line to the message.
 class ConfigError : public std::runtime_error {
  public:
-  using std::runtime_error::runtime_error;
+  /// A message of the form "a.b[2].c: what" names its key; that key is taken as key().
+  explicit ConfigError(const std::string& what) : std::runtime_error(what), key_(leading_key(what)) {}
+  ConfigError(std::string key, const std::string& what) : std::runtime_error(what), key_(std::move(key)) {}
+  const std::string& key() const noexcept { return key_; }
+ private:
+  static std::string leading_key(const std::string& what) {
+    const auto colon = what.find(": ");
+    if (colon == std::string::npos || colon == 0) return {};
+    for (std::size_t i = 0; i < colon; ++i) {
+      const char c = what[i];
+      const bool ok = (c >= 'a' && c <= 'z') || (c >= 'A' && c <= 'Z') || (c >= '0' && c <= '9') || c == '_' || c == '.' ||
+                      c == '[' || c == ']';
+      if (!ok) return {};
+    }
+    return what.substr(0, colon);
+  }
+  std::string key_;
 };
 
 /// Exit codes of every executable: 0 success; 1 the experiment ran but faulted or failed its own

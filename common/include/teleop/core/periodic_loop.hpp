@@ -1,5 +1,5 @@
 #pragma once
-// The fixed-rate control loop every node runs (DESIGN.md "live": clock_nanosleep(TIMER_ABSTIME) on
+// The fixed-rate control loop every node runs (docs/architecture.md "live": clock_nanosleep(TIMER_ABSTIME) on
 // CLOCK_MONOTONIC).
 //
 // Timing model. Deadlines lie on an absolute grid  d_k = d_0 + k*T  (T = round(1e9 / rate_hz) ns,

@@ -2,7 +2,7 @@
 // Real-time setup of the calling thread: SCHED_FIFO, locked memory, timer slack, CPU affinity.
 // Every step is best effort: a refusal (no CAP_SYS_NICE, memlock limit, ...) does not throw, the
 // loop just runs with worse wake-up lateness, and the report carries ONE human-readable warning
-// that the caller logs once (DESIGN.md: "SCHED_FIFO and mlockall when permitted, a clear warning
+// that the caller logs once (docs/architecture.md "Live loops": "SCHED_FIFO and mlockall when permitted, a clear warning
 // when not"). Call it at start-up on the thread that will run the PeriodicLoop, never in the loop.
 #include <string>
 

@@ -1,7 +1,7 @@
 #pragma once
 // DDS domain ids. Cyclone maps domain d to UDP ports 7400 + 250*d + offset, so with 16-bit ports
 // the usable ids are 0..232. Every run gets a domain of its own so that parallel tests, sweep
-// points and a user's other DDS applications never cross-talk (DESIGN.md "Units ... isolated").
+// points and a user's other DDS applications never cross-talk (docs/architecture.md "Units ... isolated").
 #include <cstdint>
 
 namespace teleop::dds {

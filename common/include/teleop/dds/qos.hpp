@@ -1,5 +1,5 @@
 #pragma once
-// Named QoS profiles (DESIGN.md "QoS profiles"): what a run's `dds.qos` key selects.
+// Named QoS profiles (docs/architecture.md "QoS profiles"): what a run's `dds.qos` key selects.
 //   udp      - best-effort, keep-last 1, volatile: what the SCARA paper did over raw UDP;
 //   reliable - reliable, keep-last `depth`, volatile.
 // Both carry a deadline (a reader expects a sample at least every deadline_ms) and an automatic
@@ -34,6 +34,7 @@ QosProfile parse_qos_profile(std::string_view name);
 /// parse_qos_profile(name) with the numbers set, then validated (throws core::ParamError naming
 /// dds.depth / dds.deadline_ms / dds.lease_ms).
 QosProfile make_qos_profile(std::string_view name, double deadline_ms, double lease_ms, std::int32_t depth = 8);
+QosProfile make_qos_profile(QosKind kind, double deadline_ms, double lease_ms, std::int32_t depth = 8);
 
 /// Throws core::ParamError naming the key: deadline_ms and lease_ms finite and > 0, depth in
 /// [1, 10000] for reliable. Called again by every Writer/Reader constructor.

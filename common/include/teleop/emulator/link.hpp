@@ -21,7 +21,9 @@
 // release_late_us percentiles).
 #include <atomic>
 #include <cstdint>
+#include <optional>
 #include <string>
+#include <vector>
 
 #include "teleop/net/netem_spec.hpp"
 
@@ -42,6 +44,20 @@ struct LinkOptions {
   bool busy_poll = false;
   double flush_ms = 100.0;     ///< trace CSV flush period
 };
+
+/// What `teleop-netem --link` was given: the interface pair, and the netem words from a config
+/// file (with --set overrides) and/or --netem-m2s / --netem-s2m.
+struct LinkRequest {
+  std::string link;                ///< "MASTER_SIDE_IF,SLAVE_SIDE_IF"
+  std::string config;              ///< experiment file, optional
+  std::vector<std::string> sets;   ///< --set overrides (need a config)
+  std::string m2s_words, s2m_words;
+  std::optional<std::uint64_t> seed;  ///< --seed: both directions' models; default: the config's, else 1
+};
+
+/// LinkOptions from a request: the config's schedules and seeds with the words as overrides, or the
+/// words alone. Throws core::ConfigError naming the flag or key (--link, --set, network.m2s, ...).
+LinkOptions make_link_options(const LinkRequest& req);
 
 /// Forwards until `stop` or duration_s. Returns 0, or 1 when an interface went down or a send
 /// failed persistently. Throws core::ConfigError for a missing interface, missing privilege or

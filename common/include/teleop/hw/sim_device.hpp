@@ -1,5 +1,5 @@
 #pragma once
-// Simulated device and test doubles (DESIGN.md "Devices": sim wraps a plant — the default
+// Simulated device and test doubles (docs/architecture.md "Devices": sim wraps a plant — the default
 // everywhere; "mock and fault-injecting doubles for tests (as ros2_control does)").
 //
 // SimDevice owns a Plant and the Environment it touches. Per cycle the node calls read(), runs

@@ -1,5 +1,5 @@
 #pragma once
-// metrics.json of a run (DESIGN.md contract), computed from the per-node CSV logs and summaries the
+// metrics.json of a run (docs/architecture.md, Contracts), computed from the per-node CSV logs and summaries the
 // run wrote, the same way for live and virtual runs.
 #include <nlohmann/json.hpp>
 

@@ -35,6 +35,9 @@
 namespace teleop::node {
 
 enum class Role { Master, Slave };
+/// The loop rates a node accepts (Hz): the one range of <role>.rate_hz.
+inline constexpr double kMinRate_hz = 1e-3;
+inline constexpr double kMaxRate_hz = 1e5;
 constexpr const char* to_string(Role r) { return r == Role::Master ? "master" : "slave"; }
 
 using NodeState = safety::NodeState;

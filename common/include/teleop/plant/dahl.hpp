@@ -6,7 +6,7 @@
 //     ẏ = A_h(sgn ẋ) y ẋ + B_h u_p ẋ,   F_hs = C_h(sgn ẋ) y,
 //     A_h = [[0, 1], [−a2, −a1 sgn ẋ]],  B_h = [0, 1]ᵀ,  C_h = [b1, b0 sgn ẋ].
 // Integrated literally, the equilibrium of dy/dx = A_h y + B_h is y* = [1/a2, 0] on BOTH branches, so
-// the loop shrinks to nothing after a few cycles (SEEDS.md flag). Helmick & Messner write the model
+// the loop shrinks to nothing after a few cycles (docs/papers.md flags it). Helmick & Messner write the model
 // in the path length σ = ∫|dx| / ℓ, with the direction on the input:
 //     q'' + a1 q' + a2 q = sgn(ẋ)            (primes: d/dσ)
 //     h = b1 q + b0 q'                         (dimensionless Dahl output)

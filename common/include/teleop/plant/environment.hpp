@@ -1,5 +1,5 @@
 #pragma once
-// Slave-side environments (DESIGN.md "Plants and environments"): free space, a spring–damper
+// Slave-side environments (docs/architecture.md "Plants and environments"): free space, a spring–damper
 // wall and a stiff (Hunt–Crossley) contact. They act in the coordinates of the device they touch
 // — metres/N on a Cartesian device, rad/N·m on the joint-space SCARA (wrap a Cartesian one in
 // plant::ScaraCartesianEnvironment to put a wall in x–y). effort() returns the effort ON the

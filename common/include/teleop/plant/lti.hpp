@@ -6,7 +6,7 @@
 //      Bd = ∫0^T e^{Aσ} dσ B — exact for piecewise-constant inputs, no inversion of A needed;
 //  - transfer function -> state space in controllable canonical form;
 //  - a pure dead time e^{-sτ} as a ring of samples (τ rounded to a whole number of periods).
-// DESIGN.md "Plant": LTI parts are discretised exactly (ZOH via the matrix exponential).
+// docs/architecture.md "Plant": LTI parts are discretised exactly (ZOH via the matrix exponential).
 #include <Eigen/Core>
 #include <cstddef>
 #include <vector>

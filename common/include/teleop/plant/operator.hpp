@@ -1,5 +1,5 @@
 #pragma once
-// The operator on the master side (DESIGN.md "operator: a mass–spring–damper hand following a
+// The operator on the master side (docs/architecture.md "Plants": "a mass–spring–damper hand following a
 // reference (step, sine, circle, or a recorded trace)"; SCARA paper eq. 13's human torque τed).
 //
 // Reduced model (stated): the hand is an impedance around the operator's intended motion x_ref(t),

@@ -6,7 +6,7 @@
 // (0, 0.21, 0), (α2,a2,d3) = (0, 0.24, 0):  x = 0.16 + 0.21 c1 + 0.24 c12, y = 0.21 s1 + 0.24 s12,
 // z = 0.27. The printed eq. 1 has typos (c1c2 − s1c2, 0.12 s1); we compute from the table.
 //
-// Dynamics (eq. 10–11, Coriolis eq. 12 as corrected in SEEDS.md), plus the gearmotors' reflected
+// Dynamics (eq. 10–11, Coriolis eq. 12 as corrected in docs/papers.md), plus the gearmotors' reflected
 // rotor inertia Jr on the diagonal and the motors' viscous friction B:
 //   (M(θ) + Jr·I) θ̈ + C(θ,θ̇) + B θ̇ = Kt I_a + τ_ext
 //   M = [[p1 + 2 p3 c2, p2 + p3 c2], [p2 + p3 c2, p2]],

@@ -1,7 +1,7 @@
 #pragma once
 // `teleop run`: one experiment, live (three processes over DDS) or in virtual time (one process),
 // into one output directory: config.yaml (as run), <role>.csv, <role>.json, netem.json and trace
-// (with an emulator), metrics.json (DESIGN.md contract). A run that did not finish leaves FAILED
+// (with an emulator), metrics.json (docs/architecture.md, Contracts). A run that did not finish leaves FAILED
 // (with the reason) instead of metrics.json, so a partial directory is never taken for a result.
 #include <nlohmann/json.hpp>
 

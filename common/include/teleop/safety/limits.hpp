@@ -1,6 +1,6 @@
 #pragma once
 // Command limiter: the last stage before Device::write(), so that no command outside the actuator,
-// velocity and workspace limits ever reaches a device (DESIGN.md "Safety": ±10 V piezo, amplifier
+// velocity and workspace limits ever reaches a device (docs/architecture.md "Safety": ±10 V piezo, amplifier
 // range, joint limits). Per axis i, with u = effort, x/v = measured position/velocity, r = position
 // reference, applied in this order:
 //

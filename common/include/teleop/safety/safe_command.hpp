@@ -1,5 +1,5 @@
 #pragma once
-// The commands a node sends when it must not follow the remote side (DESIGN.md "Safety": the slave
+// The commands a node sends when it must not follow the remote side (docs/architecture.md "Safety": the slave
 // holds position with damping and zero force; the master renders zero force).
 //
 // Slave, SafeHold: a PD on the position x_h captured when the safe state was entered,

@@ -1,5 +1,5 @@
 #pragma once
-// Validation of a received remote sample before the node uses it (DESIGN.md "Safety"). A sample is
+// Validation of a received remote sample before the node uses it (docs/architecture.md "Safety"). A sample is
 // rejected with exactly one cause, the first that applies in this order:
 //   WrongSession  hdr.session_id != session_id
 //   NotFinite     any of position, velocity, force, wave (3 each) or energy_J is NaN/Inf

@@ -1,5 +1,5 @@
 #pragma once
-// Safety state machine of one node (DESIGN.md "Safety"):
+// Safety state machine of one node (docs/architecture.md "Safety"):
 //
 //     idle --remote_valid--> aligning --aligned--> engaged
 //       aligning/engaged --remote_stale | link_lost(reason)--> safe

@@ -1,12 +1,12 @@
 #pragma once
 // The vocabulary shared by the safety module: node states, why the link was declared lost, and the
-// cause recorded with every state transition. enum class throughout (DESIGN.md: never strings);
+// cause recorded with every state transition. enum class throughout (docs/architecture.md: never strings);
 // to_string() returns short static strings for logs and CSV, so logging a cause never allocates.
 #include <cstdint>
 
 namespace teleop::safety {
 
-/// Safety state of one node (DESIGN.md "Safety"). Numbering is part of the wire format
+/// Safety state of one node (docs/architecture.md "Safety"). Numbering is part of the wire format
 /// (StateMsg::node_state) and matches the former teleop::node::NodeState.
 enum class NodeState : std::uint32_t { Idle = 0, Aligning = 1, Engaged = 2, Fault = 3, Safe = 4 };
 inline constexpr std::uint32_t kNodeStateCount = 5;

@@ -16,9 +16,9 @@ Partitions partitions_for(const ExperimentConfig& cfg);
 
 /// The Cyclone XML for the configured profile (localhost, lan, peers, or a user file), with
 /// Cyclone's threads SCHED_FIFO for the roles master and slave (dds.realtime_threads, when this
-/// process may) and, with dds.security.dir, the security block for identity `role` (master,
-/// slave, netem) or the named dds.security.identity. Throws core::ConfigError naming the key or
+/// process may) and, with dds.security.dir, the security block for identity `who` (master,
+/// slave, netem; a tool needs a named dds.security.identity) or the named dds.security.identity. Throws core::ConfigError naming the key or
 /// the missing file.
-std::string cyclone_xml_for(const ExperimentConfig& cfg, std::string_view role = {});
+std::string cyclone_xml_for(const ExperimentConfig& cfg, Participant who = Participant::Tool);
 
 }  // namespace teleop::setup

@@ -10,17 +10,29 @@
 #include <vector>
 
 #include "teleop/core/config.hpp"
+#include "teleop/core/realtime.hpp"
+#include "teleop/dds/qos.hpp"
+#include "teleop/net/netem_spec.hpp"
 #include "teleop/node/node.hpp"
 
 namespace teleop::setup {
 
+/// How Cyclone finds the peer (dds.profile).
+enum class DdsProfile { Localhost, Lan, Peers, File };
+std::string_view to_string(DdsProfile p) noexcept;
+
+/// Who a process is on the bus: the DDS Security identity `auto` resolves to it.
+enum class Participant { Master, Slave, Netem, Tool };
+std::string_view to_string(Participant p) noexcept;
+Participant participant_of(node::Role role) noexcept;
+
 struct DdsSettings {
   int domain_id = -1;               ///< -1 = auto (derived from the session id: runs never cross-talk)
-  std::string qos = "udp";          ///< udp | reliable
+  dds::QosKind qos = dds::QosKind::Udp;  ///< dds.qos: udp | reliable
   double deadline_ms = 20.0;
   double lease_ms = 50.0;
   int depth = 8;                    ///< history depth for `reliable`
-  std::string profile = "localhost";///< localhost | lan | peers | file
+  DdsProfile profile = DdsProfile::Localhost;  ///< dds.profile: localhost | lan | peers | file
   std::string interface;            ///< network interface to pin (lan/peers)
   std::vector<std::string> peers;   ///< unicast peers (profile peers)
   std::string config_file;          ///< Cyclone XML (profile file)
@@ -40,16 +52,10 @@ struct DdsSettings {
   } security;
 };
 
-struct RealtimeSettings {
-  bool fifo = true;
-  int priority = 80;
-  bool lock_memory = true;
-};
-
 struct NodeSettings {
   double rate_hz = 1000.0;
   double stale_timeout_ms = 50.0;
-  RealtimeSettings rt;
+  core::RealtimeOptions rt;         ///< <role>.realtime: fifo, priority, lock_memory
   YAML::Node device;                ///< parsed by the factory (kind-specific keys)
   YAML::Node world;                 ///< master: `operator`, slave: `environment`
   YAML::Node safety;                ///< limits, alignment and hold settings (factory: node_params)
@@ -58,13 +64,16 @@ struct NodeSettings {
 /// Where the emulator sits: a DDS relay between partitions (one host), or a link-mode wire
 /// between interfaces (teleop-netem --link; the nodes then use the direct partitions).
 enum class NetworkMode { Relay, Link };
+std::string_view to_string(NetworkMode m) noexcept;
 
 struct NetworkSettings {
   bool enabled = false;             ///< a `network:` section was given: the emulator runs
-  /// Per direction: (t_s, netem words) entries; a plain string in the YAML is one entry at t = 0.
+  /// Per direction, parsed and checked once: a plain string in the YAML is one entry at t = 0.
   /// `m2s: "delay 100ms 10ms distribution normal"` or
   /// `m2s: [{t_s: 0, netem: "delay 0ms"}, {t_s: 10, netem: "delay 500ms"}]`.
-  std::vector<std::pair<double, std::string>> m2s, s2m;
+  net::Schedule m2s, s2m;
+  /// The same schedules in the user's own words, (t_s, netem words), for logs and summaries.
+  std::vector<std::pair<double, std::string>> m2s_words, s2m_words;
   double relay_base_latency_us = 100.0;  ///< virtual time: what a direct DDS hop costs
   NetworkMode mode = NetworkMode::Relay;  ///< `network.mode: relay | link`
 };
@@ -84,8 +93,13 @@ struct ExperimentConfig {
 
 /// Parses and validates; throws core::ConfigError (exit 2) naming the key, the value and the range.
 ExperimentConfig parse_experiment(const YAML::Node& root);
-/// load + overrides + parse, the way every executable does it.
+/// load + overrides + parse, the way every executable does it. Every error names the file, the
+/// key and, where the key is in the file (not from an override), its line: "FILE:LINE: key: ...".
 ExperimentConfig load_experiment(const std::string& path, const std::vector<std::string>& overrides);
+
+/// The command line's --netem-m2s / --netem-s2m words as overrides of network.m2s / network.s2m
+/// (empty words: no override). One place for teleop, teleop-netem and the benchmarks.
+std::vector<std::string> netem_overrides(const std::string& m2s_words, const std::string& s2m_words);
 
 /// The seed of one direction's channel model (m2s or s2m), the same for the live relay and for
 /// virtual time, so both draw the same sequence of decisions for a given experiment.seed.
