@@ -1,21 +1,55 @@
 #!/usr/bin/env bash
 # The README's second command: install, build (release with -Werror, plus the ASan/UBSan build of the
-# unit tests) and run the whole suite with ctest. Ends with ctest's summary line.
+# unit tests) and run the whole suite with ctest. Prints how long each stage took and the ten
+# slowest tests of each ctest run (so a CI run that grows says where), and ends with the stage
+# table and ctest's summary line.
 set -euo pipefail
 cd "$(dirname "$0")/.."
-bash scripts/install-deps.sh
 jobs=$(nproc)
+stages=()
+stage_t0=0
+begin() { echo "== $1 =="; stage_name=$1; stage_t0=$(date +%s.%N); }
+end() {
+  local s
+  s=$(awk -v a="$stage_t0" -v b="$(date +%s.%N)" 'BEGIN { printf "%.1f", b - a }')
+  stages+=("$(printf '%-28s %8s s' "$stage_name" "$s")")
+  echo "== $stage_name: $s s =="
+}
+# The ten slowest tests of a ctest run, from its log (lines "  n/N Test  #k: NAME ....   Passed   1.23 sec").
+slowest() {
+  echo "-- ten slowest tests ($1) --"
+  sed -n 's/^ *[0-9]*\/[0-9]* Test *#[0-9]*: \([^ ]*\) .* \([0-9.]*\) sec$/\2 \1/p' "$2" | sort -rn | head -10 |
+    awk '{ printf "  %8.2f s  %s\n", $1, $2 }'
+}
+logs=$(mktemp -d /tmp/teleop-test-sh-XXXXXX)
+trap 'rm -rf "$logs"' EXIT
+
+begin "deps"
+bash scripts/install-deps.sh
+end
+begin "configure + build (release)"
 cmake --preset ci >/dev/null
 cmake --build --preset ci -j "$jobs"
+end
 if [[ "${TELEOP_SKIP_ASAN:-0}" != 1 ]]; then
+  begin "asan build"
   cmake --preset asan >/dev/null
   cmake --build --preset asan -j "$jobs"
+  end
 fi
 status=0
-echo "== ASan/UBSan unit tests =="
 if [[ "${TELEOP_SKIP_ASAN:-0}" != 1 ]]; then
-  (cd build-asan && ctest -L unit -LE python -j "$jobs" --output-on-failure --timeout 300) || status=1
+  begin "asan unit tests"
+  (cd build-asan && ctest -L unit -LE python -j "$jobs" --output-on-failure --timeout 300) 2>&1 | tee "$logs/asan.log" ||
+    status=1
+  end
+  slowest "asan unit tests" "$logs/asan.log"
 fi
-echo "== full suite (release) =="
-(cd build && ctest -j "$jobs" --output-on-failure --timeout 900) || status=1
+begin "full suite (release)"
+(cd build && ctest -j "$jobs" --output-on-failure --timeout 900) 2>&1 | tee "$logs/full.log" || status=1
+end
+slowest "full suite" "$logs/full.log"
+echo "-- stage times --"
+printf '  %s\n' "${stages[@]}"
+grep -E '^[0-9]+% tests passed' "$logs/full.log" | tail -1 || true
 exit $status

@@ -33,12 +33,7 @@ using namespace std::chrono_literals;
 
 namespace {
 
-std::string ip_tool() {
-  for (const char* p : {"/usr/sbin/ip", "/sbin/ip", "/usr/bin/ip", "/bin/ip"}) {
-    if (access(p, X_OK) == 0) return p;
-  }
-  return {};
-}
+std::string ip_tool() { return teleop::test_support::find_on_path("ip"); }
 
 /// Two namespaces joined by a veth pair; deleted (with the pair) by the destructor, so a failed
 /// assertion still cleans up.
@@ -55,7 +50,7 @@ struct Testbed {
     veth_node = "tlb" + id + "n";  // <= 15 characters
     veth_peer = "tlb" + id + "p";
     if (ip.empty()) {
-      error = "no ip tool (iproute2)";
+      error = "no ip tool (iproute2) on PATH";
       return;
     }
     if (!step({"netns", "add", node_ns})) return;
@@ -157,8 +152,9 @@ int port_of(const std::string& local) { return std::stoi(local.substr(local.rfin
 }  // namespace
 
 TEST(Binding, NodesListenOnlyOnTheConfiguredInterface) {
+  TELEOP_REQUIRE_CAPABILITY(teleop::test_support::need_named_netns());
+  TELEOP_REQUIRE_CAPABILITY(teleop::test_support::need_tool("ss", "iproute2"));
   Testbed tb;
-  if (tb.ip.empty() || (!tb.ok() && tb.made.empty())) GTEST_SKIP() << "ip netns unavailable: " << tb.error;
   ASSERT_TRUE(tb.ok()) << tb.error;
 
   // Control: a socket bound to 0.0.0.0 in the node's namespace is reached from the peer, so a
@@ -211,20 +207,12 @@ TEST(Binding, NodesListenOnlyOnTheConfiguredInterface) {
     }
   } reap{run};
 
-  // Both nodes up with their sockets (<= 20 s); then a moment for the participant to finish.
-  std::vector<Sock> socks;
-  for (int i = 0; i < 100; ++i) {
-    std::this_thread::sleep_for(200ms);
-    socks = udp_sockets(tb);
-    int m = 0, s = 0;
-    for (const auto& k : socks) {
-      m += k.process == "teleop-master";
-      s += k.process == "teleop-slave";
-    }
-    if (m >= 2 && s >= 2) break;
-  }
-  std::this_thread::sleep_for(500ms);
-  socks = udp_sockets(tb);
+  // Both nodes running their loops (their CSV logs have rows: each made its participant, with all
+  // of its sockets, before its first cycle), bounded by 30 s; then their sockets.
+  const bool running = harness::wait_until(
+      [&] { return harness::csv_has_rows(out + "/master.csv", 1) && harness::csv_has_rows(out + "/slave.csv", 1); }, 30);
+  ASSERT_TRUE(running) << "the nodes did not start within 30 s; run log:\n" << harness::slurp(tmp.str("run.log"));
+  const std::vector<Sock> socks = udp_sockets(tb);
 
   std::set<std::string> procs;
   std::vector<int> lo_ports;
@@ -249,13 +237,14 @@ TEST(Binding, NodesListenOnlyOnTheConfiguredInterface) {
     std::this_thread::sleep_for(300ms);
   }
 
-  // The run works inside the namespace: it goes through its whole duration. (Its exit code also
-  // says whether the shared machine's stalls faulted it - timing, which the safety tests cover.)
+  // The run works inside the namespace: it goes through its whole duration, with no fault but
+  // those host stalls explain (harness::live_run_ok; timing is the safety tests' subject).
   reap.pid = -1;
-  const int rc = harness::wait_for(run, 90);
-  EXPECT_TRUE(rc == 0 || rc == 1) << rc << harness::slurp(tmp.str("run.log"));
+  harness::Result r;
+  r.exit_code = harness::wait_for(run, 90);
+  r.output = harness::slurp(tmp.str("run.log"));
+  ASSERT_TRUE(harness::live_run_ok(r, out, harness::Stability::NotJudged));
   const auto m = harness::read_json(out + "/metrics.json");
-  ASSERT_TRUE(m.is_object()) << harness::slurp(tmp.str("run.log"));
   EXPECT_GT(m["cycles"]["master"].get<int>(), 9000) << m.dump(2);
   EXPECT_GT(m["cycles"]["slave"].get<int>(), 9000) << m.dump(2);
 }

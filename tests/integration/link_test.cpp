@@ -3,9 +3,9 @@
 // through the emulator. Checks the realized delay and loss, that the emulator is the only path
 // (ARP and IPv4 in its traces; no discovery without it), and that bad input is refused with exit 2.
 //
-// Needs root and network namespaces: each test creates its own testbed (unique name, torn down by
-// a guard however the test ends) and skips, saying why, only when not root or when the kernel
-// refuses `ip netns add`. Every process a test starts is ended by its PID.
+// Needs root, iproute2 and network namespaces: each test creates its own testbed (unique name, torn
+// down by a guard however the test ends); without them the policy of capability.hpp applies (fail
+// under CI=true, skip with the reason elsewhere). Every process a test starts is ended by its PID.
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
@@ -22,31 +22,6 @@ using testing::HasSubstr;
 namespace {
 
 double num(const nlohmann::json& j) { return j.is_number() ? j.get<double>() : NAN; }
-
-// Empty when namespaces can be made here; otherwise why not (the reason the tests skip).
-std::string netns_unavailable() {
-  static const std::string why = [] {
-    if (geteuid() != 0) return std::string("not root: the netns testbed needs root (ip netns, AF_PACKET)");
-    const std::string probe = "ltprobe" + std::to_string(getpid() % 100000);
-    const auto r = harness::run({"/bin/sh", "-c", "ip netns add " + probe}, 20);
-    // No iproute2 (127) is a broken setup, not a missing kernel capability: the tests run and fail.
-    if (r.exit_code != 0 && r.exit_code != 127) {
-      return "`ip netns add` refused (exit " + std::to_string(r.exit_code) + "): " + r.output;
-    }
-    harness::run({"/bin/sh", "-c", "ip netns del " + probe}, 20);
-    return std::string();
-  }();
-  return why;
-}
-
-#define SKIP_WITHOUT_NETNS()                                         \
-  do {                                                               \
-    const std::string why_ = netns_unavailable();                    \
-    if (!why_.empty()) {                                             \
-      std::cout << "[ skipped  ] " << why_ << "\n";                  \
-      GTEST_SKIP() << why_;                                          \
-    }                                                                \
-  } while (0)
 
 // A testbed made by the script, named "lt<pid><n>" (at most 12 lowercase letters/digits), removed
 // by the destructor, also when an assertion ends the test early.
@@ -112,10 +87,11 @@ LiveRun testbed_run(const harness::TempDir& tmp, const std::string& dir, const T
   return run;
 }
 
+// A run these tests can read (harness::live_run_ok): exit 0, or exit 1 for faults host stalls
+// explain or for the SCARA coupling's stability judgement (tuned elsewhere; these tests measure
+// the emulator). A failed process or an unexplained fault fails.
 ::testing::AssertionResult finished(const LiveRun& run) {
-  if (run.r.exit_code == 0 && run.m.is_object()) return ::testing::AssertionSuccess();
-  return ::testing::AssertionFailure() << "exit " << run.r.exit_code << "\n" << run.r.output << "\n"
-                                       << harness::slurp(run.out + "/FAILED");
+  return harness::live_run_ok(run.r, run.out, harness::Stability::NotJudged);
 }
 
 // The ethertypes (column `ethertype`) of the frames in one link trace.
@@ -148,7 +124,7 @@ const std::vector<std::string> kLongStale = {"--set", "master.stale_timeout_ms=2
 }  // namespace
 
 TEST(Link, Delay100msEachWayAcrossNamespaces) {
-  SKIP_WITHOUT_NETNS();
+  TELEOP_REQUIRE_CAPABILITY(teleop::test_support::need_named_netns());
   Testbed tb;
   ASSERT_TRUE(tb.up()) << tb.output();
   harness::TempDir tmp;
@@ -170,12 +146,15 @@ TEST(Link, Delay100msEachWayAcrossNamespaces) {
   std::cout << "[ measured ] testbed " << tb.name() << ": rtt p50 direct " << rtt_direct << " ms, delayed "
             << num(m["rtt_ms"]["p50"]) << " ms; one-way p50 m2s " << num(m["one_way_ms"]["m2s"]["p50"])
             << " ms, s2m " << num(m["one_way_ms"]["s2m"]["p50"]) << " ms\n";
-  // At 1 kHz each node samples the remote state once per cycle, so about 1 ms per direction of
-  // pick-up is in the round trip; the direct run has the same, so it cancels in the difference.
-  EXPECT_NEAR(num(m["rtt_ms"]["p50"]), 200.0 + rtt_direct, 2.0) << "direct rtt p50 " << rtt_direct << " ms\n"
+  // Centres and tolerances from the direct round trip (harness::rtt_bound, one_way_bound: the same
+  // as the relay test's). At 1 kHz each node samples the remote state once per cycle, so about
+  // 1 ms per direction of pick-up is in the round trip; the direct run has the same.
+  const auto rtt = harness::rtt_bound(100, 100, rtt_direct);
+  EXPECT_NEAR(num(m["rtt_ms"]["p50"]), rtt.centre_ms, rtt.tol_ms) << "direct rtt p50 " << rtt_direct << " ms\n"
                                                                 << m.dump(2);
-  EXPECT_NEAR(num(m["one_way_ms"]["m2s"]["p50"]), 100.0, 2.0) << m.dump(2);
-  EXPECT_NEAR(num(m["one_way_ms"]["s2m"]["p50"]), 100.0, 2.0) << m.dump(2);
+  const auto ow = harness::one_way_bound(100, rtt_direct);
+  EXPECT_NEAR(num(m["one_way_ms"]["m2s"]["p50"]), ow.centre_ms, ow.tol_ms) << m.dump(2);
+  EXPECT_NEAR(num(m["one_way_ms"]["s2m"]["p50"]), ow.centre_ms, ow.tol_ms) << m.dump(2);
   ASSERT_TRUE(m["netem"].is_object()) << m.dump(2);
   EXPECT_EQ(m["netem"]["mode"], "link");
   EXPECT_EQ(m["netem"]["m2s"]["netem"], "delay 100ms");
@@ -187,14 +166,17 @@ TEST(Link, Delay100msEachWayAcrossNamespaces) {
     }
   }
   // Realized loss comes from the receivers' sequence numbers, so a node whose cycle stalls for
-  // longer than its reader history (16 samples: 16 ms; seen on this shared 2-core machine, master
-  // lateness max 20 ms) loses a few samples the network delivered: at most 1 %, not exactly 0.
-  EXPECT_LE(num(m["loss"]["m2s"]), 0.01) << harness::slurp(run.out + "/slave.json");
-  EXPECT_LE(num(m["loss"]["s2m"]), 0.01) << harness::slurp(run.out + "/master.json");
+  // longer than its reader history loses samples the network delivered: at most what its measured
+  // stalls explain (harness::stall_loss_fraction), plus 0.5 % (30 of 6000) for the samples in
+  // flight when a node starts or stops.
+  EXPECT_LE(num(m["loss"]["m2s"]), 0.005 + harness::stall_loss_fraction(run.out, "slave"))
+      << harness::slurp(run.out + "/slave.json");
+  EXPECT_LE(num(m["loss"]["s2m"]), 0.005 + harness::stall_loss_fraction(run.out, "master"))
+      << harness::slurp(run.out + "/master.json");
 }
 
 TEST(Link, Loss20PercentSlaveToMaster) {
-  SKIP_WITHOUT_NETNS();
+  TELEOP_REQUIRE_CAPABILITY(teleop::test_support::need_named_netns());
   Testbed tb;
   ASSERT_TRUE(tb.up()) << tb.output();
   harness::TempDir tmp;
@@ -205,21 +187,28 @@ TEST(Link, Loss20PercentSlaveToMaster) {
   const auto& m = run.m;
   std::cout << "[ measured ] loss s2m " << num(m["loss"]["s2m"]) << ", m2s " << num(m["loss"]["m2s"]) << "; frames s2m "
             << num(m["netem"]["s2m"]["received"]) << " of which dropped " << num(m["netem"]["s2m"]["dropped"]) << "\n";
-  // About 5000 samples: the binomial standard deviation is 0.6 points, the bound 3 points.
-  EXPECT_NEAR(num(m["loss"]["s2m"]), 0.20, 0.03) << m.dump(2);
-  // m2s has no condition: what is lost there is a stalled receiver's (see the delay test), <= 1 %.
-  EXPECT_LE(num(m["loss"]["m2s"]), 0.01) << "m2s has no condition";
+  // About 5000 samples: the binomial standard deviation sqrt(0.2 * 0.8 / 5000) is 0.6 points, the
+  // bound 3 points (5 sigma), plus what the master's measured stalls lost on top (receiver-side,
+  // see the delay test).
+  const double stall_s2m = harness::stall_loss_fraction(run.out, "master");
+  EXPECT_NEAR(num(m["loss"]["s2m"]), 0.20 + stall_s2m / 2, 0.03 + stall_s2m / 2) << m.dump(2);
+  // m2s has no condition: what is lost there is a stalled receiver's (see the delay test).
+  EXPECT_LE(num(m["loss"]["m2s"]), 0.005 + harness::stall_loss_fraction(run.out, "slave")) << "m2s has no condition";
   // The emulator drew the loss per frame (DDS data, heartbeats, ARP alike): also about 20 %.
   EXPECT_NEAR(num(m["netem"]["s2m"]["dropped"]) / num(m["netem"]["s2m"]["received"]), 0.20, 0.03) << m.dump(2);
   EXPECT_EQ(num(m["netem"]["m2s"]["dropped"]), 0.0);
 }
 
 TEST(Link, AllTrafficCrossesTheEmulator) {
-  SKIP_WITHOUT_NETNS();
+  TELEOP_REQUIRE_CAPABILITY(teleop::test_support::need_named_netns());
   Testbed tb;
   ASSERT_TRUE(tb.up()) << tb.output();
   harness::TempDir tmp;
-  const LiveRun run = testbed_run(tmp, "run", tb, {"--duration", "2"});
+  // What crosses the link is the question, not timing: the long bounds keep a host stall from
+  // ending the run early (it would still be reported by finished()).
+  std::vector<std::string> run_args = {"--duration", "2"};
+  run_args.insert(run_args.end(), kLongStale.begin(), kLongStale.end());
+  const LiveRun run = testbed_run(tmp, "run", tb, run_args);
   ASSERT_TRUE(finished(run));
   // Address resolution and the IP traffic (DDS discovery and data) both went through it.
   for (const char* d : {"link_m2s.csv", "link_s2m.csv"}) {

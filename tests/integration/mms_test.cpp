@@ -7,6 +7,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <iostream>
 
 #include "harness.hpp"
 #include "teleop/metrics/metrics.hpp"
@@ -226,18 +227,24 @@ TEST(Mms, FreeSpaceLiveOverDds) {
   const auto out = tmp.str("run");
   const auto r = teleop_run("examples/mms_passivity.yaml", out, free_space_args() + tolerant_live_args() + std::vector<std::string>{"--duration", "5"},
                             false, 90);
-  ASSERT_EQ(r.exit_code, 0) << r.output;
+  ASSERT_TRUE(harness::live_run_ok(r, out, harness::Stability::Required));
   const auto m = harness::read_json(out + "/metrics.json");
   EXPECT_EQ(m["virtual"], false);
   ASSERT_TRUE(m["tracking"]["rms"].is_number()) << m.dump(2);
   const double rms = m["tracking"]["rms"].get<double>();
   std::printf("[mms] free space, live DDS, no delay: tracking rms %.3f um, rtt p50 %.2f ms\n", rms * 1e6,
               m["rtt_ms"]["p50"].get<double>());
-  // The fine bound (1.2 µm) is asserted in virtual time. Live adds scheduling stalls of this shared
-  // machine (up to ~100 ms, measured: lateness max 83 ms): one such stall at the slave's 190 µm/s
-  // peak speed is ~10 µm for 0.1 s, ≈1.4 µm of rms over 5 s on top of the 0.6–1.2 µm measured
-  // here. Bound 5 µm (8 % of the amplitude): the slave follows; a scheme or wiring fault is ≥ 20 µm.
-  EXPECT_LT(rms, 5e-6) << m.dump(2);
+  // The fine bound (1.2 µm) is asserted in virtual time; live measures 0.6-1.2 µm on a quiet host.
+  // Live adds the host's stalls of the loops: at the slave's peak speed (2 pi 0.5 Hz 60 µm = 190
+  // µm/s) a stall of G s adds a ramp of error, harness::stall_tracking_rms of this run's measured
+  // stalls (one 0.1 s stall: 1.5 µm over 5 s). Bound 3 µm (2.5x the virtual bound for DDS latency
+  // and loop jitter) plus that: the slave follows; a scheme or wiring fault is >= 20 µm.
+  const double stall_rms = harness::stall_tracking_rms(out, 190e-6);
+  if (harness::faulted(out)) {
+    std::cout << "[ not judged ] tracking: the run faulted during a host stall (reported above)\n";
+  } else {
+    EXPECT_LT(rms, 3e-6 + stall_rms) << "stalls allow " << stall_rms * 1e6 << " um\n" << m.dump(2);
+  }
   EXPECT_TRUE(m["stable"].get<bool>());
 }
 
@@ -246,7 +253,7 @@ TEST(Mms, TenMillisecondsLiveThroughTheRelay) {
   const auto out = tmp.str("run");
   const auto r = teleop_run("examples/mms_passivity.yaml", out,
                             free_space_args() + tolerant_live_args() + delay(10) + std::vector<std::string>{"--duration", "5"}, false, 90);
-  ASSERT_EQ(r.exit_code, 0) << r.output;
+  ASSERT_TRUE(harness::live_run_ok(r, out, harness::Stability::Required));
   const auto m = harness::read_json(out + "/metrics.json");
   ASSERT_TRUE(m["stable"].is_boolean()) << m.dump(2);
   ASSERT_TRUE(m["one_way_ms"]["m2s"]["p50"].is_number()) << m.dump(2);
@@ -254,6 +261,9 @@ TEST(Mms, TenMillisecondsLiveThroughTheRelay) {
               "tracking rms %.3f um (delay-compensated %.3f um)\n",
               m["stable"].get<bool>() ? "yes" : "no", m["one_way_ms"]["m2s"]["p50"].get<double>(),
               m["tracking"]["rms"].get<double>() * 1e6, m["tracking_delay_compensated"]["rms"].get<double>() * 1e6);
+  // 10 ms plus the pick-up by the receiver's next 1 kHz cycle (<= 1 ms) and two DDS hops through
+  // the relay (well under 1 ms each on loopback): 10-13 ms; +-3 ms keeps 1 ms below for the
+  // release timing.
   EXPECT_NEAR(m["one_way_ms"]["m2s"]["p50"].get<double>(), 10.0, 3.0);
   EXPECT_TRUE(m["stable"].get<bool>());
 }

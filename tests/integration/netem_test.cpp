@@ -4,7 +4,6 @@
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
-#include <functional>
 #include <iostream>
 
 #include "harness.hpp"
@@ -21,19 +20,8 @@ struct LiveRun {
   std::string out;
 };
 
-// A live run that completed: exit 0, or exit 1 only because the experiment's own checks (stability
-// of the SCARA coupling, tuned elsewhere) failed, not because a process did (that writes FAILED).
-::testing::AssertionResult completed(const LiveRun& run) {
-  const bool failed_process = std::filesystem::exists(run.out + "/FAILED");
-  if ((run.r.exit_code == 0 || (run.r.exit_code == 1 && !failed_process)) && run.m.is_object()) {
-    return ::testing::AssertionSuccess();
-  }
-  return ::testing::AssertionFailure() << "exit " << run.r.exit_code << (failed_process ? " (FAILED written)" : "")
-                                       << "\n" << run.r.output;
-}
-
 LiveRun teleop_run(const harness::TempDir& tmp, const std::string& name, const std::string& config,
-               const std::vector<std::string>& extra) {
+                   const std::vector<std::string>& extra) {
   LiveRun run;
   run.out = tmp.str(name);
   std::vector<std::string> argv = {bin("teleop"), "run", config, "--out", run.out};
@@ -43,12 +31,11 @@ LiveRun teleop_run(const harness::TempDir& tmp, const std::string& name, const s
   return run;
 }
 
-// The machine is shared: a live run whose numbers miss may be retried once (the brief allows it).
-template <class F>
-LiveRun with_one_retry(F attempt, const std::function<bool(const LiveRun&)>& good) {
-  LiveRun first = attempt(0);
-  if (good(first)) return first;
-  return attempt(1);
+// A live run these tests can read (harness::live_run_ok): exit 0, or exit 1 for faults that host
+// stalls explain, or because the SCARA coupling's stability judgement (tuned elsewhere; these tests
+// measure the emulator) said no. A process that failed (FAILED) or an unexplained fault fails.
+::testing::AssertionResult completed(const LiveRun& run) {
+  return harness::live_run_ok(run.r, run.out, harness::Stability::NotJudged);
 }
 
 double num(const nlohmann::json& j) { return j.is_number() ? j.get<double>() : NAN; }
@@ -62,9 +49,7 @@ const std::vector<std::string> kLongStale = {"--set", "master.stale_timeout_ms=2
 TEST(Netem, Delay100msEachWayThreeProcesses) {
   harness::TempDir tmp;
   // The direct round trip of this machine, now: what the relay adds is compared against it.
-  const LiveRun direct = with_one_retry(
-      [&](int i) { return teleop_run(tmp, "direct" + std::to_string(i), src("examples/scara_pid.yaml"), {"--duration", "5"}); },
-      [](const LiveRun& r) { return completed(r) && r.m["rtt_ms"]["p50"].is_number(); });
+  const LiveRun direct = teleop_run(tmp, "direct", src("examples/scara_pid.yaml"), {"--duration", "5"});
   ASSERT_TRUE(completed(direct));
   const double rtt_direct = num(direct.m["rtt_ms"]["p50"]);
   ASSERT_TRUE(std::isfinite(rtt_direct)) << direct.m.dump(2);
@@ -72,10 +57,7 @@ TEST(Netem, Delay100msEachWayThreeProcesses) {
 
   std::vector<std::string> args = {"--duration", "6", "--netem-m2s", "delay 100ms", "--netem-s2m", "delay 100ms"};
   args.insert(args.end(), kLongStale.begin(), kLongStale.end());
-  const double want = 200.0 + rtt_direct;
-  const LiveRun relayed = with_one_retry(
-      [&](int i) { return teleop_run(tmp, "relay" + std::to_string(i), src("examples/scara_pid.yaml"), args); },
-      [&](const LiveRun& r) { return completed(r) && std::abs(num(r.m["rtt_ms"]["p50"]) - want) <= 2.0; });
+  const LiveRun relayed = teleop_run(tmp, "relay", src("examples/scara_pid.yaml"), args);
   ASSERT_TRUE(completed(relayed));
   const auto& m = relayed.m;
   // Three processes: each wrote its own log and summary.
@@ -86,14 +68,20 @@ TEST(Netem, Delay100msEachWayThreeProcesses) {
   std::cout << "[ measured ] rtt p50 direct " << rtt_direct << " ms, relayed " << num(m["rtt_ms"]["p50"])
             << " ms; one-way p50 m2s " << num(m["one_way_ms"]["m2s"]["p50"]) << " ms, s2m "
             << num(m["one_way_ms"]["s2m"]["p50"]) << " ms\n";
-  EXPECT_NEAR(num(m["rtt_ms"]["p50"]), want, 2.0) << "direct rtt p50 " << rtt_direct << " ms\n" << m.dump(2);
-  // One way: the configured delay plus at most a couple of loop cycles of pick-up.
-  EXPECT_NEAR(num(m["one_way_ms"]["m2s"]["p50"]), 101.0, 2.0) << m.dump(2);
-  EXPECT_NEAR(num(m["one_way_ms"]["s2m"]["p50"]), 101.0, 2.0) << m.dump(2);
+  // Centres and tolerances from the direct round trip (harness::rtt_bound, one_way_bound: the
+  // same as the link-mode test's).
+  const auto rtt = harness::rtt_bound(100, 100, rtt_direct);
+  EXPECT_NEAR(num(m["rtt_ms"]["p50"]), rtt.centre_ms, rtt.tol_ms) << "direct rtt p50 " << rtt_direct << " ms\n" << m.dump(2);
+  const auto ow = harness::one_way_bound(100, rtt_direct);
+  EXPECT_NEAR(num(m["one_way_ms"]["m2s"]["p50"]), ow.centre_ms, ow.tol_ms) << m.dump(2);
+  EXPECT_NEAR(num(m["one_way_ms"]["s2m"]["p50"]), ow.centre_ms, ow.tol_ms) << m.dump(2);
   ASSERT_TRUE(m["netem"].is_object()) << m.dump(2);
   EXPECT_EQ(m["netem"]["m2s"]["netem"], "delay 100ms");
   EXPECT_EQ(m["netem"]["s2m"]["netem"], "delay 100ms");
+  // 6 s at 1 kHz is 6000 samples; a node stall delays samples, it does not remove them (the
+  // master sends one per cycle it runs), so 5000 leaves 1 s for start-up and stalls.
   EXPECT_GT(num(m["netem"]["m2s"]["received"]), 5000.0);
+  // Relay mode counts loss at the relay (its own drops), exactly 0 with no loss condition.
   EXPECT_EQ(num(m["netem"]["m2s"]["dropped"]), 0.0);
   EXPECT_DOUBLE_EQ(num(m["loss"]["m2s"]), 0.0);
   EXPECT_DOUBLE_EQ(num(m["loss"]["s2m"]), 0.0);
@@ -103,26 +91,23 @@ TEST(Netem, Loss20PercentRealized) {
   harness::TempDir tmp;
   std::vector<std::string> args = {"--duration", "5", "--netem-m2s", "loss 20%"};
   args.insert(args.end(), kLongStale.begin(), kLongStale.end());
-  const LiveRun run = with_one_retry(
-      [&](int i) { return teleop_run(tmp, "loss" + std::to_string(i), src("examples/scara_pid.yaml"), args); },
-      [](const LiveRun& r) { return completed(r) && std::abs(num(r.m["loss"]["m2s"]) - 0.20) <= 0.03; });
+  const LiveRun run = teleop_run(tmp, "loss", src("examples/scara_pid.yaml"), args);
   ASSERT_TRUE(completed(run));
-  std::cout << "[ measured ] loss m2s " << num(run.m["loss"]["m2s"]) << " of "
-            << num(run.m["netem"]["m2s"]["received"]) << " samples\n";
-  // About 5000 samples: the binomial standard deviation is 0.6 points, the bound 3 points. The
-  // draws are seeded (experiment.seed 1): this run realizes 18.2 %, the same as in virtual time.
+  const double n = num(run.m["netem"]["m2s"]["received"]);
+  std::cout << "[ measured ] loss m2s " << num(run.m["loss"]["m2s"]) << " of " << n << " samples\n";
+  // About 5000 samples: the binomial standard deviation sqrt(0.2 * 0.8 / 5000) is 0.6 points, the
+  // bound 3 points (5 sigma). The draws are seeded (experiment.seed 1), but which samples meet
+  // which draw depends on timing, so the realized fraction varies like a fresh draw.
   EXPECT_NEAR(num(run.m["loss"]["m2s"]), 0.20, 0.03) << run.m.dump(2);
   EXPECT_DOUBLE_EQ(num(run.m["loss"]["s2m"]), 0.0) << "s2m has no condition";
   EXPECT_EQ(run.m["netem"]["m2s"]["netem"], "loss 20%");
-  // The slave saw the loss too: it accepted about 80 % of what the master sent.
-  EXPECT_NEAR(num(run.m["netem"]["m2s"]["released"]) / num(run.m["netem"]["m2s"]["received"]), 0.80, 0.03);
+  // The relay released what it did not drop: about 80 % of what the master sent (same 5 sigma).
+  EXPECT_NEAR(num(run.m["netem"]["m2s"]["released"]) / n, 0.80, 0.03);
 }
 
 TEST(Netem, ScaraPid1sExample) {
   harness::TempDir tmp;
-  const LiveRun run = with_one_retry(
-      [&](int i) { return teleop_run(tmp, "s1" + std::to_string(i), src("examples/scara_pid_1s.yaml"), {"--duration", "8"}); },
-      [](const LiveRun& r) { return completed(r) && r.m["tracking"]["rms"].is_number(); });
+  const LiveRun run = teleop_run(tmp, "s1", src("examples/scara_pid_1s.yaml"), {"--duration", "8"});
   ASSERT_TRUE(completed(run));
   const auto& m = run.m;
   EXPECT_THAT(run.r.output, HasSubstr("tracking"));
@@ -130,13 +115,18 @@ TEST(Netem, ScaraPid1sExample) {
   std::cout << "[ measured ] tracking rms " << num(m["tracking"]["rms"]) << " rad; one-way p50 m2s "
             << num(m["one_way_ms"]["m2s"]["p50"]) << " ms, s2m " << num(m["one_way_ms"]["s2m"]["p50"]) << " ms; rtt p50 "
             << num(m["rtt_ms"]["p50"]) << " ms\n";
-  // "delay 1000ms 20ms distribution normal order preserve": in order, so the running maximum of
-  // the drawn delays, a few tens of ms above 1 s.
+  // "delay 1000ms 20ms distribution normal order preserve": in order, so sample k leaves at the
+  // running maximum max_j (d_j - (k - j) ms) of the draws d_j ~ N(1000, 20) ms before it. That is
+  // >= d_k, whose median is 1000 ms (lower bound 990: 10 ms for the ms-grid of the release and the
+  // pick-up). Only the last ~60 draws can beat d_k (a draw 60 ms ahead is 3 sigma), and the maximum
+  // of 60 normals is about sigma * sqrt(2 ln 60) = 57 ms above the mean: median about 1057 ms,
+  // upper bound 1100 ms (2 sigma more).
   for (const char* d : {"m2s", "s2m"}) {
     const double p50 = num(m["one_way_ms"][d]["p50"]);
     EXPECT_GE(p50, 990.0) << d << "\n" << m.dump(2);
     EXPECT_LE(p50, 1100.0) << d << "\n" << m.dump(2);
   }
+  // Twice the one-way median (2 x ~1050 ms), +-120 ms: both directions anywhere in [1000, 1110].
   EXPECT_NEAR(num(m["rtt_ms"]["p50"]), 2000.0 + 100.0, 120.0) << m.dump(2);
 }
 

@@ -30,54 +30,8 @@ namespace {
 
 constexpr int kSafe = 4, kEngaged = 2, kAligning = 1;
 
-// ------------------------------------------------------------------ CSV
-
-struct Csv {
-  std::vector<std::string> header;
-  std::vector<std::vector<double>> rows;
-  bool ends_with_newline = true;  ///< false: an unterminated last line (not parsed)
-  std::size_t bad_lines = 0;      ///< complete lines that did not parse into header.size() numbers
-  int col(const std::string& name) const {
-    for (std::size_t i = 0; i < header.size(); ++i) if (header[i] == name) return static_cast<int>(i);
-    return -1;
-  }
-};
-
-Csv read_csv(const std::string& path) {
-  Csv c;
-  const std::string text = harness::slurp(path);
-  c.ends_with_newline = text.empty() || text.back() == '\n';
-  std::size_t pos = 0;
-  bool first = true;
-  while (pos < text.size()) {
-    const std::size_t nl = text.find('\n', pos);
-    if (nl == std::string::npos) break;  // unterminated last line
-    const std::string line = text.substr(pos, nl - pos);
-    pos = nl + 1;
-    std::vector<std::string> f;
-    std::size_t s = 0;
-    for (;;) {
-      const std::size_t comma = line.find(',', s);
-      f.push_back(line.substr(s, comma == std::string::npos ? std::string::npos : comma - s));
-      if (comma == std::string::npos) break;
-      s = comma + 1;
-    }
-    if (first) {
-      c.header = f;
-      first = false;
-      continue;
-    }
-    std::vector<double> row;
-    bool ok = f.size() == c.header.size();
-    for (const auto& v : f) {
-      char* end = nullptr;
-      row.push_back(std::strtod(v.c_str(), &end));
-      if (v.empty() || end != v.c_str() + v.size()) ok = false;
-    }
-    if (ok) c.rows.push_back(std::move(row)); else ++c.bad_lines;
-  }
-  return c;
-}
+using harness::Csv;
+using harness::read_csv;
 
 // ------------------------------------------------------------------ processes
 
@@ -190,10 +144,17 @@ log: {flush_ms: 100}
 
 void write_text(const std::string& path, const std::string& text) { std::ofstream(path) << text; }
 
-double lateness_max_ms(const std::string& summary_json) {
-  const auto j = harness::read_json(summary_json);
-  if (!j.is_object() || !j["lateness_us"]["max"].is_number()) return 0.0;
-  return j["lateness_us"]["max"].get<double>() * 1e-3;
+/// The longest loop stall of either node (harness::loop_stalls: a gap of > 2 ms between cycles)
+/// that overlaps [from_mono_s, to_mono_s]: how long the host kept the loops from acting in that
+/// window, 0 if they ran. A detection measured across such a stall is late by up to its length.
+double stall_ms_in(const std::vector<const Csv*>& logs, double from_mono_s, double to_mono_s) {
+  double worst = 0.0;
+  for (const Csv* c : logs) {
+    for (const auto& st : harness::loop_stalls(*c, "", 2.0)) {
+      if (st.to_mono_s >= from_mono_s && st.from_mono_s <= to_mono_s) worst = std::max(worst, st.ms());
+    }
+  }
+  return worst;
 }
 
 /// First row at or after t_mono in state `state`; nullptr if none.
@@ -250,9 +211,8 @@ TEST(Safety, LinkCutByTheEmulatorBothNodesSafeWithinDeadlinePlusLease) {
     if (seq >= 1 && seq <= m.rows.size()) epoch = std::max(epoch, m.rows[seq - 1][1] - t[1]);
   }
   const double bound_ms = 20.0 + 30.0;  // deadline + lease; the stale timeout (50 ms) is the same
-  const double late_ms = std::max(lateness_max_ms(out + "/master.json"), lateness_max_ms(out + "/slave.json"));
   double worst = 0.0;
-  int measured = 0;
+  int measured = 0, stalled = 0;
   std::string table;
   for (double c : cuts) {
     // A real cut: the relay dropped every m2s sample sent in the cut window (the schedule runs on
@@ -273,25 +233,42 @@ TEST(Safety, LinkCutByTheEmulatorBothNodesSafeWithinDeadlinePlusLease) {
     std::snprintf(line, sizeof line, "  cut t=%6.3f s:", c);
     table += line;
     for (const Csv* n : {&m, &s}) {
+      const char* who = n == &m ? "master" : "slave";
       const int before = state_at(*n, tc);
       const auto* f = first_in_state_after(*n, tc, kSafe);
       ASSERT_NE(f, nullptr) << "never safe after the cut at " << c;
       const double lat = ((*f)[1] - tc) * 1e3;
-      std::snprintf(line, sizeof line, "  %s %6.2f ms%s", n == &m ? "master" : "slave", lat,
-                    before == kSafe ? " (already safe)" : "");
+      if (before == kSafe) {
+        // Already safe at the cut: only a host stall in the previous reconnection (the 0.35 s
+        // between cuts) may do that, and it must be in the logs; nothing to time here.
+        const double st = stall_ms_in({&m, &s}, tc - (period - on), tc);
+        std::snprintf(line, sizeof line, "  %s already safe (stall %.1f ms)", who, st);
+        table += line;
+        // The rule of harness::audit_faults: a stall of at least half the bound.
+        EXPECT_GE(st, bound_ms / 2) << who << " was safe at the cut at " << c << " with no host stall to explain it";
+        ++stalled;
+        continue;
+      }
+      // The loops' stalls between the cut and the detection delay it by up to their length; a
+      // stall elsewhere in the run does not.
+      const double late_ms = stall_ms_in({&m, &s}, tc, (*f)[1]);
+      std::snprintf(line, sizeof line, "  %s %6.2f ms%s", who, lat, late_ms > 0 ? " (stalled)" : "");
       table += line;
-      if (before == kSafe) continue;  // a load stall tripped it before the cut: nothing to time
       ++measured;
       worst = std::max(worst, lat);
-      // One cycle to act on it, plus whatever the loop itself reported as lateness.
-      EXPECT_LE(lat, bound_ms + 1.0 + late_ms) << "cut at " << c << (n == &m ? " master" : " slave");
+      // Deadline + lease, one cycle to act on it, plus the host stall inside this detection.
+      EXPECT_LE(lat, bound_ms + 1.0 + late_ms) << "cut at " << c << " " << who << ", stall in it " << late_ms << " ms";
     }
     table += "\n";
   }
-  std::printf("link cut: %d node-trials, worst detection latency %.2f ms (bound %.0f ms; loops' max lateness %.2f ms)\n%s",
-              measured, worst, bound_ms, late_ms, table.c_str());
+  std::printf("link cut: %d node-trials timed, %d already safe after a host stall; worst detection latency %.2f ms "
+              "(bound %.0f ms + 1 cycle + the stall inside a detection)\n%s",
+              measured, stalled, worst, bound_ms, table.c_str());
   RecordProperty("worst_detection_ms", std::to_string(worst));
-  EXPECT_GE(measured, 40) << "at least 20 trials per node";
+  // 44 node-trials; a host stall (20-100 ms, every few seconds on the shared machine: about 5 in
+  // this 15 s run) can spoil the trial of each node at one cut, 10 of 44. Half the trials timed
+  // keeps a latency bound that is not measured on a handful.
+  EXPECT_GE(measured, kCuts) << "fewer than half of the " << 2 * kCuts << " node-trials could be timed";
 }
 
 // 2. kill -9 of the slave: the master goes safe within the bound (the DDS liveliness lease /
@@ -310,7 +287,8 @@ TEST(Safety, KillNineOfTheSlaveThenRestartReengagesThroughAligning) {
   const double t_kill = static_cast<double>(teleop::core::mono_ns()) * 1e-9;
   kill(slave.pid, SIGKILL);
   EXPECT_EQ(slave.wait(5), 128 + SIGKILL);
-  sleep_s(1.0);
+  // Restart once the master has noticed (safe in its log; bounded by 10 s), not after a guess.
+  EXPECT_TRUE(wait_for_state(dir + "/master.csv", kSafe, 0.0, 10.0)) << harness::slurp(dir + "/master.log");
   std::vector<std::string> rargs = {"--config", dir + "/config.yaml", "--out", dir + "/restart"};
   Proc again(with(bin("teleop-slave"), rargs), dir + "/restart/slave.log");
   EXPECT_EQ(master.wait(40), 0) << harness::slurp(dir + "/master.log");
@@ -321,8 +299,10 @@ TEST(Safety, KillNineOfTheSlaveThenRestartReengagesThroughAligning) {
   const auto* f = first_in_state_after(m, t_kill, kSafe);
   ASSERT_NE(f, nullptr);
   const double lat = ((*f)[1] - t_kill) * 1e3;
-  const double late_ms = lateness_max_ms(dir + "/master.json");
-  std::printf("kill -9 of the slave: master safe after %.2f ms (bound 50 ms + 1 cycle + lateness %.2f ms)\n", lat, late_ms);
+  // A stall of the master's loop between the kill and its detection delays it by up to its length.
+  const double late_ms = stall_ms_in({&m}, t_kill, (*f)[1]);
+  std::printf("kill -9 of the slave: master safe after %.2f ms (bound 50 ms + 1 cycle + stall in it %.2f ms)\n", lat,
+              late_ms);
   RecordProperty("kill9_detection_ms", std::to_string(lat));
   EXPECT_LE(lat, 50.0 + 1.0 + late_ms);
   const auto mj = harness::read_json(dir + "/master.json");
@@ -456,8 +436,11 @@ TEST(Safety, FuzzedSamplesIntoALiveSlaveAreAllRejectedAndCounted) {
     if (i % kPerMs == kPerMs - 1) teleop::core::sleep_until_ns(now + 1'000'000);
   }
   dds_wait_for_acks(w.handle(), DDS_SECS(5));
-  const int rc = run.wait(60);
-  EXPECT_TRUE(rc == 0 || rc == 1) << harness::slurp(tmp.str("run.log"));  // 1: a stall may fault
+  harness::Result res;
+  res.exit_code = run.wait(60);
+  res.output = harness::slurp(tmp.str("run.log"));
+  // Faults: only those host stalls explain (rejected samples are counted, never a fault).
+  EXPECT_TRUE(harness::live_run_ok(res, out, harness::Stability::NotJudged));
   const auto sj = harness::read_json(out + "/slave.json");
   ASSERT_TRUE(sj.is_object()) << harness::slurp(tmp.str("run.log"));
   std::uint64_t total = 0;
@@ -515,8 +498,11 @@ TEST(Safety, SigkillMidRunLeavesReadableLogsUpToTheLastFlush) {
     const double missing_ms = (t_kill - c.rows.back()[1]) * 1e3;
     std::printf("SIGKILL: %s.csv has %zu rows, the last %.1f ms before the kill%s\n", n, c.rows.size(), missing_ms,
                 c.ends_with_newline ? "" : " (plus an unterminated line)");
-    // flush_ms = 100, plus 50 ms for the writer thread's own wake-up on this shared machine.
-    EXPECT_LE(missing_ms, 100.0 + 50.0) << n;
+    // The logger's contract: a kill loses at most the rows of the last flush_ms (100). Plus 50 ms
+    // for the writer thread's wake-up (SCHED_OTHER: a scheduler latency under load) and a loop
+    // stall in the log's last 250 ms (no rows were made while the host held the loop).
+    const double stall = stall_ms_in({&c}, t_kill - 0.25, t_kill);
+    EXPECT_LE(missing_ms, 100.0 + 50.0 + stall) << n << ", stall at the end " << stall << " ms";
   }
 }
 

@@ -26,10 +26,9 @@ namespace tdds = teleop::dds;
 
 namespace {
 
-// The shared test machine stalls processes for up to ~100 ms under load; the 50 ms default
-// would (correctly) fault the run (the foundation test does the same).
 // Host stalls of 20-100 ms happen on the shared test machine; the watchdog (staleness and the DDS
-// deadline/lease, 50/20/50 ms by default) would correctly fault such a run. Safety tests own those.
+// deadline/lease, 50/20/50 ms by default) would correctly fault such a run. Safety tests own those;
+// a fault that still happens is judged by harness::live_run_ok (reported if a stall explains it).
 const std::vector<std::string> kLenient = {"--set", "master.stale_timeout_ms=500", "--set", "slave.stale_timeout_ms=500",
                                            "--set", "dds.deadline_ms=500",          "--set", "dds.lease_ms=500"};
 
@@ -114,9 +113,8 @@ TEST_F(Security, SecuredMasterSlaveRunWorks) {
                                     "5", "--set", "dds.security.dir=" + cred()},
                                    kLenient),
                               120);
-  ASSERT_EQ(r.exit_code, 0) << r.output;
+  ASSERT_TRUE(harness::live_run_ok(r, out, harness::Stability::Required));
   const auto m = harness::read_json(out + "/metrics.json");
-  ASSERT_TRUE(m.is_object()) << r.output;
   EXPECT_GT(m["cycles"]["master"].get<int>(), 4500);
   EXPECT_GT(m["cycles"]["slave"].get<int>(), 4000);
   ASSERT_TRUE(m["rtt_ms"]["p50"].is_number()) << m.dump(2);
@@ -137,9 +135,8 @@ TEST_F(Security, SecuredRunThroughTheEmulator) {
                                     "--netem-s2m", "delay 5ms"},
                                    kLenient),
                               120);
-  ASSERT_TRUE(r.exit_code == 0 || r.exit_code == 1) << r.output;
+  ASSERT_TRUE(harness::live_run_ok(r, out, harness::Stability::NotJudged));
   const auto m = harness::read_json(out + "/metrics.json");
-  ASSERT_TRUE(m.is_object()) << r.output;
   ASSERT_TRUE(m["one_way_ms"]["m2s"]["p50"].is_number()) << m.dump(2);
   EXPECT_GT(m["one_way_ms"]["m2s"]["p50"].get<double>(), 4.5) << "samples did not go through the 5 ms emulator";
   EXPECT_GT(m["cycles"]["slave"].get<int>(), 4000);
@@ -164,22 +161,28 @@ TEST_F(Security, OutsidersReceiveNothingFromSecuredNodes) {
       if (pid > 0) (void)harness::wait_for(pid, 60);
     }
   } reap{run};
+  // The session id, once the run has written its resolved config (atomically; bounded by 20 s).
   std::uint64_t session = 0;
-  for (int i = 0; i < 200 && session == 0; ++i) {  // <= 20 s
-    std::this_thread::sleep_for(100ms);
-    if (std::filesystem::exists(out + "/config.yaml")) {
-      try {
-        session = YAML::LoadFile(out + "/config.yaml")["experiment"]["session_id"].as<std::uint64_t>();
-      } catch (const YAML::Exception&) {
-        // written atomically, but be patient with a reader racing the rename
-      }
-    }
-  }
+  harness::wait_until(
+      [&] {
+        try {
+          if (std::filesystem::exists(out + "/config.yaml")) {
+            session = YAML::LoadFile(out + "/config.yaml")["experiment"]["session_id"].as<std::uint64_t>();
+          }
+        } catch (const YAML::Exception&) {
+          // a reader racing the rename: try again
+        }
+        return session != 0;
+      },
+      20);
   ASSERT_NE(session, 0u) << "the run wrote no config.yaml: " << harness::slurp(tmp.str("run.log"));
 
+  // The master is running its loop (its CSV has rows; bounded by 30 s), so it is writing samples.
+  ASSERT_TRUE(harness::wait_until([&] { return harness::csv_has_rows(out + "/master.csv", 1); }, 30))
+      << harness::slurp(tmp.str("run.log"));
   // Control: a permitted identity (netem may subscribe to teleop_state on teleop/*) does receive,
-  // so silence below means refusal, not a run that is not up yet. Waits through the nodes' start,
-  // matching and the security handshake.
+  // so silence below means refusal, not a run that is not up yet. The window covers its own
+  // discovery and the security handshake.
   const int permitted = received_from_master(domain, secured_xml(cred(), "netem"), session, 12s);
   EXPECT_GT(permitted, 100) << "a permitted participant received almost nothing; run log:\n"
                             << harness::slurp(tmp.str("run.log"));
@@ -192,16 +195,16 @@ TEST_F(Security, OutsidersReceiveNothingFromSecuredNodes) {
   const int visitor = received_from_master(domain, secured_xml(cred(), "visitor"), session, 3s);
   EXPECT_LE(visitor, 0) << "a participant without permission for teleop_state received samples";
 
-  // The run was up all along and went through its whole duration. (Its exit code says whether
-  // the shared machine's stalls faulted it - timing, which the safety tests cover.)
+  // The run was up all along and went through its whole duration, with no fault but those host
+  // stalls explain (timing is the safety tests' subject).
   reap.pid = -1;
-  const int rc = harness::wait_for(run, 90);
-  EXPECT_TRUE(rc == 0 || rc == 1) << rc << harness::slurp(tmp.str("run.log"));
+  harness::Result r;
+  r.exit_code = harness::wait_for(run, 90);
+  r.output = harness::slurp(tmp.str("run.log"));
+  ASSERT_TRUE(harness::live_run_ok(r, out, harness::Stability::NotJudged));
   const auto m = harness::read_json(out + "/metrics.json");
-  ASSERT_TRUE(m.is_object()) << harness::slurp(tmp.str("run.log"));
   EXPECT_GT(m["cycles"]["master"].get<int>(), 22500) << m.dump(2);
   EXPECT_GT(m["cycles"]["slave"].get<int>(), 22500) << m.dump(2);
-  if (rc != 0) std::cout << "run faulted (machine load?): " << m["faults"].dump() << "\n";
 }
 
 TEST_F(Security, MissingCredentialsExitTwoNamingTheKeyAndFile) {

@@ -5,6 +5,7 @@
 #include <yaml-cpp/yaml.h>
 
 #include <filesystem>
+#include <iostream>
 #include <map>
 
 #include "harness.hpp"
@@ -149,23 +150,36 @@ TEST(Sweep, ReducedExampleWritesSummaryAndReportShowsTheTrend) {
 
 TEST(Sweep, SigintKeepsFinishedPointsAndTheRerunCompletesWithoutRedoingThem) {
   harness::TempDir tmp;
-  constexpr int kPoints = 60;
-  const auto sweep = many_points(tmp, kPoints, 10);
-  const auto out = tmp.str("out");
-  const pid_t pid = harness::start({bin("teleop"), "sweep", sweep, "--out", out, "--jobs", "2"}, tmp.str("log1"));
-  ASSERT_GT(pid, 0);
-  // Wait (bounded) until a few points have finished, then interrupt by PID.
-  for (int i = 0; i < 6000 && count_metrics(out) < 3; ++i) std::this_thread::sleep_for(std::chrono::milliseconds(10));
-  ASSERT_GE(count_metrics(out), 3u) << harness::slurp(tmp.str("log1"));
-  ASSERT_EQ(kill(pid, SIGINT), 0);
-  const int rc = harness::wait_for(pid, 120);
-  const std::string log1 = harness::slurp(tmp.str("log1"));
+  // SIGINT goes once 3 points are done (the sweep is known to be running). The plan must outlast
+  // the signal's way in: if every point was done before it landed (the test process held up by the
+  // host between seeing 3 done and the kill), the precondition failed, not the sweep: re-plan with
+  // 4x the points, at most twice (60, 240, 960 points).
+  int points = 60;
+  std::string sweep, out, log1;
+  int rc = -1;
+  for (int plan = 0;; ++plan) {
+    sweep = many_points(tmp, points, 10);
+    out = tmp.str("out" + std::to_string(plan));
+    const std::string log = tmp.str("log" + std::to_string(plan));
+    const pid_t pid = harness::start({bin("teleop"), "sweep", sweep, "--out", out, "--jobs", "2"}, log);
+    ASSERT_GT(pid, 0);
+    const bool started = harness::wait_until([&] { return count_metrics(out) >= 3; }, 120);
+    ASSERT_TRUE(started) << "no 3 points done within 120 s\n" << harness::slurp(log);
+    ASSERT_EQ(kill(pid, SIGINT), 0);
+    rc = harness::wait_for(pid, 120);
+    log1 = harness::slurp(log);
+    const bool outran = rc == 0 && count_metrics(out) == static_cast<std::size_t>(points);
+    if (!outran) break;
+    std::cout << "[ re-plan  ] all " << points << " points were done before SIGINT landed: " << 4 * points << " points\n";
+    ASSERT_LT(plan, 2) << "the sweep outran SIGINT three times";
+    points *= 4;
+  }
   EXPECT_EQ(rc, 1) << "interrupted: exit 1 (ran, not complete)\n" << log1;
   EXPECT_THAT(log1, HasSubstr("interrupted"));
   const std::size_t finished = count_metrics(out);
   ASSERT_GE(finished, 3u);
-  ASSERT_LT(finished, static_cast<std::size_t>(kPoints)) << "the sweep finished before SIGINT arrived; make it bigger";
-  expect_consistent(out, kPoints);
+  ASSERT_LT(finished, static_cast<std::size_t>(points));
+  expect_consistent(out, static_cast<std::size_t>(points));
 
   std::map<std::string, std::pair<fs::file_time_type, std::string>> before;
   for (const auto& e : fs::directory_iterator(out)) {
@@ -176,13 +190,13 @@ TEST(Sweep, SigintKeepsFinishedPointsAndTheRerunCompletesWithoutRedoingThem) {
   const auto r2 = harness::run({bin("teleop"), "sweep", sweep, "--out", out, "--jobs", "2"}, 600);
   ASSERT_EQ(r2.exit_code, 0) << r2.output;
   EXPECT_THAT(r2.output, HasSubstr(std::to_string(before.size()) + " already done"));
-  EXPECT_EQ(count_metrics(out), static_cast<std::size_t>(kPoints));
+  EXPECT_EQ(count_metrics(out), static_cast<std::size_t>(points));
   for (const auto& [id, tc] : before) {
     const auto mj = out + "/" + id + "/metrics.json";
     EXPECT_EQ(fs::last_write_time(mj), tc.first) << id << " was redone";
     EXPECT_EQ(harness::slurp(mj), tc.second) << id;
   }
-  expect_consistent(out, kPoints);
+  expect_consistent(out, static_cast<std::size_t>(points));
   const auto rows = read_csv(out + "/summary.csv");
   for (std::size_t i = 1; i < rows.size(); ++i) EXPECT_EQ(rows[i][1], "done") << rows[i][0];
 }

@@ -12,6 +12,7 @@
 #include <thread>
 #include <vector>
 
+#include "capability.hpp"
 #include "dds_test_util.hpp"
 #include "teleop/dds/config_xml.hpp"
 #include "teleop/dds/participant.hpp"
@@ -35,7 +36,7 @@ TEST(Threads, SchedulesListThisThread) {
 
 // Without the privilege the probe must say no: asking Cyclone anyway would abort the process.
 TEST(Threads, UnprivilegedProcessIsRefused) {
-  if (geteuid() != 0) GTEST_SKIP() << "not root: cannot drop to an unprivileged user to check the refusal";
+  TELEOP_REQUIRE_CAPABILITY(teleop::test_support::need_root("dropping to an unprivileged user to check the refusal"));
   const pid_t pid = fork();
   ASSERT_GE(pid, 0);
   if (pid == 0) {
@@ -67,7 +68,9 @@ std::vector<ThreadSched> schedules_once_named(const std::vector<std::string>& na
 
 // What the <Threads> section does to a real domain, checked in the kernel's view of the threads.
 TEST(Threads, CycloneThreadsRunFifoAtTheConfiguredPriority) {
-  if (!fifo_threads_permitted(70)) GTEST_SKIP() << "this process may not create SCHED_FIFO threads (not root?)";
+  TELEOP_REQUIRE_CAPABILITY(fifo_threads_permitted(70) ? std::string()
+                                                     : std::string("this process may not create SCHED_FIFO threads "
+                                                                   "(root, CAP_SYS_NICE or RLIMIT_RTPRIO needed)"));
   NetConfig n = parse_net_profile("localhost");
   n.thread_fifo_priority = 70;
   Participant pp(test::private_domain(), cyclone_config_xml(n));

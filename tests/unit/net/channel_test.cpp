@@ -152,7 +152,7 @@ TEST(Channel, UniformJitterMoments) {
 }
 
 TEST(Channel, NormalJitterMoments) {
-  if (!testing::have_tc_tables()) GTEST_SKIP() << "iproute2 tc tables not installed";
+  TELEOP_REQUIRE_CAPABILITY(testing::need_tc_tables());
   auto ch = make("delay 100ms 10ms distribution normal", 22);
   const auto m = delay_moments(ch, 200'000);
   const double sigma = 10.0 * kMs;
@@ -161,7 +161,7 @@ TEST(Channel, NormalJitterMoments) {
 }
 
 TEST(Channel, ParetoJitterIsSkewedWithSaneMean) {
-  if (!testing::have_tc_tables()) GTEST_SKIP() << "iproute2 tc tables not installed";
+  TELEOP_REQUIRE_CAPABILITY(testing::need_tc_tables());
   for (const char* d : {"pareto", "paretonormal"}) {
     auto ch = make(std::string("delay 100ms 10ms distribution ") + d, 23);
     const auto m = delay_moments(ch, 200'000);
@@ -560,7 +560,7 @@ TEST(ChannelSlot, DistributionSpacing) {
     prev = r;
   }
   EXPECT_NEAR(sum / n, 2.0 * kMs, 0.05 * 2.0 * kMs);
-  if (!testing::have_tc_tables()) GTEST_SKIP() << "iproute2 tc tables not installed";
+  TELEOP_REQUIRE_CAPABILITY(testing::need_tc_tables());
   auto nd = make("slot distribution normal 2ms 200us packets 1", 5);
   prev = nd.on_send(0, 100).release_ns[0];
   sum = 0;

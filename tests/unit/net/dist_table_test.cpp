@@ -52,7 +52,7 @@ TEST(DistTable, MalformedLineNamesFileAndLine) {
 }
 
 TEST(DistTable, LoadsShippedTables) {
-  if (!testing::have_tc_tables()) GTEST_SKIP() << "iproute2 tc tables not installed";
+  TELEOP_REQUIRE_CAPABILITY(testing::need_tc_tables());
   for (const char* name : {"normal", "pareto", "paretonormal"}) {
     const auto d = load_dist_table(name);
     EXPECT_EQ(d.table.size(), 4096U) << name;

@@ -119,7 +119,7 @@ TEST(ParseNetem, SlotLimitSeedEcn) {
   EXPECT_EQ(s.limit, 500U);
   EXPECT_EQ(s.seed, 99U);
   EXPECT_TRUE(s.ecn);
-  if (testing::have_tc_tables()) {
+  if (teleop::test_support::has_capability(testing::need_tc_tables())) {
     s = parse_netem("slot distribution pareto 10ms 2ms");
     EXPECT_TRUE(s.slot.use_dist);
     EXPECT_EQ(s.slot.dist, Distribution::Pareto);
@@ -136,7 +136,7 @@ TEST(ParseNetem, KeywordsMayBeAbbreviatedAsInTc) {
 }
 
 TEST(ParseNetem, Distributions) {
-  if (!testing::have_tc_tables()) GTEST_SKIP() << "iproute2 tc tables not installed";
+  TELEOP_REQUIRE_CAPABILITY(testing::need_tc_tables());
   const auto s = parse_netem("delay 100ms 10ms distribution paretonormal");
   EXPECT_EQ(s.distribution, Distribution::ParetoNormal);
   ASSERT_NE(s.dist_table.ptr, nullptr);
@@ -172,7 +172,7 @@ TEST(ParseNetem, PrintsBackToEquivalentWords) {
       "slot 1ms 5ms packets 10 bytes 2048",
       "delay 33333ns 7us 7%",
   };
-  if (testing::have_tc_tables()) cases.emplace_back("delay 100ms 20ms distribution normal");
+  if (teleop::test_support::has_capability(testing::need_tc_tables())) cases.emplace_back("delay 100ms 20ms distribution normal");
   for (const auto& w : cases) {
     const auto s = parse_netem(w);
     const auto again = parse_netem(s.to_string());

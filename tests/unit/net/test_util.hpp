@@ -7,6 +7,7 @@
 #include <fstream>
 #include <string>
 
+#include "capability.hpp"
 #include "temp_dir.hpp"
 #include "teleop/net/dist_table.hpp"
 
@@ -17,16 +18,17 @@ inline std::filesystem::path write_file(const std::filesystem::path& p, const st
   return p;
 }
 
-/// True if iproute2's normal/pareto/paretonormal tables are where load_dist_table() looks.
-inline bool have_tc_tables() {
+/// "" if iproute2's normal/pareto/paretonormal tables are where load_dist_table() looks, else why
+/// not (for TELEOP_REQUIRE_CAPABILITY: CI installs iproute2, so there a missing table fails).
+inline std::string need_tc_tables() {
   for (const auto& d : tc_dist_dirs()) {
     std::error_code ec;
     if (std::filesystem::exists(d / "normal.dist", ec) && std::filesystem::exists(d / "pareto.dist", ec) &&
         std::filesystem::exists(d / "paretonormal.dist", ec)) {
-      return true;
+      return "";
     }
   }
-  return false;
+  return "iproute2's tc distribution tables (normal, pareto, paretonormal .dist) not installed";
 }
 
 }  // namespace teleop::net::testing
