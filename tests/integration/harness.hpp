@@ -268,8 +268,9 @@ inline FaultAudit audit_faults(const std::string& run_dir) {
       }
       char tail[160];
       if (best != nullptr && best->ms() >= bound_ms / 2) {
-        std::snprintf(tail, sizeof tail, ": %s loop stalled %.1f ms ending %.1f ms before the trip (bound %.0f ms)",
-                      best->node.c_str(), best->ms(), (t_mono - best->to_mono_s) * 1e3, bound_ms);
+        std::snprintf(tail, sizeof tail, ": %s loop stalled %.1f ms, from %.1f to %+.1f ms of the trip (bound %.0f ms)",
+                      best->node.c_str(), best->ms(), (best->from_mono_s - t_mono) * 1e3,
+                      (best->to_mono_s - t_mono) * 1e3, bound_ms);
         a.explained.push_back(what + tail);
       } else {
         std::snprintf(tail, sizeof tail, ": longest loop stall in the %.0f ms before it %.1f ms, below half the bound",
@@ -383,19 +384,20 @@ inline double stall_tracking_rms(const std::string& run_dir, double speed_per_s)
 /// wait for the receiver's next 1 kHz cycle (0..1 ms), the same with and without the emulator.
 /// Tolerance: the direct round trip may split unevenly between the directions (up to all of it
 /// in one: +-rtt/2); the emulator adds at most one more hop of its own (<= rtt/2: loopback or
-/// veth, like the direct hop); and 0.5 ms for the emulator's release timing (spinning to its
-/// deadline, microseconds) and the median's sampling error (about 5000 samples of a spread of
-/// 1 ms: 1.25 * 1 ms / sqrt(12 * 5000) = 0.005 ms, negligible).
+/// veth, like the direct hop); and 1 ms, one cycle: a node stamps arrivals at its cycles, so these
+/// medians, and the direct rtt itself, snap to whole cycles (measured: rtt_direct p50 1.0 or 2.0
+/// ms). The medians' sampling error is negligible (about 5000 samples of a spread of 1 ms:
+/// 1.25 * 1 ms / sqrt(12 * 5000) = 0.005 ms); the emulator releases on time to microseconds.
 struct DelayBound {
   double centre_ms, tol_ms;
 };
 inline DelayBound one_way_bound(double delay_ms, double rtt_direct_ms) {
-  return {delay_ms + rtt_direct_ms / 2, rtt_direct_ms + 0.5};
+  return {delay_ms + rtt_direct_ms / 2, rtt_direct_ms + 1.0};
 }
 /// The round trip through the emulator: both delays plus the direct round trip; +- the emulator's
-/// extra hop per direction (<= rtt_direct in all) and 0.5 ms as above.
+/// extra hop per direction (<= rtt_direct in all) and one cycle, as above.
 inline DelayBound rtt_bound(double delay_m2s_ms, double delay_s2m_ms, double rtt_direct_ms) {
-  return {delay_m2s_ms + delay_s2m_ms + rtt_direct_ms, rtt_direct_ms + 0.5};
+  return {delay_m2s_ms + delay_s2m_ms + rtt_direct_ms, rtt_direct_ms + 1.0};
 }
 
 }  // namespace harness
