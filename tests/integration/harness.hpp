@@ -179,12 +179,14 @@ inline std::vector<Stall> loop_stalls(const Csv& c, const std::string& node, dou
 struct FaultAudit {
   std::vector<std::string> explained;    ///< one line each: the fault and the stall behind it
   std::vector<std::string> unexplained;  ///< one line each: the fault and why no stall explains it
-  std::size_t faults() const { return explained.size() + unexplained.size(); }
+  std::vector<std::string> expected;     ///< faults the test caused on purpose (audit_faults' `expected`)
+  std::size_t faults() const { return explained.size() + unexplained.size() + expected.size(); }
   bool all_explained() const { return unexplained.empty(); }
   std::string text() const {
     std::string s;
     for (const auto& e : explained) s += "  explained:   " + e + "\n";
     for (const auto& e : unexplained) s += "  UNEXPLAINED: " + e + "\n";
+    for (const auto& e : expected) s += "  expected:    " + e + "\n";
     return s;
   }
 };
@@ -206,7 +208,9 @@ inline bool is_timing_trip(const std::string& cause) {
 /// SCHED_FIFO loop for B/2 stops the rest of the VM with it (the receive threads, the emulator),
 /// and their share of the stall is not in the loop's log; a trip with no such stall (a lost link, a
 /// dead peer, a device fault, an e-stop, a scheme event) stays unexplained.
-inline FaultAudit audit_faults(const std::string& run_dir) {
+/// Faults whose cause contains one of `expected` (what the test itself did: "stop signal" for a
+/// SIGINT) are listed as expected, not judged.
+inline FaultAudit audit_faults(const std::string& run_dir, const std::vector<std::string>& expected = {}) {
   FaultAudit a;
   double deadline_ms = 20, lease_ms = 50;
   std::map<std::string, double> stale_ms = {{"master", 50}, {"slave", 50}};
@@ -243,6 +247,10 @@ inline FaultAudit audit_faults(const std::string& run_dir) {
       char head[96];
       std::snprintf(head, sizeof head, "%s t=%.3f s ", n, t_s);
       const std::string what = head + cause;
+      if (std::any_of(expected.begin(), expected.end(), [&](const std::string& e) { return cause.find(e) != std::string::npos; })) {
+        a.expected.push_back(what);
+        continue;
+      }
       if (!is_timing_trip(cause)) {
         a.unexplained.push_back(what + " (not a timing trip)");
         continue;
@@ -321,6 +329,28 @@ bool wait_until(Pred pred, double timeout_s) {
     if (std::chrono::steady_clock::now() > end) return false;
     std::this_thread::sleep_for(std::chrono::milliseconds(10));
   }
+}
+
+/// Waits (bounded) until process `pid` has taken signal `sig` off its pending set (/proc/PID/status
+/// SigPnd and ShdPnd): its handler has run or is running. A second signal of the same kind sent
+/// before that merges with the first (standard signals do not queue), so "twice" needs this.
+inline bool signal_taken(pid_t pid, int sig, double timeout_s) {
+  const unsigned long long bit = 1ull << (sig - 1);
+  const auto end = std::chrono::steady_clock::now() + std::chrono::duration<double>(timeout_s);
+  // Polled every 0.2 ms, not 10: the caller's next signal should follow the first closely.
+  while (std::chrono::steady_clock::now() < end) {
+    std::ifstream in("/proc/" + std::to_string(pid) + "/status");
+    if (!in) return true;  // gone: nothing pending either
+    bool pending = false;
+    for (std::string line; std::getline(in, line);) {
+      if (line.rfind("SigPnd:", 0) == 0 || line.rfind("ShdPnd:", 0) == 0) {
+        pending |= (std::stoull(line.substr(7), nullptr, 16) & bit) != 0;
+      }
+    }
+    if (!pending) return true;
+    std::this_thread::sleep_for(std::chrono::microseconds(200));
+  }
+  return false;
 }
 
 /// The CSV log at path has at least `rows` complete data rows (the node is running its loop).

@@ -356,11 +356,15 @@ TEST(Safety, FuzzedSamplesIntoALiveSlaveAreAllRejectedAndCounted) {
   using teleop::node::Reject;
   harness::TempDir tmp;
   const std::string out = tmp.str("run");
-  write_text(tmp.str("fuzz.yaml"), scara_config(12.0));
+  // The run lasts until every fuzzed sample has been taken (then SIGINT ends it), not a duration
+  // guessed to outlast the writing, which a loaded host stretches (one such run ended with 69 % of
+  // the samples not yet sent); 120 s is only the cap.
+  write_text(tmp.str("fuzz.yaml"), scara_config(120.0));
   // Reliable, deep history: the node takes every sample (a best-effort keep-last reader would
-  // legitimately overwrite some, and the counts could not be checked exactly).
+  // legitimately overwrite some, and the counts could not be checked exactly). 10000 samples are
+  // 500 ms of writing at 20 per ms: a stall of the slave shorter than that loses nothing.
   Proc run({bin("teleop"), "run", tmp.str("fuzz.yaml"), "--out", out, "--set", "dds.qos=reliable", "--set",
-            "dds.depth=2000"},
+            "dds.depth=10000"},
            tmp.str("run.log"), true);
   ASSERT_TRUE(wait_for_state(out + "/slave.csv", kEngaged, 1.0, 30.0)) << harness::slurp(tmp.str("run.log"));
   const teleop::setup::ExperimentConfig cfg = teleop::setup::load_experiment(out + "/config.yaml", {});
@@ -435,12 +439,25 @@ TEST(Safety, FuzzedSamplesIntoALiveSlaveAreAllRejectedAndCounted) {
     ASSERT_TRUE(w.write(teleop::dds::to_dds(m)));
     if (i % kPerMs == kPerMs - 1) teleop::core::sleep_until_ns(now + 1'000'000);
   }
-  dds_wait_for_acks(w.handle(), DDS_SECS(5));
-  harness::Result res;
-  res.exit_code = run.wait(60);
-  res.output = harness::slurp(tmp.str("run.log"));
-  // Faults: only those host stalls explain (rejected samples are counted, never a fault).
-  EXPECT_TRUE(harness::live_run_ok(res, out, harness::Stability::NotJudged));
+  // Every sample acknowledged: in the slave's reader cache (bounded by 30 s) ...
+  ASSERT_EQ(dds_wait_for_acks(w.handle(), DDS_SECS(30)), DDS_RETCODE_OK) << "fuzzed samples not acknowledged in 30 s";
+  // ... and taken: the slave logged a cycle after that (it takes its whole cache every cycle).
+  const double t_acked = static_cast<double>(teleop::core::mono_ns()) * 1e-9;
+  ASSERT_TRUE(harness::wait_until(
+      [&] {
+        const Csv c = read_csv(out + "/slave.csv");
+        return !c.rows.empty() && c.rows.back()[1] > t_acked + 0.002;
+      },
+      10))
+      << harness::slurp(tmp.str("run.log"));
+  ASSERT_EQ(kill(run.pid, SIGINT), 0);
+  const int rc = run.wait(60);
+  EXPECT_TRUE(rc == 0 || rc == 1) << harness::slurp(tmp.str("run.log"));
+  EXPECT_FALSE(std::filesystem::exists(out + "/FAILED")) << harness::slurp(out + "/FAILED");
+  // Faults: the interrupt's (stop signal, and the master's e-stop to the slave) and only those
+  // host stalls explain: a rejected sample is counted, never a fault.
+  const auto audit = harness::audit_faults(out, {"stop signal", "e-stop message"});
+  EXPECT_TRUE(audit.all_explained()) << audit.text();
   const auto sj = harness::read_json(out + "/slave.json");
   ASSERT_TRUE(sj.is_object()) << harness::slurp(tmp.str("run.log"));
   std::uint64_t total = 0;
@@ -587,7 +604,9 @@ TEST(Safety, SecondSigintExitsAtOnceWithoutCorruptingLogs) {
   ASSERT_GT(run.pid, 0);
   ASSERT_TRUE(wait_for_state(out + "/master.csv", kEngaged, 1.0, 30.0)) << harness::slurp(tmp.str("run.log"));
   kill(-run.pid, SIGINT);
-  sleep_s(0.002);
+  // The second once `teleop run` has taken the first (bounded by 5 s): sent while the first is
+  // still pending, the kernel would merge the two into one, a clean stop (seen under load).
+  EXPECT_TRUE(harness::signal_taken(run.pid, SIGINT, 5.0)) << "the first SIGINT still pending after 5 s";
   kill(-run.pid, SIGINT);
   const std::int64_t t_sig = teleop::core::mono_ns();
   EXPECT_EQ(run.wait(10), 130);

@@ -10,6 +10,7 @@
 #include <poll.h>
 
 #include <array>
+#include <cstdint>
 #include <atomic>
 #include <cstring>
 #include <filesystem>
@@ -47,11 +48,14 @@ struct Got {
   std::vector<std::int64_t> t_ns;
 };
 
-// Collects test frames from `s` until `until_ns`.
-Got collect(PacketSocket& s, std::int64_t until_ns) {
+// Probe frames carry ids with this bit; collect() leaves them out.
+constexpr std::uint32_t kProbe = 0x80000000u;
+
+// Collects test frames from `s` until `want` have come or `until_ns` passes.
+Got collect(PacketSocket& s, std::int64_t until_ns, std::size_t want = SIZE_MAX) {
   Got g;
   std::vector<std::uint8_t> buf(70000);
-  while (teleop::core::mono_ns() < until_ns) {
+  while (teleop::core::mono_ns() < until_ns && g.ids.size() < want) {
     pollfd p{s.fd(), POLLIN, 0};
     ::poll(&p, 1, 5);
     for (;;) {
@@ -61,11 +65,36 @@ Got collect(PacketSocket& s, std::int64_t until_ns) {
       if (teleop::net::ethertype_of(f.subspan(PacketSocket::kHeaderBytes)) != kType) continue;
       std::uint32_t id = 0;
       std::memcpy(&id, f.data() + PacketSocket::kHeaderBytes + 14, sizeof id);
+      if (id & kProbe) continue;
       g.ids.push_back(id);
       g.t_ns.push_back(teleop::core::mono_ns());
     }
   }
   return g;
+}
+
+// Waits (bounded by 10 s) until the emulator forwards: probe frames from `from` until one comes
+// out at `to`. The emulator's start (opening and binding its sockets) gives no other sign, and a
+// frame sent before it is lost for good.
+bool wait_forwarding(PacketSocket& from, PacketSocket& to) {
+  const std::int64_t end = teleop::core::mono_ns() + 10'000'000'000;
+  std::vector<std::uint8_t> buf(70000);
+  for (std::uint32_t n = 0; teleop::core::mono_ns() < end; ++n) {
+    if (from.send(frame(kProbe | n)) != IoStatus::Ok) return false;
+    const std::int64_t until = teleop::core::mono_ns() + 50'000'000;
+    while (teleop::core::mono_ns() < until) {
+      pollfd p{to.fd(), POLLIN, 0};
+      ::poll(&p, 1, 5);
+      const auto r = to.recv(buf);
+      if (r.status != IoStatus::Ok) continue;
+      const std::span<const std::uint8_t> f(buf.data(), r.length);
+      if (teleop::net::ethertype_of(f.subspan(PacketSocket::kHeaderBytes)) != kType) continue;
+      std::uint32_t id = 0;
+      std::memcpy(&id, f.data() + PacketSocket::kHeaderBytes + 14, sizeof id);
+      if (id & kProbe) return true;
+    }
+  }
+  return false;
 }
 
 teleop::emulator::LinkOptions options(const std::string& out, const std::string& m2s, const std::string& s2m,
@@ -79,6 +108,16 @@ teleop::emulator::LinkOptions options(const std::string& out, const std::string&
   o.duration_s = duration_s;
   return o;
 }
+
+// Stops and joins the emulator's thread however the test ends (an ASSERT returning early too).
+struct Joiner {
+  std::atomic<bool>& stop;
+  std::thread& t;
+  ~Joiner() {
+    stop = true;
+    if (t.joinable()) t.join();
+  }
+};
 
 struct Bed : teleop::test_support::TempDir {
   Bed() : TempDir("link") {}
@@ -107,9 +146,12 @@ TEST(RunLink, ForwardsEveryFrameAfterTheDelayBothWays) {
   Bed bed;
   std::atomic<bool> stop{false};
   int rc = -1;
-  std::thread emu([&] { rc = teleop::emulator::run_link(options(bed.out, "delay 20ms", "delay 5ms", 1.5), stop); });
-  std::this_thread::sleep_for(std::chrono::milliseconds(200));  // sockets open
+  // Until stopped: how long the host takes to start it must not cut the frames short.
+  std::thread emu([&] { rc = teleop::emulator::run_link(options(bed.out, "delay 20ms", "delay 5ms", 0.0), stop); });
+  Joiner joiner{stop, emu};
   PacketSocket tx("tx0"), rx("rx0");
+  const bool forwarding = wait_forwarding(rx, tx);  // s2m, 5 ms
+  ASSERT_TRUE(forwarding) << "the emulator forwarded no probe within 10 s";
   std::vector<std::int64_t> sent;
   for (std::uint32_t i = 0; i < 50; ++i) {
     sent.push_back(teleop::core::mono_ns());
@@ -117,8 +159,13 @@ TEST(RunLink, ForwardsEveryFrameAfterTheDelayBothWays) {
     std::this_thread::sleep_for(std::chrono::milliseconds(2));
   }
   ASSERT_EQ(rx.send(frame(1000)), IoStatus::Ok);  // the other direction
-  const Got fwd = collect(rx, teleop::core::mono_ns() + 300'000'000);
-  const Got back = collect(tx, teleop::core::mono_ns() + 50'000'000);
+  // Every frame, not most: nothing on this path may drop one. A veth pair does not; the emulator
+  // holds up to max_held_frames (65536) and 50 x 92 bytes fit every socket buffer on the way
+  // (the receive buffers hold about 200 KB) however late a thread runs. Collected until all are
+  // in, bounded by 10 s (the frames are due 20 ms after their send).
+  const Got fwd = collect(rx, teleop::core::mono_ns() + 10'000'000'000, 50);
+  const Got back = collect(tx, teleop::core::mono_ns() + 10'000'000'000, 1);
+  stop = true;
   emu.join();
   EXPECT_EQ(rc, 0);
   ASSERT_EQ(fwd.ids.size(), 50u);
@@ -146,10 +193,15 @@ TEST(RunLink, FullLossForwardsNothingAndCountsEveryFrame) {
   Bed bed;
   std::atomic<bool> stop{false};
   int rc = -1;
-  std::thread emu([&] { rc = teleop::emulator::run_link(options(bed.out, "loss 100%", "", 0.8), stop); });
-  std::this_thread::sleep_for(std::chrono::milliseconds(200));
+  std::thread emu([&] { rc = teleop::emulator::run_link(options(bed.out, "loss 100%", "", 0.0), stop); });
+  Joiner joiner{stop, emu};
   PacketSocket tx("tx0"), rx("rx0");
+  // Forwarding (probed through s2m, which has no condition) before the frames that must be lost.
+  const bool forwarding = wait_forwarding(rx, tx);
+  ASSERT_TRUE(forwarding) << "the emulator forwarded no probe within 10 s";
   for (std::uint32_t i = 0; i < 20; ++i) ASSERT_EQ(tx.send(frame(i)), IoStatus::Ok);
+  // None may come out; 300 ms is 300x what forwarding takes here (no delay condition), the window
+  // in which a wrongly forwarded frame would show.
   const Got fwd = collect(rx, teleop::core::mono_ns() + 300'000'000);
   stop = true;
   emu.join();

@@ -4,6 +4,7 @@
 
 #include <gtest/gtest.h>
 
+#include "capability.hpp"
 #include "temp_dir.hpp"
 #include <sys/wait.h>
 #include <unistd.h>
@@ -58,11 +59,9 @@ TEST(SpawnProcess, AMissingProgramOrNamespaceIsAConfigError) {
 }
 
 TEST(SpawnProcess, AChildInANamespaceSeesOnlyThatNamespace) {
-  if (::geteuid() != 0) GTEST_SKIP() << "creating a named network namespace needs root";
+  TELEOP_REQUIRE_CAPABILITY(teleop::test_support::need_named_netns());
   const std::string ns = "tp" + std::to_string(::getpid());
-  if (std::system(("ip netns add " + ns + " 2>/dev/null").c_str()) != 0) {
-    GTEST_SKIP() << "`ip netns add` refused: no network namespace support";
-  }
+  ASSERT_EQ(std::system(("ip netns add " + ns).c_str()), 0);
   Tmp t;
   const std::string log = t.dir + "/ns.log";
   const pid_t pid = teleop::runner::spawn_process("/bin/sh", {"-c", "tail -n +3 /proc/net/dev | cut -d: -f1 | tr -d ' '"}, log, ns);
