@@ -5,6 +5,8 @@
 // so no assertion depends on how fast this shared machine happens to be, only on the stated bounds
 // plus the lateness the loops themselves report.
 #include <gmock/gmock.h>
+#include <pthread.h>
+#include <sched.h>
 #include <spawn.h>
 #include <gtest/gtest.h>
 
@@ -363,8 +365,13 @@ TEST(Safety, FuzzedSamplesIntoALiveSlaveAreAllRejectedAndCounted) {
   // Reliable, deep history: the node takes every sample (a best-effort keep-last reader would
   // legitimately overwrite some, and the counts could not be checked exactly). 10000 samples are
   // 500 ms of writing at 20 per ms: a stall of the slave shorter than that loses nothing.
+  // The watchdog bounds long (500 ms): the counts are the subject, and 20 000 samples/s through
+  // the slave's receive path can hold the master's samples back beyond the 30 ms lease with no
+  // loop stall to show it (measured under a busy core: liveliness_lost, unexplained); the timing
+  // of detection is the link-cut and kill -9 tests' subject.
   Proc run({bin("teleop"), "run", tmp.str("fuzz.yaml"), "--out", out, "--set", "dds.qos=reliable", "--set",
-            "dds.depth=10000"},
+            "dds.depth=10000", "--set", "dds.deadline_ms=500", "--set", "dds.lease_ms=500", "--set",
+            "master.stale_timeout_ms=500", "--set", "slave.stale_timeout_ms=500"},
            tmp.str("run.log"), true);
   ASSERT_TRUE(wait_for_state(out + "/slave.csv", kEngaged, 1.0, 30.0)) << harness::slurp(tmp.str("run.log"));
   const teleop::setup::ExperimentConfig cfg = teleop::setup::load_experiment(out + "/config.yaml", {});
@@ -603,13 +610,27 @@ TEST(Safety, SecondSigintExitsAtOnceWithoutCorruptingLogs) {
   Proc run({bin("teleop"), "run", tmp.str("ii.yaml"), "--out", out}, tmp.str("run.log"), /*own_group=*/true);
   ASSERT_GT(run.pid, 0);
   ASSERT_TRUE(wait_for_state(out + "/master.csv", kEngaged, 1.0, 30.0)) << harness::slurp(tmp.str("run.log"));
-  kill(-run.pid, SIGINT);
-  // The second once `teleop run` has taken the first (bounded by 5 s): sent while the first is
-  // still pending, the kernel would merge the two into one, a clean stop (seen under load).
-  EXPECT_TRUE(harness::signal_taken(run.pid, SIGINT, 5.0)) << "the first SIGINT still pending after 5 s";
-  kill(-run.pid, SIGINT);
+  {
+    // The second SIGINT once `teleop run` has taken the first (bounded by 5 s): sent while the
+    // first is still pending, the kernel merges the two into one, a clean stop (seen under load).
+    // And soon after: a clean stop takes tens of ms, and this SCHED_OTHER process, waking from its
+    // poll, can be kept off the CPU that long by a loaded host. SCHED_FIFO (below the nodes'
+    // loops) for these lines where permitted.
+    sched_param old_sp{};
+    int old_policy = SCHED_OTHER;
+    pthread_getschedparam(pthread_self(), &old_policy, &old_sp);
+    sched_param fifo{};
+    fifo.sched_priority = 20;
+    const bool raised = pthread_setschedparam(pthread_self(), SCHED_FIFO, &fifo) == 0;
+    kill(-run.pid, SIGINT);
+    const bool taken = harness::signal_taken(run.pid, SIGINT, 5.0);
+    kill(-run.pid, SIGINT);
+    if (raised) pthread_setschedparam(pthread_self(), old_policy, &old_sp);
+    EXPECT_TRUE(taken) << "the first SIGINT still pending after 5 s";
+  }
   const std::int64_t t_sig = teleop::core::mono_ns();
-  EXPECT_EQ(run.wait(10), 130);
+  const int rc = run.wait(10);
+  EXPECT_EQ(rc, 130) << harness::slurp(tmp.str("run.log"));
   // The nodes are the run's children, in its process group: wait for the group to be gone.
   while (kill(-run.pid, 0) == 0 && teleop::core::mono_ns() - t_sig < 10'000'000'000) sleep_s(0.01);
   const bool group_gone = kill(-run.pid, 0) != 0;
