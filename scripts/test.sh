@@ -18,8 +18,9 @@ end() {
 # The ten slowest tests of a ctest run, from its log (lines "  n/N Test  #k: NAME ....   Passed   1.23 sec").
 slowest() {
   echo "-- ten slowest tests ($1) --"
-  sed -n 's/^ *[0-9]*\/[0-9]* Test *#[0-9]*: \([^ ]*\) .* \([0-9.]*\) sec$/\2 \1/p' "$2" | sort -rn | head -10 |
-    awk '{ printf "  %8.2f s  %s\n", $1, $2 }'
+  # awk, not head: head closing the pipe early would fail the pipeline (pipefail) and end the script.
+  sed -n 's/^ *[0-9]*\/[0-9]* Test *#[0-9]*: \([^ ]*\) .* \([0-9.]*\) sec$/\2 \1/p' "$2" | sort -rn |
+    awk 'NR <= 10 { printf "  %8.2f s  %s\n", $1, $2 }'
 }
 logs=$(mktemp -d /tmp/teleop-test-sh-XXXXXX)
 trap 'rm -rf "$logs"' EXIT
