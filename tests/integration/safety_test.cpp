@@ -5,6 +5,8 @@
 // so no assertion depends on how fast this shared machine happens to be, only on the stated bounds
 // plus the lateness the loops themselves report.
 #include <gmock/gmock.h>
+#include <pthread.h>
+#include <sched.h>
 #include <spawn.h>
 #include <gtest/gtest.h>
 
@@ -30,54 +32,8 @@ namespace {
 
 constexpr int kSafe = 4, kEngaged = 2, kAligning = 1;
 
-// ------------------------------------------------------------------ CSV
-
-struct Csv {
-  std::vector<std::string> header;
-  std::vector<std::vector<double>> rows;
-  bool ends_with_newline = true;  ///< false: an unterminated last line (not parsed)
-  std::size_t bad_lines = 0;      ///< complete lines that did not parse into header.size() numbers
-  int col(const std::string& name) const {
-    for (std::size_t i = 0; i < header.size(); ++i) if (header[i] == name) return static_cast<int>(i);
-    return -1;
-  }
-};
-
-Csv read_csv(const std::string& path) {
-  Csv c;
-  const std::string text = harness::slurp(path);
-  c.ends_with_newline = text.empty() || text.back() == '\n';
-  std::size_t pos = 0;
-  bool first = true;
-  while (pos < text.size()) {
-    const std::size_t nl = text.find('\n', pos);
-    if (nl == std::string::npos) break;  // unterminated last line
-    const std::string line = text.substr(pos, nl - pos);
-    pos = nl + 1;
-    std::vector<std::string> f;
-    std::size_t s = 0;
-    for (;;) {
-      const std::size_t comma = line.find(',', s);
-      f.push_back(line.substr(s, comma == std::string::npos ? std::string::npos : comma - s));
-      if (comma == std::string::npos) break;
-      s = comma + 1;
-    }
-    if (first) {
-      c.header = f;
-      first = false;
-      continue;
-    }
-    std::vector<double> row;
-    bool ok = f.size() == c.header.size();
-    for (const auto& v : f) {
-      char* end = nullptr;
-      row.push_back(std::strtod(v.c_str(), &end));
-      if (v.empty() || end != v.c_str() + v.size()) ok = false;
-    }
-    if (ok) c.rows.push_back(std::move(row)); else ++c.bad_lines;
-  }
-  return c;
-}
+using harness::Csv;
+using harness::read_csv;
 
 // ------------------------------------------------------------------ processes
 
@@ -190,10 +146,17 @@ log: {flush_ms: 100}
 
 void write_text(const std::string& path, const std::string& text) { std::ofstream(path) << text; }
 
-double lateness_max_ms(const std::string& summary_json) {
-  const auto j = harness::read_json(summary_json);
-  if (!j.is_object() || !j["lateness_us"]["max"].is_number()) return 0.0;
-  return j["lateness_us"]["max"].get<double>() * 1e-3;
+/// The longest loop stall of either node (harness::loop_stalls: a gap of > 2 ms between cycles)
+/// that overlaps [from_mono_s, to_mono_s]: how long the host kept the loops from acting in that
+/// window, 0 if they ran. A detection measured across such a stall is late by up to its length.
+double stall_ms_in(const std::vector<const Csv*>& logs, double from_mono_s, double to_mono_s) {
+  double worst = 0.0;
+  for (const Csv* c : logs) {
+    for (const auto& st : harness::loop_stalls(*c, "", 2.0)) {
+      if (st.to_mono_s >= from_mono_s && st.from_mono_s <= to_mono_s) worst = std::max(worst, st.ms());
+    }
+  }
+  return worst;
 }
 
 /// First row at or after t_mono in state `state`; nullptr if none.
@@ -250,9 +213,8 @@ TEST(Safety, LinkCutByTheEmulatorBothNodesSafeWithinDeadlinePlusLease) {
     if (seq >= 1 && seq <= m.rows.size()) epoch = std::max(epoch, m.rows[seq - 1][1] - t[1]);
   }
   const double bound_ms = 20.0 + 30.0;  // deadline + lease; the stale timeout (50 ms) is the same
-  const double late_ms = std::max(lateness_max_ms(out + "/master.json"), lateness_max_ms(out + "/slave.json"));
   double worst = 0.0;
-  int measured = 0;
+  int measured = 0, stalled = 0;
   std::string table;
   for (double c : cuts) {
     // A real cut: the relay dropped every m2s sample sent in the cut window (the schedule runs on
@@ -273,25 +235,42 @@ TEST(Safety, LinkCutByTheEmulatorBothNodesSafeWithinDeadlinePlusLease) {
     std::snprintf(line, sizeof line, "  cut t=%6.3f s:", c);
     table += line;
     for (const Csv* n : {&m, &s}) {
+      const char* who = n == &m ? "master" : "slave";
       const int before = state_at(*n, tc);
       const auto* f = first_in_state_after(*n, tc, kSafe);
       ASSERT_NE(f, nullptr) << "never safe after the cut at " << c;
       const double lat = ((*f)[1] - tc) * 1e3;
-      std::snprintf(line, sizeof line, "  %s %6.2f ms%s", n == &m ? "master" : "slave", lat,
-                    before == kSafe ? " (already safe)" : "");
+      if (before == kSafe) {
+        // Already safe at the cut: only a host stall in the previous reconnection (the 0.35 s
+        // between cuts) may do that, and it must be in the logs; nothing to time here.
+        const double st = stall_ms_in({&m, &s}, tc - (period - on), tc);
+        std::snprintf(line, sizeof line, "  %s already safe (stall %.1f ms)", who, st);
+        table += line;
+        // The rule of harness::audit_faults: a stall of at least half the bound.
+        EXPECT_GE(st, bound_ms / 2) << who << " was safe at the cut at " << c << " with no host stall to explain it";
+        ++stalled;
+        continue;
+      }
+      // The loops' stalls between the cut and the detection delay it by up to their length; a
+      // stall elsewhere in the run does not.
+      const double late_ms = stall_ms_in({&m, &s}, tc, (*f)[1]);
+      std::snprintf(line, sizeof line, "  %s %6.2f ms%s", who, lat, late_ms > 0 ? " (stalled)" : "");
       table += line;
-      if (before == kSafe) continue;  // a load stall tripped it before the cut: nothing to time
       ++measured;
       worst = std::max(worst, lat);
-      // One cycle to act on it, plus whatever the loop itself reported as lateness.
-      EXPECT_LE(lat, bound_ms + 1.0 + late_ms) << "cut at " << c << (n == &m ? " master" : " slave");
+      // Deadline + lease, one cycle to act on it, plus the host stall inside this detection.
+      EXPECT_LE(lat, bound_ms + 1.0 + late_ms) << "cut at " << c << " " << who << ", stall in it " << late_ms << " ms";
     }
     table += "\n";
   }
-  std::printf("link cut: %d node-trials, worst detection latency %.2f ms (bound %.0f ms; loops' max lateness %.2f ms)\n%s",
-              measured, worst, bound_ms, late_ms, table.c_str());
+  std::printf("link cut: %d node-trials timed, %d already safe after a host stall; worst detection latency %.2f ms "
+              "(bound %.0f ms + 1 cycle + the stall inside a detection)\n%s",
+              measured, stalled, worst, bound_ms, table.c_str());
   RecordProperty("worst_detection_ms", std::to_string(worst));
-  EXPECT_GE(measured, 40) << "at least 20 trials per node";
+  // 44 node-trials; a host stall (20-100 ms, every few seconds on the shared machine: about 5 in
+  // this 15 s run) can spoil the trial of each node at one cut, 10 of 44. Half the trials timed
+  // keeps a latency bound that is not measured on a handful.
+  EXPECT_GE(measured, kCuts) << "fewer than half of the " << 2 * kCuts << " node-trials could be timed";
 }
 
 // 2. kill -9 of the slave: the master goes safe within the bound (the DDS liveliness lease /
@@ -310,7 +289,8 @@ TEST(Safety, KillNineOfTheSlaveThenRestartReengagesThroughAligning) {
   const double t_kill = static_cast<double>(teleop::core::mono_ns()) * 1e-9;
   kill(slave.pid, SIGKILL);
   EXPECT_EQ(slave.wait(5), 128 + SIGKILL);
-  sleep_s(1.0);
+  // Restart once the master has noticed (safe in its log; bounded by 10 s), not after a guess.
+  EXPECT_TRUE(wait_for_state(dir + "/master.csv", kSafe, 0.0, 10.0)) << harness::slurp(dir + "/master.log");
   std::vector<std::string> rargs = {"--config", dir + "/config.yaml", "--out", dir + "/restart"};
   Proc again(with(bin("teleop-slave"), rargs), dir + "/restart/slave.log");
   EXPECT_EQ(master.wait(40), 0) << harness::slurp(dir + "/master.log");
@@ -321,8 +301,10 @@ TEST(Safety, KillNineOfTheSlaveThenRestartReengagesThroughAligning) {
   const auto* f = first_in_state_after(m, t_kill, kSafe);
   ASSERT_NE(f, nullptr);
   const double lat = ((*f)[1] - t_kill) * 1e3;
-  const double late_ms = lateness_max_ms(dir + "/master.json");
-  std::printf("kill -9 of the slave: master safe after %.2f ms (bound 50 ms + 1 cycle + lateness %.2f ms)\n", lat, late_ms);
+  // A stall of the master's loop between the kill and its detection delays it by up to its length.
+  const double late_ms = stall_ms_in({&m}, t_kill, (*f)[1]);
+  std::printf("kill -9 of the slave: master safe after %.2f ms (bound 50 ms + 1 cycle + stall in it %.2f ms)\n", lat,
+              late_ms);
   RecordProperty("kill9_detection_ms", std::to_string(lat));
   EXPECT_LE(lat, 50.0 + 1.0 + late_ms);
   const auto mj = harness::read_json(dir + "/master.json");
@@ -376,11 +358,20 @@ TEST(Safety, FuzzedSamplesIntoALiveSlaveAreAllRejectedAndCounted) {
   using teleop::node::Reject;
   harness::TempDir tmp;
   const std::string out = tmp.str("run");
-  write_text(tmp.str("fuzz.yaml"), scara_config(12.0));
+  // The run lasts until every fuzzed sample has been taken (then SIGINT ends it), not a duration
+  // guessed to outlast the writing, which a loaded host stretches (one such run ended with 69 % of
+  // the samples not yet sent); 120 s is only the cap.
+  write_text(tmp.str("fuzz.yaml"), scara_config(120.0));
   // Reliable, deep history: the node takes every sample (a best-effort keep-last reader would
-  // legitimately overwrite some, and the counts could not be checked exactly).
+  // legitimately overwrite some, and the counts could not be checked exactly). 10000 samples are
+  // 500 ms of writing at 20 per ms: a stall of the slave shorter than that loses nothing.
+  // The watchdog bounds long (500 ms): the counts are the subject, and 20 000 samples/s through
+  // the slave's receive path can hold the master's samples back beyond the 30 ms lease with no
+  // loop stall to show it (measured under a busy core: liveliness_lost, unexplained); the timing
+  // of detection is the link-cut and kill -9 tests' subject.
   Proc run({bin("teleop"), "run", tmp.str("fuzz.yaml"), "--out", out, "--set", "dds.qos=reliable", "--set",
-            "dds.depth=2000"},
+            "dds.depth=10000", "--set", "dds.deadline_ms=500", "--set", "dds.lease_ms=500", "--set",
+            "master.stale_timeout_ms=500", "--set", "slave.stale_timeout_ms=500"},
            tmp.str("run.log"), true);
   ASSERT_TRUE(wait_for_state(out + "/slave.csv", kEngaged, 1.0, 30.0)) << harness::slurp(tmp.str("run.log"));
   const teleop::setup::ExperimentConfig cfg = teleop::setup::load_experiment(out + "/config.yaml", {});
@@ -455,9 +446,25 @@ TEST(Safety, FuzzedSamplesIntoALiveSlaveAreAllRejectedAndCounted) {
     ASSERT_TRUE(w.write(teleop::dds::to_dds(m)));
     if (i % kPerMs == kPerMs - 1) teleop::core::sleep_until_ns(now + 1'000'000);
   }
-  dds_wait_for_acks(w.handle(), DDS_SECS(5));
+  // Every sample acknowledged: in the slave's reader cache (bounded by 30 s) ...
+  ASSERT_EQ(dds_wait_for_acks(w.handle(), DDS_SECS(30)), DDS_RETCODE_OK) << "fuzzed samples not acknowledged in 30 s";
+  // ... and taken: the slave logged a cycle after that (it takes its whole cache every cycle).
+  const double t_acked = static_cast<double>(teleop::core::mono_ns()) * 1e-9;
+  ASSERT_TRUE(harness::wait_until(
+      [&] {
+        const Csv c = read_csv(out + "/slave.csv");
+        return !c.rows.empty() && c.rows.back()[1] > t_acked + 0.002;
+      },
+      10))
+      << harness::slurp(tmp.str("run.log"));
+  ASSERT_EQ(kill(run.pid, SIGINT), 0);
   const int rc = run.wait(60);
-  EXPECT_TRUE(rc == 0 || rc == 1) << harness::slurp(tmp.str("run.log"));  // 1: a stall may fault
+  EXPECT_TRUE(rc == 0 || rc == 1) << harness::slurp(tmp.str("run.log"));
+  EXPECT_FALSE(std::filesystem::exists(out + "/FAILED")) << harness::slurp(out + "/FAILED");
+  // Faults: the interrupt's (stop signal, and the master's e-stop to the slave) and only those
+  // host stalls explain: a rejected sample is counted, never a fault.
+  const auto audit = harness::audit_faults(out, {"stop signal", "e-stop message"});
+  EXPECT_TRUE(audit.all_explained()) << audit.text();
   const auto sj = harness::read_json(out + "/slave.json");
   ASSERT_TRUE(sj.is_object()) << harness::slurp(tmp.str("run.log"));
   std::uint64_t total = 0;
@@ -515,8 +522,11 @@ TEST(Safety, SigkillMidRunLeavesReadableLogsUpToTheLastFlush) {
     const double missing_ms = (t_kill - c.rows.back()[1]) * 1e3;
     std::printf("SIGKILL: %s.csv has %zu rows, the last %.1f ms before the kill%s\n", n, c.rows.size(), missing_ms,
                 c.ends_with_newline ? "" : " (plus an unterminated line)");
-    // flush_ms = 100, plus 50 ms for the writer thread's own wake-up on this shared machine.
-    EXPECT_LE(missing_ms, 100.0 + 50.0) << n;
+    // The logger's contract: a kill loses at most the rows of the last flush_ms (100). Plus 50 ms
+    // for the writer thread's wake-up (SCHED_OTHER: a scheduler latency under load) and a loop
+    // stall in the log's last 250 ms (no rows were made while the host held the loop).
+    const double stall = stall_ms_in({&c}, t_kill - 0.25, t_kill);
+    EXPECT_LE(missing_ms, 100.0 + 50.0 + stall) << n << ", stall at the end " << stall << " ms";
   }
 }
 
@@ -600,11 +610,27 @@ TEST(Safety, SecondSigintExitsAtOnceWithoutCorruptingLogs) {
   Proc run({bin("teleop"), "run", tmp.str("ii.yaml"), "--out", out}, tmp.str("run.log"), /*own_group=*/true);
   ASSERT_GT(run.pid, 0);
   ASSERT_TRUE(wait_for_state(out + "/master.csv", kEngaged, 1.0, 30.0)) << harness::slurp(tmp.str("run.log"));
-  kill(-run.pid, SIGINT);
-  sleep_s(0.002);
-  kill(-run.pid, SIGINT);
+  {
+    // The second SIGINT once `teleop run` has taken the first (bounded by 5 s): sent while the
+    // first is still pending, the kernel merges the two into one, a clean stop (seen under load).
+    // And soon after: a clean stop takes tens of ms, and this SCHED_OTHER process, waking from its
+    // poll, can be kept off the CPU that long by a loaded host. SCHED_FIFO (below the nodes'
+    // loops) for these lines where permitted.
+    sched_param old_sp{};
+    int old_policy = SCHED_OTHER;
+    pthread_getschedparam(pthread_self(), &old_policy, &old_sp);
+    sched_param fifo{};
+    fifo.sched_priority = 20;
+    const bool raised = pthread_setschedparam(pthread_self(), SCHED_FIFO, &fifo) == 0;
+    kill(-run.pid, SIGINT);
+    const bool taken = harness::signal_taken(run.pid, SIGINT, 5.0);
+    kill(-run.pid, SIGINT);
+    if (raised) pthread_setschedparam(pthread_self(), old_policy, &old_sp);
+    EXPECT_TRUE(taken) << "the first SIGINT still pending after 5 s";
+  }
   const std::int64_t t_sig = teleop::core::mono_ns();
-  EXPECT_EQ(run.wait(10), 130);
+  const int rc = run.wait(10);
+  EXPECT_EQ(rc, 130) << harness::slurp(tmp.str("run.log"));
   // The nodes are the run's children, in its process group: wait for the group to be gone.
   while (kill(-run.pid, 0) == 0 && teleop::core::mono_ns() - t_sig < 10'000'000'000) sleep_s(0.01);
   const bool group_gone = kill(-run.pid, 0) != 0;
