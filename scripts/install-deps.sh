@@ -7,7 +7,7 @@ pkgs=(build-essential cmake ninja-build pkg-config git
       libspdlog-dev nlohmann-json3-dev libgtest-dev libgmock-dev libbenchmark-dev
       python3 python3-matplotlib iproute2 openssl)
 if [[ "${1:-}" == "--with-vm" ]]; then
-  pkgs+=(qemu-system-x86 busybox-static linux-image-amd64 can-utils libcomedi-dev libslicot-dev)
+  pkgs+=(qemu-system-x86 busybox-static linux-image-amd64 can-utils libcomedi-dev libslicot-dev cpio kmod)
 fi
 missing=()
 for p in "${pkgs[@]}"; do

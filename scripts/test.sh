@@ -1,9 +1,10 @@
 #!/usr/bin/env bash
 # The README's second command: install, build (release with -Werror, plus the ASan/UBSan build of the
-# unit tests) and run the whole suite with ctest. Ends with ctest's summary line.
+# unit tests) and run the whole suite with ctest, the QEMU real-kernel tests (label `system`,
+# tests/system) included. Ends with ctest's summary line.
 set -euo pipefail
 cd "$(dirname "$0")/.."
-bash scripts/install-deps.sh
+bash scripts/install-deps.sh --with-vm   # qemu, kernel, busybox, can-utils, libcomedi: the `system` tests
 jobs=$(nproc)
 cmake --preset ci >/dev/null
 cmake --build --preset ci -j "$jobs"
