@@ -1,7 +1,8 @@
 # One static library per module (folder = namespace), so a test of one module builds only what it needs.
+# A module's subfolders (src/hw/daq/ = teleop::hw::daq) compile into the module's library.
 function(teleop_module name)
   cmake_parse_arguments(M "" "" "DEPS" ${ARGN})
-  file(GLOB _srcs CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/${name}/*.cpp)
+  file(GLOB_RECURSE _srcs CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/${name}/*.cpp)
   if(_srcs)
     add_library(teleop_${name} STATIC ${_srcs})
     target_include_directories(teleop_${name} PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
@@ -18,7 +19,10 @@ teleop_module(core    DEPS Eigen3::Eigen yaml-cpp spdlog::spdlog nlohmann_json::
 teleop_module(net     DEPS teleop::core)
 teleop_module(plant   DEPS teleop::core)
 teleop_module(control DEPS teleop::core teleop::plant)
-teleop_module(hw      DEPS teleop::core teleop::plant)
+# hw/daq talks to DAQ cards through libcomedi (libcomedi-dev).
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(COMEDILIB REQUIRED IMPORTED_TARGET comedilib)
+teleop_module(hw      DEPS teleop::core teleop::plant PkgConfig::COMEDILIB)
 teleop_module(safety  DEPS teleop::core)
 teleop_module(dds     DEPS teleop::core teleop_idl CycloneDDS::ddsc)
 # The glue, one way: node <- setup <- {runner, emulator}; runner -> metrics (docs/architecture.md;

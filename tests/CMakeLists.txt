@@ -1,10 +1,11 @@
 include(GoogleTest)
-# One GoogleTest executable per module: tests/unit/<module>/*_test.cpp -> test-<module>.
+# One GoogleTest executable per module: tests/unit/<module>/**/*_test.cpp -> test-<module> (a
+# submodule's tests, tests/unit/hw/daq/, go into its module's executable).
 file(GLOB _unit_dirs LIST_DIRECTORIES true ${CMAKE_CURRENT_SOURCE_DIR}/unit/*)
 foreach(_dir ${_unit_dirs})
   if(IS_DIRECTORY ${_dir})
     get_filename_component(_mod ${_dir} NAME)
-    file(GLOB _srcs CONFIGURE_DEPENDS ${_dir}/*_test.cpp)
+    file(GLOB_RECURSE _srcs CONFIGURE_DEPENDS ${_dir}/*_test.cpp)
     if(_srcs)
       add_executable(test-${_mod} ${_srcs})
       target_link_libraries(test-${_mod} PRIVATE teleop::${_mod} GTest::gtest GTest::gmock GTest::gtest_main teleop_warnings)
