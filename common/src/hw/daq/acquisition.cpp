@@ -11,6 +11,11 @@ Acquisition::Acquisition(Board& board, unsigned subdevice, std::vector<ScanChann
     : board_(board), scan_(std::move(scan)) {
   core::require_range("stream.scan_period_s", scan_period_s, 1e-6, 10.0);
   if (scan_.empty()) throw core::ParamError("stream", "a streaming acquisition needs at least one channel");
+  const auto& subs = board_.info().subdevices;
+  if (subdevice >= subs.size() || subs[subdevice].type != SubdeviceType::AnalogInput || !subs[subdevice].streaming) {
+    throw core::ParamError("stream", "subdevice " + std::to_string(subdevice) +
+                                         " is not an analog input that can stream (comedi_command)");
+  }
   for (const ScanChannel& c : scan_) conv_.push_back(board_.converter(subdevice, c.channel, c.range));
   const auto period_ns = static_cast<std::uint64_t>(std::llround(scan_period_s * 1e9));
   scan_period_s_ = static_cast<double>(board_.start_stream(subdevice, scan_, period_ns)) * 1e-9;

@@ -72,7 +72,7 @@ void validate_channel(const ChannelParams& c, const std::string& k, bool input, 
   const std::string kind = input ? "analog input" : "analog output";
   if (c.subdevice >= b.subdevices.size()) {
     throw core::ParamError(k + ".subdevice", "value " + std::to_string(c.subdevice) + ": the board has subdevices 0.." +
-                                                 std::to_string(b.subdevices.size()) + " (" + kind +
+                                                 std::to_string(b.subdevices.size() - 1) + " (" + kind +
                                                  " subdevices: " + subdevices_of(b, want) + "; " + describe(b) + ")");
   }
   const SubdeviceInfo& sd = b.subdevices[c.subdevice];

@@ -54,6 +54,8 @@ TEST(Acquisition, BadInput) {
   BoardInfo no_cmd = comedi_test_board();
   no_cmd.subdevices[0].streaming = false;
   FakeBoard nb(no_cmd);
+  EXPECT_EQ(key_of([&] { Acquisition(b, 1, {{0, 0, Reference::Ground}}, 1e-3); }), "stream");  // AO
+  EXPECT_EQ(key_of([&] { Acquisition(b, 5, {{0, 0, Reference::Ground}}, 1e-3); }), "stream");
   EXPECT_EQ(key_of([&] { Acquisition(nb, 0, {{0, 0, Reference::Ground}}, 1e-3); }), "stream");
   // Driver errors come back as a result, not an exception.
   Acquisition a(b, 0, {{0, 0, Reference::Ground}}, 1e-3);

@@ -14,7 +14,8 @@ namespace teleop::hw::daq {
 class Acquisition {
  public:
   /// Starts the acquisition. Throws ParamError("stream.scan_period_s") for a period outside
-  /// [1 µs, 10 s], ParamError("stream") for an empty scan or a board that refuses the command.
+  /// [1 µs, 10 s], ParamError("stream") for an empty scan, a subdevice that is not a streaming
+  /// analog input, or a board that refuses the command.
   Acquisition(Board& board, unsigned subdevice, std::vector<ScanChannel> scan, double scan_period_s);
   ~Acquisition();
   Acquisition(const Acquisition&) = delete;
