@@ -184,7 +184,7 @@ timeout --kill-after=5 "$timeout_s" "$qemu" \
   -machine pc -accel tcg,thread=multi -cpu max -smp 2 -m "$mem_mib" \
   -nodefaults -no-user-config -nographic -serial stdio -monitor none -no-reboot \
   -kernel "$kernel" -initrd "$initrd" \
-  -append "console=ttyS0 ${TELEOP_VM_KERNEL_LOG:-quiet loglevel=3} panic=-1 teleop.run=$rundir/cmd.sh" \
+  -append "console=ttyS0 ${TELEOP_VM_KERNEL_LOG:-quiet loglevel=3} mitigations=off tsc=reliable no_timer_check panic=-1 teleop.run=$rundir/cmd.sh" \
   -virtfs local,path=/,mount_tag=hostroot,security_model=none,readonly=on,multidevs=remap \
   </dev/null 2>&1 | tr -d '\r' | tee "$log_file" |
   awk 'on && (i = index($0, "TELEOP-VM-RESULT rc=")) { if (i > 1) print substr($0, 1, i - 1); on = 0 }
