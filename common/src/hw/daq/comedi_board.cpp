@@ -115,17 +115,21 @@ ComediBoard::ComediBoard(const std::string& file, const std::string& key, const 
   }
   // Calibration: an explicit file must parse; the default path is used only when it exists.
   std::string cal = calibration_file;
+  // "device.file" -> "device.calibration_file"
+  const std::string cal_key = key.size() >= 4 && key.compare(key.size() - 4, 4, "file") == 0
+                                  ? key.substr(0, key.size() - 4) + "calibration_file"
+                                  : "calibration_file";
   if (cal.empty()) {
     if (char* def = comedi_get_default_calibration_path(impl_->dev)) {
       if (std::filesystem::exists(def)) cal = def;
       std::free(def);
     }
   } else if (!std::filesystem::exists(cal)) {
-    throw core::ParamError("calibration_file", "'" + cal + "' does not exist");
+    throw core::ParamError(cal_key, "'" + cal + "' does not exist");
   }
   if (!cal.empty()) {
     impl_->calibration = comedi_parse_calibration_file(cal.c_str());
-    if (!impl_->calibration) throw core::ParamError("calibration_file", "'" + cal + "' cannot be parsed: " + comedi_error());
+    if (!impl_->calibration) throw core::ParamError(cal_key, "'" + cal + "' cannot be parsed: " + comedi_error());
     calibration_file_ = cal;
   }
 }

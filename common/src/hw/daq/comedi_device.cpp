@@ -174,7 +174,7 @@ void validate(const ComediParams& p, const BoardInfo& b) {
 }
 
 ComediDevice::ComediDevice(const ComediParams& p)
-    : ComediDevice(std::make_unique<ComediBoard>(p.file, p.key + ".file"), p) {}
+    : ComediDevice(std::make_unique<ComediBoard>(p.file, p.key + ".file", p.calibration_file), p) {}
 
 ComediDevice::ComediDevice(std::unique_ptr<Board> board, const ComediParams& p) : board_(std::move(board)), p_(p) {
   if (!board_) throw core::ParamError("board", "a board is required");

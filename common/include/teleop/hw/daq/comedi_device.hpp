@@ -59,6 +59,7 @@ struct StreamParams {
 
 struct ComediParams {
   std::string file = "/dev/comedi0";
+  std::string calibration_file;  ///< "" = the board's default calibration file if it exists, else none
   std::vector<ChannelParams> inputs;
   std::vector<ChannelParams> outputs;
   StreamParams stream;  ///< for the inputs
