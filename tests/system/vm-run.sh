@@ -10,7 +10,9 @@
 #     /lib/modules/<ver> (newest version, or TELEOP_VM_KERNEL=/boot/vmlinuz-<ver>);
 #   - builds a busybox (busybox-static) initramfs with the modules below and caches it in the cache
 #     dir (default <repo>/build/vm); it is rebuilt when busybox, a module or this script changes;
-#   - boots qemu-system-x86_64 (TCG, 2 vCPUs, -nographic, serial console on stdio);
+#   - boots qemu-system-x86_64 (TCG, 2 vCPUs, -nographic, serial console on stdio), through the
+#     kernel's PVH entry from the uncompressed vmlinux it extracts once into the cache dir (halves the
+#     boot under TCG; TELEOP_VM_NO_PVH=1 boots the bzImage as it is);
 #   - insmods virtio/9p/overlay, can-dev, can, can-raw, vcan, comedi, comedi_test (dependencies and
 #     order from `modinfo -F depends`); comedi_test attaches itself as /dev/comedi0;
 #   - shares the host's / read-only over 9p with an in-memory overlay (tmpfs) on top, so writes in the
@@ -160,6 +162,26 @@ if [[ ! -f "$initrd" ]]; then
   echo "vm-run: built $initrd (${#order[@]} modules)" >&2
 fi
 
+# Boot image: the bzImage decompresses itself inside the VM, which under TCG costs about half the
+# boot. The kernel has a PVH entry (CONFIG_PVH), so QEMU can start the uncompressed ELF directly:
+# extract it once (XZ or gzip payload) and cache it; fall back to the bzImage if that fails.
+boot_image=$kernel
+vmlinux=$cache_dir/vmlinux-$kver-$(stat -L -c '%s-%Y' "$kernel")
+if [[ ! -s "$vmlinux" && "${TELEOP_VM_NO_PVH:-0}" != 1 ]]; then
+  rm -f "$cache_dir"/vmlinux-*
+  tmp=$(mktemp "$cache_dir/vmlinux.XXXXXX")
+  for magic in $'\xfd7zXZ\x00' $'\x1f\x8b\x08'; do
+    off=$(LC_ALL=C grep -abo -m1 "$magic" "$kernel" 2>/dev/null | head -n 1 | cut -d: -f1 || true)
+    [[ -n "$off" ]] || continue
+    if [[ $magic == $'\x1f\x8b\x08' ]]; then dec=(gzip -dc); else dec=(xz -dc); fi
+    tail -c +$((off + 1)) "$kernel" | "${dec[@]}" >"$tmp" 2>/dev/null || true
+    # PVH entry point = ELF note XEN_ELFNOTE_PHYS32_ENTRY (type 0x12).
+    if readelf -n "$tmp" 2>/dev/null | grep -q '0x00000012'; then chmod 644 "$tmp"; mv "$tmp" "$vmlinux"; break; fi
+  done
+  rm -f "$tmp"
+fi
+[[ -s "$vmlinux" && "${TELEOP_VM_NO_PVH:-0}" != 1 ]] && boot_image=$vmlinux
+
 # The command file: cwd and environment of the caller, then the command itself.
 rundir=$(mktemp -d /tmp/teleop-vm-run.XXXXXX)
 trap 'rm -rf "$rundir"' EXIT
@@ -178,18 +200,25 @@ trap 'rm -rf "$rundir"' EXIT
 chmod 755 "$rundir"
 
 log_file=${log_file:-$cache_dir/console.log}
+awk_line=(awk)
+if awk -W version 2>&1 | grep -q mawk; then awk_line=(awk -W interactive); fi
 start_ns=$(date +%s%N)
 set +e
 timeout --kill-after=5 "$timeout_s" "$qemu" \
   -machine pc -accel tcg,thread=multi -cpu max -smp 2 -m "$mem_mib" \
   -nodefaults -no-user-config -nographic -serial stdio -monitor none -no-reboot \
-  -kernel "$kernel" -initrd "$initrd" \
+  -kernel "$boot_image" -initrd "$initrd" \
   -append "console=ttyS0 ${TELEOP_VM_KERNEL_LOG:-quiet loglevel=3} mitigations=off tsc=reliable no_timer_check panic=-1 teleop.run=$rundir/cmd.sh" \
   -virtfs local,path=/,mount_tag=hostroot,security_model=none,readonly=on,multidevs=remap \
-  </dev/null 2>&1 | tr -d '\r' | tee "$log_file" |
-  awk 'on && (i = index($0, "TELEOP-VM-RESULT rc=")) { if (i > 1) print substr($0, 1, i - 1); on = 0 }
+  </dev/null 2>&1 |
+  # One line-by-line filter (tr and tee, and mawk without -W interactive, would hold the output back
+  # in 4 KiB blocks): CR stripped, every line to the log, the command's lines (between the markers)
+  # to stdout as they come.
+  "${awk_line[@]}" -v logf="$log_file" -v stamp="$rundir/begin_ns" '
+       { sub(/\r$/, ""); print > logf; fflush(logf) }
+       on && (i = index($0, "TELEOP-VM-RESULT rc=")) { if (i > 1) print substr($0, 1, i - 1); on = 0 }
        on { print; fflush() }
-       /TELEOP-VM-BEGIN$/ { on = 1 }'
+       /TELEOP-VM-BEGIN$/ { on = 1; system("date +%s%N > " stamp) }'
 qemu_rc=${PIPESTATUS[0]}
 set -e
 elapsed=$(( ($(date +%s%N) - start_ns) / 1000000 ))
@@ -209,5 +238,7 @@ if grep -q '^TELEOP-VM-SETUP-FAILED' "$log_file"; then
   tail -n 40 "$log_file" >&2
   exit $RC_VM
 fi
-echo "vm-run: rc=$result in ${elapsed} ms (boot + command + power-off)" >&2
+boot_ms="?"
+[[ -s "$rundir/begin_ns" ]] && boot_ms=$(( ($(cat "$rundir/begin_ns") - start_ns) / 1000000 ))
+echo "vm-run: rc=$result; boot ${boot_ms} ms (QEMU start to command start), total ${elapsed} ms" >&2
 exit "$result"
