@@ -168,7 +168,8 @@ ExperimentConfig load_experiment(const std::string& path, const std::vector<std:
   // or trace works from any directory); files named in a --set override are relative to the current
   // directory, as on any command line. Both are made absolute so that the resolved copy a run
   // writes into its output directory still finds them.
-  static constexpr const char* kPathKeys[] = {"master.operator.trace", "dds.security.dir", "dds.config_file"};
+  static constexpr const char* kPathKeys[] = {"master.operator.trace", "dds.security.dir", "dds.config_file",
+                                              "master.device.calibration_file", "slave.device.calibration_file"};
   auto absolutize = [](YAML::Node& root, const std::filesystem::path& base) {
     for (const char* key : kPathKeys) {
       if (auto v = core::lookup(root, key); v && v->IsScalar() && !v->Scalar().empty()) {

@@ -8,11 +8,13 @@
 #include "teleop/control/wave.hpp"
 #include "teleop/control/zero_controller.hpp"
 #include "teleop/core/config.hpp"
+#include "teleop/hw/daq/comedi_device.hpp"
 #include "teleop/hw/sim_device.hpp"
 #include "teleop/plant/environment.hpp"
 #include "teleop/plant/operator.hpp"
 #include "teleop/plant/mms.hpp"
 #include "teleop/plant/scara.hpp"
+#include "teleop/setup/comedi.hpp"
 #include "teleop/setup/mms.hpp"
 
 namespace teleop::setup {
@@ -32,6 +34,12 @@ Vec3 vec3_pad(const std::vector<double>& v) {
   Vec3 out = Vec3::Zero();
   for (std::size_t i = 0; i < v.size() && i < 3; ++i) out[static_cast<int>(i)] = v[i];
   return out;
+}
+
+// device.kind: sim (a plant model; the default) or comedi (a DAQ card wired to the real arm).
+std::string device_kind(const YAML::Node& device, const std::string& path) {
+  ConfigNode d(YAML::Clone(device), path);
+  return d.get_enum("kind", "sim", {"sim", "comedi"});
 }
 
 std::string plant_kind(const YAML::Node& device, const std::string& path) {
@@ -226,6 +234,22 @@ NodeParts build_parts(node::Role role, const ExperimentConfig& cfg) {
   const std::string kind = plant_kind(ns.device, dpath);
   const std::uint64_t seed = cfg.seed * 1000003u + (master ? 1u : 2u);
   NodeParts parts;
+  if (kind == "scara" && device_kind(ns.device, dpath) == "comedi") {
+    // The arm itself through a DAQ card (pots on analog inputs, motor amplifiers on outputs): no
+    // plant model and no simulated operator or environment; the real hand and world act on it.
+    ConfigNode d(YAML::Clone(ns.device), dpath);
+    const hw::daq::ComediParams cp = parse_comedi_params(d, 2, {"kind", "plant"});
+    try {
+      parts.device = std::make_unique<hw::ComediDevice>(cp);
+    } catch (const core::ParamError& e) {
+      throw ConfigError(e.what());  // the key is already the full path (slave.device.inputs[1].channel)
+    }
+    // The schemes' torque per volt is the arm's motor's, as in the model the gains were tuned on.
+    const plant::ScaraParams arm;
+    parts.controller = make_scara_controller(role, ConfigNode(YAML::Clone(cfg.scheme), "scheme"),
+                                             arm.motor.torque_constant_Nm_per_A / arm.motor.resistance_ohm);
+    return parts;
+  }
   if (kind == "scara") {
     auto plant = make_scara(ConfigNode(YAML::Clone(ns.device), dpath), seed);
     const double torque_per_V = plant->params().motor.torque_constant_Nm_per_A / plant->params().motor.resistance_ohm;

@@ -1,5 +1,6 @@
 #pragma once
-// The experiment file's `device: {kind: comedi, ...}` section -> ComediParams:
+// The experiment file's `device: {kind: comedi, ...}` section -> hw::daq::ComediParams (the SCARA
+// setup's factory builds an hw::ComediDevice from it: examples/scara_daq.yaml, docs/daq.md):
 //
 //   device:
 //     kind: comedi
@@ -20,8 +21,8 @@
 #include <string>
 #include <vector>
 
-namespace teleop::hw::daq {
+namespace teleop::setup {
 
-ComediParams parse_comedi_params(core::ConfigNode& device, int dof, const std::vector<std::string>& accepted = {"kind"});
+hw::daq::ComediParams parse_comedi_params(core::ConfigNode& device, int dof, const std::vector<std::string>& accepted = {"kind"});
 
-}  // namespace teleop::hw::daq
+}  // namespace teleop::setup

@@ -1,11 +1,15 @@
-#include "teleop/hw/daq/comedi_config.hpp"
+#include "teleop/setup/comedi.hpp"
 
 #include "teleop/hw/daq/fake_board.hpp"
+#include "teleop/setup/experiment.hpp"
+
+#include <filesystem>
 
 #include <gtest/gtest.h>
 
 using namespace teleop;
 using namespace teleop::hw::daq;
+using teleop::setup::parse_comedi_params;
 
 namespace {
 ComediParams parse(const std::string& yaml, int dof = 2) {
@@ -84,5 +88,32 @@ TEST(ComediConfig, BoardErrorsCarryTheConfigPath) {
     FAIL() << "no throw";
   } catch (const core::ParamError& e) {
     EXPECT_EQ(e.key(), "slave.device.inputs[1].channel");
+  }
+}
+
+// The wiring: examples/scara_daq.yaml names a card this build host does not have, and the
+// validation that `teleop run` does first says so with the key (exit 2 upstream). In the VM, with
+// comedi_test, the same file loads: tests/system/daq/scara_daq_test.cpp.
+TEST(ComediConfig, TheExampleIsValidatedAgainstTheBoard) {
+  const std::string ex = std::string(TELEOP_SOURCE_DIR) + "/examples/scara_daq.yaml";
+  if (std::filesystem::exists("/dev/comedi0")) GTEST_SKIP() << "a Comedi board is present";
+  try {
+    (void)teleop::setup::load_experiment(ex, {});
+    FAIL() << "no throw";
+  } catch (const core::ConfigError& e) {
+    EXPECT_NE(std::string(e.what()).find("slave.device.file: '/dev/comedi0' does not exist"), std::string::npos)
+        << e.what();
+  }
+  try {
+    (void)teleop::setup::load_experiment(ex, {"slave.device.kind=can_bus"});
+    FAIL() << "no throw";
+  } catch (const core::ConfigError& e) {
+    EXPECT_NE(std::string(e.what()).find("slave.device.kind"), std::string::npos) << e.what();
+  }
+  try {
+    (void)teleop::setup::load_experiment(ex, {"slave.device.inputs=[{channel: 0, gain: 2}]"});
+    FAIL() << "no throw";
+  } catch (const core::ConfigError& e) {
+    EXPECT_NE(std::string(e.what()).find("unknown key 'slave.device.inputs[0].gain'"), std::string::npos) << e.what();
   }
 }

@@ -1,6 +1,12 @@
-#include "teleop/hw/daq/comedi_config.hpp"
+#include "teleop/setup/comedi.hpp"
 
-namespace teleop::hw::daq {
+namespace teleop::setup {
+
+using hw::daq::ChannelParams;
+using hw::daq::ComediParams;
+using hw::daq::Reference;
+using hw::daq::Signal;
+using hw::daq::StreamReduce;
 
 namespace {
 Reference parse_reference(core::ConfigNode& n) {
@@ -72,4 +78,4 @@ ComediParams parse_comedi_params(core::ConfigNode& device, int dof, const std::v
   return p;
 }
 
-}  // namespace teleop::hw::daq
+}  // namespace teleop::setup
