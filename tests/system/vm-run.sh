@@ -73,7 +73,7 @@ fi
 [[ -n "$kernel" && -r "$kernel" ]] || cannot_run "no readable kernel image /boot/vmlinuz-* (package linux-image-amd64)"
 kver=${kernel##*/vmlinuz-}
 moddir=/lib/modules/$kver
-[[ -d "$moddir" ]] || cannot_run "kernel $kernel has no modules in $moddir"
+[[ -d "$moddir" ]] || { echo "vm-run: FAIL: kernel $kernel has no modules in $moddir (reinstall linux-image-$kver)" >&2; exit $RC_VM; }
 # From here on a problem is a broken setup, not a missing capability: fail.
 busybox=${TELEOP_VM_BUSYBOX:-/bin/busybox}
 if [[ ! -x "$busybox" ]] || readelf -l "$busybox" 2>/dev/null | grep -q 'program interpreter'; then
