@@ -63,6 +63,7 @@ ComediParams parse_comedi_params(core::ConfigNode& device, int dof, const std::v
   p.dof = dof;
   p.file = device.get_string("file", "/dev/comedi0");
   p.calibration_file = device.get_string("calibration_file", "");
+  p.velocity_filter_hz = device.get_double("velocity_filter_hz", p.velocity_filter_hz, 0.0, 1e5);
   p.inputs = parse_channels(device, "inputs", true, dof);
   p.outputs = parse_channels(device, "outputs", false, dof);
   core::ConfigNode s = device.child("stream");

@@ -31,6 +31,7 @@ TEST(ComediConfig, ParsesEveryKey) {
 kind: comedi
 plant: scara
 file: /dev/comedi1
+velocity_filter_hz: 5
 inputs:
   - {subdevice: 0, channel: 3, range: 1, reference: diff, signal: velocity, axis: 1, scale: 0.5, offset: -0.1}
   - {channel: 4}
@@ -40,6 +41,7 @@ stream: {enabled: true, scan_period_s: 0.0002, reduce: latest, max_stale_reads: 
 )");
   EXPECT_EQ(p.key, "slave.device");
   EXPECT_EQ(p.file, "/dev/comedi1");
+  EXPECT_DOUBLE_EQ(p.velocity_filter_hz, 5.0);
   EXPECT_EQ(p.dof, 2);
   ASSERT_EQ(p.inputs.size(), 2u);
   EXPECT_EQ(p.inputs[0].channel, 3u);

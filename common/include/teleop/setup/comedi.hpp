@@ -6,6 +6,7 @@
 //     kind: comedi
 //     file: /dev/comedi0
 //     calibration_file: ""            # optional; default: the board's own calibration if present
+//     velocity_filter_hz: 10           # velocity estimate of position-only axes (0: none)
 //     inputs:                          # -> Measurement fields
 //       - {subdevice: 0, channel: 0, range: 0, reference: ground, signal: position, axis: 0, scale: 1, offset: 0}
 //     outputs:                         # <- Command fields

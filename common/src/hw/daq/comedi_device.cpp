@@ -3,11 +3,16 @@
 #include "teleop/core/error.hpp"
 #include "teleop/hw/daq/comedi_board.hpp"
 
+#include <chrono>
 #include <cmath>
 #include <map>
 #include <sstream>
 
 namespace teleop::hw::daq {
+
+namespace {
+constexpr double kPi = 3.14159265358979323846;
+}  // namespace
 
 std::string to_string(Reference r) {
   switch (r) {
@@ -132,6 +137,7 @@ void validate(const ComediParams& p, const BoardInfo& b) {
   if (p.inputs.empty() && p.outputs.empty()) {
     throw core::ParamError(k + ".inputs", "at least one input or output channel is required");
   }
+  core::require_range(k + ".velocity_filter_hz", p.velocity_filter_hz, 0.0, 1e5);
   std::map<std::pair<Signal, unsigned>, std::string> signal_owner;
   std::map<std::pair<unsigned, unsigned>, std::string> channel_owner;
   for (int pass = 0; pass < 2; ++pass) {
@@ -176,7 +182,8 @@ void validate(const ComediParams& p, const BoardInfo& b) {
 ComediDevice::ComediDevice(const ComediParams& p)
     : ComediDevice(std::make_unique<ComediBoard>(p.file, p.key + ".file", p.calibration_file), p) {}
 
-ComediDevice::ComediDevice(std::unique_ptr<Board> board, const ComediParams& p) : board_(std::move(board)), p_(p) {
+ComediDevice::ComediDevice(std::unique_ptr<Board> board, const ComediParams& p, std::function<double()> now_s)
+    : board_(std::move(board)), p_(p), now_s_(std::move(now_s)) {
   if (!board_) throw core::ParamError("board", "a board is required");
   validate(p_, board_->info());
   for (const ChannelParams& c : p_.inputs) {
@@ -198,7 +205,18 @@ ComediDevice::ComediDevice(std::unique_ptr<Board> board, const ComediParams& p) 
       throw core::ParamError(p_.key + "." + e.key(), e.detail());
     }
   }
-  t0_ = std::chrono::steady_clock::now();
+  if (!now_s_) {
+    const auto t0 = std::chrono::steady_clock::now();
+    now_s_ = [t0] { return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(); };
+  }
+  if (p_.velocity_filter_hz > 0.0) {
+    for (const ChannelParams& c : p_.inputs) {
+      if (c.signal != Signal::Position) continue;
+      bool measured = false;
+      for (const ChannelParams& v : p_.inputs) measured = measured || (v.signal == Signal::Velocity && v.axis == c.axis);
+      if (!measured) estimate_axes_.push_back(static_cast<int>(c.axis));
+    }
+  }
 }
 
 ComediDevice::~ComediDevice() {
@@ -270,7 +288,8 @@ Status ComediDevice::read_stream(std::vector<double>& phys) {
 Status ComediDevice::read(core::Measurement& out) {
   const Status s = acq_ ? read_stream(phys_) : read_single(phys_);
   if (s != Status::Ok) return s;
-  out.t_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0_).count();
+  const double t_s = now_s_();
+  out.t_s = t_s;
   for (std::size_t i = 0; i < p_.inputs.size(); ++i) {
     const ChannelParams& c = p_.inputs[i];
     const double v = c.scale * phys_[i] + c.offset;
@@ -282,6 +301,20 @@ Status ComediDevice::read(core::Measurement& out) {
       case Signal::Effort:
       case Signal::PositionRef: break;  // not an input signal (validated)
     }
+  }
+  const double dt_s = t_s - prev_t_s_;
+  const bool step = !have_prev_ || dt_s > 0.0;  // two reads at one instant: keep the estimate
+  const double alpha = have_prev_ && dt_s > 0.0 ? 1.0 - std::exp(-2.0 * kPi * p_.velocity_filter_hz * dt_s) : 0.0;
+  for (int a : estimate_axes_) {
+    if (step) {
+      if (have_prev_) velocity_est_(a) += alpha * ((out.position(a) - prev_position_(a)) / dt_s - velocity_est_(a));
+      prev_position_(a) = out.position(a);
+    }
+    out.velocity(a) = velocity_est_(a);
+  }
+  if (step) {
+    prev_t_s_ = t_s;
+    have_prev_ = true;
   }
   return Status::Ok;
 }

@@ -301,3 +301,58 @@ TEST(ComediDevice, StreamSaturationIsAFault) {
   EXPECT_EQ(r.dev->read(m), Status::Fault);
   EXPECT_NE(r.dev->last_error().find("device.inputs[1]"), std::string::npos) << r.dev->last_error();
 }
+
+// Position-only axes get the SCARA model's velocity estimate: a backward difference over the time
+// between reads, low-passed at velocity_filter_hz. Hand calculation, 10 Hz, reads 1 ms apart:
+// alpha = 1 − exp(−2π·10·0.001) = 0.06089; a ramp of 2 rad/s gives v1 = 0.06089·2 = 0.12178 rad/s,
+// v2 = v1 + alpha(2 − v1) = 0.23571 rad/s; a measured velocity channel is left as it is.
+TEST(ComediDevice, EstimatesVelocityOfPositionOnlyAxes) {
+  ComediParams p = scara();
+  p.inputs.push_back(ChannelParams{0, 2, 0, Reference::Ground, Signal::Velocity, 1, 1.0, 0.0});
+  double now = 0.0;
+  auto b = std::make_unique<FakeBoard>(comedi_test_board());
+  FakeBoard* board = b.get();
+  ComediDevice dev(std::move(b), p, [&now] { return now; });
+  const Converter& c = dev.input_converter(0);
+  // Position = 0.5 rad/V · V; choose codes so that x0 follows 2 rad/s as closely as codes allow.
+  core::Measurement m;
+  std::vector<double> x;
+  for (int k = 0; k < 3; ++k) {
+    now = 0.001 * k;
+    board->set_raw(0, 0, c.from_phys((0.002 * k) / 0.5));
+    board->set_raw(0, 2, c.from_phys(1.5));
+    ASSERT_EQ(dev.read(m), Status::Ok);
+    x.push_back(m.position(0));
+    if (k == 0) {
+      EXPECT_EQ(m.velocity(0), 0.0);
+    }
+  }
+  const double alpha = 1.0 - std::exp(-2.0 * M_PI * 10.0 * 0.001);
+  EXPECT_NEAR(alpha, 0.06089, 1e-5);
+  const double v1 = alpha * (x[1] - x[0]) / 0.001;
+  const double v2 = v1 + alpha * ((x[2] - x[1]) / 0.001 - v1);
+  EXPECT_NEAR(m.velocity(0), v2, 1e-9);
+  EXPECT_NEAR(v2, 0.2357, 0.01);  // the ramp through 16-bit codes: within quantization of 2 rad/s
+  EXPECT_NEAR(m.velocity(1), 1.5, c.step());  // measured, not estimated
+  // A second read at the same instant keeps the estimate.
+  ASSERT_EQ(dev.read(m), Status::Ok);
+  EXPECT_NEAR(m.velocity(0), v2, 1e-9);
+  EXPECT_DOUBLE_EQ(m.t_s, 0.002);
+}
+
+TEST(ComediDevice, VelocityEstimateCanBeOff) {
+  ComediParams p = scara();
+  p.velocity_filter_hz = 0.0;
+  double now = 0.0;
+  auto b = std::make_unique<FakeBoard>(comedi_test_board());
+  FakeBoard* board = b.get();
+  ComediDevice dev(std::move(b), p, [&now] { return now; });
+  core::Measurement m;
+  ASSERT_EQ(dev.read(m), Status::Ok);
+  now = 0.001;
+  board->set_raw(0, 0, 40000);
+  ASSERT_EQ(dev.read(m), Status::Ok);
+  EXPECT_EQ(m.velocity(0), 0.0);
+  p.velocity_filter_hz = -1.0;
+  EXPECT_EQ(key_of([&] { validate(p, comedi_test_board()); }), "device.velocity_filter_hz");
+}

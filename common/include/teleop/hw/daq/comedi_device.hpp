@@ -8,7 +8,10 @@
 //   input:   signal = scale · phys + offset      (e.g. a potentiometer: rad per V)
 //   output:  phys   = scale · signal + offset    (e.g. a current amplifier: V per N·m)
 // Inputs fill Measurement.position/velocity/force/force_aux[axis]; outputs read Command.effort or
-// Command.position_ref[axis].
+// Command.position_ref[axis]. An axis with a position input and no velocity input gets the
+// velocity the SCARA model's own estimator gives (plant/scara.hpp): the backward difference of
+// position over the time between reads, low-passed at velocity_filter_hz,
+//   v_k = v_{k−1} + α((x_k − x_{k−1})/Δt − v_{k−1}),  α = 1 − exp(−2π f_c Δt)   (f_c = 0: no estimate).
 //
 // read():  one comedi_data_read per input; or, with stream.enabled, the scans of a continuous
 //          acquisition (comedi_command) reduced to one value per input — the mean of the scans since
@@ -26,8 +29,8 @@
 #include "teleop/hw/daq/board.hpp"
 #include "teleop/hw/device.hpp"
 
-#include <chrono>
 #include <cstdint>
+#include <functional>
 #include <memory>
 #include <string>
 #include <vector>
@@ -64,6 +67,7 @@ struct ComediParams {
   std::vector<ChannelParams> outputs;
   StreamParams stream;  ///< for the inputs
   int dof = 2;
+  double velocity_filter_hz = 10.0;  ///< velocity estimate of position-only axes; 0 = leave velocity 0
   std::string key = "device";  ///< prefix of the keys in error messages
 };
 
@@ -75,8 +79,9 @@ class ComediDevice : public Device {
  public:
   /// Opens p.file with libcomedi (ParamError `<key>.file` when missing or not a Comedi device).
   explicit ComediDevice(const ComediParams& p);
-  /// On a given board (a FakeBoard in tests). Throws ParamError("board") on null.
-  ComediDevice(std::unique_ptr<Board> board, const ComediParams& p);
+  /// On a given board (a FakeBoard in tests). Throws ParamError("board") on null. `now_s` is the
+  /// clock of Measurement.t_s and of the velocity estimate (default: steady clock since construction).
+  ComediDevice(std::unique_ptr<Board> board, const ComediParams& p, std::function<double()> now_s = {});
   ~ComediDevice() override;
   ComediDevice(const ComediDevice&) = delete;
   ComediDevice& operator=(const ComediDevice&) = delete;
@@ -107,7 +112,11 @@ class ComediDevice : public Device {
   std::vector<Converter> in_conv_, out_conv_;
   std::unique_ptr<Acquisition> acq_;
   std::vector<double> phys_, held_, scans_;
-  std::chrono::steady_clock::time_point t0_;
+  std::function<double()> now_s_;
+  std::vector<int> estimate_axes_;  // axes whose velocity is estimated from position
+  core::Vec3 prev_position_ = core::Vec3::Zero(), velocity_est_ = core::Vec3::Zero();
+  double prev_t_s_ = 0.0;
+  bool have_prev_ = false;
   std::string error_;
   int stale_reads_ = 0;
   bool have_scan_ = false;
