@@ -9,9 +9,8 @@
 # does not exist ..."). In the QEMU VM of the system tests (docs/system-tests.md) comedi_test stands
 # in for the card: its AI channel n reads back AO channel n, so the "arm" is x = 0.25 rad/V · u.
 # That exercises the whole chain (both processes, DDS, the card's I/O) but is no arm: the PID
-# coupling is not stable on it and the run ends with exit 1 (docs/daq.md). At 200 Hz there:
-#   tests/system/vm-run.sh --timeout 200 -- build/bin/teleop run examples/scara_daq.yaml --out /tmp/daq \
-#       --duration 5 --set master.rate_hz=200 --set slave.rate_hz=200
+# coupling with these gains is not stable on it. The system test runs it with gains it is stable
+# with, at 100 Hz (the emulated CPU stalls): tests/system/daq/daq_suite.sh, docs/daq.md.
 experiment: {name: scara_daq, duration_s: 20, seed: 1}
 dds: {domain_id: auto, qos: udp, deadline_ms: 20, lease_ms: 50, profile: localhost}
 master:

@@ -27,11 +27,12 @@ function(teleop_vm_test)
                                             RESOURCE_LOCK teleop_vm PROCESSORS 2)
 endfunction()
 
-# teleop_vm_gtest(<module> LINK <libs...> [TIMEOUT <s>])
+# teleop_vm_gtest(<module> LINK <libs...> [TIMEOUT <s>] [RUNNER <script> [<args>...]])
 # Builds tests/system/<module>/*_test.cpp into one GoogleTest binary test-system-<module> and runs the
-# whole binary in one boot as ctest test system-<module>.
+# whole binary in one boot as ctest test system-<module>. With RUNNER, the boot runs
+# `bash <script> <binary> <args>...` instead (more checks in the same boot).
 function(teleop_vm_gtest module)
-  cmake_parse_arguments(V "" "TIMEOUT" "LINK" ${ARGN})
+  cmake_parse_arguments(V "" "TIMEOUT" "LINK;RUNNER" ${ARGN})
   file(GLOB _srcs CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*_test.cpp)
   add_executable(test-system-${module} ${_srcs})
   target_link_libraries(test-system-${module} PRIVATE ${V_LINK} GTest::gtest GTest::gmock GTest::gtest_main teleop_warnings)
@@ -41,7 +42,12 @@ function(teleop_vm_gtest module)
   if(V_TIMEOUT)
     set(_timeout TIMEOUT ${V_TIMEOUT})
   endif()
-  teleop_vm_test(NAME system-${module} COMMAND $<TARGET_FILE:test-system-${module}> --gtest_brief=1 ${_timeout})
+  if(V_RUNNER)
+    list(POP_FRONT V_RUNNER _script)
+    teleop_vm_test(NAME system-${module} COMMAND bash ${_script} $<TARGET_FILE:test-system-${module}> ${V_RUNNER} ${_timeout})
+  else()
+    teleop_vm_test(NAME system-${module} COMMAND $<TARGET_FILE:test-system-${module}> --gtest_brief=1 ${_timeout})
+  endif()
 endfunction()
 
 # The VM itself: boots, modules loaded, vcan0 up, /dev/comedi0 present, can-utils round trip.
