@@ -3,7 +3,8 @@
 # drivers this host may lack (SocketCAN vcan, Comedi comedi_test).
 #
 # Usage:
-#   tests/system/vm-run.sh [--timeout S] [--mem MiB] [--cache-dir DIR] [--log FILE] -- CMD [ARGS...]
+#   tests/system/vm-run.sh [--timeout S] [--mem MiB] [--vcan NAMES] [--cache-dir DIR] [--log FILE] \
+#                          -- CMD [ARGS...]
 #
 # What it does:
 #   - kernel and modules from the installed Debian package (linux-image-amd64): /boot/vmlinuz-<ver>,
@@ -17,7 +18,8 @@
 #     order from `modinfo -F depends`); comedi_test attaches itself as /dev/comedi0;
 #   - shares the host's / read-only over 9p with an in-memory overlay (tmpfs) on top, so writes in the
 #     VM succeed and vanish at power-off; /dev, /proc, /sys, /tmp, /run, /dev/shm are the VM's own;
-#   - creates vcan0 (up) and brings lo up with the host's iproute2 `ip` (busybox ip cannot add vcan);
+#   - creates vcan0 (up; --vcan NAMES for others, comma-separated, "" for none) and brings lo up
+#     with the host's iproute2 `ip` (busybox ip cannot add a vcan link);
 #   - runs CMD ARGS in the caller's working directory with the caller's environment, stdin /dev/null,
 #     prints its output (stdout and stderr, merged by the serial line), prints a result marker
 #     `TELEOP-VM-RESULT rc=N` on the serial console and powers off.
@@ -38,6 +40,7 @@ repo=$(cd "$here/../.." && pwd)
 
 timeout_s=120
 mem_mib=1024
+vcans=vcan0
 cache_dir=${TELEOP_VM_CACHE_DIR:-$repo/build/vm}
 log_file=""
 usage() { sed -n '2,/^set -euo/{/^set -euo/d;s/^# \{0,1\}//;p}' "${BASH_SOURCE[0]}" >&2; exit 2; }
@@ -45,15 +48,17 @@ while (($#)); do
   case "$1" in
     --timeout) timeout_s=${2:?}; shift 2 ;;
     --mem) mem_mib=${2:?}; shift 2 ;;
+    --vcan) vcans=$2; shift 2 ;;
     --cache-dir) cache_dir=${2:?}; shift 2 ;;
     --log) log_file=${2:?}; shift 2 ;;
     --) shift; break ;;
     -h|--help) usage ;;
-    *) echo "vm-run: unknown option '$1' (expected --timeout/--mem/--cache-dir/--log, then -- CMD)" >&2; exit 2 ;;
+    *) echo "vm-run: unknown option '$1' (expected --timeout/--mem/--vcan/--cache-dir/--log, then -- CMD)" >&2; exit 2 ;;
   esac
 done
 (($#)) || { echo "vm-run: no command given (usage: vm-run.sh [--timeout S] -- CMD ARGS...)" >&2; exit 2; }
 [[ $timeout_s =~ ^[0-9]+$ && $timeout_s -gt 0 ]] || { echo "vm-run: --timeout '$timeout_s' must be a positive integer (s)" >&2; exit 2; }
+[[ $vcans =~ ^([a-z][a-z0-9]{0,14}(,[a-z][a-z0-9]{0,14})*)?$ ]] || { echo "vm-run: --vcan '$vcans' must be comma-separated interface names (e.g. vcan0,vcan1)" >&2; exit 2; }
 [[ $mem_mib =~ ^[0-9]+$ && $mem_mib -ge 256 ]] || { echo "vm-run: --mem '$mem_mib' must be an integer >= 256 (MiB)" >&2; exit 2; }
 
 # QEMU cannot run at all: skip locally, fail in CI (where install-deps.sh --with-vm provides it).
@@ -113,7 +118,10 @@ fail() { echo "TELEOP-VM-SETUP-FAILED: $*"; echo "TELEOP-VM-RESULT rc=125"; powe
 for m in $(cat /modules.order); do
   insmod "/modules/$m" || fail "insmod $m"
 done
-run=""; for a in $(cat /proc/cmdline); do case "$a" in teleop.run=*) run=${a#teleop.run=} ;; esac; done
+run=""; vcans=""
+for a in $(cat /proc/cmdline); do
+  case "$a" in teleop.run=*) run=${a#teleop.run=} ;; teleop.vcan=*) vcans=${a#teleop.vcan=} ;; esac
+done
 [ -n "$run" ] || fail "no teleop.run= on the kernel command line"
 mkdir -p /lower /rw /root
 mount -t 9p -o trans=virtio,version=9p2000.L,ro,msize=512000,cache=loose hostroot /lower || fail "mount 9p"
@@ -130,7 +138,11 @@ mount -t tmpfs tmpfs /root/run
 # The run directory lives in the host's /tmp: make it visible again under the fresh /tmp.
 rundir=${run%/*}
 mkdir -p "/root$rundir" && mount --bind "/lower$rundir" "/root$rundir" || fail "bind $rundir"
-chroot /root /bin/sh -c 'PATH=/usr/sbin:/usr/bin:/sbin:/bin; ip link set lo up && ip link add dev vcan0 type vcan && ip link set vcan0 up' || fail "create vcan0 with the host's ip"
+chroot /root /bin/sh -c 'PATH=/usr/sbin:/usr/bin:/sbin:/bin; ip link set lo up' || fail "bring lo up with the host's ip"
+for v in $(echo "$vcans" | tr , ' '); do
+  chroot /root /bin/sh -c "PATH=/usr/sbin:/usr/bin:/sbin:/bin; ip link add dev $v type vcan && ip link set $v up" ||
+    fail "create $v with the host's ip"
+done
 echo "TELEOP-VM-BEGIN"
 chroot /root /bin/bash "$run" </dev/null
 rc=$?
@@ -208,7 +220,7 @@ timeout --kill-after=5 "$timeout_s" "$qemu" \
   -machine pc -accel tcg,thread=multi -cpu max -smp 2 -m "$mem_mib" \
   -nodefaults -no-user-config -nographic -serial stdio -monitor none -no-reboot \
   -kernel "$boot_image" -initrd "$initrd" \
-  -append "console=ttyS0 ${TELEOP_VM_KERNEL_LOG:-quiet loglevel=3} mitigations=off tsc=reliable no_timer_check panic=-1 teleop.run=$rundir/cmd.sh" \
+  -append "console=ttyS0 ${TELEOP_VM_KERNEL_LOG:-quiet loglevel=3} mitigations=off tsc=reliable no_timer_check panic=-1 teleop.run=$rundir/cmd.sh teleop.vcan=$vcans" \
   -virtfs local,path=/,mount_tag=hostroot,security_model=none,readonly=on,multidevs=remap \
   </dev/null 2>&1 |
   # One line-by-line filter (tr and tee, and mawk without -W interactive, would hold the output back
