@@ -1,8 +1,8 @@
 #!/usr/bin/env bash
 # The README's second command: install, build (release with -Werror, plus the ASan/UBSan build of the
-# unit tests) and run the whole suite with ctest. Prints how long each stage took and the ten
-# slowest tests of each ctest run (so a CI run that grows says where), and ends with the stage
-# table and ctest's summary line.
+# unit tests) and run the whole suite with ctest, the QEMU real-kernel tests (label `system`,
+# tests/system) included. Prints how long each stage took and the ten slowest tests of each ctest
+# run (so a CI run that grows says where), and ends with the stage table and ctest's summary line.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 jobs=$(nproc)
@@ -26,7 +26,7 @@ logs=$(mktemp -d /tmp/teleop-test-sh-XXXXXX)
 trap 'rm -rf "$logs"' EXIT
 
 begin "deps"
-bash scripts/install-deps.sh
+bash scripts/install-deps.sh --with-vm   # qemu, kernel, busybox, can-utils, libcomedi: the `system` tests
 end
 begin "configure + build (release)"
 cmake --preset ci >/dev/null
