@@ -25,7 +25,7 @@ int main(int argc, char** argv) {
   using namespace teleop;
   CLI::App app{"teleop: bilateral teleoperation over DDS with delay emulation.\n"
                "  teleop run CONFIG --out DIR [--set key=value]... [--virtual] [--duration S] [--testbed NAME]\n"
-               "  teleop sweep SWEEP.yaml --out DIR [--jobs N] [--live]\n"
+               "  teleop sweep SWEEP.yaml --out DIR [--jobs N] [--live] [--shard I/N] [--merge]\n"
                "  teleop report DIR\n"
                "Exit codes: 0 success, 1 the experiment ran but faulted or failed its checks, 2 bad usage/config."};
   app.require_subcommand(1);
@@ -52,6 +52,13 @@ int main(int argc, char** argv) {
   sweep->add_option("--out", sr.out_dir, "sweep directory (summary.csv + one run directory per point)")->required();
   sweep->add_option("--jobs", sr.jobs, "points run in parallel (default: number of cores)");
   sweep->add_flag("--live", sr.live, "run real processes with the emulator instead of virtual time");
+  std::string shard_text;
+  sweep->add_option("--shard", shard_text,
+                    "run only shard I of N (points with index % N == I, 0 <= I < N), e.g. from a Slurm array:\n"
+                    "--shard $SLURM_ARRAY_TASK_ID/$SLURM_ARRAY_TASK_COUNT; no summary.csv (see --merge)");
+  sweep->add_flag("--merge", sr.merge,
+                  "run nothing: check that every point finished (lists missing and failed ones, exit 1 if any)\n"
+                  "and write summary.csv as a one-machine sweep would");
 
   std::string report_dir;
   auto* report = app.add_subcommand("report", "draw PNG plots and report.md for a run or sweep directory");
@@ -72,7 +79,10 @@ int main(int argc, char** argv) {
       const auto cfg = runner::load_for_run(rr);  // validates everything before anything is written
       return runner::run_experiment(rr, cfg);
     }
-    if (*sweep) return runner::run_sweep(sr);
+    if (*sweep) {
+      if (!shard_text.empty() || sweep->count("--shard")) sr.shard = runner::parse_shard(shard_text);
+      return runner::run_sweep(sr);
+    }
     if (*report) return metrics::make_report(report_dir);
   } catch (const teleop::core::ConfigError& e) {
     spdlog::error("{}", e.what());

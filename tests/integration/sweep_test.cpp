@@ -1,5 +1,6 @@
 // `teleop sweep` as a user runs it: the example delay sweep (reduced), summary.csv, SIGINT and
 // resume without touching finished points, `teleop report` on the sweep, and bad axes -> exit 2.
+// Shards run at once into one directory, then --merge: the one-machine summary.csv, byte for byte.
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 #include <yaml-cpp/yaml.h>
@@ -185,6 +186,49 @@ TEST(Sweep, SigintKeepsFinishedPointsAndTheRerunCompletesWithoutRedoingThem) {
   expect_consistent(out, kPoints);
   const auto rows = read_csv(out + "/summary.csv");
   for (std::size_t i = 1; i < rows.size(); ++i) EXPECT_EQ(rows[i][1], "done") << rows[i][0];
+}
+
+TEST(Sweep, ConcurrentShardsThenMergeEqualTheOneMachineSweep) {
+  harness::TempDir tmp;
+  const auto sweep = reduced_example(tmp, 5, 3, "sweep.yaml");
+  const auto one = harness::run({bin("teleop"), "sweep", sweep, "--out", tmp.str("one"), "--jobs", "1"}, 300);
+  ASSERT_EQ(one.exit_code, 0) << one.output;
+
+  const auto out = tmp.str("shared");
+  std::vector<pid_t> pids;
+  for (int i = 0; i < 3; ++i) {
+    pids.push_back(harness::start({bin("teleop"), "sweep", sweep, "--out", out, "--jobs", "1", "--shard",
+                                   std::to_string(i) + "/3"},
+                                  tmp.str("shard" + std::to_string(i) + ".log")));
+  }
+  for (int i = 0; i < 3; ++i) {
+    EXPECT_EQ(harness::wait_for(pids[i], 300), 0) << harness::slurp(tmp.str("shard" + std::to_string(i) + ".log"));
+  }
+  EXPECT_THAT(harness::slurp(tmp.str("shard0.log")), HasSubstr("sweep shard 0/3: 2 of 5 points"));
+  EXPECT_FALSE(fs::exists(out + "/summary.csv"));
+  const auto m = harness::run({bin("teleop"), "sweep", sweep, "--out", out, "--merge"}, 60);
+  ASSERT_EQ(m.exit_code, 0) << m.output;
+  EXPECT_THAT(m.output, HasSubstr("5 done, 0 failed, 0 missing"));
+  EXPECT_EQ(harness::slurp(out + "/summary.csv"), harness::slurp(tmp.str("one/summary.csv")));
+
+  // Remove two points: the merge names them and exits 1.
+  fs::remove_all(out + "/p0001");
+  fs::remove_all(out + "/p0004");
+  const auto bad = harness::run({bin("teleop"), "sweep", sweep, "--out", out, "--merge"}, 60);
+  EXPECT_EQ(bad.exit_code, 1) << bad.output;
+  EXPECT_THAT(bad.output, HasSubstr("missing (not run or not finished; rerun their shards): p0001 p0004"));
+}
+
+TEST(Sweep, BadShardExitsTwoNamingTheFlag) {
+  harness::TempDir tmp;
+  for (const char* s : {"0/0", "3/2", "text"}) {
+    const auto r = harness::run({bin("teleop"), "sweep", src("examples/sweep_scara_delay.yaml"), "--out", tmp.str("out"),
+                                 "--shard", s},
+                                60);
+    EXPECT_EQ(r.exit_code, 2) << s << "\n" << r.output;
+    EXPECT_THAT(r.output, HasSubstr("--shard '" + std::string(s) + "'"));
+    EXPECT_FALSE(fs::exists(tmp.str("out"))) << "nothing is written for a bad --shard";
+  }
 }
 
 struct BadSweep {

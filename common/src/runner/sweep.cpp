@@ -8,6 +8,7 @@
 #include <filesystem>
 #include <fstream>
 #include <mutex>
+#include <set>
 #include <sstream>
 #include <thread>
 
@@ -250,38 +251,164 @@ std::string hms(double s) {
   return b;
 }
 
+// "host.pid": names this process's temporary files in a directory that other machines share.
+std::string process_tag() {
+  char host[256] = "host";
+  if (gethostname(host, sizeof host - 1) != 0) std::snprintf(host, sizeof host, "host");
+  host[sizeof host - 1] = '\0';
+  return std::string(host) + "." + std::to_string(getpid());
+}
+
+// Atomic even when several processes write the same file at once (core::write_file_atomic's
+// fixed PATH.tmp would be shared by them).
+void write_file_atomic_shared(const std::string& path, const std::string& text) {
+  const std::string tmp = path + "." + process_tag() + ".tmp";
+  {
+    std::ofstream out(tmp, std::ios::trunc);
+    if (!out || !(out << text) || !out.flush()) throw core::ConfigError("cannot write '" + tmp + "'");
+  }
+  std::error_code ec;
+  fs::rename(tmp, path, ec);
+  if (ec) throw core::ConfigError("cannot rename '" + tmp + "' to '" + path + "': " + ec.message());
+}
+
+std::string slurp(const std::string& path) {
+  std::ifstream in(path);
+  return std::string(std::istreambuf_iterator<char>(in), {});
+}
+
+// DIR/sweep.yaml records what was run. Shards and the merge share DIR, so a different sweep file
+// there means the point ids would name other settings: refuse instead of mixing two sweeps.
+void record_sweep_file(const SweepRequest& req, bool shared) {
+  const std::string text = slurp(req.sweep_path), copy = req.out_dir + "/sweep.yaml";
+  if (shared && fs::exists(copy) && slurp(copy) != text) {
+    throw core::ConfigError("--out " + req.out_dir + ": its sweep.yaml differs from " + req.sweep_path +
+                            " (a different sweep ran there; point ids would not match): use a new --out");
+  }
+  write_file_atomic_shared(copy, text);
+}
+
+bool is_done(const std::string& pdir) { return fs::exists(pdir + "/metrics.json"); }
+
+// A point's hidden working directory, ".p0003.tmp-HOST.PID", renamed to p0003 when the point ends.
+const std::string kTmpInfix = ".tmp-";
+
 }  // namespace
 
+SweepShard parse_shard(const std::string& text) {
+  const auto bad = [&](const std::string& why) {
+    return core::ConfigError("--shard '" + text + "': " + why + " (expected I/N with 0 <= I < N, e.g. --shard 0/4)");
+  };
+  const auto slash = text.find('/');
+  if (slash == std::string::npos) throw bad("no '/'");
+  const auto number = [&](const std::string& part, const char* what) {
+    if (part.empty() || part.size() > 6 || part.find_first_not_of("0123456789") != std::string::npos) {
+      throw bad(std::string(what) + " '" + part + "' is not a whole number");
+    }
+    return static_cast<std::size_t>(std::stoul(part));
+  };
+  SweepShard sh;
+  sh.index = number(text.substr(0, slash), "index");
+  sh.count = number(text.substr(slash + 1), "count");
+  if (sh.count == 0) throw bad("the count must be at least 1");
+  if (sh.count > 100000) throw bad("the count must be at most 100000");
+  if (sh.index >= sh.count) throw bad("the index must be below the count (shards are numbered from 0)");
+  return sh;
+}
+
+std::vector<std::string> shard_point_ids(const SweepPlan& plan, const SweepShard& sh) {
+  std::vector<std::string> ids;
+  for (const auto& pt : plan.points) {
+    if (pt.index % sh.count == sh.index) ids.push_back(pt.id);
+  }
+  return ids;
+}
+
+MergeResult merge_sweep(const SweepRequest& req) {
+  const SweepPlan plan = plan_sweep(req.sweep_path);
+  if (!fs::is_directory(req.out_dir)) throw core::ConfigError("--out " + req.out_dir + ": no such sweep directory");
+  record_sweep_file(req, true);
+  MergeResult r;
+  for (const auto& pt : plan.points) {
+    const std::string pdir = req.out_dir + "/" + pt.id;
+    if (is_done(pdir)) r.done.push_back(pt.id);
+    else if (fs::exists(pdir + "/FAILED")) r.failed.push_back(pt.id);
+    else r.missing.push_back(pt.id);
+  }
+  write_summary(plan, req.out_dir);
+  if (!req.quiet) {
+    std::printf("merge: %zu points: %zu done, %zu failed, %zu missing; %s/summary.csv\n", plan.points.size(),
+                r.done.size(), r.failed.size(), r.missing.size(), req.out_dir.c_str());
+    if (!r.missing.empty()) {
+      std::printf("missing (not run or not finished; rerun their shards):");
+      for (const auto& id : r.missing) std::printf(" %s", id.c_str());
+      std::printf("\n");
+    }
+    for (const auto& id : r.failed) {
+      std::ifstream f(req.out_dir + "/" + id + "/FAILED");
+      std::string cause;
+      std::getline(f, cause);
+      std::printf("failed %s: %s\n", id.c_str(), cause.c_str());
+    }
+    std::fflush(stdout);
+  }
+  return r;
+}
+
 int run_sweep(const SweepRequest& req, std::atomic<bool>* stop_in) {
+  if (req.merge && req.shard) throw core::ConfigError("--merge and --shard: a merge reads every shard's points; give one of them");
+  if (req.merge) {
+    const MergeResult r = merge_sweep(req);
+    return (r.failed.empty() && r.missing.empty()) ? core::kExitOk : core::kExitFailed;
+  }
   SweepPlan plan = plan_sweep(req.sweep_path);
   std::error_code ec;
   fs::create_directories(req.out_dir, ec);
   if (ec) throw core::ConfigError("--out " + req.out_dir + ": cannot create directory: " + ec.message());
-  {
-    std::ifstream in(req.sweep_path);
-    core::write_file_atomic(req.out_dir + "/sweep.yaml", std::string(std::istreambuf_iterator<char>(in), {}));
-  }
+  const bool sharded = req.shard.has_value();
+  record_sweep_file(req, sharded);
   std::atomic<bool>& stop = stop_in ? *stop_in : core::install_stop_signals();
 
-  // Finished points are kept; partial ones (no metrics.json) are cleared and redone.
+  std::set<std::string> mine;
+  for (const auto& pt : plan.points) {
+    if (!sharded || pt.index % req.shard->count == req.shard->index) mine.insert(pt.id);
+  }
+  // Working directories left by a killed run of these points (this shard's only: other shards may
+  // be writing theirs right now).
+  for (const auto& e : fs::directory_iterator(req.out_dir, ec)) {
+    const std::string n = e.path().filename().string();
+    const auto infix = n.find(kTmpInfix);
+    if (n.size() > 1 && n[0] == '.' && infix != std::string::npos && mine.count(n.substr(1, infix - 1))) {
+      fs::remove_all(e.path(), ec);
+    }
+  }
+  // Finished points are kept; partial or failed ones (no metrics.json) are cleared and redone.
   std::vector<const SweepPoint*> todo;
   std::size_t already = 0;
   for (const auto& pt : plan.points) {
+    if (!mine.count(pt.id)) continue;
     const std::string pdir = req.out_dir + "/" + pt.id;
-    if (fs::exists(pdir + "/metrics.json")) {
+    if (is_done(pdir)) {
       ++already;
     } else {
       fs::remove_all(pdir, ec);
       todo.push_back(&pt);
     }
   }
-  write_summary(plan, req.out_dir);
+  const std::size_t planned = mine.size();
+  if (!sharded) write_summary(plan, req.out_dir);
   const int jobs = req.jobs > 0 ? req.jobs : std::max(1, static_cast<int>(std::thread::hardware_concurrency()));
   const int workers = req.live ? 1 : jobs;  // live points share the machine's clock: one at a time
   const bool tty = isatty(STDOUT_FILENO) && !req.quiet;
   if (!req.quiet) {
-    std::printf("sweep: %zu points (%zu already done, %zu to run), %d job(s), %s\n", plan.points.size(), already,
-                todo.size(), workers, req.live ? "live" : "virtual time");
+    if (sharded) {
+      std::printf("sweep shard %zu/%zu: %zu of %zu points (%zu already done, %zu to run), %d job(s), %s\n",
+                  req.shard->index, req.shard->count, planned, plan.points.size(), already, todo.size(), workers,
+                  req.live ? "live" : "virtual time");
+    } else {
+      std::printf("sweep: %zu points (%zu already done, %zu to run), %d job(s), %s\n", plan.points.size(), already,
+                  todo.size(), workers, req.live ? "live" : "virtual time");
+    }
     std::fflush(stdout);
   }
 
@@ -297,7 +424,8 @@ int run_sweep(const SweepRequest& req, std::atomic<bool>* stop_in) {
         pt = todo[next++];
       }
       RunRequest rr;
-      rr.out_dir = req.out_dir + "/" + pt->id;
+      const std::string final_dir = req.out_dir + "/" + pt->id;
+      rr.out_dir = req.out_dir + "/." + pt->id + kTmpInfix + process_tag();
       rr.is_virtual = !req.live;
       rr.quiet = true;
       rr.bin_dir = req.bin_dir;
@@ -323,20 +451,32 @@ int run_sweep(const SweepRequest& req, std::atomic<bool>* stop_in) {
         ++failed;
         fs::create_directories(rr.out_dir, ec);
         if (!fs::exists(rr.out_dir + "/FAILED")) core::write_file_atomic(rr.out_dir + "/FAILED", (cause.empty() ? "run failed" : cause) + "\n");
-        spdlog::warn("sweep point {} failed: {}", pt->id, cause.empty() ? "see " + rr.out_dir + "/FAILED" : cause);
+        spdlog::warn("sweep point {} failed: {}", pt->id, cause.empty() ? "see " + final_dir + "/FAILED" : cause);
+      }
+      // Publish the whole point at once. A finished copy already there (a duplicate run of the
+      // same shard) wins and ours goes; anything else there is a leftover and is replaced.
+      if (is_done(final_dir)) {
+        fs::remove_all(rr.out_dir, ec);
+      } else {
+        fs::remove_all(final_dir, ec);
+        fs::rename(rr.out_dir, final_dir, ec);
+        if (ec) {
+          spdlog::error("sweep point {}: cannot rename {} to {}: {}", pt->id, rr.out_dir, final_dir, ec.message());
+          ++failed;
+        }
       }
       ++done;
-      write_summary(plan, req.out_dir);
+      if (!sharded) write_summary(plan, req.out_dir);
       if (!req.quiet) {
         const double el = core::ns_to_s(core::mono_ns() - t0);
         const double eta = el / static_cast<double>(done) * static_cast<double>(todo.size() - done);
         if (tty) {
-          std::printf("\r[%zu/%zu] %3.0f%%  elapsed %s  ETA %s  failed %zu   ", done + already, plan.points.size(),
-                      100.0 * static_cast<double>(done + already) / static_cast<double>(plan.points.size()), hms(el).c_str(),
+          std::printf("\r[%zu/%zu] %3.0f%%  elapsed %s  ETA %s  failed %zu   ", done + already, planned,
+                      100.0 * static_cast<double>(done + already) / static_cast<double>(planned), hms(el).c_str(),
                       hms(eta).c_str(), failed);
         } else {
           std::printf("point %s done (%zu/%zu), elapsed %.1f s, ETA %.1f s\n", pt->id.c_str(), done + already,
-                      plan.points.size(), el, eta);
+                      planned, el, eta);
         }
         std::fflush(stdout);
       }
@@ -345,14 +485,21 @@ int run_sweep(const SweepRequest& req, std::atomic<bool>* stop_in) {
   std::vector<std::thread> pool;
   for (int i = 0; i < workers; ++i) pool.emplace_back(worker);
   for (auto& t : pool) t.join();
-  write_summary(plan, req.out_dir);
+  if (!sharded) write_summary(plan, req.out_dir);
   if (tty) std::printf("\n");
   if (stop.load()) {
     std::printf("sweep interrupted: %zu of %zu points finished; rerun the same command to resume\n", done + already,
-                plan.points.size());
+                planned);
     return core::kExitFailed;
   }
-  if (!req.quiet) std::printf("sweep done: %zu points, %zu failed; %s/summary.csv\n", plan.points.size(), failed, req.out_dir.c_str());
+  if (!req.quiet) {
+    if (sharded) {
+      std::printf("sweep shard %zu/%zu done: %zu points, %zu failed; `--merge` writes %s/summary.csv\n",
+                  req.shard->index, req.shard->count, planned, failed, req.out_dir.c_str());
+    } else {
+      std::printf("sweep done: %zu points, %zu failed; %s/summary.csv\n", plan.points.size(), failed, req.out_dir.c_str());
+    }
+  }
   return failed ? core::kExitFailed : core::kExitOk;
 }
 

@@ -1,6 +1,7 @@
 // plan_sweep: grid expansion order, list mode, templated named axes, common overrides, and bad
 // input failing with a ConfigError that names the axis. run_sweep on a tiny virtual sweep: summary
-// rows and resume without redoing finished points.
+// rows and resume without redoing finished points. --shard parsing and partition, shards sharing one
+// directory, and --merge (missing/failed points, summary.csv identical to one machine's).
 #include "teleop/runner/sweep.hpp"
 
 #include <gmock/gmock.h>
@@ -223,6 +224,143 @@ TEST(RunSweep, AStopBeforeStartRunsNothingAndSaysInterrupted) {
   EXPECT_EQ(run_sweep(rq, &stop), 1);
   EXPECT_FALSE(fs::exists(d.path / "out/p0000/metrics.json"));
   EXPECT_THAT(slurp(d.path / "out/summary.csv"), HasSubstr("p0001,pending"));
+}
+
+std::string shard_error(const std::string& text) {
+  try {
+    (void)parse_shard(text);
+  } catch (const core::ConfigError& e) {
+    return e.what();
+  }
+  return "(no error)";
+}
+
+TEST(ParseShard, AcceptsIndexBelowCount) {
+  const auto a = parse_shard("0/1");
+  EXPECT_EQ(a.index, 0u);
+  EXPECT_EQ(a.count, 1u);
+  const auto b = parse_shard("3/4");
+  EXPECT_EQ(b.index, 3u);
+  EXPECT_EQ(b.count, 4u);
+}
+
+TEST(ParseShard, BadInputNamesTheFlagAndTheValue) {
+  for (const char* bad : {"0/0", "3/2", "2/2", "two/4", "1/", "/4", "-1/4", "1/4/2", "4", "", "1.5/4", "0/1000000"}) {
+    const std::string msg = shard_error(bad);
+    EXPECT_THAT(msg, HasSubstr("--shard '" + std::string(bad) + "'")) << bad;
+    EXPECT_THAT(msg, HasSubstr("0 <= I < N")) << bad;
+  }
+  EXPECT_THAT(shard_error("3/2"), HasSubstr("below the count"));
+  EXPECT_THAT(shard_error("0/0"), HasSubstr("at least 1"));
+}
+
+TEST(ShardPointIds, ShardsPartitionThePlanInPlanOrder) {
+  TmpDir d;
+  const auto plan = plan_sweep(d.sweep("axes:\n  - {key: experiment.seed, values: [1, 2, 3, 4, 5, 6, 7]}\n"));
+  EXPECT_THAT(shard_point_ids(plan, {0, 3}), ElementsAre("p0000", "p0003", "p0006"));
+  EXPECT_THAT(shard_point_ids(plan, {1, 3}), ElementsAre("p0001", "p0004"));
+  EXPECT_THAT(shard_point_ids(plan, {2, 3}), ElementsAre("p0002", "p0005"));
+  EXPECT_THAT(shard_point_ids(plan, {0, 1}).size(), 7u);
+  // More shards than points: the extra shards are empty, the others hold one point each.
+  std::size_t total = 0;
+  for (std::size_t i = 0; i < 10; ++i) total += shard_point_ids(plan, {i, 10}).size();
+  EXPECT_EQ(total, 7u);
+  EXPECT_TRUE(shard_point_ids(plan, {8, 10}).empty());
+}
+
+const char* kThreeDelays = R"(
+set: {experiment.duration_s: 0.5}
+axes:
+  - name: delay_ms
+    values: [0, 20, 40]
+    set: {network.m2s: "delay {}ms", network.s2m: "delay {}ms"}
+)";
+
+SweepRequest request(const std::string& sweep, const fs::path& out) {
+  SweepRequest rq;
+  rq.sweep_path = sweep;
+  rq.out_dir = out.string();
+  rq.jobs = 1;
+  rq.quiet = true;
+  return rq;
+}
+
+TEST(RunSweep, ShardsInOneDirectoryThenMergeGiveTheOneMachineSummary) {
+  TmpDir d;
+  const auto path = d.sweep(kThreeDelays);
+  std::atomic<bool> stop{false};
+  ASSERT_EQ(run_sweep(request(path, d.path / "one"), &stop), 0);
+
+  auto rq = request(path, d.path / "shared");
+  rq.shard = SweepShard{1, 2};
+  ASSERT_EQ(run_sweep(rq, &stop), 0);
+  EXPECT_TRUE(fs::exists(d.path / "shared/p0001/metrics.json"));
+  EXPECT_FALSE(fs::exists(d.path / "shared/p0000")) << "shard 1/2 runs only the odd points";
+  EXPECT_FALSE(fs::exists(d.path / "shared/summary.csv")) << "shards leave summary.csv to --merge";
+
+  auto mq = request(path, d.path / "shared");
+  mq.merge = true;
+  const auto partial = merge_sweep(mq);
+  EXPECT_THAT(partial.missing, ElementsAre("p0000", "p0002"));
+  EXPECT_THAT(partial.done, ElementsAre("p0001"));
+  EXPECT_EQ(run_sweep(mq, &stop), 1) << "an incomplete merge exits 1";
+  EXPECT_THAT(slurp(d.path / "shared/summary.csv"), HasSubstr("p0000,pending"));
+
+  rq.shard = SweepShard{0, 2};
+  ASSERT_EQ(run_sweep(rq, &stop), 0);
+  EXPECT_EQ(run_sweep(mq, &stop), 0);
+  EXPECT_EQ(slurp(d.path / "shared/summary.csv"), slurp(d.path / "one/summary.csv"));
+  // Only whole points are published: no working directories remain.
+  for (const auto& e : fs::directory_iterator(d.path / "shared")) {
+    EXPECT_NE(e.path().filename().string()[0], '.') << e.path();
+  }
+}
+
+TEST(RunSweep, AShardRerunKeepsFinishedPointsAndClearsItsOwnLeftoversOnly) {
+  TmpDir d;
+  const auto path = d.sweep(kThreeDelays);
+  std::atomic<bool> stop{false};
+  auto rq = request(path, d.path / "out");
+  rq.shard = SweepShard{0, 2};
+  ASSERT_EQ(run_sweep(rq, &stop), 0);
+  const auto t0 = fs::last_write_time(d.path / "out/p0000/metrics.json");
+  // A killed run left p0002 half-written and a working directory; shard 1 is "running" p0001.
+  fs::remove(d.path / "out/p0002/metrics.json");
+  fs::create_directories(d.path / "out/.p0002.tmp-deadhost.1");
+  fs::create_directories(d.path / "out/.p0001.tmp-otherhost.7");
+  ASSERT_EQ(run_sweep(rq, &stop), 0);
+  EXPECT_EQ(fs::last_write_time(d.path / "out/p0000/metrics.json"), t0) << "a finished point is not redone";
+  EXPECT_TRUE(fs::exists(d.path / "out/p0002/metrics.json"));
+  EXPECT_FALSE(fs::exists(d.path / "out/.p0002.tmp-deadhost.1"));
+  EXPECT_TRUE(fs::exists(d.path / "out/.p0001.tmp-otherhost.7")) << "another shard's working directory is left alone";
+}
+
+TEST(RunSweep, MergeListsFailedPointsAndRefusesAnotherSweepsDirectory) {
+  TmpDir d;
+  const auto path = d.sweep(kThreeDelays);
+  std::atomic<bool> stop{false};
+  ASSERT_EQ(run_sweep(request(path, d.path / "out"), &stop), 0);
+  fs::remove(d.path / "out/p0001/metrics.json");
+  std::ofstream(d.path / "out/p0001/FAILED") << "slave exited with 1\n";
+  auto mq = request(path, d.path / "out");
+  mq.merge = true;
+  const auto r = merge_sweep(mq);
+  EXPECT_THAT(r.failed, ElementsAre("p0001"));
+  EXPECT_TRUE(r.missing.empty());
+  EXPECT_THAT(slurp(d.path / "out/summary.csv"), HasSubstr("p0001,failed"));
+
+  const auto other = d.file("other.yaml", "base: " + std::string(TELEOP_SOURCE_DIR) +
+                                              "/examples/scara_pid.yaml\naxes:\n  - {key: experiment.seed, values: [1]}\n");
+  auto oq = request(other, d.path / "out");
+  oq.merge = true;
+  EXPECT_THROW((void)merge_sweep(oq), core::ConfigError);
+  oq.merge = false;
+  oq.shard = SweepShard{0, 1};
+  EXPECT_THROW((void)run_sweep(oq, &stop), core::ConfigError);
+  auto both = request(path, d.path / "out");
+  both.merge = true;
+  both.shard = SweepShard{0, 1};
+  EXPECT_THROW((void)run_sweep(both, &stop), core::ConfigError);
 }
 
 }  // namespace
