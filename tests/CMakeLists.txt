@@ -29,3 +29,11 @@ set_tests_properties(report-selftest PROPERTIES LABELS "unit;python" TIMEOUT 180
 # Module layering (docs/architecture.md): an include that points the wrong way fails this test.
 add_test(NAME layering COMMAND /usr/bin/python3 ${PROJECT_SOURCE_DIR}/tests/check_layering.py ${PROJECT_SOURCE_DIR})
 set_tests_properties(layering PROPERTIES LABELS "unit;python" TIMEOUT 60)
+
+# The cluster and container paths (label `cluster`; root; docs/cluster.md, docs/multi-host.md,
+# deploy/container/). Exit 77 = skipped for a stated reason; under CI=true a missing tool fails.
+if(TELEOP_BUILD_TOOLS)
+  add_test(NAME cluster-slurm COMMAND /bin/bash ${PROJECT_SOURCE_DIR}/tests/cluster/slurm_test.sh
+                                      ${PROJECT_SOURCE_DIR} ${CMAKE_BINARY_DIR}/bin)
+  set_tests_properties(cluster-slurm PROPERTIES LABELS cluster SKIP_RETURN_CODE 77 TIMEOUT 300 RUN_SERIAL TRUE)
+endif()
