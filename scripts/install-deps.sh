@@ -1,14 +1,22 @@
 #!/usr/bin/env bash
 # Idempotent installer of the Debian packages the project builds and tests with.
-# Usage: scripts/install-deps.sh [--with-vm]   (as root; uses sudo otherwise)
+# Usage: scripts/install-deps.sh [--with-vm | --build | --runtime]   (as root; uses sudo otherwise)
+#   (none)     build and test: also slurm-wlm + munge (tests/cluster/slurm_test.sh) and podman +
+#              mmdebstrap (tests/cluster/container_test.sh)
+#   --build    build only (the container image's builder stage, deploy/container/Containerfile)
+#   --runtime  only the shared libraries the executables load, setcap and ip (the image's runtime stage)
 set -euo pipefail
+if [[ "${1:-}" == "--runtime" ]]; then
+  pkgs=(libddsc0debian libyaml-cpp0.7 libspdlog1.10 libfmt9 libssl3 libcap2-bin iproute2)
+else
 pkgs=(build-essential cmake ninja-build pkg-config git
       cyclonedds-dev cyclonedds-tools libeigen3-dev libyaml-cpp-dev libcli11-dev
       libspdlog-dev nlohmann-json3-dev libgtest-dev libgmock-dev libbenchmark-dev
-      python3 python3-matplotlib iproute2 openssl
-      slurm-wlm munge podman mmdebstrap)
+      python3 python3-matplotlib iproute2 openssl)
+if [[ "${1:-}" != "--build" ]]; then pkgs+=(slurm-wlm munge podman mmdebstrap); fi
 if [[ "${1:-}" == "--with-vm" ]]; then
   pkgs+=(qemu-system-x86 busybox-static linux-image-amd64 can-utils libcomedi-dev libslicot-dev)
+fi
 fi
 missing=()
 for p in "${pkgs[@]}"; do
@@ -20,3 +28,4 @@ echo "install-deps: installing ${missing[*]}" >&2
 export DEBIAN_FRONTEND=noninteractive
 $SUDO apt-get update -qq
 $SUDO apt-get install -y -qq --no-install-recommends "${missing[@]}"
+if [[ "${1:-}" == "--runtime" ]]; then $SUDO apt-get clean; $SUDO rm -rf /var/lib/apt/lists/*; fi
