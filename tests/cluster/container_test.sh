@@ -60,7 +60,7 @@ if [[ ! -s $tarball ]]; then
   mirror=$(sed -n 's/^URIs: *\(http[^ ]*debian\/*\)$/\1/p' /etc/apt/sources.list.d/debian.sources 2>/dev/null | head -n 1)
   mirror=${mirror:-http://deb.debian.org/debian}
   echo "container_test: mmdebstrap bookworm ($runtime_pkgs) from $mirror -> $tarball"
-  mmdebstrap --quiet --variant=minbase --include="${runtime_pkgs// /,}" bookworm "$tarball.part" "$mirror" ||
+  mmdebstrap --quiet --format=tar --variant=minbase --include="${runtime_pkgs// /,}" bookworm "$tarball.part" "$mirror" ||
     fail "mmdebstrap failed"
   mv "$tarball.part" "$tarball"
   echo "container_test: base tarball made in $(since "$t0") s"
@@ -147,7 +147,7 @@ wait_pid() {  # PID TIMEOUT_S -> exit code
   wait "$1" || rc=$?
   return $rc
 }
-json_p50() { python3 -c "import json,sys; print(json.load(open(sys.argv[1]))['rtt_ms']['p50'])" "$1"; }
+json_p50() { python3 -c "import json,sys; print('%.2f' % json.load(open(sys.argv[1]))['rtt_ms']['p50'])" "$1"; }
 
 # The compose services write to /runs/compose; each run here gets its own copy of the directory.
 run_topology() {  # NAME with_netem(0|1)

@@ -3,6 +3,8 @@
 #include <CLI/CLI.hpp>
 #include <spdlog/spdlog.h>
 
+#include <filesystem>
+
 #include "teleop/core/signals.hpp"
 #include "teleop/core/error.hpp"
 #include "teleop/runner/live.hpp"
@@ -28,6 +30,11 @@ int node_main(node::Role role, int argc, char** argv) {
   }
   try {
     const auto cfg = setup::load_experiment(config, sets);
+    // A hand-started node's --out, like teleop run's and the relay's (a fresh container volume,
+    // another machine's working directory).
+    std::error_code ec;
+    std::filesystem::create_directories(out, ec);
+    if (ec) throw core::ConfigError("--out " + out + ": cannot create directory: " + ec.message());
     auto& stop = core::install_stop_signals();
     return run_live_node(role, cfg, out, stop);
   } catch (const core::ConfigError& e) {
