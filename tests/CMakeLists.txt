@@ -39,4 +39,7 @@ if(TELEOP_BUILD_TOOLS)
   add_test(NAME cluster-container COMMAND /bin/bash ${PROJECT_SOURCE_DIR}/tests/cluster/container_test.sh
                                           ${PROJECT_SOURCE_DIR} ${CMAKE_BINARY_DIR}/bin)
   set_tests_properties(cluster-container PROPERTIES LABELS cluster SKIP_RETURN_CODE 77 TIMEOUT 600 RUN_SERIAL TRUE)
+  add_test(NAME cluster-multihost COMMAND /bin/bash ${PROJECT_SOURCE_DIR}/tests/cluster/multihost_doc_test.sh
+                                          ${PROJECT_SOURCE_DIR} ${CMAKE_BINARY_DIR}/bin)
+  set_tests_properties(cluster-multihost PROPERTIES LABELS cluster SKIP_RETURN_CODE 77 TIMEOUT 300 RUN_SERIAL TRUE)
 endif()

@@ -77,7 +77,7 @@ cp -r "$src/examples" "$ctx/"
 cp -r "$src/deploy/cyclone" "$src/deploy/container" "$ctx/deploy/"
 for e in teleop teleop-master teleop-slave teleop-netem; do cp "$bin/$e" "$ctx/prebuilt/"; done
 t0=$(date +%s.%N)
-podman build -q --isolation chroot -f "$ctx/deploy/container/Containerfile" --build-arg BASE="$base" \
+podman build -q --isolation chroot --layers=false -f "$ctx/deploy/container/Containerfile" --build-arg BASE="$base" \
   --build-arg PREBUILT=prebuilt -t "$image" "$ctx" >"$tmp/build.log" 2>&1 || { tail -20 "$tmp/build.log"; fail "podman build failed"; }
 size=$(podman image inspect --format '{{.Size}}' "$image")
 user=$(podman image inspect --format '{{.Config.User}}' "$image")
