@@ -13,7 +13,7 @@ pkgs=(build-essential cmake ninja-build pkg-config git
       cyclonedds-dev cyclonedds-tools libeigen3-dev libyaml-cpp-dev libcli11-dev
       libspdlog-dev nlohmann-json3-dev libgtest-dev libgmock-dev libbenchmark-dev
       python3 python3-matplotlib iproute2 openssl)
-if [[ "${1:-}" != "--build" ]]; then pkgs+=(slurm-wlm munge podman mmdebstrap); fi
+if [[ "${1:-}" != "--build" ]]; then pkgs+=(slurm-wlm munge podman podman-compose mmdebstrap); fi
 if [[ "${1:-}" == "--with-vm" ]]; then
   pkgs+=(qemu-system-x86 busybox-static linux-image-amd64 can-utils libcomedi-dev libslicot-dev)
 fi

@@ -85,25 +85,32 @@ basesize=$(podman image inspect --format '{{.Size}}' "$base")
 echo "container_test: built $image in $(since "$t0") s: $((size / 1000000)) MB (base $((basesize / 1000000)) MB), user '$user'"
 [[ $user == teleop ]] || fail "the image's user is '$user', not teleop"
 
-svc_cmd() {  # SERVICE: its compose command, one argument per line
-  python3 - "$src/deploy/container/compose.yaml" "$1" <<'PY'
+svc_field() {  # SERVICE command|environment: one argument (or KEY=VALUE) per line
+  python3 - "$src/deploy/container/compose.yaml" "$1" "$2" <<'PY'
 import sys, yaml
-for a in yaml.safe_load(open(sys.argv[1]))["services"][sys.argv[2]]["command"]:
+v = yaml.safe_load(open(sys.argv[1]))["services"][sys.argv[2]].get(sys.argv[3], [])
+for a in (["%s=%s" % kv for kv in v.items()] if isinstance(v, dict) else v):
     print(a)
 PY
 }
 
 if timeout 60 podman run --rm --network none "$image" true >"$tmp/run.log" 2>&1; then
-  echo "container_test: path: podman compose up (podman run works here)"
-  podman compose version >/dev/null 2>&1 || fail "podman run works but 'podman compose' is missing (install podman-compose)"
-  cd "$src/deploy/container"
+  # Not exercised on the development VM (podman run fails there): the path for machines where it works.
+  if podman compose version >/dev/null 2>&1; then compose=(podman compose)
+  elif command -v podman-compose >/dev/null; then compose=(podman-compose)
+  else fail "podman run works but neither 'podman compose' nor podman-compose is installed (scripts/install-deps.sh)"; fi
+  echo "container_test: path: ${compose[*]} up (podman run works here)"
   proj=teleopct$$
-  TELEOP_IMAGE=$image podman compose -p "$proj" up --abort-on-container-exit --exit-code-from master || fail "compose up failed"
+  cd "$src/deploy/container"
+  TELEOP_IMAGE=$image "${compose[@]}" -p "$proj" -f compose.yaml up --abort-on-container-exit >"$tmp/compose.log" 2>&1 ||
+    { tail -20 "$tmp/compose.log"; fail "compose up failed"; }
   vol=$(podman volume inspect --format '{{.Mountpoint}}' "${proj}_runs")
-  p50=$(python3 -c "import json,sys; print(json.load(open(sys.argv[1]))['rtt_ms']['p50'])" "$vol/compose/master.json")
-  podman compose -p "$proj" down -v >/dev/null 2>&1 || true
-  echo "container_test: compose RTT p50 $p50 ms (100 ms set); no direct baseline on this path"
+  p50=$(python3 -c "import json,sys; print('%.2f' % json.load(open(sys.argv[1]))['rtt_ms']['p50'])" "$vol/compose/master.json")
+  owner=$(stat -c %u "$vol/compose/master.csv")
+  TELEOP_IMAGE=$image "${compose[@]}" -p "$proj" -f compose.yaml down -v >/dev/null 2>&1 || true
+  echo "container_test: compose RTT p50 $p50 ms (50 ms each way; no direct baseline on this path), master.csv uid $owner"
   awk -v p="$p50" 'BEGIN { exit !(p >= 100 && p <= 106) }' || fail "RTT p50 $p50 ms not within [100, 106] ms"
+  [[ $owner == 10001 ]] || fail "master.csv owned by uid $owner, not teleop (10001)"
   echo "container_test: PASS ($(since "$t_start") s)"
   exit 0
 fi
@@ -120,17 +127,19 @@ mkdir -p "$runs"
 chown 10001:10001 "$runs"
 "$src/deploy/netns-testbed.sh" up "$tb" >/dev/null
 
-# SERVICE NETNS LOG root|image-user ENV...: the compose service's command from the image root in
-# the namespace, with /runs = $runs, its own /proc, /dev and /tmp; root = the service's `user: "0"`
-# (the entrypoint drops to teleop), image-user = the image's USER. Sets last_pid.
+# SERVICE NETNS LOG root|image-user ENV...: the compose service's command and environment (then
+# ENV...) from the image root in the namespace, with /runs = $runs, its own /proc, /dev and /tmp;
+# root = the service's `user: "0"` (the entrypoint drops to teleop), image-user = the image's USER.
+# Sets last_pid.
 start_service() {
   local svc=$1 ns=$2 log=$3 as_user=$4
   shift 4
-  local -a cmd
-  mapfile -t cmd < <(svc_cmd "$svc")
+  local -a cmd envs
+  mapfile -t cmd < <(svc_field "$svc" command)
+  mapfile -t envs < <(svc_field "$svc" environment)
   local spec=""
   [[ $as_user == image-user ]] && spec="--userspec=10001:10001 --groups=10001"
-  ip netns exec "$ns" env -i PATH=/opt/teleop/bin:/usr/local/bin:/usr/sbin:/usr/bin:/sbin:/bin HOME=/home/teleop "$@" \
+  ip netns exec "$ns" env -i PATH=/opt/teleop/bin:/usr/local/bin:/usr/sbin:/usr/bin:/sbin:/bin HOME=/home/teleop "${envs[@]}" "$@" \
     unshare --mount --propagation private /bin/sh -c '
       r=$1 runs=$2 spec=$3; shift 3
       mount --bind "$runs" "$r/runs" && mount -t proc proc "$r/proc" && mount --rbind /dev "$r/dev" &&
