@@ -1,6 +1,10 @@
 #!/usr/bin/env bash
 # The README's second command: install, build (release with -Werror, plus the ASan/UBSan build of the
-# unit tests) and run the whole suite with ctest. Ends with ctest's summary line.
+# unit tests) and run the whole suite with ctest. Ends with ctest's summary line. The suite includes
+# the label `cluster` (tests/cluster/: a one-node Slurm cluster, the container image, the multi-host
+# guide on the netns testbed; root): about 1.5 min, 3.5 min when the container base tarball is not
+# cached yet in /var/tmp/teleop-container. Skipped (not failed) without root or the tools, except
+# under CI=true.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 bash scripts/install-deps.sh
