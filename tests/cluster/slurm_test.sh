@@ -7,7 +7,9 @@
 #   2. `teleop sweep --merge` then names the missing point and exits 1;
 #   3. the cancelled task is resubmitted (submit.sh --tasks 3), the dependent merge job runs:
 #      summary.csv is byte-identical to a one-machine `teleop sweep` of the same file, and the points
-#      finished before the cancel were not recomputed (metrics.json mtimes unchanged).
+#      finished before the cancel were not recomputed (metrics.json mtimes unchanged);
+#   4. a finished task requeued by Slurm (`scontrol requeue`) reruns its shard, finds both of its
+#      points done and touches nothing; its log (appended) shows both runs.
 # Usage: tests/cluster/slurm_test.sh SOURCE_DIR BIN_DIR. Root. Exit 77 = skipped (not under CI=true).
 set -euo pipefail
 src=$(realpath "$1") bin=$(realpath "$2")
@@ -158,4 +160,20 @@ echo "slurm_test: the 7 points finished before the cancel kept their metrics.jso
 cmp "$out/summary.csv" "$tmp/one/summary.csv" || { diff "$out/summary.csv" "$tmp/one/summary.csv" | head; fail "summary.csv differs from the one-machine sweep"; }
 echo "slurm_test: summary.csv ($(wc -l <"$out/summary.csv") lines) byte-identical to the one-machine sweep's"
 ls -d "$out"/.p* 2>/dev/null && fail "working directories left in $out"
+
+# 4. Requeue a finished task, as Slurm does after a node failure or preemption.
+t0_mtime=$(stat -c %Y.%y "$out/p0000/metrics.json")
+scontrol requeue "${array}_0" || fail "scontrol requeue ${array}_0 refused"
+# Slurm holds a requeued job back (its begin time moves ~2 min ahead); start it now.
+for _ in $(seq 50); do scontrol update JobId="${array}_0" StartTime=now && break; sleep 0.1; done
+for _ in $(seq 600); do
+  [[ $(grep -c "teleop-sweep: task 0 of 4" "$out/logs/sweep-${array}_0.log") -ge 2 ]] && \
+    [[ -z $(squeue -h -j "${array}_0" -o %T 2>/dev/null) ]] && break
+  sleep 0.1
+done
+grep -q "sweep shard 0/4: 2 of 8 points (2 already done, 0 to run)" "$out/logs/sweep-${array}_0.log" ||
+  fail "the requeued task did not find its points done: $(tail -5 "$out/logs/sweep-${array}_0.log")"
+grep -q "restart 1" "$out/logs/sweep-${array}_0.log" || fail "no 'restart 1' in the requeued task's log"
+[[ $(stat -c %Y.%y "$out/p0000/metrics.json") == "$t0_mtime" ]] || fail "the requeue recomputed p0000"
+echo "slurm_test: task ${array}_0 requeued: restart 1 found its 2 points done, nothing recomputed"
 echo "slurm_test: PASS (Slurm part $(since "$t_sl0") s, whole test $(since "$t_start") s)"
