@@ -1,7 +1,9 @@
 # The two-host topology in containers: master and slave on two networks joined only by the
 # emulator in link mode (every Ethernet frame between them crosses teleop-netem), plus a sweep.
-#   podman compose -p teleop -f deploy/container/compose.yaml up --abort-on-container-exit   (or docker compose)
-#   podman compose -p teleop -f deploy/container/compose.yaml run --rm sweep
+#   podman-compose -p teleop -f deploy/container/compose.yaml up master netem slave   (or docker compose)
+#   podman-compose -p teleop -f deploy/container/compose.yaml run --rm sweep
+# Every service ends by itself: the nodes after the experiment (10 s + discovery), the emulator
+# after --duration 30. Name the three services: podman-compose 1.0 ignores `profiles`.
 # (No fixed addresses: podman-compose 1.0 (Debian 12) cannot set them; discovery is by multicast
 # and the routes and the emulator's interfaces are found by subnet.)
 # Results land in the volume `runs` (/runs in every service): runs/compose/master.json has rtt_ms.
@@ -32,7 +34,7 @@ services:
     cap_add: [SYS_NICE, NET_RAW]
     networks: [mside, sside]
     environment: {TELEOP_LINK_SUBNETS: "10.78.1.0/24 10.78.2.0/24"}
-    command: ["teleop-netem", "--netem-m2s", "delay 50ms", "--netem-s2m", "delay 50ms", "--duration", "45",
+    command: ["teleop-netem", "--netem-m2s", "delay 50ms", "--netem-s2m", "delay 50ms", "--duration", "30",
               "--out", "/runs/compose"]
   master:
     <<: *teleop

@@ -102,7 +102,7 @@ if timeout 60 podman run --rm --network none "$image" true >"$tmp/run.log" 2>&1;
   echo "container_test: path: ${compose[*]} up (podman run works here)"
   proj=teleopct$$
   cd "$src/deploy/container"
-  TELEOP_IMAGE=$image "${compose[@]}" -p "$proj" -f compose.yaml up --abort-on-container-exit >"$tmp/compose.log" 2>&1 ||
+  TELEOP_IMAGE=$image timeout 300 "${compose[@]}" -p "$proj" -f compose.yaml up master netem slave >"$tmp/compose.log" 2>&1 ||
     { tail -20 "$tmp/compose.log"; fail "compose up failed"; }
   vol=$(podman volume inspect --format '{{.Mountpoint}}' "${proj}_runs")
   p50=$(python3 -c "import json,sys; print('%.2f' % json.load(open(sys.argv[1]))['rtt_ms']['p50'])" "$vol/compose/master.json")
