@@ -375,13 +375,15 @@ int run_sweep(const SweepRequest& req, std::atomic<bool>* stop_in) {
   }
   // Working directories left by a killed run of these points (this shard's only: other shards may
   // be writing theirs right now).
+  std::vector<fs::path> stale;
   for (const auto& e : fs::directory_iterator(req.out_dir, ec)) {
     const std::string n = e.path().filename().string();
     const auto infix = n.find(kTmpInfix);
     if (n.size() > 1 && n[0] == '.' && infix != std::string::npos && mine.count(n.substr(1, infix - 1))) {
-      fs::remove_all(e.path(), ec);
+      stale.push_back(e.path());
     }
   }
+  for (const auto& p : stale) fs::remove_all(p, ec);  // not while iterating the directory
   // Finished points are kept; partial or failed ones (no metrics.json) are cleared and redone.
   std::vector<const SweepPoint*> todo;
   std::size_t already = 0;
