@@ -3,6 +3,9 @@
 # unit tests) and run the whole suite with ctest, the QEMU real-kernel tests (label `system`,
 # tests/system) included. Prints how long each stage took and the ten slowest tests of each ctest
 # run (so a CI run that grows says where), and ends with the stage table and ctest's summary line.
+# The suite includes the label `cluster` (tests/cluster/: a one-node Slurm cluster, the container
+# image, the multi-host guide on the netns testbed; root): about 1.5 min, 3.5 min when the container
+# base tarball is not cached yet in /var/tmp/teleop-container.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 jobs=$(nproc)

@@ -33,3 +33,17 @@ set_tests_properties(layering PROPERTIES LABELS "unit;python" TIMEOUT 60)
 # The repository never refers to files outside it.
 add_test(NAME self-contained COMMAND /bin/bash ${PROJECT_SOURCE_DIR}/tests/check_self_contained.sh ${PROJECT_SOURCE_DIR})
 set_tests_properties(self-contained PROPERTIES LABELS unit TIMEOUT 60)
+
+# The cluster and container paths (label `cluster`; root; docs/cluster.md, docs/multi-host.md,
+# deploy/container/). Exit 77 = skipped for a stated reason; under CI=true a missing tool fails.
+if(TELEOP_BUILD_TOOLS)
+  add_test(NAME cluster-slurm COMMAND /bin/bash ${PROJECT_SOURCE_DIR}/tests/cluster/slurm_test.sh
+                                      ${PROJECT_SOURCE_DIR} ${CMAKE_BINARY_DIR}/bin)
+  set_tests_properties(cluster-slurm PROPERTIES LABELS cluster SKIP_RETURN_CODE 77 TIMEOUT 300 RUN_SERIAL TRUE)
+  add_test(NAME cluster-container COMMAND /bin/bash ${PROJECT_SOURCE_DIR}/tests/cluster/container_test.sh
+                                          ${PROJECT_SOURCE_DIR} ${CMAKE_BINARY_DIR}/bin)
+  set_tests_properties(cluster-container PROPERTIES LABELS cluster SKIP_RETURN_CODE 77 TIMEOUT 600 RUN_SERIAL TRUE)
+  add_test(NAME cluster-multihost COMMAND /bin/bash ${PROJECT_SOURCE_DIR}/tests/cluster/multihost_doc_test.sh
+                                          ${PROJECT_SOURCE_DIR} ${CMAKE_BINARY_DIR}/bin)
+  set_tests_properties(cluster-multihost PROPERTIES LABELS cluster SKIP_RETURN_CODE 77 TIMEOUT 300 RUN_SERIAL TRUE)
+endif()

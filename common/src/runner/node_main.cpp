@@ -3,6 +3,8 @@
 #include <CLI/CLI.hpp>
 #include <spdlog/spdlog.h>
 
+#include <filesystem>
+
 #include "teleop/core/signals.hpp"
 #include "teleop/core/error.hpp"
 #include "teleop/core/main.hpp"
@@ -30,6 +32,11 @@ int node_main(node::Role role, int argc, char** argv) {
   const std::string program = "teleop-" + r;
   return core::guarded_main(program, [&]() -> int {
     const auto cfg = setup::load_experiment(config, sets);
+    // A hand-started node's --out, like teleop run's and the relay's (a fresh container volume,
+    // another machine's working directory).
+    std::error_code ec;
+    std::filesystem::create_directories(out, ec);
+    if (ec) throw core::ConfigError("--out " + out + ": cannot create directory: " + ec.message());
     auto& stop = core::install_stop_signals();
     return run_live_node(role, cfg, out, stop);
   });
