@@ -8,6 +8,7 @@
 #include <algorithm>
 #include <cmath>
 #include <string>
+#include <utility>
 
 namespace teleop::plant {
 
@@ -108,6 +109,70 @@ Eigen::MatrixXd dc_gain(const StateSpace& sys) {
   Eigen::FullPivLU<Eigen::MatrixXd> lu(sys.A);
   if (!lu.isInvertible()) throw core::ParamError("A", "singular: the system has no finite DC gain");
   return sys.D - sys.C * lu.solve(sys.B);
+}
+
+
+StateSpace series(const StateSpace& a, const StateSpace& b) {
+  validate(a);
+  validate(b);
+  if (a.outputs() != b.inputs()) {
+    throw core::ParamError("b", "has " + std::to_string(b.inputs()) + " inputs, a has " +
+                                    std::to_string(a.outputs()) + " outputs");
+  }
+  const Eigen::Index na = a.A.rows(), nb = b.A.rows();
+  StateSpace s;
+  s.A = Eigen::MatrixXd::Zero(na + nb, na + nb);
+  s.A.topLeftCorner(na, na) = a.A;
+  s.A.bottomLeftCorner(nb, na) = b.B * a.C;
+  s.A.bottomRightCorner(nb, nb) = b.A;
+  s.B = Eigen::MatrixXd::Zero(na + nb, a.D.cols());
+  s.B.topRows(na) = a.B;
+  s.B.bottomRows(nb) = b.B * a.D;
+  s.C = Eigen::MatrixXd::Zero(b.D.rows(), na + nb);
+  s.C.leftCols(na) = b.D * a.C;
+  s.C.rightCols(nb) = b.C;
+  s.D = b.D * a.D;
+  return s;
+}
+
+StateSpace first_order_section(double z, double p) {
+  if (!std::isfinite(z)) throw core::ParamError("z", "must be finite");
+  if (!std::isfinite(p)) throw core::ParamError("p", "must be finite");
+  // (s + z)/(s + p) = 1 + (z − p)/(s + p)
+  StateSpace s;
+  s.A = Eigen::MatrixXd::Constant(1, 1, -p);
+  s.B = Eigen::MatrixXd::Constant(1, 1, 1.0);
+  s.C = Eigen::MatrixXd::Constant(1, 1, z - p);
+  s.D = Eigen::MatrixXd::Constant(1, 1, 1.0);
+  return s;
+}
+
+StateSpace second_order_section(double a1, double a0, double b1, double b0) {
+  for (auto [k, v] : {std::pair{"a1", a1}, {"a0", a0}, {"b1", b1}}) {
+    if (!std::isfinite(v)) throw core::ParamError(k, "must be finite");
+  }
+  core::require_positive("b0", b0);
+  const double w = std::sqrt(b0);
+  StateSpace s;
+  s.A = Eigen::MatrixXd::Zero(2, 2);
+  s.A << 0.0, w, -w, -b1;
+  s.B = Eigen::MatrixXd::Zero(2, 1);
+  s.B(1, 0) = 1.0;
+  s.C = Eigen::MatrixXd::Zero(1, 2);
+  // y = v'' + a1 v' + a0 v with v'' = u − b1 v' − b0 v.
+  s.C << (a0 - b0) / w, a1 - b1;
+  s.D = Eigen::MatrixXd::Constant(1, 1, 1.0);
+  return s;
+}
+
+Eigen::MatrixXcd frequency_response(const StateSpace& sys, double w_rad_s) {
+  validate(sys);
+  const Eigen::Index n = sys.A.rows();
+  if (n == 0) return sys.D.cast<std::complex<double>>();
+  const Eigen::MatrixXcd jwI = std::complex<double>(0.0, w_rad_s) * Eigen::MatrixXcd::Identity(n, n);
+  const Eigen::MatrixXcd M = jwI - sys.A.cast<std::complex<double>>();
+  return sys.C.cast<std::complex<double>>() * M.partialPivLu().solve(sys.B.cast<std::complex<double>>()) +
+         sys.D.cast<std::complex<double>>();
 }
 
 LtiSystem::LtiSystem(const StateSpace& sys, double dt_s)

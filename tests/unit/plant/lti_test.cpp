@@ -109,3 +109,17 @@ TEST(Lti, BadParamsNameTheKey) {
                  Eigen::MatrixXd::Zero(1, 1)};
   EXPECT_EQ(key_of([&] { validate(bad); }), "B");
 }
+
+TEST(Lti, SectionsAndSeriesMatchTheTransferFunction) {
+  // (s + 30)/(s + 27) · (s² + 1.19 s + 4.96e7)/(s² + 457 s + 1.5e7) evaluated directly.
+  const StateSpace g = series(first_order_section(30.0, 27.0), second_order_section(1.19, 4.96e7, 457.0, 1.5e7));
+  EXPECT_EQ(g.states(), 3);
+  for (double w : {0.0, 1.0, 100.0, 3873.0, 7000.0, 1e5}) {
+    const std::complex<double> s(0.0, w);
+    const std::complex<double> want = (s + 30.0) / (s + 27.0) * (s * s + 1.19 * s + 4.96e7) / (s * s + 457.0 * s + 1.5e7);
+    const std::complex<double> got = frequency_response(g, w)(0, 0);
+    EXPECT_NEAR(std::abs(got - want), 0.0, 1e-9 * std::abs(want)) << "w=" << w;
+  }
+  EXPECT_EQ(key_of([] { second_order_section(1.0, 1.0, 1.0, 0.0); }), "b0");
+  EXPECT_EQ(key_of([] { series(tf_to_ss({1.0}, {1.0, 1.0}), StateSpace{Eigen::MatrixXd::Zero(0, 0), Eigen::MatrixXd::Zero(0, 2), Eigen::MatrixXd::Zero(1, 0), Eigen::MatrixXd::Ones(1, 2)}); }), "b");
+}

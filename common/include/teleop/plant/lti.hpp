@@ -8,6 +8,7 @@
 //  - a pure dead time e^{-sτ} as a ring of samples (τ rounded to a whole number of periods).
 // DESIGN.md "Plant": LTI parts are discretised exactly (ZOH via the matrix exponential).
 #include <Eigen/Core>
+#include <complex>
 #include <cstddef>
 #include <vector>
 
@@ -49,6 +50,21 @@ StateSpace tf_to_ss(const std::vector<double>& num, const std::vector<double>& d
 /// Steady-state gain G(0) = D − C A⁻¹ B. Throws core::ParamError("A") when A is singular (a pure
 /// integrator has no DC gain).
 Eigen::MatrixXd dc_gain(const StateSpace& sys);
+
+
+/// Series connection: u -> a -> b -> y (y = b(a(u))). a.outputs() must equal b.inputs().
+/// State order [x_a; x_b]. Keys: "a", "b".
+StateSpace series(const StateSpace& a, const StateSpace& b);
+
+/// Biproper first-order section (s + z)/(s + p), one state, well scaled (no large entries).
+StateSpace first_order_section(double z, double p);
+/// Biproper second-order section (s² + a1 s + a0)/(s² + b1 s + b0), b0 > 0, realised with the
+/// states x1 = ω v, x2 = v' (ω = √b0, v'' + b1 v' + b0 v = u), so the entries scale with ω and not
+/// ω² (the companion form of a 600 Hz mode carries 1.5e7: the Riccati solvers lose digits on it).
+StateSpace second_order_section(double a1, double a0, double b1, double b0);
+
+/// G(jω) = C (jωI − A)⁻¹ B + D, all outputs × inputs, at ω in rad/s.
+Eigen::MatrixXcd frequency_response(const StateSpace& sys, double w_rad_s);
 
 /// A discretised LTI system with its state, stepped at a fixed period.
 class LtiSystem {
