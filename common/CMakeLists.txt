@@ -17,7 +17,11 @@ endfunction()
 teleop_module(core    DEPS Eigen3::Eigen yaml-cpp spdlog::spdlog nlohmann_json::nlohmann_json Threads::Threads)
 teleop_module(net     DEPS teleop::core)
 teleop_module(plant   DEPS teleop::core)
-teleop_module(control DEPS teleop::core teleop::plant)
+# control: the H∞ synthesis (control/hinf.cpp) calls SLICOT's SB10FD (Fortran, libslicot-dev), which
+# needs LAPACK, BLAS and the gfortran runtime (Debian ships libslicot.a only in the -dev package).
+find_library(SLICOT_LIBRARY NAMES slicot REQUIRED)
+find_package(LAPACK REQUIRED)
+teleop_module(control DEPS teleop::core teleop::plant ${SLICOT_LIBRARY} ${LAPACK_LIBRARIES} gfortran)
 teleop_module(hw      DEPS teleop::core teleop::plant)
 teleop_module(safety  DEPS teleop::core)
 teleop_module(dds     DEPS teleop::core teleop_idl CycloneDDS::ddsc)

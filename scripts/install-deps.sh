@@ -5,9 +5,10 @@ set -euo pipefail
 pkgs=(build-essential cmake ninja-build pkg-config git
       cyclonedds-dev cyclonedds-tools libeigen3-dev libyaml-cpp-dev libcli11-dev
       libspdlog-dev nlohmann-json3-dev libgtest-dev libgmock-dev libbenchmark-dev
-      python3 python3-matplotlib iproute2 openssl)
+      python3 python3-matplotlib iproute2 openssl
+      libslicot-dev liblapack-dev libblas-dev gfortran)
 if [[ "${1:-}" == "--with-vm" ]]; then
-  pkgs+=(qemu-system-x86 busybox-static linux-image-amd64 can-utils libcomedi-dev libslicot-dev)
+  pkgs+=(qemu-system-x86 busybox-static linux-image-amd64 can-utils libcomedi-dev)
 fi
 missing=()
 for p in "${pkgs[@]}"; do

@@ -36,7 +36,10 @@ StateSpace cantilever_model(CantileverAxis axis, CantileverForm form) {
     // (s − 6863)(s ∓ 30): printed (s − 30), reconstructed (s + 30).
     return cascade(-0.4329, -6863.0, 2913.0, printed ? -30.0 : 30.0, 27.0, 1.19, 4.96e7, 457.0, 1.5e7);
   }
-  return cascade(printed ? 1.78 : 0.178, 6838.0, 1063.0, 39.0, 35.0, -3304.0, 2.17e7, 92.0, 1.5e7);
+  // Reconstructed: the gain that gives the stated range, ±25 µm at ±10 V (DC gain 2.5 µm/V).
+  const double unit_dc = (6838.0 * 39.0 * 2.17e7) / (1063.0 * 35.0 * 1.5e7);
+  const double k = printed ? 1.78 : kGzDcGainReconstructed_um_per_V / unit_dc;
+  return cascade(k, 6838.0, 1063.0, 39.0, 35.0, -3304.0, 2.17e7, 92.0, 1.5e7);
 }
 
 double cantilever_fastest_mode_hz(CantileverForm form) {

@@ -19,7 +19,7 @@ std::complex<double> gy_direct(double w, bool printed) {
 }
 std::complex<double> gz_direct(double w, bool printed) {
   const std::complex<double> s(0.0, w);
-  return (printed ? 1.78 : 0.178) * (s + 6838.0) * (s + 39.0) * (s * s - 3304.0 * s + 2.17e7) /
+  return (printed ? 1.78 : 2.5 * (1063.0 * 35.0 * 1.5e7) / (6838.0 * 39.0 * 2.17e7)) * (s + 6838.0) * (s + 39.0) * (s * s - 3304.0 * s + 2.17e7) /
          ((s + 1063.0) * (s + 35.0) * (s * s + 92.0 * s + 1.5e7));
 }
 CantileverParams quiet() {
@@ -43,7 +43,7 @@ TEST(Cantilever, ModelsAreEq10InBothForms) {
   // The DC gains the docs quote.
   EXPECT_NEAR(dc_gain(cantilever_model(CantileverAxis::Y, CantileverForm::Reconstructed))(0, 0), 3.747, 1e-3);
   EXPECT_NEAR(dc_gain(cantilever_model(CantileverAxis::Y, CantileverForm::Printed))(0, 0), -3.747, 1e-3);
-  EXPECT_NEAR(dc_gain(cantilever_model(CantileverAxis::Z, CantileverForm::Reconstructed))(0, 0), 1.8458, 1e-3);
+  EXPECT_NEAR(dc_gain(cantilever_model(CantileverAxis::Z, CantileverForm::Reconstructed))(0, 0), 2.5, 1e-12);
   EXPECT_NEAR(dc_gain(cantilever_model(CantileverAxis::Z, CantileverForm::Printed))(0, 0), 18.46, 1e-2);
   EXPECT_NEAR(cantilever_fastest_mode_hz(CantileverForm::Reconstructed), std::sqrt(1.5e7) / (2 * M_PI), 1e-6);
 }
@@ -67,7 +67,7 @@ TEST(Cantilever, ZohStepIsExactAgainstAFinerPeriod) {
   // After 2 s the step has settled on the DC gains.
   for (int k = 0; k < 20000; ++k) a.step(u, Vec3::Zero(), 1e-4);
   EXPECT_NEAR(a.true_delta_um()(0), 5.0 * 3.7466, 0.01);
-  EXPECT_NEAR(a.true_delta_um()(1), -3.0 * 1.8458, 0.01);
+  EXPECT_NEAR(a.true_delta_um()(1), -3.0 * 2.5, 0.01);
   // Noiseless Hall + exact estimator: the measurement is the truth, in metres.
   EXPECT_NEAR(a.measure().position(0), a.true_delta_um()(0) * 1e-6, 1e-15);
 }

@@ -3,13 +3,15 @@
 // 2DOF Piezocantilever Using Magnetic Sensors", eq. 9–10 (δ in µm, U in V, s in rad/s):
 //     δ_i = G_i(s) U_i + b_i,   i ∈ {y, z}                                             (eq. 9)
 //     Gy(s) = −0.4329 (s − 6863)(s + 30)(s² + 1.19 s + 4.96e7) / ((s + 2913)(s + 27)(s² + 457 s + 1.5e7))
-//     Gz(s) =  0.178  (s + 6838)(s + 39)(s² − 3304 s + 2.17e7) / ((s + 1063)(s + 35)(s² + 92 s + 1.5e7))
+//     Gz(s) =  kz     (s + 6838)(s + 39)(s² − 3304 s + 2.17e7) / ((s + 1063)(s + 35)(s² + 92 s + 1.5e7))
 // RECONSTRUCTED (form = reconstructed, the default) from eq. 10 as printed, which has (s − 30) in
-// Gy and 1.78 in Gz: the printed Gy has a right-half-plane zero at +30 rad/s (no loop can settle in
-// 30 ms through it, and its DC gain is negative: −3.75 µm/V), the printed Gz has a DC gain of
-// 18.5 µm/V, i.e. ±185 µm at ±10 V against the stated ±25 µm. Reconstructed DC gains: 3.75 µm/V
-// (±37.5 µm at ±10 V, the paper states ±35 µm) and 1.85 µm/V (±18.5 µm; eq. 18 uses δmax = 20 µm
-// for z). form = printed keeps eq. 10 verbatim. docs/piezo.md discusses both.
+// Gy and kz = 1.78 in Gz: the printed Gy has a right-half-plane zero at +30 rad/s (no loop can
+// settle in 30 ms through it, and its DC gain is negative: −3.75 µm/V), the printed Gz has a DC
+// gain of 18.5 µm/V, i.e. ±185 µm at ±10 V against the stated ±25 µm (section IV-B: the ranges are
+// "taken from Fig. 4 ... when applying inputs of ±10 V"). Reconstructed: (s + 30), and kz = 0.2411
+// so that Gz(0) = 2.5 µm/V (±25 µm at ±10 V; a decimal shift, 0.178, would give ±18.5 µm and could
+// not track the paper's own 25 µm circle). Gy(0) = 3.75 µm/V (±37.5 µm, the paper states ±35 µm).
+// form = printed keeps eq. 10 verbatim. docs/piezo.md discusses both.
 // Realisation: a cascade of first/second-order sections (plant/lti.hpp), discretised EXACTLY by
 // zero-order hold at the slave period; the rate must give >= 16 samples per period of the fastest
 // mode (616 Hz: >= 9.9 kHz; the paper's 10 kHz-class loop, a 1 kHz loop cannot hold the modes).
@@ -41,6 +43,8 @@ StateSpace cantilever_model(CantileverAxis axis, CantileverForm form);
 double cantilever_fastest_mode_hz(CantileverForm form);
 /// The samples per period of the fastest mode the rate must give.
 inline constexpr double kCantileverMinSamplesPerMode = 16.0;
+/// Reconstructed Gz(0): the stated ±25 µm at ±10 V.
+inline constexpr double kGzDcGainReconstructed_um_per_V = 2.5;
 
 /// YAML: disturbance: {coupling_yz, coupling_zy, creep_fraction, creep_time_constant_s}
 struct CantileverDisturbance {
