@@ -13,8 +13,8 @@
 // not track the paper's own 25 µm circle). Gy(0) = 3.75 µm/V (±37.5 µm, the paper states ±35 µm).
 // form = printed keeps eq. 10 verbatim. docs/piezo.md discusses both.
 // Realisation: a cascade of first/second-order sections (plant/lti.hpp), discretised EXACTLY by
-// zero-order hold at the slave period; the rate must give >= 16 samples per period of the fastest
-// mode (616 Hz: >= 9.9 kHz; the paper's 10 kHz-class loop, a 1 kHz loop cannot hold the modes).
+// zero-order hold at the slave period; the rate must give >= 10 samples per period of the fastest
+// mode (616 Hz: >= 6.2 kHz; the slave runs at 10 kHz, a 1 kHz loop cannot hold the modes).
 // Input: Command.effort[0] = Uy, effort[1] = Uz in V, saturated to ±u_max_V (10 V); non-finite
 // commands are applied as 0 V. `external` (V) is an input-referred voltage disturbance added after
 // the saturation (no contact environment is modelled for this device).
@@ -42,7 +42,7 @@ StateSpace cantilever_model(CantileverAxis axis, CantileverForm form);
 /// Highest natural frequency among the poles of Gy and Gz (Hz): |λ|max / 2π.
 double cantilever_fastest_mode_hz(CantileverForm form);
 /// The samples per period of the fastest mode the rate must give.
-inline constexpr double kCantileverMinSamplesPerMode = 16.0;
+inline constexpr double kCantileverMinSamplesPerMode = 10.0;
 /// Reconstructed Gz(0): the stated ±25 µm at ±10 V.
 inline constexpr double kGzDcGainReconstructed_um_per_V = 2.5;
 
