@@ -19,6 +19,7 @@
 // (Levenberg–Marquardt, Eigen unsupported) on the residuals of eq. 7.
 #include <Eigen/Core>
 #include <cstdint>
+#include <string>
 #include <vector>
 
 #include "teleop/plant/force_sensors.hpp"
