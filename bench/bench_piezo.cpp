@@ -34,7 +34,7 @@ double circle_rms_um(control::CantileverHinfSlave& k, double f_hz) {
   int cnt = 0;
   for (int i = 0; i < n; ++i) {
     const double t = i * dt, rr = R * std::min(1.0, t / 0.4), w = 2 * std::numbers::pi * f_hz;
-    rv.position = teleop::core::Vec3(0.0, rr * std::cos(w * t) / scale, rr * std::sin(w * t) / scale);
+    rv.position = teleop::core::Vec3(rr * std::cos(w * t) / scale, rr * std::sin(w * t) / scale, 0.0);
     p.step(k.step(p.measure(), rv, dt), teleop::core::Vec3::Zero(), dt);
     if (t >= 0.5) {
       se += std::pow(p.true_delta_um()(0) - rr * std::cos(w * (t + dt)), 2) +

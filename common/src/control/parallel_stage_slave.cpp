@@ -9,9 +9,7 @@ namespace teleop::control {
 
 void validate(const ParallelStageSlaveParams& p) {
   plant::validate(p.stage);
-  core::require_range("scale_z", p.scale_z, -1.0, 1.0);
-  core::require_range("scale_alpha_rad_per_m", p.scale_alpha_rad_per_m, -10.0, 10.0);
-  core::require_range("scale_beta_rad_per_m", p.scale_beta_rad_per_m, -10.0, 10.0);
+  core::require_range("scale", p.scale, -1.0, 1.0);
   for (int a : p.master_axes) {
     if (a < 0 || a > 2) throw core::ParamError("master_axes", "entries must be 0, 1 or 2");
   }
@@ -27,9 +25,9 @@ core::Command ParallelStageSlave::step(const core::Measurement& local, const cor
   fault_ = nullptr;
   const auto& s = p_.stage;
   if (remote.valid) {
-    const Eigen::Vector3d pose(p_.scale_z * remote.position(p_.master_axes[0]),
-                               p_.scale_alpha_rad_per_m * remote.position(p_.master_axes[1]),
-                               p_.scale_beta_rad_per_m * remote.position(p_.master_axes[2]));
+    const Eigen::Vector3d pose = plant::pose_from_metres(
+        s, p_.scale * Eigen::Vector3d(remote.position(p_.master_axes[0]), remote.position(p_.master_axes[1]),
+                                      remote.position(p_.master_axes[2])));
     if (pose.allFinite()) {
       Eigen::Vector3d dL = plant::inverse_kinematics(s, pose);
       const double lo = (s.min_V - s.bias_V) * g_, hi = (s.max_V - s.bias_V) * g_;
@@ -38,7 +36,7 @@ core::Command ParallelStageSlave::step(const core::Measurement& local, const cor
       dL_ref_ = clamped;
     }
   }
-  const Eigen::Vector3d dL_meas = plant::inverse_kinematics(s, local.position);
+  const Eigen::Vector3d dL_meas = plant::inverse_kinematics(s, plant::pose_from_metres(s, local.position));
   const bool meas_ok = dL_meas.allFinite();
   if (!meas_ok) fault_ = "parallel_stage: non-finite measurement";
   core::Command c;
@@ -60,9 +58,9 @@ core::Command ParallelStageSlave::step(const core::Measurement& local, const cor
 Outgoing ParallelStageSlave::outgoing(const core::Measurement& local) const {
   Outgoing o;
   o.position.setZero();
-  if (p_.scale_z != 0.0) o.position(p_.master_axes[0]) = local.position(0) / p_.scale_z;
-  if (p_.scale_alpha_rad_per_m != 0.0) o.position(p_.master_axes[1]) = local.position(1) / p_.scale_alpha_rad_per_m;
-  if (p_.scale_beta_rad_per_m != 0.0) o.position(p_.master_axes[2]) = local.position(2) / p_.scale_beta_rad_per_m;
+  if (p_.scale != 0.0) {
+    for (int i = 0; i < 3; ++i) o.position(p_.master_axes[static_cast<std::size_t>(i)]) = local.position(i) / p_.scale;
+  }
   o.force = local.force;
   return o;
 }

@@ -127,6 +127,13 @@ bool in_workspace(const ParallelStageParams& p, const Eigen::Vector3d& pose) {
   return true;
 }
 
+Eigen::Vector3d pose_to_metres(const ParallelStageParams& p, const Eigen::Vector3d& pose) {
+  return {pose(0), p.R_m * pose(1), p.R_m * pose(2)};
+}
+Eigen::Vector3d pose_from_metres(const ParallelStageParams& p, const Eigen::Vector3d& m) {
+  return {m(0), m(1) / p.R_m, m(2) / p.R_m};
+}
+
 StateSpace link_dynamics() {
   double dc = 1.0;
   for (int i = 0; i < 3; ++i) dc *= kB0[i] / kA0[i];
@@ -154,7 +161,8 @@ ParallelStagePlant::ParallelStagePlant(const ParallelStageParams& p)
   meas_.effort = v_;
 }
 
-core::Vec3 ParallelStagePlant::true_position() const { return forward_kinematics(p_, dL_); }
+Eigen::Vector3d ParallelStagePlant::true_pose() const { return forward_kinematics(p_, dL_); }
+core::Vec3 ParallelStagePlant::true_position() const { return pose_to_metres(p_, true_pose()); }
 
 void ParallelStagePlant::step(const core::Command& u, const core::Vec3& /*external: no contact model*/, double dt_s) {
   if (!std::isfinite(dt_s) || dt_s <= 0.0) return;
@@ -176,7 +184,7 @@ void ParallelStagePlant::step(const core::Command& u, const core::Vec3& /*extern
     for (int i = 0; i < 3; ++i) gauge(i) += p_.gauge_noise_m * rng_.normal();
   }
   meas_.t_s = t_;
-  meas_.position = forward_kinematics(p_, gauge);
+  meas_.position = pose_to_metres(p_, forward_kinematics(p_, gauge));
   meas_.velocity.setZero();
   meas_.effort = v_;
 }

@@ -73,7 +73,7 @@ TEST(CantileverHinf, CircleOf25umTrackedAtPointOneAndOneHertz) {
       const double a = 2 * std::numbers::pi * f_hz * t;
       // Starts at (R, 0) after a ramp-in of the radius over the lead-in (no step at t = 0).
       const double rr = R * std::min(1.0, t / 0.4);
-      rv.position = teleop::core::Vec3(0.0, rr * std::cos(a) / scale, rr * std::sin(a) / scale);
+      rv.position = teleop::core::Vec3(rr * std::cos(a) / scale, rr * std::sin(a) / scale, 0.0);
       const auto c = k.step(plant.measure(), rv, dt);
       ASSERT_TRUE(c.effort.allFinite());
       plant.step(c, teleop::core::Vec3::Zero(), dt);
@@ -100,7 +100,7 @@ TEST(CantileverHinf, NoNaNReachesTheActuator) {
   Measurement m;
   RemoteView rv;
   rv.valid = true;
-  rv.position = teleop::core::Vec3(0.0, std::nan(""), 1e300);
+  rv.position = teleop::core::Vec3(std::nan(""), 1e300, 0.0);
   m.position = teleop::core::Vec3(std::nan(""), std::numeric_limits<double>::infinity(), 0.0);
   for (int i = 0; i < 1000; ++i) {
     const auto c = k.step(m, rv, 1e-4);
@@ -130,9 +130,9 @@ TEST(CantileverHinf, OutgoingMapsTheTipBackToMasterUnits) {
   Measurement m;
   m.position = teleop::core::Vec3(35e-6, -10e-6, 0.0);
   const auto o = k.outgoing(m);
-  EXPECT_NEAR(o.position(1), 0.1, 1e-12);
-  EXPECT_NEAR(o.position(2), -10.0 / 350.0, 1e-12);
-  EXPECT_EQ(o.position(0), 0.0);
+  EXPECT_NEAR(o.position(0), 0.1, 1e-12);
+  EXPECT_NEAR(o.position(1), -10.0 / 350.0, 1e-12);
+  EXPECT_EQ(o.position(2), 0.0);
 }
 
 // docs/piezo.md: with the paper's own targets (tr 30 ms, ε 1 %, k 1) in the reconstructed weight

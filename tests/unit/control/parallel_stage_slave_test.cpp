@@ -18,14 +18,15 @@ TEST(ParallelStageSlave, TracksAPoseCommandedByTheMaster) {
   ParallelStagePlant s(p.stage);
   RemoteView rv;
   rv.valid = true;
-  rv.position = Vec3(0.05, 0.05, 0.1);  // master x -> β, y -> α, z -> ΔZc
-  const Eigen::Vector3d want(1e-6, 1e-4, 1e-4);
+  const Eigen::Vector3d want(1e-6, 1e-4, 1e-4);  // (ΔZc, α, β)
+  const Eigen::Vector3d m = pose_to_metres(p.stage, want) / p.scale;
+  rv.position = Vec3(m(0), m(1), m(2));
   double worst_late = 0.0;
   for (int i = 0; i < 3000; ++i) {  // 0.3 s at 10 kHz
     const auto c = k.step(s.measure(), rv, 1e-4);
     s.step(c, Vec3::Zero(), 1e-4);
     if (i > 2000) {
-      const Eigen::Vector3d e = s.true_position() - want;
+      const Eigen::Vector3d e = s.true_pose() - want;
       worst_late = std::max(worst_late, std::max(std::abs(e(0)) / 1e-6, std::max(std::abs(e(1)), std::abs(e(2))) / 1e-4));
     }
   }

@@ -135,3 +135,17 @@ TEST(ParallelStage, BadParamsAndWorkspace) {
   EXPECT_FALSE(in_workspace(p, Eigen::Vector3d(5e-6, 0, 0)));  // ±2.4 µm per link
   EXPECT_FALSE(in_workspace(p, Eigen::Vector3d(std::nan(""), 0, 0)));
 }
+
+TEST(ParallelStage, MeasurementIsThePoseInMetres) {
+  ParallelStageParams p;
+  p.gauge_noise_m = 0.0;
+  p.dynamics = false;
+  ParallelStagePlant s(p);
+  teleop::core::Command u;
+  u.effort = teleop::core::Vec3(p.bias_V + 40.0, p.bias_V - 20.0, p.bias_V + 10.0);
+  s.step(u, teleop::core::Vec3::Zero(), 1e-4);
+  const Eigen::Vector3d pose = s.true_pose();
+  EXPECT_LT((s.measure().position - pose_to_metres(p, pose)).norm(), 1e-18);
+  EXPECT_NEAR(s.measure().position(1), p.R_m * pose(1), 1e-18);
+  EXPECT_LT((pose_from_metres(p, pose_to_metres(p, pose)) - pose).norm(), 1e-18);
+}

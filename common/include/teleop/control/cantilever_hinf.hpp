@@ -38,7 +38,7 @@ struct CantileverHinfParams {
   HinfOptions synthesis{};
   double rate_hz = 10000.0;                ///< the slave rate the controllers are discretised at
   double scale_um_per_m = 350.0;           ///< master metres -> tip µm (±0.1 m -> ±35 µm)
-  std::array<int, 2> master_axes{1, 2};    ///< master axis driving tip y, tip z
+  std::array<int, 2> master_axes{0, 1};    ///< master axis driving tip y, tip z (index-aligned: metrics compare axis i with axis i)
   double ref_limit_y_um = 35.0;
   double ref_limit_z_um = 25.0;
   double u_max_V = 10.0;

@@ -1,6 +1,8 @@
 #pragma once
 // Local loop of the in-parallel micromanipulator (plant/parallel_stage.hpp) under teleoperation:
-//   pose_ref = (ΔZc, α, β) = (scale_z · m[axis_z], scale_alpha · m[axis_alpha], scale_beta · m[axis_beta])
+//   pose_ref = (ΔZc, R α, R β) = scale · (m[axis_0], m[axis_1], m[axis_2])   (m; the measurement's
+//              units, plant/parallel_stage.hpp: one scale for the three axes, as eq. 16–17
+//              normalise the angles by R)
 //   ΔL_ref   = inverse kinematics (eq. 17, sign of eq. 9) of pose_ref, each clamped to the link's
 //              reachable range (target outside the workspace -> clamped, fault_event() says so)
 //   V_i      = bias + (ΔL_ref,i + x_i)/g,   ẋ_i = ki (ΔL_ref,i − ΔL̂_i)   (feed-forward + integral)
@@ -20,10 +22,8 @@ namespace teleop::control {
 /// YAML: slave.controller (kind: parallel_stage_local).
 struct ParallelStageSlaveParams {
   plant::ParallelStageParams stage{};
-  double scale_z = 1e-5;              ///< m of ΔZc per m of master (0.1 m -> 1 µm)
-  double scale_alpha_rad_per_m = 2e-3;///< rad per m of master (0.1 m -> 2e-4 rad = 0.011°)
-  double scale_beta_rad_per_m = 2e-3;
-  std::array<int, 3> master_axes{2, 1, 0};  ///< master axis for ΔZc, α, β
+  double scale = 1e-5;                      ///< stage m per master m (0.1 m -> 1 µm, 1.8e-4 rad)
+  std::array<int, 3> master_axes{0, 1, 2};  ///< master axis for ΔZc, R α, R β
   double ki_per_s = 50.0;
 };
 

@@ -28,7 +28,8 @@
 // eq. 14: R = (2/3) ΔL / |β| (the paper does not give R; docs/piezo.md).
 // Input: Command.effort[i] = piezo voltage of link i, clamped to [min_V, max_V] (0–150 V, the
 // linear range); non-finite -> bias. Sensing: strain gauge per link (ΔL with white noise),
-// Measurement.position = (ΔZc [m], α [rad], β [rad]) through the linear forward map,
+// Measurement.position = (ΔZc, R α, R β) in METRES through the linear forward map (the angles
+// normalised by R as eq. 16–17 print them, so one position scale fits all three axes),
 // Measurement.effort = the applied voltages. ZOH-exact link dynamics at the rate (>= 10 samples per
 // period of the 750 Hz mode).
 #include <Eigen/Core>
@@ -80,6 +81,10 @@ double platform_tilt_rad(double alpha, double beta);
 /// Whether the pose's link extensions are inside the voltage range (|V − bias| reachable).
 bool in_workspace(const ParallelStageParams& p, const Eigen::Vector3d& pose);
 
+/// (ΔZc, α, β) <-> (ΔZc, R α, R β): the pose in the measurement's metres.
+Eigen::Vector3d pose_to_metres(const ParallelStageParams& p, const Eigen::Vector3d& pose);
+Eigen::Vector3d pose_from_metres(const ParallelStageParams& p, const Eigen::Vector3d& m);
+
 /// Link dynamics D(s) of eq. 15 with unit DC gain (sections, rad/s).
 StateSpace link_dynamics();
 
@@ -88,7 +93,8 @@ class ParallelStagePlant : public Plant {
   explicit ParallelStagePlant(const ParallelStageParams& p);
   void step(const core::Command& u, const core::Vec3& external, double dt_s) override;
   core::Measurement measure() const override { return meas_; }
-  core::Vec3 true_position() const override;  ///< true pose (ΔZc, α, β)
+  core::Vec3 true_position() const override;  ///< true pose (ΔZc, R α, R β), m
+  Eigen::Vector3d true_pose() const;          ///< (ΔZc [m], α [rad], β [rad])
   core::Vec3 true_velocity() const override { return core::Vec3::Zero(); }
   int dof() const override { return 3; }
   const Eigen::Vector3d& link_extension_m() const { return dL_; }
