@@ -1,15 +1,20 @@
 // teleop: the user's front door. `run` one experiment (live processes or virtual time), `sweep` a
-// grid of experiments, `report` plots and a summary. Thin: the work is in teleop/node/.
+// grid of experiments, `report` plots and a summary, `design hinf` the cantilever's H∞ design.
+// Thin: the work is in the library.
 #include <CLI/CLI.hpp>
 #include <spdlog/spdlog.h>
 
+#include <cstdio>
 #include <filesystem>
 #include <random>
 
+#include "teleop/control/hinf_cache.hpp"
+#include "teleop/core/config.hpp"
 #include "teleop/core/error.hpp"
 #include "teleop/metrics/report.hpp"
 #include "teleop/runner/run.hpp"
 #include "teleop/runner/sweep.hpp"
+#include "teleop/setup/piezo.hpp"
 
 namespace {
 
@@ -27,6 +32,7 @@ int main(int argc, char** argv) {
                "  teleop run CONFIG --out DIR [--set key=value]... [--virtual] [--duration S] [--testbed NAME]\n"
                "  teleop sweep SWEEP.yaml --out DIR [--jobs N] [--live]\n"
                "  teleop report DIR\n"
+               "  teleop design hinf CONFIG [--set key=value]...\n"
                "Exit codes: 0 success, 1 the experiment ran but faulted or failed its checks, 2 bad usage/config."};
   app.require_subcommand(1);
 
@@ -57,6 +63,14 @@ int main(int argc, char** argv) {
   auto* report = app.add_subcommand("report", "draw PNG plots and report.md for a run or sweep directory");
   report->add_option("dir", report_dir, "a run or sweep directory")->required();
 
+  std::string design_config;
+  std::vector<std::string> design_overrides;
+  auto* design = app.add_subcommand("design", "controller design for a setup");
+  auto* hinf = design->add_subcommand("hinf", "synthesise the cantilever's H∞ controllers: γ, order, poles, step figures");
+  hinf->add_option("config", design_config, "experiment YAML file (slave.device.plant: cantilever)")->required();
+  hinf->add_option("--set", design_overrides, "override a key (repeatable)");
+  design->require_subcommand(1);
+
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
@@ -74,6 +88,19 @@ int main(int argc, char** argv) {
     }
     if (*sweep) return runner::run_sweep(sr);
     if (*report) return metrics::make_report(report_dir);
+    if (*hinf) {
+      const auto cfg = setup::load_experiment(design_config, design_overrides);
+      if (core::ConfigNode(YAML::Clone(cfg.slave.device), "slave.device").get_string("plant", "") != "cantilever") {
+        throw core::ConfigError("slave.device.plant: `design hinf` needs the cantilever setup");
+      }
+      const auto pp = setup::cantilever_plant_params(cfg, cfg.seed * 1000003u + 2u);
+      const auto hp = setup::cantilever_hinf_params(cfg);
+      bool cached = false;
+      auto k = core::with_prefix("scheme", [&] { return control::make_cantilever_hinf(hp, setup::hinf_cache_dir(cfg), &cached); });
+      std::printf("%s (%s)\n", design_config.c_str(), cached ? "loaded from the design cache" : "synthesised");
+      std::printf("%s", control::format_hinf_report(k, pp).c_str());
+      return 0;
+    }
   } catch (const teleop::core::ConfigError& e) {
     spdlog::error("{}", e.what());
     return core::kExitUsage;

@@ -12,8 +12,10 @@
 #include "teleop/plant/environment.hpp"
 #include "teleop/plant/operator.hpp"
 #include "teleop/plant/mms.hpp"
+#include "teleop/plant/parallel_stage.hpp"
 #include "teleop/plant/scara.hpp"
 #include "teleop/setup/mms.hpp"
+#include "teleop/setup/piezo.hpp"
 
 namespace teleop::setup {
 namespace {
@@ -36,7 +38,7 @@ Vec3 vec3_pad(const std::vector<double>& v) {
 
 std::string plant_kind(const YAML::Node& device, const std::string& path) {
   ConfigNode d(YAML::Clone(device), path);
-  return d.get_enum("plant", "scara", {"scara", "phantom", "mms"});
+  return d.get_enum("plant", "scara", {"scara", "phantom", "mms", "cantilever", "parallel_stage"});
 }
 
 // ---- operator reference (master) ------------------------------------------------------------
@@ -242,6 +244,13 @@ NodeParts build_parts(node::Role role, const ExperimentConfig& cfg) {
     parts.controller = make_scara_controller(role, ConfigNode(YAML::Clone(cfg.scheme), "scheme"), torque_per_V);
     return parts;
   }
+  const std::string slave_kind = plant_kind(cfg.slave.device, "slave.device");
+  if (is_piezo_plant(slave_kind)) {
+    if (master && kind != "phantom") {
+      throw ConfigError("master.device.plant: '" + kind + "' cannot drive the " + slave_kind + " (use phantom)");
+    }
+    return build_piezo_parts(role, cfg, slave_kind, seed);
+  }
   return build_mms_parts(role, cfg, kind, seed);
 }
 
@@ -261,6 +270,7 @@ SetupTraits setup_traits(const ExperimentConfig& cfg) {
     t.tracks_energy = t.scheme == "wave";
     return t;
   }
+  if (is_piezo_plant(kind)) return piezo_traits(cfg, kind);
   return mms_traits(cfg, kind);
 }
 
@@ -269,7 +279,7 @@ void validate_parts(const ExperimentConfig& cfg) {
   const std::string sk = plant_kind(cfg.slave.device, "slave.device");
   if ((mk == "scara") != (sk == "scara")) {
     throw ConfigError("master.device.plant: '" + mk + "' cannot be paired with slave.device.plant '" + sk +
-                      "' (scara pairs with scara; phantom with mms)");
+                      "' (scara pairs with scara; phantom with mms, cantilever or parallel_stage)");
   }
   if (mk == "scara" && ConfigNode(YAML::Clone(cfg.scheme), "scheme").get_string("kind", "pid_coupling") == "wave" &&
       cfg.master.rate_hz != cfg.slave.rate_hz) {
@@ -299,6 +309,10 @@ SafetyDefaults safety_defaults(const std::string& plant, node::Role role) {
     return {12.0, 20.0, 2.0, 0.05, role == node::Role::Slave ? 3.0 : 0.0, role == node::Role::Slave ? 0.3 : 0.0, 6.0, 100.0};
   }
   if (plant == "mms") return {10.0, 1.0, 5e-3, 5e-3, 0.0, 0.0, 10.0, 1.0};   // piezo drive: V; metres
+  // Piezo slaves (docs/piezo.md): ±10 V cantilever drive, 0–150 V stage links; no velocity sensor
+  // (velocity reads 0); alignment as for the MMS.
+  if (plant == "cantilever") return {10.0, 1.0, 5e-3, 5e-3, 0.0, 0.0, 10.0, 1.0};
+  if (plant == "parallel_stage") return {150.0, 1.0, 5e-3, 5e-3, 0.0, 0.0, 150.0, 1.0};
   return {10.0, 5.0, 0.05, 2e-3, 0.0, 0.0, 10.0, 1.0};                       // phantom: N; metres
 }
 
@@ -359,6 +373,10 @@ node::NodeParams node_params(node::Role role, const ExperimentConfig& cfg) {
     // produces no actuator force, not at 0 V (the end of the stroke).
     const double v0 = plant::dac_command_V(plant::MmsParams{}, 0.0);
     p.neutral_effort = Vec3::Constant(v0);
+  }
+  if (plant == "parallel_stage") {
+    // The links rest mid-stroke at the bias voltage: hold there, not at 0 V (the end of the stroke).
+    p.neutral_effort = Vec3::Constant(plant::ParallelStageParams{}.bias_V);
   }
   const double maxpos = s.get_double_gt("max_abs_remote_position", d.max_abs_position / (master ? tr.slave_per_master : 1.0) * 1.0, 0.0, 1e12);
   p.validator.max_abs_position = maxpos;

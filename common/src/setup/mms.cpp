@@ -178,6 +178,38 @@ WaveConfig parse_wave(ConfigNode s) {
 
 }  // namespace
 
+NodeParts phantom_master_parts(const ExperimentConfig& cfg) {
+  NodeParts parts;
+  auto plant = make_phantom(ConfigNode(YAML::Clone(cfg.master.device), "master.device"));
+  plant::OperatorHandParams hp;
+  {
+    ConfigNode op(YAML::Clone(cfg.master.world), "master.operator");
+    const std::string kind = op.get_enum("kind", "sine", {"sine", "step", "circle", "trace", "hold"});
+    hp.reference.amplitude = pad(op.get_doubles("amplitude_m", {0.072, 0.0}, -1.0, 1.0));
+    hp.reference.offset = pad(op.get_doubles("offset_m", {0.0}, -1.0, 1.0));
+    hp.reference.phase_rad = pad(op.get_doubles("phase_rad", {0.0}, -100, 100));
+    hp.reference.frequency_hz = op.get_double_gt("frequency_hz", 0.5, 0.0, 1000.0);
+    hp.reference.start_s = op.get_double("start_s", 0.0, 0.0, 1e6);
+    hp.reference.radius = op.get_double_gt("radius_m", 0.02, 0.0, 1.0);
+    hp.reference.trace_path = op.get_string("trace", "");
+    hp.reference.kind = kind == "step"     ? plant::ReferenceKind::Step
+                        : kind == "circle" ? plant::ReferenceKind::Circle
+                        : kind == "trace"  ? plant::ReferenceKind::Trace
+                                           : plant::ReferenceKind::Sine;
+    if (kind == "hold") hp.reference.amplitude = Vec3::Zero();
+    // A firm pen grip: 100 N/m, 8 N*s/m (docs/schemes.md: softer hands bounce in contact).
+    hp.stiffness = pad(op.get_doubles("stiffness", {100.0}, 0.0, 1e9));
+    hp.damping = pad(op.get_doubles("damping", {8.0}, 0.0, 1e9));
+    hp.max_effort = op.get_double("max_effort", 0.0, 0.0, 1e6);
+    op.finish();
+  }
+  auto hand = core::with_prefix("master.operator", [&] { return std::make_unique<plant::OperatorHand>(hp); });
+  const plant::ReferenceTrajectory ref = hand->reference();
+  parts.reference = [ref](double t) { return ref.sample(t).position; };
+  parts.device = std::make_unique<hw::SimDevice>(std::move(plant), std::move(hand));
+  return parts;
+}
+
 NodeParts build_mms_parts(node::Role role, const ExperimentConfig& cfg, const std::string& plant_kind, std::uint64_t seed) {
   const bool master = role == node::Role::Master;
   const NodeSettings& ns = master ? cfg.master : cfg.slave;
@@ -207,33 +239,7 @@ NodeParts build_mms_parts(node::Role role, const ExperimentConfig& cfg, const st
   }
   NodeParts parts;
   if (master) {
-    auto plant = make_phantom(ConfigNode(YAML::Clone(ns.device), dpath));
-    plant::OperatorHandParams hp;
-    {
-      ConfigNode op(YAML::Clone(ns.world), "master.operator");
-      const std::string kind = op.get_enum("kind", "sine", {"sine", "step", "circle", "trace", "hold"});
-      hp.reference.amplitude = pad(op.get_doubles("amplitude_m", {0.072, 0.0}, -1.0, 1.0));
-      hp.reference.offset = pad(op.get_doubles("offset_m", {0.0}, -1.0, 1.0));
-      hp.reference.phase_rad = pad(op.get_doubles("phase_rad", {0.0}, -100, 100));
-      hp.reference.frequency_hz = op.get_double_gt("frequency_hz", 0.5, 0.0, 1000.0);
-      hp.reference.start_s = op.get_double("start_s", 0.0, 0.0, 1e6);
-      hp.reference.radius = op.get_double_gt("radius_m", 0.02, 0.0, 1.0);
-      hp.reference.trace_path = op.get_string("trace", "");
-      hp.reference.kind = kind == "step"     ? plant::ReferenceKind::Step
-                          : kind == "circle" ? plant::ReferenceKind::Circle
-                          : kind == "trace"  ? plant::ReferenceKind::Trace
-                                             : plant::ReferenceKind::Sine;
-      if (kind == "hold") hp.reference.amplitude = Vec3::Zero();
-      // A firm pen grip: 100 N/m, 8 N*s/m (docs/schemes.md: softer hands bounce in contact).
-      hp.stiffness = pad(op.get_doubles("stiffness", {100.0}, 0.0, 1e9));
-      hp.damping = pad(op.get_doubles("damping", {8.0}, 0.0, 1e9));
-      hp.max_effort = op.get_double("max_effort", 0.0, 0.0, 1e6);
-      op.finish();
-    }
-    auto hand = core::with_prefix("master.operator", [&] { return std::make_unique<plant::OperatorHand>(hp); });
-    const plant::ReferenceTrajectory ref = hand->reference();
-    parts.reference = [ref](double t) { return ref.sample(t).position; };
-    parts.device = std::make_unique<hw::SimDevice>(std::move(plant), std::move(hand));
+    parts = phantom_master_parts(cfg);
     if (wave) {
       parts.controller = core::with_prefix("scheme", [&] { return std::make_unique<control::WaveMaster>(wc.master); });
     } else {
