@@ -28,6 +28,6 @@ TEST_P(Reference, VirtualMetricsAreByteIdentical) {
 
 INSTANTIATE_TEST_SUITE_P(Examples, Reference,
                          ::testing::Values("scara_pid", "scara_pid_1s", "scara_wave", "mms_passivity", "mms_sensor_fault",
-                                           "mms_wave"));
+                                           "mms_wave", "cantilever_hinf", "parallel_stage"));
 
 }  // namespace
