@@ -291,27 +291,27 @@ TEST(RunSweep, ShardsInOneDirectoryThenMergeGiveTheOneMachineSummary) {
   std::atomic<bool> stop{false};
   ASSERT_EQ(run_sweep(request(path, d.path / "one"), &stop), 0);
 
-  auto rq = request(path, d.path / "shared");
+  auto rq = request(path, d.path / "pool");
   rq.shard = SweepShard{1, 2};
   ASSERT_EQ(run_sweep(rq, &stop), 0);
-  EXPECT_TRUE(fs::exists(d.path / "shared/p0001/metrics.json"));
-  EXPECT_FALSE(fs::exists(d.path / "shared/p0000")) << "shard 1/2 runs only the odd points";
-  EXPECT_FALSE(fs::exists(d.path / "shared/summary.csv")) << "shards leave summary.csv to --merge";
+  EXPECT_TRUE(fs::exists(d.path / "pool/p0001/metrics.json"));
+  EXPECT_FALSE(fs::exists(d.path / "pool/p0000")) << "shard 1/2 runs only the odd points";
+  EXPECT_FALSE(fs::exists(d.path / "pool/summary.csv")) << "shards leave summary.csv to --merge";
 
-  auto mq = request(path, d.path / "shared");
+  auto mq = request(path, d.path / "pool");
   mq.merge = true;
   const auto partial = merge_sweep(mq);
   EXPECT_THAT(partial.missing, ElementsAre("p0000", "p0002"));
   EXPECT_THAT(partial.done, ElementsAre("p0001"));
   EXPECT_EQ(run_sweep(mq, &stop), 1) << "an incomplete merge exits 1";
-  EXPECT_THAT(slurp(d.path / "shared/summary.csv"), HasSubstr("p0000,pending"));
+  EXPECT_THAT(slurp(d.path / "pool/summary.csv"), HasSubstr("p0000,pending"));
 
   rq.shard = SweepShard{0, 2};
   ASSERT_EQ(run_sweep(rq, &stop), 0);
   EXPECT_EQ(run_sweep(mq, &stop), 0);
-  EXPECT_EQ(slurp(d.path / "shared/summary.csv"), slurp(d.path / "one/summary.csv"));
+  EXPECT_EQ(slurp(d.path / "pool/summary.csv"), slurp(d.path / "one/summary.csv"));
   // Only whole points are published: no working directories remain.
-  for (const auto& e : fs::directory_iterator(d.path / "shared")) {
+  for (const auto& e : fs::directory_iterator(d.path / "pool")) {
     EXPECT_NE(e.path().filename().string()[0], '.') << e.path();
   }
 }
