@@ -118,6 +118,7 @@ void CanDevice::handle_frame(const Frame& f) {
     NmtFrame n;
     if (decode_nmt(f, n) == FrameError::Ok) {
       ++c_.rx_nmt;
+      ++c_.rx_accepted;
     } else {
       ++c_.rx_rejected;
     }
@@ -127,6 +128,7 @@ void CanDevice::handle_frame(const Frame& f) {
     int counter = 0;
     if (decode_sync(f, counter) == FrameError::Ok) {
       ++c_.rx_sync;
+      ++c_.rx_accepted;
     } else {
       ++c_.rx_rejected;
     }
@@ -138,7 +140,11 @@ void CanDevice::handle_frame(const Frame& f) {
     return;
   }
   DriveClient& d = clients_[static_cast<std::size_t>(index_of_node_[static_cast<std::size_t>(c.node)])];
-  if (d.on_frame(f, c.function, now) != FrameError::Ok) ++c_.rx_rejected;
+  if (d.on_frame(f, c.function, now) == FrameError::Ok) {
+    ++c_.rx_accepted;
+  } else {
+    ++c_.rx_rejected;
+  }
   if (auto ev = d.take_fault_event()) record(*ev);
 }
 

@@ -150,9 +150,9 @@ FrameError DriveClient::on_frame(const Frame& f, Function fn, std::int64_t now_n
       }
       if (phase_ == Phase::Starting || phase_ == Phase::Enabling || phase_ == Phase::Enabled) {
         if (hb.state == NmtState::Operational) {
-          hb_armed_ = true;
+          seen_operational_ = true;
           if (phase_ == Phase::Starting) enter(Phase::Enabling, now_ns);
-        } else if (hb_armed_) {
+        } else if (seen_operational_) {  // a pre-operational heartbeat sent before our NMT start is no news
           fault("node " + node + " left operational (heartbeat reports " + std::string(to_string(hb.state)) + ")");
           enter(Phase::Reset, now_ns);
         }
@@ -273,6 +273,10 @@ void DriveClient::service(std::int64_t now_ns, std::vector<Frame>& out) {
         out.push_back(encode_nmt(NmtCommand::Start, p_.node));
         drive_state_ = cia402::State::NotReadyToSwitchOn;
         last_cw_ = 0;
+        // The heartbeat time is written: from now on silence longer than the timeout is a loss.
+        hb_armed_ = true;
+        seen_operational_ = false;
+        last_hb_ns_ = now_ns;
         enter(Phase::Starting, now_ns);
         break;
       }

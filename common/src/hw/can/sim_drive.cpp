@@ -25,8 +25,9 @@ void validate(const SimDriveParams& p) {
   core::require_range("joint", p.joint, 0, 1);
   core::require_positive("counts_per_rad", p.counts_per_rad);
   core::require_positive("rated_torque_Nm", p.rated_torque_Nm);
-  core::require_nonnegative("kp_V_per_rad", p.kp_V_per_rad);
-  core::require_nonnegative("kd_V_s_per_rad", p.kd_V_s_per_rad);
+  core::require_nonnegative("kp_Nm_per_rad", p.kp_Nm_per_rad);
+  core::require_nonnegative("kd_Nm_s_per_rad", p.kd_Nm_s_per_rad);
+  core::require_nonnegative("current_gain_V_per_A", p.current_gain_V_per_A);
 }
 
 SimDrive::SimDrive(const SimDriveParams& p) : p_(p) {
@@ -397,19 +398,22 @@ bool SimDrive::tpdo(std::uint16_t comm, std::uint16_t map, Frame& f) const {
   return true;
 }
 
-double SimDrive::voltage(double position_rad, double velocity_rad_s, const plant::DcMotorParams& motor) const {
-  if (state_ == cia402::State::QuickStopActive) return -p_.kd_V_s_per_rad * velocity_rad_s * 4.0;
-  if (state_ != cia402::State::OperationEnabled) return 0.0;
-  if (od(0x6060, 0) == 8) {
+double SimDrive::voltage(double position_rad, double velocity_rad_s, double current_A,
+                         const plant::DcMotorParams& motor) const {
+  double tau = 0.0;
+  if (state_ == cia402::State::QuickStopActive) {
+    tau = -p_.kd_Nm_s_per_rad * velocity_rad_s;
+  } else if (state_ == cia402::State::OperationEnabled && od(0x6060, 0) == 8) {
     const double target = static_cast<double>(static_cast<std::int32_t>(od(0x607A, 0))) / p_.counts_per_rad;
-    return p_.kp_V_per_rad * (target - position_rad) - p_.kd_V_s_per_rad * velocity_rad_s;
+    tau = p_.kp_Nm_per_rad * (target - position_rad) - p_.kd_Nm_s_per_rad * velocity_rad_s;
+  } else if (state_ == cia402::State::OperationEnabled && od(0x6060, 0) == 10) {
+    tau = static_cast<double>(static_cast<std::int16_t>(od(0x6071, 0))) * 1e-3 * p_.rated_torque_Nm;
+  } else {
+    return 0.0;  // not powered
   }
-  if (od(0x6060, 0) == 10) {
-    const double tau = static_cast<double>(static_cast<std::int16_t>(od(0x6071, 0))) * 1e-3 * p_.rated_torque_Nm;
-    const double current = tau / motor.torque_constant_Nm_per_A;
-    return motor.resistance_ohm * current + motor.back_emf_V_s_per_rad * velocity_rad_s;
-  }
-  return 0.0;
+  const double i_ref = tau / motor.torque_constant_Nm_per_A;
+  return motor.resistance_ohm * i_ref + motor.back_emf_V_s_per_rad * velocity_rad_s +
+         p_.current_gain_V_per_A * (i_ref - current_A);
 }
 
 void SimDrive::set_actual(double position_rad, double velocity_rad_s, double torque_Nm) {
@@ -458,12 +462,13 @@ void SimDriveBus::advance(std::int64_t now_ns) {
   dt = std::min(dt, 0.1);
   const plant::DcMotorParams& motor = plant_.params().motor;
   while (dt > 1e-9) {
-    const double h = std::min(dt, 1e-3);
+    const double h = std::min(dt, 1e-4);  // the drives' current loops run at 10 kHz
     const core::Vec3 q = plant_.true_position(), w = plant_.true_velocity();
+    const Eigen::Vector2d i = plant_.motor_current_A();
     core::Command u;
     for (const auto& d : drives_) {
       const int j = d->params().joint;
-      u.effort(j) = d->voltage(q(j), w(j), motor);
+      u.effort(j) = d->voltage(q(j), w(j), i(j), motor);
     }
     plant_.step(u, core::Vec3::Zero(), h);
     dt -= h;

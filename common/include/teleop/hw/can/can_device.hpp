@@ -57,6 +57,7 @@ struct CanCounters {
   std::uint64_t rx = 0;              ///< frames received (all kinds)
   std::uint64_t tx = 0;              ///< frames sent
   std::uint64_t tx_failed = 0;       ///< sends refused (queue full, interface down)
+  std::uint64_t rx_accepted = 0;     ///< decoded and acted on (rx = accepted + rejected + error_frames)
   std::uint64_t rx_rejected = 0;     ///< malformed, truncated or unexpected frames (not acted on)
   std::uint64_t rx_unknown_node = 0; ///< frames for node ids the device does not drive (also rejected)
   std::uint64_t rx_truncated = 0;    ///< short reads from the socket (also rejected)

@@ -110,6 +110,7 @@ class DriveClient {
   bool nmt_start_pending_ = false;
   std::int64_t last_hb_ns_ = 0;
   bool hb_armed_ = false;
+  bool seen_operational_ = false;
   std::optional<NmtState> nmt_;
   cia402::State drive_state_ = cia402::State::NotReadyToSwitchOn;
   std::uint16_t last_cw_ = 0;

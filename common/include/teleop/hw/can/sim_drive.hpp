@@ -11,11 +11,12 @@
 //    a received RPDO is latched and applied on the next SYNC (transmission type 0..240), every
 //    SYNC is answered with TPDO1 and TPDO2 (type 1) — only in NMT operational;
 //  - the CiA 402 power state machine (cia402::transition) driven by the controlword; the motor
-//    is powered only in operation enabled. Mode 8 (CSP): V = kp (θ_target − θ) − kd ω (the
-//    drive's position loop); mode 10 (CST): V = Ra I* + Ke ω, I* = τ*/Kt (a current-loop
-//    feed-forward that gives the armature current the torque asks for in steady state),
-//    both clamped by the plant's supply. Quick stop: V = −kd ω until |ω| < 0.01 rad/s (or 1 s),
-//    then switch on disabled (quick stop option code 2).
+//    is powered only in operation enabled. The torque demand τ* is, in mode 8 (CSP), the drive's
+//    position loop τ* = kp (θ_target − θ) − kd ω, in mode 10 (CST) the target torque; a current
+//    loop turns it into the motor voltage: I* = τ*/Kt, V = Ra I* + Ke ω + Kc (I* − I) (feed-
+//    forward of the armature equation plus a proportional correction, bandwidth (Ra + Kc)/La),
+//    updated every 0.1 ms and clamped by the plant's supply. Quick stop: τ* = −kd ω until
+//    |ω| < 0.01 rad/s (or 1 s), then switch on disabled (quick stop option code 2).
 //  - fault injection at a time after start: EMCY + fault state, heartbeats stop (the drive keeps
 //    working), or the whole node goes silent (no frame at all, it ignores the bus).
 // SimDriveBus puts one or more SimDrive on the joints of one ScaraPlant (plant/scara.hpp: the
@@ -45,8 +46,9 @@ struct SimDriveParams {
   int joint = 0;                    ///< plant joint 0 or 1
   double counts_per_rad = 10000.0 / (2.0 * 3.14159265358979323846);
   double rated_torque_Nm = 1.0;     ///< 1000 ‰ (object 0x6076, in mN·m)
-  double kp_V_per_rad = 60.0;       ///< CSP position loop
-  double kd_V_s_per_rad = 1.5;
+  double kp_Nm_per_rad = 2.0;       ///< CSP position loop stiffness
+  double kd_Nm_s_per_rad = 0.1;     ///< CSP position loop damping
+  double current_gain_V_per_A = 20.0;  ///< Kc of the current loop
   SimFaults faults;
 };
 
@@ -70,7 +72,7 @@ class SimDrive {
   void poll(std::int64_t now_ns, std::vector<Frame>& out);
 
   /// Motor voltage the drive applies now, given the joint state (0 V when not enabled).
-  double voltage(double position_rad, double velocity_rad_s, const plant::DcMotorParams& motor) const;
+  double voltage(double position_rad, double velocity_rad_s, double current_A, const plant::DcMotorParams& motor) const;
   /// Updates the actual values (0x6064, 0x606C, 0x6077) from the plant joint.
   void set_actual(double position_rad, double velocity_rad_s, double torque_Nm);
 
@@ -129,7 +131,7 @@ class SimDriveBus {
   /// Advances the plant to `now_ns`, then hands the frame to the drives (SYNC answers see the
   /// plant state at the SYNC).
   void on_frame(const Frame& f, std::int64_t now_ns, std::vector<Frame>& out);
-  /// Advances the plant to `now_ns` (in steps of at most 1 ms; a gap over 100 ms is skipped,
+  /// Advances the plant to `now_ns` (in steps of at most 0.1 ms; a gap over 100 ms is skipped,
   /// the motor held) and runs each drive's poll().
   void poll(std::int64_t now_ns, std::vector<Frame>& out);
   SimDrive& drive(std::size_t i) { return *drives_[i]; }
