@@ -4,7 +4,7 @@ if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/teleop.cpp)
 endif()
 if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/candrive.cpp)
   add_executable(teleop-candrive candrive.cpp)
-  target_link_libraries(teleop-candrive PRIVATE teleop::runner CLI11::CLI11 teleop_warnings)
+  target_link_libraries(teleop-candrive PRIVATE teleop::hw CLI11::CLI11 teleop_warnings)
 endif()
 # The plotting script is installed next to the binaries so `teleop report` finds it.
 configure_file(${CMAKE_CURRENT_SOURCE_DIR}/teleop_report.py ${CMAKE_BINARY_DIR}/bin/teleop_report.py COPYONLY)

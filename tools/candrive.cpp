@@ -1,0 +1,162 @@
+// teleop-candrive: simulated CANopen CiA 402 servo drives on a CAN interface, each node driving one
+// joint of the SCARA arm model (identified gearmotors), so that a CAN master (teleop-slave with
+// `device: {kind: can}`) runs with no hardware. Thin: flags -> hw::can::SimDriveBus + serve_drives.
+#include <CLI/CLI.hpp>
+
+#include "teleop/core/error.hpp"
+#include "teleop/hw/can/drive_server.hpp"
+
+#include <csignal>
+#include <cstdio>
+#include <string>
+#include <sys/signalfd.h>
+#include <unistd.h>
+#include <vector>
+
+namespace can = teleop::hw::can;
+
+namespace {
+constexpr int kExitUsage = 2;
+
+int usage_error(const std::string& msg) {
+  std::fprintf(stderr, "teleop-candrive: %s\n", msg.c_str());
+  return kExitUsage;
+}
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{
+      "teleop-candrive: simulated CiA 402 servo drives on a CAN bus (one process per bus).\n"
+      "Each --node ID:JOINT is a drive answering like a real one: NMT, expedited SDO (object\n"
+      "dictionary with mode of operation 0x6060, PDO mapping 0x1600/0x1A00/0x1A01, heartbeat 0x1017),\n"
+      "SYNC-triggered PDOs (RPDO target position/torque + controlword, TPDO statusword, position,\n"
+      "torque, velocity), the CiA 402 power state machine, heartbeats and EMCY. Behind every node is a\n"
+      "joint of the SCARA arm model (the identified gearmotor) driven by the drive's position loop\n"
+      "(CSP, mode 8) or current loop (CST, mode 10), in real time.\n"
+      "Examples:\n"
+      "  ip link add dev vcan0 type vcan && ip link set vcan0 up     # a virtual bus (root)\n"
+      "  teleop-candrive --interface vcan0 --node 1:0 --node 2:1\n"
+      "  teleop-candrive --interface vcan0 --node 1:0 --node 2:1 --fault-node 2 --emcy-at 3 --emcy-code 0x2310\n"
+      "  candump -L vcan0                                             # watch the traffic\n"
+      "Fault injection times count from the start of the process; --fault-node picks the drive\n"
+      "(default: the first). Stops on SIGINT/SIGTERM or after --duration; prints its counters.\n"
+      "Exit: 0 stopped normally, 1 the socket failed while running, 2 bad flags or interface."};
+  std::string iface = "vcan0";
+  std::vector<std::string> node_specs;
+  double counts_per_rad = can::SimDriveParams{}.counts_per_rad, rated_Nm = 1.0;
+  double kp = can::SimDriveParams{}.kp_Nm_per_rad, kd = can::SimDriveParams{}.kd_Nm_s_per_rad;
+  double emcy_at = -1, stop_hb_at = -1, silent_at = -1, duration = 0;
+  std::string emcy_code = "0x2310";
+  int fault_node = 0;
+  bool quiet = false;
+  app.add_option("--interface,-i", iface, "CAN interface (SocketCAN), e.g. vcan0 or can0")->capture_default_str();
+  app.add_option("--node,-n", node_specs, "a drive: NODE_ID[:JOINT], id 1..127, joint 0 or 1 (default: its position)")
+      ->required();
+  app.add_option("--counts-per-rad", counts_per_rad, "encoder counts per radian (all nodes); the master's counts_per_rad must match")
+      ->check(CLI::PositiveNumber)
+      ->capture_default_str();
+  app.add_option("--rated-torque-Nm", rated_Nm, "rated torque = 1000 per mille (all nodes); the master's rated_torque_Nm must match")
+      ->check(CLI::PositiveNumber)
+      ->capture_default_str();
+  app.add_option("--kp-Nm-per-rad", kp, "CSP position loop stiffness")->check(CLI::NonNegativeNumber)->capture_default_str();
+  app.add_option("--kd-Nm-s-per-rad", kd, "CSP position loop damping")->check(CLI::NonNegativeNumber)->capture_default_str();
+  app.add_option("--fault-node", fault_node, "node the fault flags act on (default: the first --node)");
+  app.add_option("--emcy-at", emcy_at, "seconds after start: send EMCY and enter the CiA 402 fault state (fault reset clears it)")
+      ->check(CLI::NonNegativeNumber);
+  app.add_option("--emcy-code", emcy_code, "EMCY error code, e.g. 0x2310 (continuous over-current), 0x3210 (over-voltage)")
+      ->capture_default_str();
+  app.add_option("--stop-heartbeat-at", stop_hb_at, "seconds after start: stop producing heartbeats (PDOs go on)")
+      ->check(CLI::NonNegativeNumber);
+  app.add_option("--silent-at", silent_at, "seconds after start: the node goes silent (sends nothing, ignores the bus)")
+      ->check(CLI::NonNegativeNumber);
+  app.add_option("--duration", duration, "stop after this many seconds (0 = until SIGINT/SIGTERM)")->check(CLI::NonNegativeNumber);
+  app.add_flag("--quiet,-q", quiet, "no start and exit lines on stderr");
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    return app.exit(e) == 0 ? 0 : kExitUsage;
+  }
+
+  std::vector<can::SimDriveParams> drives;
+  for (std::size_t i = 0; i < node_specs.size(); ++i) {
+    const std::string& s = node_specs[i];
+    can::SimDriveParams p;
+    const auto colon = s.find(':');
+    try {
+      std::size_t used = 0;
+      p.node = std::stoi(s.substr(0, colon), &used);
+      if (used != (colon == std::string::npos ? s.size() : colon)) throw std::invalid_argument("trailing text");
+      p.joint = static_cast<int>(i);
+      if (colon != std::string::npos) {
+        p.joint = std::stoi(s.substr(colon + 1), &used);
+        if (used != s.size() - colon - 1) throw std::invalid_argument("trailing text");
+      }
+    } catch (const std::exception&) {
+      return usage_error("--node '" + s + "': expected NODE_ID[:JOINT] (integers, e.g. 1:0)");
+    }
+    if (p.node < 1 || p.node > 127) return usage_error("--node '" + s + "': node id " + std::to_string(p.node) + " is outside 1..127");
+    if (p.joint < 0 || p.joint > 1) return usage_error("--node '" + s + "': joint " + std::to_string(p.joint) + " is outside 0..1 (the SCARA has two)");
+    p.counts_per_rad = counts_per_rad;
+    p.rated_torque_Nm = rated_Nm;
+    p.kp_Nm_per_rad = kp;
+    p.kd_Nm_s_per_rad = kd;
+    drives.push_back(p);
+  }
+  if (fault_node == 0) fault_node = drives.front().node;
+  bool found = false;
+  for (auto& d : drives) {
+    if (d.node != fault_node) continue;
+    found = true;
+    d.faults.emcy_at_s = emcy_at;
+    d.faults.stop_heartbeat_at_s = stop_hb_at;
+    d.faults.silent_at_s = silent_at;
+    try {
+      std::size_t used = 0;
+      const unsigned long code = std::stoul(emcy_code, &used, 0);
+      if (used != emcy_code.size() || code > 0xFFFF || code == 0) throw std::out_of_range("range");
+      d.faults.emcy_code = static_cast<std::uint16_t>(code);
+    } catch (const std::exception&) {
+      return usage_error("--emcy-code '" + emcy_code + "': expected a code 0x0001..0xFFFF (e.g. 0x2310)");
+    }
+  }
+  if (!found) return usage_error("--fault-node " + std::to_string(fault_node) + " is not one of the --node ids");
+
+  try {
+    can::SimDriveBus bus(drives, [] {
+      teleop::plant::ScaraParams p;
+      p.motor.input_delay_s = 0.0;  // the drive's own PWM: no DAQ path in between
+      p.motor.current_sensor_delay_s = 0.0;
+      p.dac_bits = 0;
+      return p;
+    }());
+    can::SocketCan sock(iface, can::filters_for_nodes(bus.nodes(), true));
+    sigset_t mask;
+    sigemptyset(&mask);
+    sigaddset(&mask, SIGINT);
+    sigaddset(&mask, SIGTERM);
+    sigprocmask(SIG_BLOCK, &mask, nullptr);
+    const int sfd = signalfd(-1, &mask, SFD_CLOEXEC | SFD_NONBLOCK);
+    can::ServeOptions opt;
+    opt.duration_s = duration;
+    opt.stop_fd = sfd;
+    if (!quiet) {
+      std::string list;
+      for (const auto& d : drives) list += (list.empty() ? "" : ", ") + std::to_string(d.node) + " (joint " + std::to_string(d.joint) + ")";
+      std::fprintf(stderr, "teleop-candrive: drives %s on %s\n", list.c_str(), iface.c_str());
+    }
+    bool io_error = false;
+    const can::ServeStats st = can::serve_drives(sock, bus, opt, io_error);
+    if (sfd >= 0) ::close(sfd);
+    if (!quiet) {
+      std::fprintf(stderr, "teleop-candrive: %.1f s, rx %llu tx %llu tx_failed %llu truncated %llu error_frames %llu%s\n",
+                   st.seconds, static_cast<unsigned long long>(st.rx), static_cast<unsigned long long>(st.tx),
+                   static_cast<unsigned long long>(st.tx_failed), static_cast<unsigned long long>(st.rx_truncated),
+                   static_cast<unsigned long long>(st.error_frames), io_error ? (" (stopped: " + sock.describe_error() + ")").c_str() : "");
+    }
+    return io_error ? 1 : 0;
+  } catch (const teleop::core::ParamError& e) {
+    return usage_error(e.what());
+  } catch (const teleop::core::ConfigError& e) {
+    return usage_error(std::string("--interface: ") + e.what());
+  }
+}
