@@ -265,6 +265,10 @@ Status CanDevice::write(const core::Command& cmd) {
   return s;
 }
 
+void CanDevice::set_quick_stop(bool on) {
+  for (auto& d : clients_) d.set_quick_stop(on);
+}
+
 bool CanDevice::all_enabled() const {
   return std::all_of(clients_.begin(), clients_.end(), [](const DriveClient& d) { return d.enabled(); });
 }

@@ -103,6 +103,11 @@ bool DriveClient::rpdo_due() const { return phase_ == Phase::Starting || phase_ 
 std::uint16_t DriveClient::next_controlword(std::int64_t now_ns) {
   std::uint16_t cw = cia402::controlword_towards_enabled(drive_state_, last_cw_);
   if (phase_ == Phase::Starting) cw = cia402::cw::kDisableVoltage;  // wait for the first statusword
+  if (quick_stop_ && drive_state_ != cia402::State::Fault) {
+    cw = (drive_state_ == cia402::State::OperationEnabled || drive_state_ == cia402::State::QuickStopActive)
+             ? cia402::cw::kQuickStop
+             : cia402::cw::kDisableVoltage;  // and stay off until released
+  }
   if (cw == cia402::cw::kFaultReset) {
     if (now_ns - last_reset_ns_ < ms_ns(p_.fault_reset_interval_ms)) {
       cw = cia402::cw::kDisableVoltage;  // hold bit 7 low until the next allowed edge
@@ -180,6 +185,9 @@ FrameError DriveClient::on_frame(const Frame& f, Function fn, std::int64_t now_n
       if (phase_ == Phase::Starting) enter(Phase::Enabling, now_ns);
       if (phase_ == Phase::Enabling && drive_state_ == cia402::State::OperationEnabled) {
         enter(Phase::Enabled, now_ns);
+      } else if (phase_ == Phase::Enabled && drive_state_ != cia402::State::OperationEnabled && quick_stop_ &&
+                 drive_state_ != cia402::State::Fault && drive_state_ != cia402::State::FaultReactionActive) {
+        enter(Phase::Enabling, now_ns);  // the quick stop we asked for: not a fault
       } else if (phase_ == Phase::Enabled && drive_state_ != cia402::State::OperationEnabled) {
         char sw[8];
         std::snprintf(sw, sizeof sw, "0x%04X", t.statusword);
@@ -297,6 +305,7 @@ void DriveClient::service(std::int64_t now_ns, std::vector<Frame>& out) {
       break;
     case Phase::Starting:
     case Phase::Enabling:
+      if (quick_stop_) phase_since_ns_ = now_ns;  // held off on purpose: the timeout counts from the release
       if (now_ns - phase_since_ns_ > ms_ns(p_.start_timeout_ms)) {
         char buf[160];
         std::snprintf(buf, sizeof buf, "node %d did not reach operation enabled within %.0f ms (drive %s, phase %s)",

@@ -28,6 +28,7 @@ void validate(const SimDriveParams& p) {
   core::require_nonnegative("kp_Nm_per_rad", p.kp_Nm_per_rad);
   core::require_nonnegative("kd_Nm_s_per_rad", p.kd_Nm_s_per_rad);
   core::require_nonnegative("current_gain_V_per_A", p.current_gain_V_per_A);
+  core::require_nonnegative("quick_stop_kd_Nm_s_per_rad", p.quick_stop_kd_Nm_s_per_rad);
 }
 
 SimDrive::SimDrive(const SimDriveParams& p) : p_(p) {
@@ -402,7 +403,7 @@ double SimDrive::voltage(double position_rad, double velocity_rad_s, double curr
                          const plant::DcMotorParams& motor) const {
   double tau = 0.0;
   if (state_ == cia402::State::QuickStopActive) {
-    tau = -p_.kd_Nm_s_per_rad * velocity_rad_s;
+    tau = -p_.quick_stop_kd_Nm_s_per_rad * velocity_rad_s;
   } else if (state_ == cia402::State::OperationEnabled && od(0x6060, 0) == 8) {
     const double target = static_cast<double>(static_cast<std::int32_t>(od(0x607A, 0))) / p_.counts_per_rad;
     tau = p_.kp_Nm_per_rad * (target - position_rad) - p_.kd_Nm_s_per_rad * velocity_rad_s;

@@ -161,6 +161,32 @@ TEST(CanDevice, InjectedEmcyFaultsWithTheCodeThenFaultResetReEnables) {
   EXPECT_EQ(rig.drives->drive(0).od(0x603F, 0), 0u);  // error code cleared by the reset
 }
 
+TEST(CanDevice, QuickStopBrakesDisablesAndReEnablesWithoutFault) {
+  CanRig rig(CanRig::two_joints(DriveMode::Cst));
+  ASSERT_TRUE(rig.run_until_ok(500));
+  core::Command c;
+  c.effort << 0.2, 0.0, 0.0;
+  for (int i = 0; i < 200; ++i) rig.cycle(c);
+  ASSERT_GT(rig.m.velocity(0), 1.0);  // spinning
+  rig.dev->set_quick_stop(true);
+  bool saw_quick_stop = false;
+  for (int i = 0; i < 1500; ++i) {
+    rig.cycle(c);
+    saw_quick_stop |= rig.drives->drive(0).state() == cia402::State::QuickStopActive;
+    if (i >= 2) {
+      EXPECT_NE(rig.last_read, hw::Status::Ok) << i;  // one SYNC round trip to see it
+    }
+  }
+  EXPECT_TRUE(saw_quick_stop);
+  EXPECT_EQ(rig.drives->drive(0).state(), cia402::State::SwitchOnDisabled);  // stopped, then off
+  EXPECT_LT(std::abs(rig.drives->plant().true_velocity()(0)), 0.05);
+  EXPECT_EQ(rig.last_read, hw::Status::NotReady);
+  EXPECT_EQ(rig.dev->counters().faults, 0u);
+  rig.dev->set_quick_stop(false);
+  EXPECT_TRUE(rig.run_until_ok(100));
+  EXPECT_EQ(rig.dev->counters().faults, 0u);
+}
+
 TEST(CanDevice, StoppedHeartbeatOrSilentNodeFaults) {
   for (int which = 0; which < 2; ++which) {
     auto drives = CanRig::two_drives();

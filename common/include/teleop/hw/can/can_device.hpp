@@ -92,6 +92,9 @@ class CanDevice : public Device {
   /// Handles one received frame as read() does (exposed for the fuzz test and for tools).
   void handle_frame(const Frame& f);
 
+  /// Quick stop on every node (CiA 402 transition 11: the drives brake and disable) while `on`;
+  /// status NotReady, no fault. Released: the nodes are enabled again (holding their position).
+  void set_quick_stop(bool on);
   bool all_enabled() const;
   const CanCounters& counters() const;
   const std::string& fault_cause() const { return cause_; }

@@ -76,6 +76,10 @@ class DriveClient {
   bool rpdo_due() const;
   /// The controlword for the next RPDO (advances the fault-reset edge logic).
   std::uint16_t next_controlword(std::int64_t now_ns);
+  /// While set: quick stop (controlword 0x02: the drive brakes, then switch on disabled) and stay
+  /// disabled; no fault event. Cleared: enable again through the normal sequence.
+  void set_quick_stop(bool on) { quick_stop_ = on; }
+  bool quick_stop() const { return quick_stop_; }
 
   Phase phase() const { return phase_; }
   bool enabled() const { return phase_ == Phase::Enabled; }
@@ -121,6 +125,7 @@ class DriveClient {
   int tpdo1_in_window_ = 0;
   bool sync_seen_ = false;
   bool faulted_ = false;
+  bool quick_stop_ = false;
   bool event_ = false;
   std::string cause_;
   std::optional<Emcy> last_emcy_;

@@ -15,7 +15,7 @@
 //    position loop τ* = kp (θ_target − θ) − kd ω, in mode 10 (CST) the target torque; a current
 //    loop turns it into the motor voltage: I* = τ*/Kt, V = Ra I* + Ke ω + Kc (I* − I) (feed-
 //    forward of the armature equation plus a proportional correction, bandwidth (Ra + Kc)/La),
-//    updated every 0.1 ms and clamped by the plant's supply. Quick stop: τ* = −kd ω until
+//    updated every 0.1 ms and clamped by the plant's supply. Quick stop: τ* = −kq ω until
 //    |ω| < 0.01 rad/s (or 1 s), then switch on disabled (quick stop option code 2).
 //  - fault injection at a time after start: EMCY + fault state, heartbeats stop (the drive keeps
 //    working), or the whole node goes silent (no frame at all, it ignores the bus).
@@ -49,6 +49,7 @@ struct SimDriveParams {
   double kp_Nm_per_rad = 2.0;       ///< CSP position loop stiffness
   double kd_Nm_s_per_rad = 0.1;     ///< CSP position loop damping
   double current_gain_V_per_A = 20.0;  ///< Kc of the current loop
+  double quick_stop_kd_Nm_s_per_rad = 0.3;  ///< quick stop brake τ* = −kq ω (the drive's 0x6085 ramp, simplified)
   SimFaults faults;
 };
 
