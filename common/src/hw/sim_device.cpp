@@ -89,8 +89,16 @@ bool FaultyDevice::active(FaultKind k, std::int64_t cycle) const {
 
 Status FaultyDevice::read(core::Measurement& out) {
   ++cycle_;
-  if (active(FaultKind::Timeout, cycle_)) { ++injected_; return Status::Timeout; }
-  if (active(FaultKind::CommError, cycle_)) { ++injected_; return Status::CommError; }
+  if (active(FaultKind::Timeout, cycle_)) {
+    ++injected_;
+    cause_ = "injected timeout (cycle " + std::to_string(cycle_) + ")";
+    return Status::Timeout;
+  }
+  if (active(FaultKind::CommError, cycle_)) {
+    ++injected_;
+    cause_ = "injected comm error (cycle " + std::to_string(cycle_) + ")";
+    return Status::CommError;
+  }
   const Status s = inner_->read(out);
   if (s == Status::Ok && active(FaultKind::NaN, cycle_)) {
     ++injected_;
@@ -101,7 +109,11 @@ Status FaultyDevice::read(core::Measurement& out) {
 }
 
 Status FaultyDevice::write(const core::Command& cmd) {
-  if (active(FaultKind::WriteFault, std::max<std::int64_t>(cycle_, 0))) { ++injected_; return Status::CommError; }
+  if (active(FaultKind::WriteFault, std::max<std::int64_t>(cycle_, 0))) {
+    ++injected_;
+    cause_ = "injected write fault (cycle " + std::to_string(cycle_) + ")";
+    return Status::CommError;
+  }
   return inner_->write(cmd);
 }
 

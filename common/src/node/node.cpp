@@ -114,7 +114,9 @@ core::StateMsg Node::cycle(std::int64_t now_ns, std::int64_t wall_ns, std::span<
     view.seq = remote_.hdr.seq;
   }
 
-  const hw::Status rs = device_->read(meas_);
+  const hw::Status read_status = device_->read(meas_);
+  // A failed write() (sent after the state machine ran) counts on the next cycle, like a failed read.
+  const hw::Status rs = read_status != hw::Status::Ok ? read_status : write_status_;
   if (rs != hw::Status::Ok) ++device_errors_;
 
   // Slave alignment: a reference in the master's units that starts at the slave's own pose and
@@ -144,6 +146,16 @@ core::StateMsg Node::cycle(std::int64_t now_ns, std::int64_t wall_ns, std::span<
     if (prev_state_ == NodeState::Safe || prev_state_ == NodeState::Fault || prev_state_ == NodeState::Idle) hold_.release();
     prev_state_ = st;
   }
+  if (rs != hw::Status::Ok) {
+    // The device's own words (heartbeat lost, EMCY code, ...) once per episode or new cause; the
+    // transition log keeps only the static status name.
+    std::string cause = device_->fault_cause();
+    if (!cause.empty() && (device_was_ok_ || cause != device_cause_)) {
+      faults_.push_back({t, "device " + std::string(hw::to_string(rs)) + ": " + cause});
+      device_cause_ = std::move(cause);
+    }
+  }
+  device_was_ok_ = rs == hw::Status::Ok;
 
   core::Command cmd;
   if (st == NodeState::Engaged) {
@@ -171,7 +183,7 @@ core::StateMsg Node::cycle(std::int64_t now_ns, std::int64_t wall_ns, std::span<
   }
   last_cmd_ = cmd;
   have_cmd_ = true;
-  device_->write(cmd);
+  write_status_ = device_->write(cmd);
   device_->advance(dt_s_);
 
   const control::Outgoing o = controller_->outgoing(meas_);

@@ -258,6 +258,51 @@ TEST(SafetyWiring, DeviceFaultGoesToFaultThenSafeAndHolds) {
   for (const auto& c : mock->commands()) ASSERT_TRUE(within_limits(c));
 }
 
+TEST(SafetyWiring, FailedWriteIsADeviceFaultWithTheDevicesCause) {
+  core::Measurement m;
+  m.position = core::Vec3(0.1, -0.2, 0.0);
+  auto inner = std::make_unique<hw::MockDevice>(std::vector<core::Measurement>{m});
+  auto dev = std::make_unique<hw::FaultyDevice>(std::move(inner), std::vector<hw::Fault>{{150, 3, hw::FaultKind::WriteFault}});
+  Node node(params(), std::move(dev), std::make_unique<Stiff>());
+  std::int64_t now = kT0;
+  std::uint64_t seq = 0;
+  bool engaged_before = false, faulted = false;
+  for (int k = 0; k < 160; ++k) {
+    now += kMs;
+    node.cycle(now, now, std::vector<core::StateMsg>{valid(++seq, now - kMs)}, now);
+    if (k < 150) engaged_before |= node.state() == NodeState::Engaged;
+    faulted |= node.state() == NodeState::Fault;
+  }
+  EXPECT_TRUE(engaged_before);
+  EXPECT_TRUE(faulted);  // write() returned CommError: the next cycle is a device fault
+  EXPECT_EQ(node.device_errors(), 3u);
+  bool cause_logged = false;
+  for (const auto& f : node.faults()) cause_logged |= f.cause == "device comm_error: injected write fault (cycle 150)";
+  EXPECT_TRUE(cause_logged);
+}
+
+TEST(SafetyWiring, DeviceCauseIsLoggedOncePerEpisode) {
+  core::Measurement m;
+  m.position = core::Vec3(0.1, -0.2, 0.0);
+  auto inner = std::make_unique<hw::MockDevice>(std::vector<core::Measurement>{m});
+  auto dev = std::make_unique<hw::FaultyDevice>(
+      std::move(inner), std::vector<hw::Fault>{{100, 5, hw::FaultKind::Timeout}, {300, 2, hw::FaultKind::CommError}});
+  Node node(params(), std::move(dev), std::make_unique<Stiff>());
+  std::int64_t now = kT0;
+  std::uint64_t seq = 0;
+  for (int k = 0; k < 400; ++k) {
+    now += kMs;
+    node.cycle(now, now, std::vector<core::StateMsg>{valid(++seq, now - kMs)}, now);
+  }
+  std::vector<std::string> device_causes;
+  for (const auto& f : node.faults())
+    if (f.cause.rfind("device ", 0) == 0) device_causes.push_back(f.cause);
+  // a new text each cycle (the cycle number) -> one entry per cycle of each episode
+  ASSERT_EQ(device_causes.size(), 7u);
+  EXPECT_EQ(device_causes.front(), "device timeout: injected timeout (cycle 100)");
+  EXPECT_EQ(device_causes.back(), "device comm_error: injected comm error (cycle 301)");
+}
+
 TEST(SafetyWiring, EstopLatchesSafeWhileTheLinkIsHealthy) {
   Rig r;
   std::int64_t now = kT0;

@@ -1,6 +1,7 @@
 #pragma once
 // Hardware behind read()/write() returning a status, never throwing in the loop (ros2_control).
 #include "teleop/core/types.hpp"
+#include <string>
 #include <string_view>
 
 namespace teleop::hw {
@@ -26,6 +27,9 @@ class Device {
   /// Simulated devices advance their plant here; real hardware ignores it (time passes by itself).
   virtual void advance(double /*dt_s*/) {}
   virtual int dof() const = 0;
+  /// Why the device last reported a non-Ok status, in words ("heartbeat lost node 2 ...");
+  /// empty when it has nothing to say. Read by the node when a status is not Ok.
+  virtual std::string fault_cause() const { return {}; }
 };
 
 }  // namespace teleop::hw

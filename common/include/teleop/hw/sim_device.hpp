@@ -108,6 +108,8 @@ class FaultyDevice : public Device {
   Device& inner() { return *inner_; }
   std::int64_t cycle() const { return cycle_; }
   std::int64_t injected() const { return injected_; }
+  /// "injected timeout (cycle 150)" after an injected status, else the inner device's cause.
+  std::string fault_cause() const override { return cause_.empty() ? inner_->fault_cause() : cause_; }
 
  private:
   bool active(FaultKind k, std::int64_t cycle) const;
@@ -115,6 +117,7 @@ class FaultyDevice : public Device {
   std::vector<Fault> faults_;
   std::int64_t cycle_ = -1;  // index of the last read()
   std::int64_t injected_ = 0;
+  std::string cause_;
 };
 
 }  // namespace teleop::hw

@@ -141,6 +141,9 @@ class Node {
   double max_cmd_step_ = 0.0;
   NodeState prev_state_ = NodeState::Idle;
   std::uint64_t device_errors_ = 0;
+  hw::Status write_status_ = hw::Status::Ok;  // the previous cycle's write(): acts on this cycle
+  bool device_was_ok_ = true;
+  std::string device_cause_;                   // the device's last cause put in faults_
   std::uint64_t remote_restarts_ = 0;
   std::vector<double> rtt_ms_;
   std::vector<double> one_way_ms_;

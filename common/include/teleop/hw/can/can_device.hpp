@@ -97,7 +97,7 @@ class CanDevice : public Device {
   void set_quick_stop(bool on);
   bool all_enabled() const;
   const CanCounters& counters() const;
-  const std::string& fault_cause() const { return cause_; }
+  std::string fault_cause() const override { return cause_; }
   /// The fault events so far (at most the newest 256).
   const std::vector<FaultEvent>& faults() const { return events_; }
   const DriveClient& node(std::size_t i) const { return clients_[i]; }
