@@ -15,6 +15,7 @@
 #include "teleop/plant/mms.hpp"
 #include "teleop/plant/parallel_stage.hpp"
 #include "teleop/plant/scara.hpp"
+#include "teleop/setup/can.hpp"
 #include "teleop/setup/comedi.hpp"
 #include "teleop/setup/mms.hpp"
 #include "teleop/setup/piezo.hpp"
@@ -38,10 +39,11 @@ Vec3 vec3_pad(const std::vector<double>& v) {
   return out;
 }
 
-// device.kind: sim (a plant model; the default) or comedi (a DAQ card wired to the real arm).
+// device.kind: sim (a plant model; the default), comedi (a DAQ card wired to the real arm) or can
+// (CANopen CiA 402 drives on a SocketCAN bus).
 std::string device_kind(const YAML::Node& device, const std::string& path) {
   ConfigNode d(YAML::Clone(device), path);
-  return d.get_enum("kind", "sim", {"sim", "comedi"});
+  return d.get_enum("kind", "sim", {"sim", "comedi", "can"});
 }
 
 std::string plant_kind(const YAML::Node& device, const std::string& path) {
@@ -250,6 +252,25 @@ NodeParts build_parts(node::Role role, const ExperimentConfig& cfg) {
     const plant::ScaraParams arm;
     parts.controller = make_scara_controller(role, ConfigNode(YAML::Clone(cfg.scheme), "scheme"),
                                              arm.motor.torque_constant_Nm_per_A / arm.motor.resistance_ohm);
+    return parts;
+  }
+  if (kind == "scara" && device_kind(ns.device, dpath) == "can") {
+    // The arm is real (or teleop-candrive's model) behind CANopen drives; the scheme is the
+    // scara's, commanding motor volts: effort_to_Nm defaults to the identified motor's Kt/Ra.
+    const plant::ScaraParams sp;
+    const double torque_per_V = sp.motor.torque_constant_Nm_per_A / sp.motor.resistance_ohm;
+    const hw::can::CanDeviceParams cp = parse_can_device(ConfigNode(YAML::Clone(ns.device), dpath), torque_per_V);
+    if (cp.mode == hw::can::DriveMode::Csp) {
+      throw ConfigError(dpath + ".mode: csp needs a scheme that commands positions; the scara schemes command "
+                                "efforts (use mode: cst)");
+    }
+    if (master) {
+      auto hand = make_operator(ConfigNode(YAML::Clone(ns.world), "master.operator"), "rad", 2.0, 0.05);
+      const plant::ReferenceTrajectory ref = hand->reference();
+      parts.reference = [ref](double t) { return ref.sample(t).position; };
+    }
+    parts.device = make_can_device(cp, dpath);
+    parts.controller = make_scara_controller(role, ConfigNode(YAML::Clone(cfg.scheme), "scheme"), torque_per_V);
     return parts;
   }
   if (kind == "scara") {

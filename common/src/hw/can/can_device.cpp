@@ -54,6 +54,7 @@ void validate(const CanDeviceParams& p, const std::string& prefix) {
   core::require_range(prefix + "heartbeat_timeout_factor", p.heartbeat_timeout_factor, 1.1, 10.0);
   core::require_range(prefix + "sdo_timeout_ms", p.sdo_timeout_ms, 1.0, 10000.0);
   core::require_range(prefix + "start_timeout_ms", p.start_timeout_ms, 1.0, 60000.0);
+  core::require_positive(prefix + "effort_to_Nm", p.effort_to_Nm);
 }
 
 CanDevice::CanDevice(const CanDeviceParams& p, std::unique_ptr<Transport> transport, Clock clock)
@@ -247,7 +248,7 @@ Status CanDevice::write(const core::Command& cmd) {
       if (finite && cmd.position_mode) target_counts_[i] = to_counts(cmd.position_ref(j), n.counts_per_rad);
       r.target_position = target_counts_[i];
     } else {
-      r.target_torque = finite ? to_permille(cmd.effort(j), n.rated_torque_Nm) : 0;
+      r.target_torque = finite ? to_permille(cmd.effort(j) * p_.effort_to_Nm, n.rated_torque_Nm) : 0;
     }
     out_.push_back(encode_rpdo1(n.id, p_.mode, r));
   }

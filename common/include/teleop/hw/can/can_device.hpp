@@ -8,7 +8,7 @@
 //                                 effort_j   = τ_permille / 1000 · rated_torque_Nm [N·m]
 //   write(): per enabled node one RPDO1 with the target — CSP: round(position_ref_j ·
 //            counts_per_rad) (a command without position_mode holds the present target);
-//            CST: round(effort_j / rated_torque_Nm · 1000) ‰, clamped to ±32767 — then the SYNC
+//            CST: round(effort_j · effort_to_Nm / rated_torque_Nm · 1000) ‰, clamped to ±32767 — then the SYNC
 //            when sync_period_ms has passed since the last one (the drives latch their RPDO and
 //            answer with their TPDOs on it). A node that is not enabled gets its actual position
 //            (CSP) or zero torque (CST) as target, so enabling never makes a jump.
@@ -45,6 +45,10 @@ struct CanDeviceParams {
   double heartbeat_timeout_factor = 2.0;  ///< consumer timeout = factor × heartbeat_ms
   double sdo_timeout_ms = 100.0;
   double start_timeout_ms = 2000.0;    ///< a node must be operation enabled this long after NMT start
+  /// N·m per unit of Command.effort (CST): 1 when the scheme commands torque; a scheme that
+  /// commands motor volts (the SCARA's) gives its torque per volt, Kt/Ra. Measurement.effort is
+  /// reported in N·m.
+  double effort_to_Nm = 1.0;
 };
 
 /// Throws core::ParamError with key prefix + "interface", "nodes", "nodes[i].id", "nodes[i].joint",
