@@ -1,0 +1,104 @@
+#!/usr/bin/env bash
+# Runs inside the VM (tests/system/vm-run.sh): examples/scara_can.yaml end to end — teleop run with
+# the slave's device on vcan0, two teleop-candrive joints — then the same with the drive process
+# killed and restarted, and with an EMCY injected. Checks metrics.json and slave.csv; prints the
+# numbers (TCG timing: functional checks, not performance).
+# Usage: scara_can.sh BIN_DIR SOURCE_DIR
+set -uo pipefail
+bin=${1:?usage: scara_can.sh BIN_DIR SOURCE_DIR}
+src=${2:?usage: scara_can.sh BIN_DIR SOURCE_DIR}
+out=$(mktemp -d /tmp/scara_can.XXXXXX)
+fails=0
+drive_pid=""
+cleanup() { [[ -n "$drive_pid" ]] && kill "$drive_pid" 2>/dev/null; wait 2>/dev/null; }
+trap cleanup EXIT
+start_drive() {  # extra flags...
+  "$bin/teleop-candrive" --interface vcan0 --node 1:0 --node 2:1 --counts-per-rad 1000 --rated-torque-Nm 2 "$@" \
+    >>"$out/candrive.log" 2>&1 &
+  drive_pid=$!
+}
+uptime_s() { awk '{print $1}' /proc/uptime; }  # CLOCK_BOOTTIME, 10 ms resolution (= monotonic here)
+check() { if python3 - "$@"; then :; else fails=$((fails + 1)); fi; }
+
+# 1. 5 s: both drives reach operation enabled, the slave engages, positions flow both ways
+start_drive
+"$bin/teleop" run "$src/examples/scara_can.yaml" --out "$out/run1" --quiet
+echo "run1: teleop run exit $?"
+check "$out/run1" <<'PY'
+import csv, json, sys
+d = sys.argv[1]
+m = json.load(open(d + "/metrics.json"))
+rows = list(csv.DictReader(open(d + "/slave.csv")))
+engaged = [r for r in rows if int(float(r["state"])) == 2]
+first = float(engaged[0]["t_s"]) if engaged else float("nan")
+moved = len({round(float(r["x0"]), 3) for r in engaged})
+faults = [f["cause"] for f in m.get("faults", [])]
+print(f"run1: slave cycles {len(rows)}, engaged {len(engaged)} from t = {first:.2f} s, distinct slave x0 values {moved}, "
+      f"tracking rms {m['tracking']['rms']:.3f} {m['tracking']['unit']}, overruns {m['overruns']}, faults {faults}")
+ok = len(engaged) > 0.3 * len(rows) and moved > 20 and not any("device" in c and "not_ready" not in c for c in faults)
+print("ok   run1" if ok else "FAIL run1"); sys.exit(0 if ok else 1)
+PY
+kill "$drive_pid" 2>/dev/null; wait "$drive_pid" 2>/dev/null; drive_pid=""
+
+# 2. kill the drives at ~4 s, restart at ~5.5 s: safe within 3 heartbeat periods, re-engaged after
+start_drive
+"$bin/teleop" run "$src/examples/scara_can.yaml" --out "$out/run2" --duration 12 --quiet &
+run=$!
+sleep 6
+t_kill=$(uptime_s); kill -9 "$drive_pid"; wait "$drive_pid" 2>/dev/null
+sleep 1.5
+t_restart=$(uptime_s); start_drive
+wait "$run"
+echo "run2: teleop run exit $? (kill at uptime $t_kill, restart at $t_restart)"
+check "$out/run2" "$t_kill" "$t_restart" <<'PY'
+import csv, json, sys
+d, t_kill, t_restart = sys.argv[1], float(sys.argv[2]), float(sys.argv[3])
+m = json.load(open(d + "/metrics.json"))
+rows = list(csv.DictReader(open(d + "/slave.csv")))
+st = lambda r: int(float(r["state"]))
+after_kill = [r for r in rows if float(r["t_mono_s"]) >= t_kill]
+safe = next((r for r in after_kill if st(r) in (3, 4)), None)
+dt_ms = (float(safe["t_mono_s"]) - t_kill) * 1e3 if safe else float("inf")
+after_restart = [r for r in rows if float(r["t_mono_s"]) >= t_restart]
+re = next((i for i, r in enumerate(after_restart) if st(r) == 2), None)
+step = 0.0
+if re is not None:
+    seg = after_restart[max(re - 50, 0):re + 200]
+    for a, b in zip(seg, seg[1:]):
+        step = max(step, abs(float(b["u0"]) - float(a["u0"])), abs(float(b["u1"]) - float(a["u1"])))
+faults = [f["cause"] for f in m.get("faults", [])]
+hb = [c for c in faults if "heartbeat lost node" in c]
+print(f"run2: safe {dt_ms:.0f} ms after the kill (heartbeat 50 ms: 3 periods = 150 ms; /proc/uptime has 10 ms steps), "
+      f"re-engaged {'%.2f s after the restart' % (float(after_restart[re]['t_mono_s']) - t_restart) if re is not None else 'NEVER'}, "
+      f"largest command step around re-engagement {step:.3f} V, heartbeat faults {hb[:2]}")
+ok = dt_ms <= 150 + 10 and re is not None and len(hb) > 0
+print("ok   run2" if ok else "FAIL run2"); sys.exit(0 if ok else 1)
+PY
+kill "$drive_pid" 2>/dev/null; wait "$drive_pid" 2>/dev/null; drive_pid=""
+
+# 3. EMCY on node 2 at 4 s: safe, cause with the code
+start_drive --fault-node 2 --emcy-at 4 --emcy-code 0x2310
+"$bin/teleop" run "$src/examples/scara_can.yaml" --out "$out/run3" --duration 7 --quiet
+echo "run3: teleop run exit $?"
+check "$out/run3" <<'PY'
+import csv, json, sys
+d = sys.argv[1]
+m = json.load(open(d + "/metrics.json"))
+faults = [f["cause"] for f in m.get("faults", [])]
+emcy = [c for c in faults if "EMCY node 2 code 0x2310" in c]
+rows = list(csv.DictReader(open(d + "/slave.csv")))
+print(f"run3: EMCY faults {emcy[:1]}, slave states seen {sorted({int(float(r['state'])) for r in rows})}")
+ok = len(emcy) > 0
+print("ok   run3" if ok else "FAIL run3"); sys.exit(0 if ok else 1)
+PY
+
+# 4. bad input: a node id out of range -> exit 2 naming the key; no vcan interface -> exit 2
+"$bin/teleop" run "$src/examples/scara_can.yaml" --out "$out/bad1" --set 'slave.device.nodes=[{id: 128, joint: 0}]' 2>"$out/bad1.err"
+rc=$?; echo "bad id: exit $rc: $(head -c 200 "$out/bad1.err")"
+[[ $rc == 2 ]] && grep -q "slave.device.nodes\[0\].id" "$out/bad1.err" && echo "ok   bad id" || { echo "FAIL bad id"; fails=$((fails + 1)); }
+"$bin/teleop" run "$src/examples/scara_can.yaml" --out "$out/bad2" --set slave.device.interface=vcan7 2>"$out/bad2.err"
+rc=$?; echo "missing interface: exit $rc: $(head -c 200 "$out/bad2.err")"
+[[ $rc == 2 ]] && grep -q "slave.device.interface" "$out/bad2.err" && echo "ok   missing interface" || { echo "FAIL missing interface"; fails=$((fails + 1)); }
+
+if ((fails)); then echo "scara_can: $fails check(s) failed (logs in $out)"; exit 1; fi
+echo "scara_can: all checks passed"
