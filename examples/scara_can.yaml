@@ -6,25 +6,29 @@
 #   build/bin/teleop-candrive --interface vcan0 --node 1:0 --node 2:1 --counts-per-rad 1000 --rated-torque-Nm 2 &
 #   build/bin/teleop run examples/scara_can.yaml --out runs/scara_can
 # On a kernel without CAN (no vcan), run it inside the VM: tests/system/vm-run.sh (docs/system-tests.md).
+# teleop-candrive stands in for hardware, which never waits for a CPU: give it a higher real-time
+# priority than the nodes (80) when they run SCHED_FIFO on the same cores, e.g. `chrt -f 85 ...`.
 # The node stays out of engagement (device not ready) until both drives are operation enabled;
 # heartbeat loss, an EMCY or a drive fault put it in its safe state with the cause in metrics.json.
 experiment: {name: scara_can, duration_s: 5, seed: 1}
-dds: {domain_id: auto, qos: udp, deadline_ms: 200, lease_ms: 500, profile: localhost}
+dds: {domain_id: auto, qos: udp, deadline_ms: 500, lease_ms: 1000, profile: localhost}  # lenient: TCG stalls
 master:
   rate_hz: 200                # in the emulated VM: <= 200 Hz (DESIGN of the system tests), 1000 on hardware
-  stale_timeout_ms: 200
+  stale_timeout_ms: 500
   device: {kind: sim, plant: scara}
   operator: {kind: sine, amplitude_rad: [0.3, 0.2], frequency_hz: 0.5}
 slave:
   rate_hz: 200
-  stale_timeout_ms: 200
+  stale_timeout_ms: 500
   device:
     kind: can
     plant: scara              # the arm behind the drives (scheme and safety defaults)
     interface: vcan0
     mode: cst                 # csp needs a scheme that commands positions
     sync_period_ms: 5         # one SYNC per slave cycle at 200 Hz
-    heartbeat_ms: 50          # drives' heartbeat (0x1017); lost after 2 x 50 ms
+    heartbeat_ms: 100         # drives' heartbeat (0x1017); lost after 2 x 100 ms
+    sdo_timeout_ms: 500       # generous: the emulated VM stalls processes for 100 ms and more
+    start_timeout_ms: 10000
     nodes:
       - {id: 1, joint: 0, counts_per_rad: 1000, rated_torque_Nm: 2}
       - {id: 2, joint: 1, counts_per_rad: 1000, rated_torque_Nm: 2}

@@ -12,18 +12,26 @@ fails=0
 drive_pid=""
 cleanup() { [[ -n "$drive_pid" ]] && kill "$drive_pid" 2>/dev/null; wait 2>/dev/null; }
 trap cleanup EXIT
-start_drive() {  # extra flags...
-  "$bin/teleop-candrive" --interface vcan0 --node 1:0 --node 2:1 --counts-per-rad 1000 --rated-torque-Nm 2 "$@" \
+start_drive() {  # extra flags...; above the nodes' SCHED_FIFO 80: a real drive never waits for a CPU
+  chrt -f 85 "$bin/teleop-candrive" --interface vcan0 --node 1:0 --node 2:1 --counts-per-rad 1000 --rated-torque-Nm 2 "$@" \
     >>"$out/candrive.log" 2>&1 &
   drive_pid=$!
 }
 uptime_s() { awk '{print $1}' /proc/uptime; }  # CLOCK_BOOTTIME, 10 ms resolution (= monotonic here)
-check() { if python3 - "$@"; then :; else fails=$((fails + 1)); fi; }
+check() {  # DIR ARGS... < python: on failure, show what the run left
+  if python3 - "$@"; then :; else
+    fails=$((fails + 1))
+    echo "---- $1/metrics.json:"; cat "$1/metrics.json" 2>/dev/null | head -c 3000; echo
+    for f in "$1"/*.log "$out/candrive.log"; do [[ -f $f ]] && { echo "---- $f (tail):"; tail -n 15 "$f"; }; done
+  fi
+}
+runs=${SCARA_CAN_RUNS:-1234}  # which parts to run (debugging: SCARA_CAN_RUNS=1)
 
+if [[ $runs == *1* ]]; then
 # 1. 5 s: both drives reach operation enabled, the slave engages, positions flow both ways
 start_drive
-"$bin/teleop" run "$src/examples/scara_can.yaml" --out "$out/run1" --quiet
-echo "run1: teleop run exit $?"
+"$bin/teleop" run "$src/examples/scara_can.yaml" --out "$out/run1" --quiet 2>&1 | tail -n 20
+echo "run1: teleop run exit ${PIPESTATUS[0]}"
 check "$out/run1" <<'PY'
 import csv, json, sys
 d = sys.argv[1]
@@ -33,13 +41,16 @@ engaged = [r for r in rows if int(float(r["state"])) == 2]
 first = float(engaged[0]["t_s"]) if engaged else float("nan")
 moved = len({round(float(r["x0"]), 3) for r in engaged})
 faults = [f["cause"] for f in m.get("faults", [])]
+tr = m.get("tracking") or {}
 print(f"run1: slave cycles {len(rows)}, engaged {len(engaged)} from t = {first:.2f} s, distinct slave x0 values {moved}, "
-      f"tracking rms {m['tracking']['rms']:.3f} {m['tracking']['unit']}, overruns {m['overruns']}, faults {faults}")
+      f"tracking rms {tr.get('rms')} {tr.get('unit')}, overruns {m['overruns']}, faults {faults}")
 ok = len(engaged) > 0.3 * len(rows) and moved > 20 and not any("device" in c and "not_ready" not in c for c in faults)
 print("ok   run1" if ok else "FAIL run1"); sys.exit(0 if ok else 1)
 PY
 kill "$drive_pid" 2>/dev/null; wait "$drive_pid" 2>/dev/null; drive_pid=""
+fi
 
+if [[ $runs == *2* ]]; then
 # 2. kill the drives at ~4 s, restart at ~5.5 s: safe within 3 heartbeat periods, re-engaged after
 start_drive
 "$bin/teleop" run "$src/examples/scara_can.yaml" --out "$out/run2" --duration 12 --quiet &
@@ -68,14 +79,16 @@ if re is not None:
         step = max(step, abs(float(b["u0"]) - float(a["u0"])), abs(float(b["u1"]) - float(a["u1"])))
 faults = [f["cause"] for f in m.get("faults", [])]
 hb = [c for c in faults if "heartbeat lost node" in c]
-print(f"run2: safe {dt_ms:.0f} ms after the kill (heartbeat 50 ms: 3 periods = 150 ms; /proc/uptime has 10 ms steps), "
+print(f"run2: safe {dt_ms:.0f} ms after the kill (heartbeat 100 ms: 3 periods = 300 ms; /proc/uptime has 10 ms steps), "
       f"re-engaged {'%.2f s after the restart' % (float(after_restart[re]['t_mono_s']) - t_restart) if re is not None else 'NEVER'}, "
       f"largest command step around re-engagement {step:.3f} V, heartbeat faults {hb[:2]}")
-ok = dt_ms <= 150 + 10 and re is not None and len(hb) > 0
+ok = dt_ms <= 300 + 10 and re is not None and len(hb) > 0
 print("ok   run2" if ok else "FAIL run2"); sys.exit(0 if ok else 1)
 PY
 kill "$drive_pid" 2>/dev/null; wait "$drive_pid" 2>/dev/null; drive_pid=""
+fi
 
+if [[ $runs == *3* ]]; then
 # 3. EMCY on node 2 at 4 s: safe, cause with the code
 start_drive --fault-node 2 --emcy-at 4 --emcy-code 0x2310
 "$bin/teleop" run "$src/examples/scara_can.yaml" --out "$out/run3" --duration 7 --quiet
@@ -91,7 +104,10 @@ print(f"run3: EMCY faults {emcy[:1]}, slave states seen {sorted({int(float(r['st
 ok = len(emcy) > 0
 print("ok   run3" if ok else "FAIL run3"); sys.exit(0 if ok else 1)
 PY
+kill "$drive_pid" 2>/dev/null; wait "$drive_pid" 2>/dev/null; drive_pid=""
+fi
 
+if [[ $runs == *4* ]]; then
 # 4. bad input: a node id out of range -> exit 2 naming the key; no vcan interface -> exit 2
 "$bin/teleop" run "$src/examples/scara_can.yaml" --out "$out/bad1" --set 'slave.device.nodes=[{id: 128, joint: 0}]' 2>"$out/bad1.err"
 rc=$?; echo "bad id: exit $rc: $(head -c 200 "$out/bad1.err")"
@@ -99,6 +115,7 @@ rc=$?; echo "bad id: exit $rc: $(head -c 200 "$out/bad1.err")"
 "$bin/teleop" run "$src/examples/scara_can.yaml" --out "$out/bad2" --set slave.device.interface=vcan7 2>"$out/bad2.err"
 rc=$?; echo "missing interface: exit $rc: $(head -c 200 "$out/bad2.err")"
 [[ $rc == 2 ]] && grep -q "slave.device.interface" "$out/bad2.err" && echo "ok   missing interface" || { echo "FAIL missing interface"; fails=$((fails + 1)); }
+fi
 
 if ((fails)); then echo "scara_can: $fails check(s) failed (logs in $out)"; exit 1; fi
 echo "scara_can: all checks passed"

@@ -258,6 +258,14 @@ void DriveClient::service(std::int64_t now_ns, std::vector<Frame>& out) {
     enter(Phase::Reset, now_ns);
   }
   const std::string node = std::to_string(p_.node);
+  // Silence counts only while we were running: if this process itself was stalled (no service()
+  // for more than half the timeout: a starved VM, a swapped-out host), the drive had no chance to
+  // be heard either, so the stall is not blamed on it. Frames that did arrive were drained first.
+  if (last_service_ns_ != 0 && now_ns - last_service_ns_ > ms_ns(p_.heartbeat_timeout_ms) / 2) {
+    last_hb_ns_ += now_ns - last_service_ns_;
+    ++c_.own_stalls;
+  }
+  last_service_ns_ = now_ns;
   if (hb_armed_ && now_ns - last_hb_ns_ > ms_ns(p_.heartbeat_timeout_ms)) {
     ++c_.heartbeat_lost;
     char buf[96];

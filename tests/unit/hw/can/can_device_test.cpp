@@ -140,6 +140,22 @@ TEST(CanDevice, HeartbeatLossFaultsWithinThreeHeartbeatPeriodsAndRecoversAfterRe
   EXPECT_EQ(rig.dev->node(0).counters().enabled_count, 2u);
 }
 
+TEST(CanDevice, OwnStallIsNotBlamedOnTheDrives) {
+  CanRig rig;
+  ASSERT_TRUE(rig.run_until_ok(500));
+  // The whole machine stalls 300 ms (> 2 x 20 ms timeout): neither the drives nor the adapter ran.
+  rig.now_ns += 300'000'000;
+  for (int i = 0; i < 100; ++i) {
+    rig.cycle();
+    EXPECT_EQ(rig.last_read, hw::Status::Ok) << i;
+  }
+  EXPECT_EQ(rig.dev->counters().heartbeat_lost, 0u);
+  EXPECT_EQ(rig.dev->node(0).counters().own_stalls, 1u);
+  // but a drive that stays silent after the stall is still lost
+  rig.kill_drives();
+  EXPECT_TRUE(rig.run_until([&] { return rig.last_read == hw::Status::Fault; }, 60));
+}
+
 TEST(CanDevice, InjectedEmcyFaultsWithTheCodeThenFaultResetReEnables) {
   auto drives = CanRig::two_drives();
   drives[0].faults.emcy_at_s = 0.4;

@@ -11,7 +11,8 @@
 //   Enabling   controlword from the statusword (cia402::controlword_towards_enabled); fault reset
 //              edges at most every fault_reset_interval_ms;
 //   Enabled    operation enabled; the adapter sends the loop's targets.
-// A fault event (heartbeat older than heartbeat_timeout_ms -> Lost; EMCY with a non-zero code; the
+// A fault event (heartbeat older than heartbeat_timeout_ms -> Lost — time during which this
+// process itself did not run, a gap between service() calls over half the timeout, is not counted; EMCY with a non-zero code; the
 // drive leaving operation enabled; an SDO abort or no SDO answer -> Failed; the NMT state leaving
 // operational) sets faulted() and a cause; faulted() clears when the node is back in Enabled.
 // Lost waits for a boot-up or heartbeat, Failed retries after retry_ms; both then start at Reset.
@@ -58,6 +59,7 @@ struct DriveCounters {
   std::uint64_t pdo_missing = 0;  ///< SYNC windows that ended without a TPDO1 from this node
   std::uint64_t pdo_late = 0;     ///< TPDO1s beyond the first in one SYNC window (an earlier one's late answer)
   std::uint64_t enabled_count = 0; ///< times the node reached operation enabled
+  std::uint64_t own_stalls = 0;    ///< service() gaps > half the heartbeat timeout (not blamed on the drive)
 };
 
 class DriveClient {
@@ -113,6 +115,7 @@ class DriveClient {
   int sdo_tries_ = 0;
   bool nmt_start_pending_ = false;
   std::int64_t last_hb_ns_ = 0;
+  std::int64_t last_service_ns_ = 0;
   bool hb_armed_ = false;
   bool seen_operational_ = false;
   std::optional<NmtState> nmt_;
