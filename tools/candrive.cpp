@@ -127,6 +127,9 @@ int main(int argc, char** argv) {
       p.motor.input_delay_s = 0.0;  // the drive's own PWM: no DAQ path in between
       p.motor.current_sensor_delay_s = 0.0;
       p.dac_bits = 0;
+      // 0.5 ms RK4 sub-steps (the drive's loops run at 2 kHz): h·|λ| ≤ 0.1 for the current loop's
+      // (Ra + Kc)/La = 192 rad/s, and 5x cheaper than 0.1 ms — the emulated VM has little CPU to spare.
+      p.substep_s = 5e-4;
       return p;
     }());
     can::SocketCan sock(iface, can::filters_for_nodes(bus.nodes(), true));

@@ -44,6 +44,12 @@ faults = [f["cause"] for f in m.get("faults", [])]
 tr = m.get("tracking") or {}
 print(f"run1: slave cycles {len(rows)}, engaged {len(engaged)} from t = {first:.2f} s, distinct slave x0 values {moved}, "
       f"tracking rms {tr.get('rms')} {tr.get('unit')}, overruns {m['overruns']}, faults {faults}")
+def rng(rs, k):
+    v = [float(r[k]) for r in rs]
+    return f"[{min(v):.3f}, {max(v):.3f}]" if v else "[]"
+print(f"run1: engaged ranges x0 {rng(engaged, 'x0')} x1 {rng(engaged, 'x1')} rx0 {rng(engaged, 'rx0')} "
+      f"u0 {rng(engaged, 'u0')} u1 {rng(engaged, 'u1')}; all cycles x0 {rng(rows, 'x0')} x1 {rng(rows, 'x1')}")
+print("run1: states over time", "".join(str(int(float(r["state"]))) for r in rows[::10]))
 ok = len(engaged) > 0.3 * len(rows) and moved > 20 and not any("device" in c and "not_ready" not in c for c in faults)
 print("ok   run1" if ok else "FAIL run1"); sys.exit(0 if ok else 1)
 PY

@@ -142,6 +142,8 @@ FrameError DriveClient::on_frame(const Frame& f, Function fn, std::int64_t now_n
           enter(Phase::Configure, now_ns);
         } else if (phase_ == Phase::Lost) {
           enter(Phase::Reset, now_ns);
+        } else if (phase_ == Phase::Configure && step_ <= 1) {
+          enter(Phase::Configure, now_ns);  // the late answer to our reset communication: start over, no fault
         } else if (phase_ == Phase::Configure || phase_ == Phase::Starting || phase_ == Phase::Enabling ||
                    phase_ == Phase::Enabled) {
           fault("node " + node + " rebooted (boot-up message in phase " + std::string(to_string(phase_)) + ")");

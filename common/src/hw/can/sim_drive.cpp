@@ -463,7 +463,7 @@ void SimDriveBus::advance(std::int64_t now_ns) {
   dt = std::min(dt, 0.1);
   const plant::DcMotorParams& motor = plant_.params().motor;
   while (dt > 1e-9) {
-    const double h = std::min(dt, 1e-4);  // the drives' current loops run at 10 kHz
+    const double h = std::min(dt, plant_.params().substep_s);  // the drives' loops run at the plant's sub-step
     const core::Vec3 q = plant_.true_position(), w = plant_.true_velocity();
     const Eigen::Vector2d i = plant_.motor_current_A();
     core::Command u;

@@ -15,6 +15,7 @@ inline plant::ScaraParams drive_plant() {
   p.motor.input_delay_s = 0.0;  // a drive's own PWM: no USB-6008 path in between
   p.motor.current_sensor_delay_s = 0.0;
   p.dac_bits = 0;
+  p.substep_s = 5e-4;  // as teleop-candrive runs it
   return p;
 }
 

@@ -15,7 +15,7 @@
 //    position loop τ* = kp (θ_target − θ) − kd ω, in mode 10 (CST) the target torque; a current
 //    loop turns it into the motor voltage: I* = τ*/Kt, V = Ra I* + Ke ω + Kc (I* − I) (feed-
 //    forward of the armature equation plus a proportional correction, bandwidth (Ra + Kc)/La),
-//    updated every 0.1 ms and clamped by the plant's supply. Quick stop: τ* = −kq ω until
+//    updated every plant sub-step (teleop-candrive: 0.5 ms) and clamped by the plant's supply. Quick stop: τ* = −kq ω until
 //    |ω| < 0.01 rad/s (or 1 s), then switch on disabled (quick stop option code 2).
 //  - fault injection at a time after start: EMCY + fault state, heartbeats stop (the drive keeps
 //    working), or the whole node goes silent (no frame at all, it ignores the bus).
@@ -132,7 +132,7 @@ class SimDriveBus {
   /// Advances the plant to `now_ns`, then hands the frame to the drives (SYNC answers see the
   /// plant state at the SYNC).
   void on_frame(const Frame& f, std::int64_t now_ns, std::vector<Frame>& out);
-  /// Advances the plant to `now_ns` (in steps of at most 0.1 ms; a gap over 100 ms is skipped,
+  /// Advances the plant to `now_ns` (in steps of at most the plant's sub-step; a gap over 100 ms is skipped,
   /// the motor held) and runs each drive's poll().
   void poll(std::int64_t now_ns, std::vector<Frame>& out);
   SimDrive& drive(std::size_t i) { return *drives_[i]; }
