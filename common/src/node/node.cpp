@@ -58,6 +58,19 @@ void Node::collect_faults() {
   for (; log_seen_ < log.total(); ++log_seen_) {
     const safety::Transition* t = log.at(log_seen_);
     if (!t) continue;
+    // A device still starting up (CAN drives being configured: not_ready) before the node ever
+    // left idle is a wait, not a fault: neither that transition nor its end counts in faults.
+    const bool startup_wait = t->from == NodeState::Idle && t->cause == safety::Cause::DeviceFault && t->detail &&
+                              std::string_view(t->detail) == hw::to_string(hw::Status::NotReady);
+    if (startup_wait) {
+      in_startup_wait_ = true;
+      continue;
+    }
+    if (in_startup_wait_ && t->from == NodeState::Fault && t->cause == safety::Cause::DeviceOk) {
+      in_startup_wait_ = false;
+      continue;
+    }
+    in_startup_wait_ = false;
     if (t->to == NodeState::Fault || t->to == NodeState::Safe || t->cause == safety::Cause::Estop) {
       faults_.push_back({t->t_s, std::string(safety::to_string(t->from)) + "->" + safety::to_string(t->to) + ": " +
                                      safety::to_string(t->cause) + (t->detail && *t->detail ? std::string(" (") + t->detail + ")" : "")});

@@ -50,7 +50,7 @@ def rng(rs, k):
 print(f"run1: engaged ranges x0 {rng(engaged, 'x0')} x1 {rng(engaged, 'x1')} rx0 {rng(engaged, 'rx0')} "
       f"u0 {rng(engaged, 'u0')} u1 {rng(engaged, 'u1')}; all cycles x0 {rng(rows, 'x0')} x1 {rng(rows, 'x1')}")
 print("run1: states over time", "".join(str(int(float(r["state"]))) for r in rows[::10]))
-ok = len(engaged) > 0.3 * len(rows) and moved > 20 and not any("device" in c and "not_ready" not in c for c in faults)
+ok = len(engaged) > 0.3 * len(rows) and moved > 20 and not any(c.startswith("device ") or "device_fault" in c for c in faults)
 print("ok   run1" if ok else "FAIL run1"); sys.exit(0 if ok else 1)
 PY
 kill "$drive_pid" 2>/dev/null; wait "$drive_pid" 2>/dev/null; drive_pid=""

@@ -281,6 +281,26 @@ TEST(SafetyWiring, FailedWriteIsADeviceFaultWithTheDevicesCause) {
   EXPECT_TRUE(cause_logged);
 }
 
+TEST(SafetyWiring, DeviceNotReadyAtStartIsAWaitNotAFault) {
+  core::Measurement m;
+  m.position = core::Vec3(0.1, -0.2, 0.0);
+  auto dev = std::make_unique<hw::MockDevice>(std::vector<core::Measurement>{m});
+  hw::MockDevice* mock = dev.get();
+  mock->set_status_script(std::vector<hw::Status>(50, hw::Status::NotReady));  // drives being set up
+  Node node(params(), std::move(dev), std::make_unique<Stiff>());
+  std::int64_t now = kT0;
+  std::uint64_t seq = 0;
+  bool engaged_early = false;
+  for (int k = 0; k < 200; ++k) {
+    now += kMs;
+    node.cycle(now, now, std::vector<core::StateMsg>{valid(++seq, now - kMs)}, now);
+    if (k < 50) engaged_early |= node.state() == NodeState::Engaged;
+  }
+  EXPECT_FALSE(engaged_early);  // never engaged while the device was not ready
+  EXPECT_EQ(node.state(), NodeState::Engaged);
+  EXPECT_TRUE(node.faults().empty()) << node.faults().front().cause;
+}
+
 TEST(SafetyWiring, DeviceCauseIsLoggedOncePerEpisode) {
   core::Measurement m;
   m.position = core::Vec3(0.1, -0.2, 0.0);

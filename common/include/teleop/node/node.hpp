@@ -143,6 +143,7 @@ class Node {
   std::uint64_t device_errors_ = 0;
   hw::Status write_status_ = hw::Status::Ok;  // the previous cycle's write(): acts on this cycle
   bool device_was_ok_ = true;
+  bool in_startup_wait_ = false;               // idle -> fault (not_ready) seen, its fault -> safe not yet
   std::string device_cause_;                   // the device's last cause put in faults_
   std::uint64_t remote_restarts_ = 0;
   std::vector<double> rtt_ms_;
