@@ -26,8 +26,8 @@ slave:
     interface: vcan0
     mode: cst                 # csp needs a scheme that commands positions
     sync_period_ms: 5         # one SYNC per slave cycle at 200 Hz
-    heartbeat_ms: 100         # drives' heartbeat (0x1017)
-    heartbeat_timeout_factor: 2.5  # lost after 250 ms of silence: safe within 3 periods of a kill
+    heartbeat_ms: 200         # drives' heartbeat (0x1017); TCG stalls reach 250 ms on a busy host
+    heartbeat_timeout_factor: 2.5  # lost after 500 ms of silence: safe within 3 periods of a kill
     sdo_timeout_ms: 500       # generous: the emulated VM stalls processes for 100 ms and more
     start_timeout_ms: 10000
     nodes:

@@ -85,10 +85,10 @@ if re is not None:
         step = max(step, abs(float(b["u0"]) - float(a["u0"])), abs(float(b["u1"]) - float(a["u1"])))
 faults = [f["cause"] for f in m.get("faults", [])]
 hb = [c for c in faults if "heartbeat lost node" in c]
-print(f"run2: safe {dt_ms:.0f} ms after the kill (heartbeat 100 ms: 3 periods = 300 ms; /proc/uptime has 10 ms steps), "
+print(f"run2: safe {dt_ms:.0f} ms after the kill (heartbeat 200 ms: 3 periods = 600 ms; /proc/uptime has 10 ms steps), "
       f"re-engaged {'%.2f s after the restart' % (float(after_restart[re]['t_mono_s']) - t_restart) if re is not None else 'NEVER'}, "
       f"largest command step around re-engagement {step:.3f} V, heartbeat faults {hb[:2]}")
-ok = dt_ms <= 300 + 10 and re is not None and len(hb) > 0
+ok = dt_ms <= 600 + 10 and re is not None and len(hb) > 0
 print("ok   run2" if ok else "FAIL run2"); sys.exit(0 if ok else 1)
 PY
 kill "$drive_pid" 2>/dev/null; wait "$drive_pid" 2>/dev/null; drive_pid=""

@@ -98,11 +98,19 @@ std::optional<std::string> DriveClient::take_fault_event() {
   return cause_;
 }
 
-bool DriveClient::rpdo_due() const { return phase_ == Phase::Starting || phase_ == Phase::Enabling || phase_ == Phase::Enabled; }
+// Lost: the drive may be alive with only its heartbeat missing, still holding the last target:
+// keep sending RPDOs with quick stop and a safe target so that it brakes and disables.
+bool DriveClient::rpdo_due() const {
+  return phase_ == Phase::Starting || phase_ == Phase::Enabling || phase_ == Phase::Enabled || phase_ == Phase::Lost;
+}
 
 std::uint16_t DriveClient::next_controlword(std::int64_t now_ns) {
   std::uint16_t cw = cia402::controlword_towards_enabled(drive_state_, last_cw_);
   if (phase_ == Phase::Starting) cw = cia402::cw::kDisableVoltage;  // wait for the first statusword
+  if (phase_ == Phase::Lost) {
+    last_cw_ = cia402::cw::kQuickStop;
+    return last_cw_;
+  }
   if (quick_stop_ && drive_state_ != cia402::State::Fault) {
     cw = (drive_state_ == cia402::State::OperationEnabled || drive_state_ == cia402::State::QuickStopActive)
              ? cia402::cw::kQuickStop

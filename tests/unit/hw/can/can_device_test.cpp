@@ -217,6 +217,12 @@ TEST(CanDevice, StoppedHeartbeatOrSilentNodeFaults) {
     EXPECT_LE(t_s, 0.5 + 3 * 0.020);  // within three heartbeat periods
     EXPECT_TRUE(contains(rig.dev->fault_cause(), "heartbeat lost node 2")) << rig.dev->fault_cause();
     EXPECT_TRUE(rig.dev->node(0).enabled());  // the other node is unaffected
+    if (which == 0) {
+      // alive but unheard: the adapter quick-stops it instead of leaving it on its last target
+      for (int i = 0; i < 5; ++i) rig.cycle();
+      EXPECT_NE(rig.drives->drive(1).state(), cia402::State::OperationEnabled);
+      EXPECT_EQ(rig.drives->drive(1).od(0x6040, 0), cia402::cw::kQuickStop);
+    }
   }
 }
 
