@@ -115,10 +115,10 @@ fi
 
 if [[ $runs == *4* ]]; then
 # 4. bad input: a node id out of range -> exit 2 naming the key; no vcan interface -> exit 2
-"$bin/teleop" run "$src/examples/scara_can.yaml" --out "$out/bad1" --set 'slave.device.nodes=[{id: 128, joint: 0}]' 2>"$out/bad1.err"
+"$bin/teleop" run "$src/examples/scara_can.yaml" --out "$out/bad1" --set 'slave.device.nodes=[{id: 128, joint: 0}]' >"$out/bad1.err" 2>&1
 rc=$?; echo "bad id: exit $rc: $(head -c 200 "$out/bad1.err")"
 [[ $rc == 2 ]] && grep -q "slave.device.nodes\[0\].id" "$out/bad1.err" && echo "ok   bad id" || { echo "FAIL bad id"; fails=$((fails + 1)); }
-"$bin/teleop" run "$src/examples/scara_can.yaml" --out "$out/bad2" --set slave.device.interface=vcan7 2>"$out/bad2.err"
+"$bin/teleop" run "$src/examples/scara_can.yaml" --out "$out/bad2" --set slave.device.interface=vcan7 >"$out/bad2.err" 2>&1
 rc=$?; echo "missing interface: exit $rc: $(head -c 200 "$out/bad2.err")"
 [[ $rc == 2 ]] && grep -q "slave.device.interface" "$out/bad2.err" && echo "ok   missing interface" || { echo "FAIL missing interface"; fails=$((fails + 1)); }
 fi
