@@ -276,6 +276,7 @@ bool CanDevice::all_enabled() const {
 
 const CanCounters& CanDevice::counters() const {
   c_.pdo_missing = c_.pdo_late = c_.heartbeat_lost = c_.emcy = c_.sdo_timeouts = c_.sdo_aborts = 0;
+  c_.rx_kernel_dropped = t_->dropped();
   for (const auto& d : clients_) {
     c_.pdo_missing += d.counters().pdo_missing;
     c_.pdo_late += d.counters().pdo_late;

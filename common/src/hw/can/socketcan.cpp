@@ -154,6 +154,11 @@ SocketCan::SocketCan(const std::string& ifname, const std::vector<Filter>& filte
   const int one = 1;
   if (::setsockopt(fd_, SOL_SOCKET, SO_TIMESTAMP, &one, sizeof one) < 0)
     fail(std::string("SO_TIMESTAMP: ") + std::strerror(errno));
+  // Best effort: a stalled loop should find its frames queued, not dropped (FORCE needs CAP_NET_ADMIN).
+  const int rcvbuf = 1 << 20;
+  if (::setsockopt(fd_, SOL_SOCKET, SO_RCVBUFFORCE, &rcvbuf, sizeof rcvbuf) < 0)
+    (void)::setsockopt(fd_, SOL_SOCKET, SO_RCVBUF, &rcvbuf, sizeof rcvbuf);
+  (void)::setsockopt(fd_, SOL_SOCKET, SO_RXQ_OVFL, &one, sizeof one);
   sockaddr_can addr{};
   addr.can_family = AF_CAN;
   addr.can_ifindex = ifindex;
@@ -192,7 +197,7 @@ IoStatus SocketCan::send(const Frame& f) noexcept {
 IoStatus SocketCan::receive(Frame& f) noexcept {
   can_frame kf{};
   iovec iov{&kf, sizeof kf};
-  alignas(cmsghdr) char ctrl[CMSG_SPACE(sizeof(timeval))];
+  alignas(cmsghdr) char ctrl[CMSG_SPACE(sizeof(timeval)) + CMSG_SPACE(sizeof(std::uint32_t))];
   msghdr msg{};
   msg.msg_iov = &iov;
   msg.msg_iovlen = 1;
@@ -222,6 +227,10 @@ IoStatus SocketCan::receive(Frame& f) noexcept {
       timeval tv{};
       std::memcpy(&tv, CMSG_DATA(c), sizeof tv);
       out.t_ns = static_cast<std::int64_t>(tv.tv_sec) * 1'000'000'000 + static_cast<std::int64_t>(tv.tv_usec) * 1000;
+    } else if (c->cmsg_level == SOL_SOCKET && c->cmsg_type == SO_RXQ_OVFL && c->cmsg_len >= CMSG_LEN(sizeof(std::uint32_t))) {
+      std::uint32_t drops = 0;
+      std::memcpy(&drops, CMSG_DATA(c), sizeof drops);
+      dropped_ = drops;  // cumulative count kept by the kernel
     }
   }
   f = out;

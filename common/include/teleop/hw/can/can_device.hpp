@@ -65,6 +65,7 @@ struct CanCounters {
   std::uint64_t rx_rejected = 0;     ///< malformed, truncated or unexpected frames (not acted on)
   std::uint64_t rx_unknown_node = 0; ///< frames for node ids the device does not drive (also rejected)
   std::uint64_t rx_truncated = 0;    ///< short reads from the socket (also rejected)
+  std::uint64_t rx_kernel_dropped = 0; ///< frames the kernel dropped, receive queue full (SO_RXQ_OVFL)
   std::uint64_t rx_nmt = 0;          ///< NMT commands seen on the bus (another master, cansend)
   std::uint64_t rx_sync = 0;         ///< SYNCs from another producer
   std::uint64_t error_frames = 0, bus_off = 0, error_passive = 0;

@@ -3,7 +3,8 @@
 // candump/cansend do it: non-blocking; EINTR retried; a read shorter than a struct can_frame is
 // reported (Truncated) instead of being decoded; error frames enabled (CAN_RAW_ERR_FILTER = all
 // classes) and decoded by decode_error_frame(); receive filters (CAN_RAW_FILTER) so the process
-// only wakes for its nodes; SO_TIMESTAMP gives each frame its kernel receive time.
+// only wakes for its nodes; SO_TIMESTAMP gives each frame its kernel receive time; a 1 MiB receive
+// buffer (best effort) and SO_RXQ_OVFL, which counts what the kernel still had to drop.
 // Construction errors throw core::ConfigError with the interface name and the cause; after that
 // nothing throws.
 #include "teleop/hw/can/transport.hpp"
@@ -53,6 +54,8 @@ class SocketCan : public Transport {
   IoStatus receive(Frame& f) noexcept override;
   int fd() const noexcept override { return fd_; }
   std::string describe_error() const override;
+  /// SO_RXQ_OVFL: frames dropped by the kernel because our receive queue was full.
+  std::uint64_t dropped() const noexcept override { return dropped_; }
   const std::string& name() const noexcept { return name_; }
   /// Waits until a frame can be read or `timeout_ns` passed (poll(2), EINTR retried);
   /// returns true if readable.
@@ -61,6 +64,7 @@ class SocketCan : public Transport {
  private:
   int fd_ = -1;
   int last_errno_ = 0;
+  std::uint64_t dropped_ = 0;
   std::string name_;
 };
 

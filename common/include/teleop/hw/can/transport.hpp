@@ -30,6 +30,8 @@ class Transport {
   virtual int fd() const noexcept { return -1; }
   /// The last Error / Down cause as text ("" if none).
   virtual std::string describe_error() const { return {}; }
+  /// Frames the kernel dropped before we read them (receive queue full), cumulative; 0 if unknown.
+  virtual std::uint64_t dropped() const noexcept { return 0; }
 };
 
 /// An in-process CAN bus: every frame one endpoint sends is queued at every other endpoint (CAN
