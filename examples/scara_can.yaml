@@ -13,7 +13,7 @@
 experiment: {name: scara_can, duration_s: 5, seed: 1}
 dds: {domain_id: auto, qos: udp, deadline_ms: 500, lease_ms: 1000, profile: localhost}  # lenient: TCG stalls
 master:
-  rate_hz: 200                # in the emulated VM: <= 200 Hz (DESIGN of the system tests), 1000 on hardware
+  rate_hz: 200                # in the emulated VM: <= 200 Hz (TCG overruns, docs/devices.md), 1000 on hardware
   stale_timeout_ms: 500
   device: {kind: sim, plant: scara}
   operator: {kind: sine, amplitude_rad: [0.3, 0.2], frequency_hz: 0.5}
