@@ -7,6 +7,14 @@
 
 namespace teleop::plant {
 
+DahlParams DahlParams::second_order_path() {
+  DahlParams p;
+  p.form = DahlForm::SecondOrderPath;
+  p.length_scale_m = 20e-6;
+  p.output_scale_m = 2.5e-6;
+  return p;
+}
+
 void validate(const DahlParams& p, const char* prefix) {
   const std::string pre = prefix;
   core::require_nonnegative(pre + "a1", p.a1);
@@ -15,7 +23,7 @@ void validate(const DahlParams& p, const char* prefix) {
   core::require_nonnegative(pre + "b1", p.b1);
   core::require_positive(pre + "length_scale_m", p.length_scale_m);
   core::require_nonnegative(pre + "output_scale_m", p.output_scale_m);
-  if (p.a1 == 0.0) {
+  if (p.form == DahlForm::SecondOrderPath && p.a1 == 0.0) {
     // a1 = 0 leaves the path-length dynamics undamped: the loop would ring forever.
     throw core::ParamError(pre + "a1", "must be > 0 (a1 = 0 gives an undamped, ringing loop)");
   }
@@ -26,11 +34,13 @@ DahlHysteresis::DahlHysteresis(const DahlParams& p) : p_(p) { validate(p_); }
 Eigen::Vector2d DahlHysteresis::rate(const Eigen::Vector2d& w, double v_mps) const {
   if (!p_.enabled) return Eigen::Vector2d::Zero();
   const double s = std::abs(v_mps) / p_.length_scale_m;
+  if (p_.form == DahlForm::FirstOrder) return {-s * w(0) + v_mps / p_.length_scale_m, 0.0};
   return {s * w(1), s * (-p_.a2 * w(0) - p_.a1 * w(1)) + v_mps / p_.length_scale_m};
 }
 
 double DahlHysteresis::output_m(const Eigen::Vector2d& w) const {
   if (!p_.enabled) return 0.0;
+  if (p_.form == DahlForm::FirstOrder) return -p_.output_scale_m * w(0);
   return -p_.output_scale_m * (p_.b1 * w(0) + p_.b0 * w(1));
 }
 
@@ -39,6 +49,7 @@ Eigen::Vector2d DahlHysteresis::advance(const Eigen::Vector2d& w, double v_mps, 
   // In σ the model is dw/dσ = A w + B sgn: w(σ) = w* + e^{Aσ}(w0 − w*), w* = [sgn/a2, 0].
   const double sg = v_mps > 0.0 ? 1.0 : -1.0;
   const double sigma = std::abs(v_mps) * dt_s / p_.length_scale_m;
+  if (p_.form == DahlForm::FirstOrder) return {sg + std::exp(-sigma) * (w(0) - sg), 0.0};
   const Eigen::Vector2d ws(sg / p_.a2, 0.0);
   Eigen::Matrix2d A;
   A << 0.0, 1.0, -p_.a2, -p_.a1;
@@ -61,7 +72,8 @@ Eigen::Vector2d DahlHysteresis::advance(const Eigen::Vector2d& w, double v_mps, 
 }
 
 double DahlHysteresis::saturated_half_height_m() const {
-  return p_.enabled ? p_.output_scale_m * p_.b1 / p_.a2 : 0.0;
+  if (!p_.enabled) return 0.0;
+  return p_.form == DahlForm::FirstOrder ? p_.output_scale_m : p_.output_scale_m * p_.b1 / p_.a2;
 }
 
 }  // namespace teleop::plant

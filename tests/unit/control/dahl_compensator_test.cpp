@@ -24,7 +24,8 @@ struct LoopResult {
 };
 
 // Joystick sine of ±2.4 mm (-> ±60 µm reference) at 1 Hz for `cycles`; loop measured on the last 3.
-LoopResult run_loop(bool compensate, DahlDrive drive = DahlDrive::Command, int cycles = 10) {
+LoopResult run_loop(bool compensate, DahlDrive drive = DahlDrive::Command, int cycles = 10,
+                    double stroke_m = 60e-6) {
   JoystickParams jp;
   jp.estimator.hysteresis_compensation = compensate;
   jp.estimator.compensator_drive = drive;
@@ -39,7 +40,7 @@ LoopResult run_loop(bool compensate, DahlDrive drive = DahlDrive::Command, int c
     const double t = k * dt;
     core::RemoteView joy;
     joy.valid = true;
-    joy.position = Vec3(2.4e-3 * std::sin(2 * kPi * t), 0, 0);
+    joy.position = Vec3(stroke_m / jp.scale * std::sin(2 * kPi * t), 0, 0);
     const core::Command c = ctl.step(mms.measure(), joy, dt);
     mms.step(c, Vec3::Zero(), dt);
     const double ref = ctl.reference_m()(0);
@@ -77,6 +78,25 @@ TEST(DahlCompensator, ShrinksTheLoopUnderOneHertzSine) {
   EXPECT_LT(on.max_dev_m, off.max_dev_m);
   // Observed-velocity drive is reported, not asserted: in open-loop steering it is a feedback of the
   // measured motion through a model that is resonant in path, and it excites the ζ = 0.01 stage.
+}
+
+TEST(DahlCompensator, ShrinksTheLoopAtEveryStroke) {
+  // Re-check against the first-order plant model at the strokes of plant/mms_test (1 Hz, open loop).
+  std::printf("[dahl-comp] stroke | loop width uncompensated | command-driven | observed-velocity-driven | "
+              "max |x - x_ref| uncompensated | command-driven (um)\n");
+  for (double X : {10e-6, 20e-6, 40e-6, 60e-6, 80e-6, 100e-6}) {
+    const LoopResult off = run_loop(false, DahlDrive::Command, 10, X);
+    const LoopResult on = run_loop(true, DahlDrive::Command, 10, X);
+    const LoopResult obs = run_loop(true, DahlDrive::ObservedVelocity, 10, X);
+    std::printf("[dahl-comp] ±%3.0f | %.3f | %.3f | %.3f | %.3f | %.3f\n", X * 1e6, off.width_m * 1e6,
+                on.width_m * 1e6, obs.width_m * 1e6, off.max_dev_m * 1e6, on.max_dev_m * 1e6);
+    EXPECT_LT(on.width_m, off.width_m / 5.0) << "stroke " << X;
+    // At ±100 µm the compensated drive would need the stroke plus the loop's half-height, beyond the
+    // 0–10 V D/A: the command clips at the reversals and the deviation is not smaller there.
+    if (X < 100e-6) {
+      EXPECT_LT(on.max_dev_m, off.max_dev_m) << "stroke " << X;
+    }
+  }
 }
 
 TEST(DahlCompensator, DeadbandStopsNoiseFromWanderingTheEstimate) {

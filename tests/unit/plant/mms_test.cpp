@@ -134,12 +134,56 @@ TEST(Mms, HysteresisLoopIsSteadyUnderVoltageSine) {
   EXPECT_NEAR(w20, w10, 0.02 * w10);
 }
 
-TEST(Mms, OutputDrivenHysteresisSelfExcitesTheStage) {
-  // Documents why hysteresis_drive defaults to input: eq. 8 driven by ẋ_s, fed back through the
-  // ζ = 0.01 stage, sustains a 6 Hz oscillation under a constant command after one kick.
+// Open-loop 1 Hz voltage sine of input-equivalent amplitude X (µm of stroke·ΔV_amp) around the mid
+// command; signed loop width of the stage displacement at the mid-voltage crossing in cycle 20
+// (+ = the displacement lags the voltage, the counter-clockwise loop of fig. 5).
+double stage_lag_width(const MmsParams& p, double X_m) {
+  MmsPlant m(p);
+  const double dt = 1e-3;
+  const double amp_V = X_m / p.stroke_m_per_V / p.amplifier.gain;  // D/A volts
+  double up = 0, down = 0, pv = 0, px = 0;
+  for (int k = 1; k <= 20250; ++k) {  // the window (last 1.25 cycles) holds one crossing each way
+    const double v = amp_V * std::sin(2 * kPi * k * dt);
+    m.step(volts(5.0 + v), core::Vec3::Zero(), dt);
+    const double x = m.true_position()(0);
+    if (k > 19000) {
+      if (pv < 0 && v >= 0) up = px + (x - px) * (-pv) / (v - pv);
+      if (pv > 0 && v <= 0) down = px + (x - px) * pv / (pv - v);
+    }
+    pv = v;
+    px = x;
+  }
+  return down - up;
+}
+
+TEST(Mms, OpenLoopLoopKeepsDirectionAndGrowsWithStrokeToSaturation) {
+  MmsParams p;
+  double prev = 0.0, w40 = 0.0, w60 = 0.0, w80 = 0.0;
+  std::printf("[mms] open-loop 1 Hz loop width at mid voltage, cycle 20 (+ = x lags v):");
+  for (double X : {10e-6, 20e-6, 40e-6, 60e-6, 80e-6, 100e-6}) {
+    const double w = stage_lag_width(p, X);
+    std::printf(" ±%.0f um: %.2f um;", X * 1e6, w * 1e6);
+    EXPECT_GT(w, prev) << "stroke " << X;
+    if (X == 40e-6) w40 = w;
+    if (X == 60e-6) w60 = w;
+    if (X == 80e-6) w80 = w;
+    prev = w;
+  }
+  std::printf("\n");
+  const double sat = 2 * p.hysteresis.output_scale_m;
+  EXPECT_LT(prev - w80, 0.5 * (w60 - w40));  // saturating towards the ±100 µm travel
+  EXPECT_GT(prev, 0.75 * sat);
+  EXPECT_LT(prev, sat);  // never beyond the saturated loop (the old form swung 3.8× its stated height)
+}
+
+TEST(Mms, OutputDrivenSecondOrderHysteresisSelfExcitesTheStage) {
+  // Documents why hysteresis_drive defaults to input: the second-order form of eq. 8 (a resonator in
+  // path) driven by ẋ_s, fed back through the ζ = 0.01 stage, sustains a 6 Hz oscillation under a
+  // constant command after one kick.
   double amp[2] = {0, 0};
   for (int mode = 0; mode < 2; ++mode) {
     MmsParams p;
+    p.hysteresis = DahlParams::second_order_path();
     p.hysteresis_drive = mode == 0 ? HysteresisDrive::Input : HysteresisDrive::Output;
     MmsPlant m(p);
     for (int k = 0; k < 50; ++k) m.step(volts(7.0), core::Vec3::Zero(), 1e-3);  // kick
@@ -152,6 +196,21 @@ TEST(Mms, OutputDrivenHysteresisSelfExcitesTheStage) {
               amp[0], amp[1]);
   EXPECT_LT(amp[0], 2e-5);   // rings down with ζ = 0.01 (τ = 2.7 s)
   EXPECT_GT(amp[1], 2e-4);   // limit cycle
+}
+
+TEST(Mms, OutputDrivenFirstOrderHysteresisRingsDown) {
+  // The first-order form has no path resonance: driven by ẋ_s it only adds friction-like loss.
+  MmsParams p;
+  p.hysteresis_drive = HysteresisDrive::Output;
+  MmsPlant m(p);
+  for (int k = 0; k < 50; ++k) m.step(volts(7.0), core::Vec3::Zero(), 1e-3);
+  double amp = 0;
+  for (int k = 0; k < 20000; ++k) {
+    m.step(volts(5.0), core::Vec3::Zero(), 1e-3);
+    if (k >= 19000) amp = std::max(amp, std::abs(m.true_velocity()(0)));
+  }
+  std::printf("[mms] first-order form, output drive: peak velocity 19-20 s after a kick %.3e m/s\n", amp);
+  EXPECT_LT(amp, 2e-5);
 }
 
 TEST(Mms, ParamErrorsNameTheKey) {

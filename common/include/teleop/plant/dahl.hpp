@@ -1,7 +1,21 @@
 #pragma once
-// Higher-order Dahl hysteresis in path-length form (Cahyadi & Yamamoto 2008, eq. 8, after Helmick &
-// Messner 2003), shared by the MMS plant (the "true" hysteresis) and the compensator (its copy).
+// Dahl hysteresis in path-length form (Cahyadi & Yamamoto 2008, eq. 8, after Helmick & Messner 2003),
+// shared by the MMS plant (the "true" hysteresis) and the compensator (its copy). Two forms:
+//   DahlForm::FirstOrder (default): Dahl's model with exponent 1, in path length σ = ∫|dx|/ℓ:
+//       dw/dσ = sgn(ẋ) − w,     x_h = −output_scale_m · w,     |w| ≤ 1.
+//     Its loop keeps one direction at every amplitude and grows monotonically with it up to the
+//     saturated height: at x = 0 the width is 2·H·[1 − (1 + tanh r)·e^{−r}], r = X/ℓ, H = output_scale
+//     (≈ H r²/2 for small strokes, Rayleigh's law; → 2H). With ℓ = 30 µm, H = 18 µm:
+//     ±10/20/40/60/80/100 µm give 1.9/6.8/18.3/26.4/31.0/33.4 µm (saturation 36 µm), as fig. 5/11;
+//     on the 6 Hz stage, open loop (plant/mms_test): 1.9/6.7/17.8/24.9/28.1/29.0 µm.
+//   DahlForm::SecondOrderPath: the paper's higher-order form with the printed a1, a2, b0, b1 (below).
+//     Kept for comparison: with a1 = 0.082 it is a Q ≈ 12 resonator in path, so its loop rings: the
+//     width at x = 0 changes sign and size with the stroke (ℓ = 20 µm: −1.2/−10/+46/+25/+28/−28 µm at
+//     ±10…±100 µm; plant/dahl_test). A second-order path model keeps its direction at every stroke
+//     only if its poles are real and its zero b1/b0 lies between them (then it is two first-order
+//     Dahl elements in parallel with positive weights); no assignment of the printed numbers does that.
 //
+// The second-order form:
 // The paper prints (per axis, y = [q, q']ᵀ, u_p = 1):
 //     ẏ = A_h(sgn ẋ) y ẋ + B_h u_p ẋ,   F_hs = C_h(sgn ẋ) y,
 //     A_h = [[0, 1], [−a2, −a1 sgn ẋ]],  B_h = [0, 1]ᵀ,  C_h = [b1, b0 sgn ẋ].
@@ -28,36 +42,43 @@
 
 namespace teleop::plant {
 
+enum class DahlForm { FirstOrder, SecondOrderPath };
+
 /// YAML: hysteresis: {enabled, a1, a2, b0, b1, length_scale_m, output_scale_m}
 struct DahlParams {
   bool enabled = true;
+  DahlForm form = DahlForm::FirstOrder;
+  /// a1, a2, b0, b1: the printed coefficients, used by DahlForm::SecondOrderPath only.
   double a1 = 0.082;  ///< paper §4.1
   double a2 = 0.95;
   double b0 = 0.80;
   double b1 = 2.32;
-  /// Path-length unit ℓ (the paper gives none). With the printed a1, a2 the model is a lightly damped
-  /// resonator in path (poles −0.041 ± 0.97j per unit, Q ≈ 12), driven by the square wave sgn(ẋ).
-  /// ℓ = 20 µm keeps that square wave's fundamental (π ℓ / 2X = 0.52 rad/unit for a ±60 µm stroke)
-  /// below the resonance: a smooth loop whose width grows with amplitude (±20/60/100 µm strokes give
-  /// 9/25/28 µm widths at x = 0), as fig. 5. With ℓ = 2 µm every reversal rings in path (overshoot
-  /// ×2.9) and the force steps excite the stage's own 6 Hz, ζ 0.01 resonance.
-  double length_scale_m = 20e-6;
-  /// Equivalent displacement per unit Dahl output: 2.5 µm gives a 25 µm wide loop at ±60 µm
-  /// (≈ 20 % of the stroke, the proportion of fig. 5).
-  double output_scale_m = 2.5e-6;
+  /// Path-length unit ℓ (the paper gives none). FirstOrder: the path over which the loop saturates
+  /// (1 − e^{−1} of the way per ℓ); 30 µm makes the loop saturate at the ±100 µm fine travel.
+  /// SecondOrderPath: 20 µm was its value (SecondOrderPath with ℓ = 2 µm rings ×2.9 at every reversal).
+  double length_scale_m = 30e-6;
+  /// Equivalent displacement per unit Dahl output. FirstOrder: the saturated half-height H, 18 µm —
+  /// a 26 µm loop at ±60 µm (≈ 20 % of the stroke, the proportion of fig. 5), 36 µm saturated.
+  /// SecondOrderPath: 2.5 µm was its value (25 µm loop at ±60 µm).
+  double output_scale_m = 18e-6;
+
+  /// The paper's second-order form with its earlier scales (ℓ = 20 µm, 2.5 µm per unit).
+  static DahlParams second_order_path();
 };
 
 /// Validates (throws core::ParamError naming `prefix + key`).
 void validate(const DahlParams& p, const char* prefix = "hysteresis.");
 
-/// One axis of the path-length Dahl model: state w = [q, q'], stepped exactly for a constant ẋ.
+/// One axis of the path-length Dahl model: state w = [q, q'] (SecondOrderPath) or [w, 0]
+/// (FirstOrder), stepped exactly for a constant ẋ.
 class DahlHysteresis {
  public:
   explicit DahlHysteresis(const DahlParams& p);
 
   /// dw/dt for state w at velocity v (m/s); used inside a plant's RK4.
   Eigen::Vector2d rate(const Eigen::Vector2d& w, double v_mps) const;
-  /// Equivalent displacement x_h = −output_scale·(b1 q + b0 q') in m for state w.
+  /// Equivalent displacement in m for state w: −output_scale·(b1 q + b0 q') (SecondOrderPath),
+  /// −output_scale·w (FirstOrder).
   double output_m(const Eigen::Vector2d& w) const;
 
   /// State w advanced over dt at constant velocity v (exact: the model is LTI in σ).
@@ -68,7 +89,7 @@ class DahlHysteresis {
   const Eigen::Vector2d& state() const { return w_; }
   void set_state(const Eigen::Vector2d& w) { w_ = w; }
   void reset() { w_.setZero(); }
-  /// Half-height of the saturated loop, output_scale·b1/a2 (m).
+  /// Half-height of the saturated loop (m): output_scale·b1/a2 (SecondOrderPath), output_scale.
   double saturated_half_height_m() const;
   const DahlParams& params() const { return p_; }
 
