@@ -65,14 +65,27 @@ const plant::MmsParams& checked(const plant::MmsParams& m) {
   plant::validate(m);
   return m;
 }
+
+RedundantForceParams sensing_params(const plant::MmsParams& m, const MmsEstimatorParams& p) {
+  RedundantForceParams r = p.redundant_force;
+  // The zero band is derived from the secondary's own noise: take it from the slave model.
+  r.secondary_noise_N = m.secondary.noise_V * m.secondary.sensitivity_N_per_V;
+  return r;
+}
 }  // namespace
+
+bool MmsEstimator::in_contact(int i) const {
+  if (p_.redundant_sensing) return rf_.in_contact(i);
+  const double l0 = p_.redundant_force.zero_band_N;
+  return std::abs(f_s_(i)) > l0;
+}
 
 MmsEstimator::MmsEstimator(const plant::MmsParams& model, const MmsEstimatorParams& p)
     : model_(checked(model)),
       p_(p),
       K_(model.stiffness_N_per_m()),
       D_(model.damping_Ns_per_m()),
-      rf_(p.redundant_force),
+      rf_(sensing_params(model, p)),
       obs_(observer_params(model, p)),
       comp_(comp_params(model, p)) {}
 
@@ -133,6 +146,8 @@ double MmsEstimator::command_V(int axis, double force_N) const {
 // ---------------------------------------------------------------- slave
 PassivitySlave::PassivitySlave(const PassivitySlaveParams& p) : p_(p), est_(p.model, p.estimator) {
   core::require_nonnegative("lambda", p_.lambda);
+  core::require_nonnegative("lambda_free", p_.lambda_free);
+  core::require_nonnegative("lambda_ramp_s", p_.lambda_ramp_s);
   core::require_positive("a_x", p_.a_x);
   core::require_nonnegative("K_s", p_.K_s);
   core::require_nonnegative("feedforward_hz", p_.feedforward_hz);
@@ -144,9 +159,11 @@ void PassivitySlave::reset() {
   prev_valid_ = false;
   x_md_.setZero();
   v_md_.setZero();
-  r_md_prev_.setZero();
+  x_md_prev_.setZero();
+  v_md_prev_.setZero();
   rdot_md_.setZero();
   s_.setZero();
+  free_s_.setConstant(1e9);
 }
 
 core::Command PassivitySlave::step(const core::Measurement& local, const core::RemoteView& remote, double dt_s) {
@@ -163,22 +180,38 @@ core::Command PassivitySlave::step(const core::Measurement& local, const core::R
     have_ref_ = true;
     v_md_.setZero();
   }
-  const core::Vec3 r_md = p_.lambda * x_md_ + v_md_;
+  // λ per axis, scheduled on contact (header, step 5).
+  core::Vec3 lam;
+  for (int i = 0; i < 3; ++i) {
+    if (est_.in_contact(i)) {
+      free_s_(i) = 0.0;
+    } else if (dt_s > 0.0) {
+      free_s_(i) += dt_s;
+    }
+    const double w = p_.lambda_free <= 0.0 ? 0.0
+                     : p_.lambda_ramp_s > 0.0 ? std::min(1.0, free_s_(i) / p_.lambda_ramp_s)
+                                              : (free_s_(i) > 0.0 ? 1.0 : 0.0);
+    lam(i) = p_.lambda + w * (std::max(p_.lambda_free, p_.lambda) - p_.lambda);
+  }
+  const core::Vec3 r_md = lam.cwiseProduct(x_md_) + v_md_;
   if (p_.feedforward_hz > 0.0 && dt_s > 0.0 && valid && prev_valid_) {
     const double a = 1.0 - std::exp(-2.0 * std::numbers::pi * p_.feedforward_hz * dt_s);
-    rdot_md_ += a * ((r_md - r_md_prev_) / dt_s - rdot_md_);
+    // d/dt of λ x_md + ẋ_md at the present λ: a change of λ itself is not a motion of the master.
+    const core::Vec3 r_prev = lam.cwiseProduct(x_md_prev_) + v_md_prev_;
+    rdot_md_ += a * ((r_md - r_prev) / dt_s - rdot_md_);
   } else {
     rdot_md_.setZero();  // no derivative across a gap or a (re)start: it would be a spike
   }
-  r_md_prev_ = r_md;
+  x_md_prev_ = x_md_;
+  v_md_prev_ = v_md_;
   prev_valid_ = valid;
 
   const double M = p_.model.mass_kg, K = est_.K(), D = est_.D();
-  r_s_ = p_.lambda * y + vh;
+  r_s_ = lam.cwiseProduct(y) + vh;
   s_ = r_s_ - r_md;
   core::Command c;
   for (int i = 0; i < 3; ++i) {
-    const double Fs = K * y(i) + D * vh(i) + M * (rdot_md_(i) - p_.lambda * vh(i)) - p_.K_s * s_(i);
+    const double Fs = K * y(i) + D * vh(i) + M * (rdot_md_(i) - lam(i) * vh(i)) - p_.K_s * s_(i);
     c.effort(i) = est_.command_V(i, Fs);  // adds −F̂hs
   }
   if (!c.effort.allFinite()) {

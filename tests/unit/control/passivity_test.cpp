@@ -73,6 +73,9 @@ struct Result {
   double spike_N = 0;                      ///< max |f_s − Fe| within 100 ms after the injected fault
   double max_abs_fs_minus_fe_before = 0;
   bool diverged = false;
+  double hold_press_m = 0;  ///< mean x_m/a_x − surface over the hold window
+  double max_err_after_m = 0;  ///< max |x_s − x_m/a_x| (x axis) after Scenario::after_s
+  double last_contact_s = -1;  ///< last time the slave touched the object
   int contact_breaks = 0;   ///< contact -> free transitions during the hold (3.5–6 s): bouncing
   double hold_v_rms = 0;    ///< master speed rms during the hold (m/s)
 };
@@ -87,6 +90,9 @@ struct Scenario {
   // undelayed contact bounces (12 contact breaks in the hold, measured): the force loop's gain
   // K_e a_f K_s / a_x ≈ 83 N·s/m needs the hand's damping (docs/schemes.md).
   double k_hand = 100.0, b_hand = 8.0, hand_mass_kg = 0.3;
+  double hold_t0 = 4.0, hold_t1 = 5.0;  ///< averaging window of the hold_* results
+  double after_s = 1e9;                 ///< start of the max_err_after_m window
+  std::function<void(PassivitySlaveParams&)> slave_tweak;  ///< optional parameter change
 };
 
 Result run(const Scenario& su) {
@@ -96,6 +102,7 @@ Result run(const Scenario& su) {
   mpar.mass_kg += su.hand_mass_kg;
   plant::PhantomPlant master(mpar);
   PassivitySlaveParams sp;
+  if (su.slave_tweak) su.slave_tweak(sp);
   plant::MmsPlant slave(sp.model);
   if (su.primary_fault) slave.inject_primary_fault(*su.primary_fault);
   PassivityMaster mc(PassivityMasterParams{});
@@ -159,12 +166,15 @@ Result run(const Scenario& su) {
       if (t + kDt >= su.primary_fault->t_s && t < su.primary_fault->t_s + 0.1) r.spike_N = std::max(r.spike_N, std::abs(fs - fe));
       if (t > 3.0 && t + kDt < su.primary_fault->t_s) r.max_abs_fs_minus_fe_before = std::max(r.max_abs_fs_minus_fe_before, std::abs(fs - fe));
     }
-    if (t > 4.0 && t < 5.0) {  // contact hold window
+    if (t > su.hold_t0 && t < su.hold_t1) {  // contact hold window
       r.hold_fs_N += fs;
       r.hold_fe_N += fe;
       r.hold_um_N += cm.effort(0);
+      if (env) r.hold_press_m += xmd(0) - env->params().surface_m;
       ++nh;
     }
+    if (env && env->penetration_m(xs) > 0.0) r.last_contact_s = t;
+    if (t >= su.after_s) r.max_err_after_m = std::max(r.max_err_after_m, std::abs((xs - xmd)(0)));
   }
   r.rms_err_m = ne ? std::sqrt(se / ne) : 0;
   r.hold_v_rms = nv ? std::sqrt(sv / nv) : 0;
@@ -172,6 +182,7 @@ Result run(const Scenario& su) {
     r.hold_fs_N /= nh;
     r.hold_fe_N /= nh;
     r.hold_um_N /= nh;
+    r.hold_press_m /= nh;
     r.hold_ratio = r.hold_um_N / r.hold_fs_N;
   }
   if (r.max_slave_abs_m >= 99e-6 || r.max_master_v > 2.0) r.diverged = true;
@@ -230,6 +241,56 @@ TEST(Passivity, ContactForceIsFedBackWithTheSignAndScaleOfAf) {
   EXPECT_NEAR(r.hold_fs_N, r.hold_fe_N, 0.3 * r.hold_fe_N + 2e-5);
   EXPECT_LT(r.max_pen_m, 4e-6);
   EXPECT_EQ(r.contact_breaks, 0);  // a steady press, no bouncing
+}
+
+// Press 20 µm into the object (master at a_x·40 µm = 48 mm against the surface at 20 µm) from 3 s,
+// hold to 9 s, retreat to 0 by 10 s. A stiff grip keeps the master where the hand puts it.
+Vec3 press_ref(double t) {
+  const double xp = 1.2e3 * 40e-6;
+  double x = 0.0;
+  if (t < 1.0) x = 0.0;
+  else if (t < 3.0) x = xp * (t - 1.0) / 2.0;
+  else if (t < 9.0) x = xp;
+  else if (t < 10.0) x = xp * (1.0 - (t - 9.0));
+  return Vec3(x, 0, 0);
+}
+
+TEST(Passivity, StaticContactForceIsFeltAndReleaseRecoversPromptly) {
+  Scenario su;
+  su.hand_ref = press_ref;
+  su.contact = plant::ContactParams{};
+  su.k_hand = 2000.0;  // 0.1 mm of grip deflection per 0.2 N rendered
+  su.b_hand = 30.0;
+  su.hold_t0 = 7.0;  // settled: 4 s into the hold
+  su.hold_t1 = 9.0;
+  su.duration_s = 13.0;
+  // Release = the last contact; the bound is checked from 1 s after it (computed below).
+  Result r = run(su);
+  ASSERT_GT(r.last_contact_s, 9.0);
+  su.after_s = r.last_contact_s + 1.0;
+  r = run(su);  // deterministic: the same run, now with the window
+  const double KeAf = 1e4;
+  std::printf("[passivity] static press %.2f um into the object (held 3-9 s; mean 7-9 s): Fe %.3e N, f_s %.3e N, "
+              "master renders %.4f N vs -K_e a_f Fe = %.4f N (error %.1f %%); released at %.3f s, max |x_s - x_md| "
+              "from 1 s after release %.3f um\n",
+              r.hold_press_m * 1e6, r.hold_fe_N, r.hold_fs_N, r.hold_um_N, -KeAf * r.hold_fe_N,
+              100.0 * (r.hold_um_N / (-KeAf * r.hold_fe_N) - 1.0), r.last_contact_s, r.max_err_after_m * 1e6);
+  EXPECT_FALSE(r.diverged);
+  EXPECT_NEAR(r.hold_press_m, 20e-6, 1e-6);
+  EXPECT_GT(r.hold_fe_N, 1e-5);  // a real static force: K_s λ Δ ≈ 2e-5 N
+  EXPECT_NEAR(r.hold_um_N, -KeAf * r.hold_fe_N, 0.1 * KeAf * r.hold_fe_N);
+  EXPECT_LT(r.max_err_after_m, 2e-6);
+
+  // Before (reported): the fixed 4e-5 N band, no drift tracking, λ = 0.1 everywhere.
+  su.slave_tweak = [](PassivitySlaveParams& sp) {
+    sp.estimator.redundant_force.zero_band_N = 4e-5;
+    sp.estimator.redundant_force.drift_tracking_hz = 0;
+    sp.lambda_free = 0;
+  };
+  const Result old = run(su);
+  std::printf("[passivity] same press with the fixed band, no drift tracking, lambda 0.1 everywhere: Fe %.3e N, "
+              "master renders %.4f N vs %.4f N; max |x_s - x_md| from 1 s after release %.3f um\n",
+              old.hold_fe_N, old.hold_um_N, -KeAf * old.hold_fe_N, old.max_err_after_m * 1e6);
 }
 
 TEST(Passivity, PrimarySensorFaultSwitchesToSecondary) {

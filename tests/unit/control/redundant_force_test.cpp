@@ -126,21 +126,106 @@ TEST(RedundantForce, NoiseBurstTripsTheRateRule) {
 
 TEST(RedundantForce, EquationThirteenSelection) {
   RedundantForceParams rp;
-  rp.smoothing_hz = 0;  // see the selection itself
+  rp.smoothing_hz = 0;       // see the selection itself
+  rp.drift_tracking_hz = 0;  // and the primary uncorrected
   RedundantForce rf(rp);
   // |fp| > |fs| and |fs| < l0 -> 0
   EXPECT_EQ(rf.step(Vec3(2e-5, 0, 0), Vec3(1e-5, 0, 0), 1e-3)(0), 0.0);
-  // contact seen by both -> fp
-  EXPECT_EQ(rf.step(Vec3(6e-5, 0, 0), Vec3(5e-5, 0, 0), 1e-3)(0), 6e-5);
+  // contact seen by both (the secondary above the fast band, 6.2e-5 N at 1 kHz) -> fp
+  EXPECT_NEAR(rf.fast_band_N(1e-3), 5.5 * 4.5e-5 * std::sqrt(0.1181 / (2 - 0.1181)), 1e-7);
+  EXPECT_EQ(rf.step(Vec3(9e-5, 0, 0), Vec3(8e-5, 0, 0), 1e-3)(0), 9e-5);
+  EXPECT_TRUE(rf.in_contact(0));
+  EXPECT_FALSE(rf.in_contact(1));
   EXPECT_FALSE(rf.fault_detected_this_step());
   // a jump the secondary does not share -> error, fs, event at this sample
-  EXPECT_EQ(rf.step(Vec3(9e-4, 0, 0), Vec3(5e-5, 0, 0), 1e-3)(0), 5e-5);
+  EXPECT_EQ(rf.step(Vec3(9e-4, 0, 0), Vec3(8e-5, 0, 0), 1e-3)(0), 8e-5);
   EXPECT_TRUE(rf.fault_detected_this_step());
   EXPECT_EQ(rf.fault_detected_sample().value(), 2u);
   EXPECT_EQ(rf.fault_cause(), FaultCause::RateMismatch);
-  rf.step(Vec3(9e-4, 0, 0), Vec3(5e-5, 0, 0), 1e-3);
+  rf.step(Vec3(9e-4, 0, 0), Vec3(8e-5, 0, 0), 1e-3);
   EXPECT_FALSE(rf.fault_detected_this_step());  // an event is an edge, not a level
   EXPECT_TRUE(rf.error());
+}
+
+TEST(RedundantForce, ZeroBandIsDerivedFromTheSecondaryNoise) {
+  RedundantForceParams rp;
+  RedundantForce rf(rp);
+  // 2 Hz detector at 1 kHz: α = 1 − e^{−2π·2·1e-3} = 0.01249, σ = 4.5e-5·√(α/(2 − α)) = 3.57e-6 N.
+  const double a = 1 - std::exp(-2 * 3.14159265358979 * 2 * 1e-3);
+  EXPECT_NEAR(rf.zero_band_N(1e-3), 5 * 4.5e-5 * std::sqrt(a / (2 - a)), 1e-12);
+  EXPECT_LT(rf.zero_band_N(1e-3), 2e-5);  // below a 20 µm press's static force (K_s λ Δ = 2e-5 N)
+  // Check σ against the capacitive model itself: the detector's std with no force, 20 s.
+  ForceSensor fs(ForceSensorParams::capacitive());
+  double lp = 0, s2 = 0;
+  int n = 0;
+  for (int k = 1; k <= 20000; ++k) {
+    lp += a * (fs.sample(Vec3::Zero(), k * 1e-3, 1e-3)(0) - lp);
+    if (k > 1000) {
+      s2 += lp * lp;
+      ++n;
+    }
+  }
+  const double sigma = std::sqrt(s2 / n);
+  std::printf("[redundant] derived zero band %.3e N (5 sigma); detector std measured on the capacitive model %.3e N "
+              "(derived %.3e N)\n", rf.zero_band_N(1e-3), sigma, rf.zero_band_N(1e-3) / 5);
+  EXPECT_NEAR(sigma, rf.zero_band_N(1e-3) / 5, 0.25 * rf.zero_band_N(1e-3) / 5);
+  rp.zero_band_N = 4e-5;  // the paper's fixed form
+  EXPECT_EQ(RedundantForce(rp).zero_band_N(1e-3), 4e-5);
+}
+
+TEST(RedundantForce, StaticContactBelowTheOldBandIsPassedAndDriftCorrected) {
+  // A 2e-5 N static contact (a 20 µm press) held 10 s: the fixed 4e-5 N band zeroed it.
+  auto run_static = [&](RedundantForceParams rp) {
+    ForceSensor a(ForceSensorParams::strain_gauge()), b(ForceSensorParams::capacitive());
+    RedundantForce rf(rp);
+    double sum = 0;
+    int n = 0;
+    for (int k = 1; k <= 12000; ++k) {
+      const double t = k * 1e-3;
+      const double f = t < 1.0 ? 0.0 : t < 2.0 ? 2e-5 * (t - 1.0) : 2e-5;
+      const double out = rf.step(a.sample(Vec3(f, 0, 0), t, 1e-3), b.sample(Vec3(f, 0, 0), t, 1e-3), 1e-3)(0);
+      if (t > 10.0) {
+        sum += out;
+        ++n;
+      }
+    }
+    return sum / n;
+  };
+  const double now = run_static(RedundantForceParams{});
+  RedundantForceParams old;
+  old.zero_band_N = 4e-5;
+  old.drift_tracking_hz = 0;
+  const double paper = run_static(old);
+  RedundantForceParams nodrift;
+  nodrift.drift_tracking_hz = 0;
+  const double uncorrected = run_static(nodrift);
+  std::printf("[redundant] 2e-5 N static contact, mean output 10-12 s: %.3e N (fixed 4e-5 N band: %.3e N; derived "
+              "band without drift tracking: %.3e N)\n", now, paper, uncorrected);
+  EXPECT_NEAR(now, 2e-5, 2e-6);
+  EXPECT_EQ(paper, 0.0);
+}
+
+TEST(RedundantForce, SecondaryNoiseStaysOffAxesWithoutContact) {
+  const FaultSpec f{FaultKind::BiasJump, 0.75, std::numeric_limits<double>::infinity(), 5e-4};
+  ForceSensor fp(ForceSensorParams::strain_gauge()), fs(ForceSensorParams::capacitive());
+  fp.inject(f);
+  RedundantForce rf(RedundantForceParams{});
+  double s2 = 0;
+  int n = 0;
+  for (int k = 1; k <= 5000; ++k) {
+    const double t = k * 1e-3;
+    const Vec3 F(true_force(t), 0, 0);
+    const Vec3 out = rf.step(fp.sample(F, t, 1e-3), fs.sample(F, t, 1e-3), 1e-3);
+    if (t > 0.8) {
+      s2 += out(1) * out(1) + out(2) * out(2);
+      n += 2;
+    }
+  }
+  const double rms = std::sqrt(s2 / n);
+  std::printf("[redundant] on the secondary after a fault: rms force on the axes without contact %.2e N (x 1e4 = %.4f N)\n",
+              rms, rms * 1e4);
+  EXPECT_TRUE(rf.error());
+  EXPECT_LT(rms * 1e4, 0.02);  // what the operator would feel through K_e a_f = 1e4
 }
 
 TEST(RedundantForce, NanPrimaryIsAFault) {

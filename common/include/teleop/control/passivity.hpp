@@ -34,6 +34,12 @@
 //      [R] we scale the received x_m, ẋ_m rather than r_m itself: identical (r is linear) and the
 //          slave also needs ẋ_md for the feed-forward below.
 //   5. r_s = λ y_s + x̂̇_s,   s = r_s − r_md
+//      [R] λ per axis is scheduled on contact: the paper's λ (0.1 1/s) while the fused force sensing
+//          sees contact on that axis, lambda_free (5 1/s) in free space, reached over lambda_ramp_s
+//          after contact ends. Why: λ is both the static stiffness in contact (K_s λ = 1 N/m, the
+//          force the operator feels per µm pressed) and the rate at which a position offset decays;
+//          with 0.1 1/s the offset the object imposed took 1/λ = 10 s to go after release. The slave
+//          tracks ẋ_md either way, so the switch moves no force at contact onset (y ≈ x_md there).
 //   6. Fs = K y_s + D x̂̇_s − F̂hs + M (ṙ_md − λ x̂̇_s) − K_s s                              [R]
 //      [R] model-based sliding law ("requires the exact slave model", §5): it cancels the flexure's
 //          K x and D ẋ and the modelled hysteresis, and with an exact model gives the closed loop
@@ -130,6 +136,9 @@ class MmsEstimator {
   /// Input-equivalent displacement stroke·(V_amp − bias) of a D/A voltage (m).
   double input_m(double dac_V) const;
   const core::Vec3& force_N() const { return f_s_; }
+  /// Contact on axis i per the force sensing (redundant: the zero band's detector; primary only:
+  /// |f| above the fixed zero_band_N, or any nonzero force if that is 0).
+  bool in_contact(int i) const;
   const core::Vec3& velocity() const { return obs_.estimate(); }
   const core::Vec3& hysteresis_N() const { return comp_.estimate_N(); }
   const RedundantForce& sensing() const { return rf_; }
@@ -160,7 +169,9 @@ class MmsEstimator {
 /// YAML: scheme.slave: {lambda, a_x, K_s, feedforward_hz, estimator: {...}}; the model is the
 /// slave plant's own parameters (the scheme needs the exact model).
 struct PassivitySlaveParams {
-  double lambda = 0.1;
+  double lambda = 0.1;         ///< in contact (paper)
+  double lambda_free = 5.0;    ///< 1/s, free space [R]; 0 = λ everywhere (the paper's law)
+  double lambda_ramp_s = 0.2;  ///< from λ to lambda_free after contact ends
   double a_x = 1.2e3;
   double K_s = 10.0;           ///< N·s/m
   double feedforward_hz = 20.0;///< cutoff of the ṙ_md differentiator; 0 = no feed-forward
@@ -192,9 +203,10 @@ class PassivitySlave : public Controller {
   bool have_ref_ = false;
   bool prev_valid_ = false;
   core::Vec3 x_md_ = core::Vec3::Zero(), v_md_ = core::Vec3::Zero();
-  core::Vec3 r_md_prev_ = core::Vec3::Zero(), rdot_md_ = core::Vec3::Zero();
+  core::Vec3 x_md_prev_ = core::Vec3::Zero(), v_md_prev_ = core::Vec3::Zero(), rdot_md_ = core::Vec3::Zero();
   core::Vec3 s_ = core::Vec3::Zero();
   core::Vec3 r_s_ = core::Vec3::Zero();
+  core::Vec3 free_s_ = core::Vec3::Constant(1e9);  ///< time since contact ended per axis
 };
 
 }  // namespace teleop::control
