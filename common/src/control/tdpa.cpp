@@ -32,7 +32,22 @@ core::Vec3 TdpaPort::step(const core::Vec3& tau_in, const core::Vec3& v_in, doub
   // The damper is clamped with the rest of the effort; the observer books what is applied, so a
   // limit that defeats the PC shows up as E_obs < 0 rather than being hidden.
   tau = tau.cwiseMax(-limit).cwiseMin(limit);
-  if (alpha_ > 0.0) e_diss_ += (out_W - c_ * tau.dot(v)) * dt_s;  // what the damper took
+  if (enabled_) {
+    // Backstop (header): scale the power-delivering components so the output fits E_obs exactly.
+    const double allowed_J = std::max(0.0, e_in_remote_J - e_out_);
+    double pos_J = 0.0, neg_J = 0.0;
+    for (int i = 0; i < 3; ++i) {
+      const double pj = c_ * tau(i) * v(i) * dt_s;
+      (pj > 0.0 ? pos_J : neg_J) += pj;
+    }
+    if (pos_J + neg_J > allowed_J && pos_J > 0.0) {
+      beta_ = std::clamp((allowed_J - neg_J) / pos_J, 0.0, 1.0);
+      for (int i = 0; i < 3; ++i) {
+        if (tau(i) * v(i) > 0.0) tau(i) *= beta_;
+      }
+    }
+  }
+  if (alpha_ > 0.0 || beta_ < 1.0) e_diss_ += (out_W - c_ * tau.dot(v)) * dt_s;  // what the PC took
   const double p_out = c_ * tau.dot(v) * dt_s;
   if (p_out > 0.0) {
     e_out_ += p_out;
@@ -52,6 +67,7 @@ const TdpaParams& checked(const TdpaParams& p) {
   }
   core::require_range("force_gain", p.force_gain, 0.0, 1e9);
   core::require_positive("output_limit", p.output_limit);
+  core::require_positive("remote_scale", p.remote_scale);
   return p;
 }
 }  // namespace
@@ -70,7 +86,8 @@ core::Command TdpaController::step(const core::Measurement& local, const core::R
     if (p_.coupling == TdpaCoupling::PositionForce && role_ == TdpaRole::Master) {
       tau = -p_.force_gain * remote.force;  // the slave's coupling effort, reflected
     } else {
-      tau = p_.kp.cwiseProduct(remote.position - x) + p_.kd.cwiseProduct(remote.velocity - v);
+      tau = p_.kp.cwiseProduct(p_.remote_scale * remote.position - x) +
+            p_.kd.cwiseProduct(p_.remote_scale * remote.velocity - v);
     }
   }
   tau = tau.cwiseMax(-p_.output_limit).cwiseMin(p_.output_limit);
@@ -87,6 +104,61 @@ Outgoing TdpaController::outgoing(const core::Measurement& local) const {
   o.velocity = local.velocity;
   o.force = tau_;
   o.energy_J = port_.energy_in_J();
+  o.energy_out_J = port_.energy_out_J();
+  return o;
+}
+
+// ---------------------------------------------------------------- MMS
+TdpaParams mms_tdpa_params(TdpaRole role, double a_x) {
+  TdpaParams p;
+  p.coupling = TdpaCoupling::PositionPosition;
+  p.kp = core::Vec3::Constant(300.0);
+  p.kd = core::Vec3::Constant(10.0);
+  p.alpha_max = 200.0;
+  // 3.3 N / √3 per axis: the Omni's 3.3 N limit is on the norm, so the device never scales the
+  // force down behind the observer's back (it books the effort it commands).
+  p.output_limit = 1.9;
+  p.torque_per_effort = 1.0;
+  p.remote_scale = role == TdpaRole::Master ? a_x : 1.0;
+  return p;
+}
+
+namespace {
+const MmsTdpaSlaveParams& checked(const MmsTdpaSlaveParams& p) {
+  core::require_positive("a_x", p.a_x);
+  core::require_positive("a_f", p.a_f);
+  return p;
+}
+}  // namespace
+
+MmsTdpaSlave::MmsTdpaSlave(const MmsTdpaSlaveParams& p)
+    : p_(checked(p)), tdpa_(TdpaRole::Slave, p.tdpa), est_(p.model, p.estimator) {}
+
+core::Command MmsTdpaSlave::step(const core::Measurement& local, const core::RemoteView& remote, double dt_s) {
+  est_.update(local, dt_s);
+  const core::Vec3& y = local.position;
+  const core::Vec3& vh = est_.velocity();
+  core::Measurement m = local;  // the port in master units
+  m.position = p_.a_x * y;
+  m.velocity = p_.a_x * vh;
+  const core::Vec3 f_s = tdpa_.step(m, remote, dt_s).effort / p_.a_f;
+  const double K = est_.K(), D = est_.D();
+  core::Command c;
+  for (int i = 0; i < 3; ++i) c.effort(i) = est_.command_V(i, K * y(i) + D * vh(i) + f_s(i));
+  if (!c.effort.allFinite()) {
+    for (int i = 0; i < 3; ++i) c.effort(i) = local.effort(i);  // hold the last applied voltage
+  }
+  return c;
+}
+
+Outgoing MmsTdpaSlave::outgoing(const core::Measurement& local) const {
+  Outgoing o;
+  o.position = local.position;
+  o.velocity = est_.velocity();
+  o.force = est_.force_N();
+  const Outgoing t = tdpa_.outgoing(local);
+  o.energy_J = t.energy_J;
+  o.energy_out_J = t.energy_out_J;
   return o;
 }
 

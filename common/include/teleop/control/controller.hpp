@@ -12,6 +12,10 @@ struct Outgoing {
   core::Vec3 force = core::Vec3::Zero();
   core::Vec3 wave = core::Vec3::Zero();
   double energy_J = 0.0;
+  /// Schemes with a passivity observer (tdpa): E_out, the energy the network delivered to this
+  /// port (J, cumulative); with energy_J = E_in the node can report the channel's net energy
+  /// E_in,m + E_in,s − E_out,m − E_out,s. 0 for the others.
+  double energy_out_J = 0.0;
 };
 
 class Controller {

@@ -22,6 +22,10 @@
 //   τ' = τ − α ẋ,    dissipated(k) = Σ α c |ẋ|² dt
 // so the observed energy stays at zero instead of going negative. passivity_controller: false runs
 // the observer only (the uncompensated coupling, for comparison).
+// [R] Backstop: when the damper cannot do it (α at alpha_max, or the effort clamp weakening the
+// damper), the components of the clamped effort that deliver power are scaled by one factor
+// β ∈ [0, 1] so the step's output is exactly what E_obs allows. Scaling never leaves the clamp, so
+// E_obs ≥ 0 holds at every step by induction (tested over 10⁴ random delayed, jittered, lossy cases).
 // [R] The power uses the commanded effort and the measured velocity of the same cycle (the papers'
 // convention); actuator dead times (the SCARA drive's 49 ms) are outside the observed port.
 // [R] E_in,remote jumps only when a new sample arrives; between arrivals it is held (a lost sample
@@ -30,6 +34,7 @@
 #include <cstdint>
 
 #include "teleop/control/controller.hpp"
+#include "teleop/control/passivity.hpp"
 
 namespace teleop::control {
 
@@ -51,12 +56,14 @@ class TdpaPort {
   double observed_J() const { return e_obs_; }
   double dissipated_J() const { return e_diss_; }
   double alpha() const { return alpha_; }
+  /// Scaling factor of the backstop this step (1 = not engaged).
+  double beta() const { return beta_; }
 
  private:
   double alpha_max_;
   bool enabled_;
   double c_;
-  double e_in_ = 0, e_out_ = 0, e_obs_ = 0, e_diss_ = 0, alpha_ = 0;
+  double e_in_ = 0, e_out_ = 0, e_obs_ = 0, e_diss_ = 0, alpha_ = 0, beta_ = 1;
 };
 
 /// YAML (scheme.*): coupling (position_position | position_force), kp, kd (per axis), force_gain,
@@ -70,6 +77,9 @@ struct TdpaParams {
   double alpha_max = 50.0;                    ///< effort·s/position
   double output_limit = 12.0;                 ///< |effort| clamp per axis
   double torque_per_effort = 1.0;             ///< see WaveParams
+  /// Multiplies the received position and velocity: a_x on the MMS master, whose slave sends
+  /// slave metres (the channel works in master units, see MmsTdpaSlave).
+  double remote_scale = 1.0;
 };
 
 class TdpaController : public Controller {
@@ -77,7 +87,8 @@ class TdpaController : public Controller {
   /// Throws ParamError naming "kp", "kd", "force_gain", "alpha_max", "output_limit", "torque_per_effort".
   TdpaController(TdpaRole role, const TdpaParams& p);
   core::Command step(const core::Measurement& local, const core::RemoteView& remote, double dt_s) override;
-  /// position/velocity measured; force = the effort applied; energy_J = E_in (cumulative, J).
+  /// position/velocity measured; force = the effort applied; energy_J = E_in, energy_out_J = E_out
+  /// (cumulative, J).
   Outgoing outgoing(const core::Measurement& local) const override;
   void reset() override {}  // energies are cumulative over the run: the peer relies on them
 
@@ -90,6 +101,48 @@ class TdpaController : public Controller {
   TdpaPort port_;
   double e_in_remote_J_ = 0.0;
   core::Vec3 tau_ = core::Vec3::Zero();
+};
+
+/// TDPA for the micromanipulator: PHANToM master (a TdpaController with remote_scale = a_x, effort
+/// in N) and this MMS slave. The channel lives in master units, as for MmsWaveSlave: the slave's
+/// port is x^m = a_x y_s, ẋ^m = a_x x̂̇_s, F^m = a_f F_s, so both ports exchange one power pair and
+/// E_in, E_out of both nodes are master-side joules. The slave's coupling effort F^m (the PD of
+/// TdpaParams on x_m − x^m, through its own PO/PC) becomes F_s = F^m / a_f on the stage, added to the
+/// model-based cancellation of the flexure and the hysteresis (MmsEstimator, as the passivity and
+/// wave slaves): actuator force = K y_s + D x̂̇_s − F̂hs + F_s. At rest in contact the PD balances the
+/// contact force, the master's PD reflects it: the operator feels −a_f Fe.
+/// YAML: scheme: {kind: tdpa, a_x, a_f, kp, kd, alpha_max, passivity_controller, output_limit, ...}
+struct MmsTdpaSlaveParams {
+  TdpaParams tdpa{};  ///< master-unit gains (N/m, N·s/m), output_limit in master N
+  double a_x = 1.2e3;
+  double a_f = 1e4;
+  MmsEstimatorParams estimator{};
+  plant::MmsParams model{};
+};
+
+/// Master-unit defaults for the MMS pair: kp 300 N/m, kd 10 N·s/m (36 N/m, 1.2 N·s/m on the stage:
+/// 4.3 Hz, ζ 0.45 with its 0.05 kg; on the Omni with a 0.3 kg hand ζ 0.49), damper ≤ 200 N·s/m,
+/// |F| ≤ 1.9 N per axis (the Omni's 3.3 N norm). remote_scale = a_x for the master, 1 for the slave.
+TdpaParams mms_tdpa_params(TdpaRole role, double a_x = 1.2e3);
+
+class MmsTdpaSlave : public Controller {
+ public:
+  explicit MmsTdpaSlave(const MmsTdpaSlaveParams& p);
+  core::Command step(const core::Measurement& local, const core::RemoteView& remote, double dt_s) override;
+  /// position y_s, velocity x̂̇_s (slave SI); force f_s (N, fused sensors); energy_J = E_in,
+  /// energy_out_J = E_out (master J).
+  Outgoing outgoing(const core::Measurement& local) const override;
+  void reset() override { est_.restart(); }  // the energies are cumulative: the peer relies on them
+  const char* fault_event() const override {
+    return est_.sensing().fault_detected_this_step() ? "primary force sensor fault: switched to the secondary (eq. 13)" : nullptr;
+  }
+  const TdpaController& tdpa() const { return tdpa_; }
+  const MmsEstimator& estimator() const { return est_; }
+
+ private:
+  MmsTdpaSlaveParams p_;
+  TdpaController tdpa_;
+  MmsEstimator est_;
 };
 
 }  // namespace teleop::control
