@@ -6,6 +6,8 @@
 #include <cmath>
 #include <deque>
 #include <random>
+#include <string>
+#include <vector>
 
 using namespace teleop;
 using namespace teleop::control;
@@ -256,4 +258,122 @@ TEST(Wave, MmsSlaveScalesIntoMasterUnits) {
   EXPECT_DOUBLE_EQ(s.outgoing(local).energy_J, ref.energy_J());
   EXPECT_TRUE(s.outgoing(local).wave.isApprox(ref.wave_out()));
   EXPECT_TRUE(s.outgoing(local).position.isApprox(local.position));  // slave SI in the logs
+}
+
+// ---------------------------------------------------------------- MMS free-motion overshoot study
+#include <cstdio>
+
+#include "teleop/plant/mms.hpp"
+#include "teleop/plant/phantom.hpp"
+
+namespace {
+
+struct Overshoot {
+  double master_peak_m = 0, slave_peak_m = 0;  ///< peak |y| (slave units) in 0–2.5 s
+  double drift_m = 0;                          ///< y_s − y_m/a_x at 4 s
+};
+
+// The contact trace's free y phase: one 0.5 Hz cycle of ±30 mm (±25 µm at the slave) in 0–2 s, then
+// rest; operator hand 100 N/m, 8 N·s/m, 0.3 kg; `delay` cycles each way.
+Overshoot wave_mms_free(WaveParams w, int delay) {
+  const double dt = 1e-3, a_x = 1.2e3;
+  plant::PhantomParams mp = plant::PhantomParams::omni();
+  mp.mass_kg += 0.3;
+  plant::PhantomPlant master(mp);
+  MmsWaveSlaveParams sp;
+  sp.wave = w;
+  plant::MmsPlant slave(sp.model);
+  WaveMaster wm(w);
+  MmsWaveSlave ws(sp);
+  std::deque<core::RemoteView> m2s, s2m;
+  core::RemoteView lm, ls;
+  auto push = [](std::deque<core::RemoteView>& q, const Outgoing& o, std::uint64_t seq) {
+    core::RemoteView r;
+    r.valid = true;
+    r.position = o.position;
+    r.velocity = o.velocity;
+    r.force = o.force;
+    r.wave = o.wave;
+    r.energy_J = o.energy_J;
+    r.seq = seq;
+    q.push_back(r);
+  };
+  auto pop = [delay](std::deque<core::RemoteView>& q, core::RemoteView& last) {
+    while (static_cast<int>(q.size()) > delay) {
+      last = q.front();
+      q.pop_front();
+    }
+    return last;
+  };
+  Overshoot r;
+  for (int k = 0; k < 4000; ++k) {
+    const double t = k * dt;
+    const core::Measurement mm = master.measure(), sm = slave.measure();
+    const core::Command um = wm.step(mm, pop(s2m, ls), dt);
+    const core::Command us = ws.step(sm, pop(m2s, lm), dt);
+    push(m2s, wm.outgoing(mm), static_cast<std::uint64_t>(k + 1));
+    push(s2m, ws.outgoing(sm), static_cast<std::uint64_t>(k + 1));
+    const double yr = t < 2.0 ? 0.030 * std::sin(2 * M_PI * 0.5 * t) : 0.0;
+    const core::Vec3 fh = 100.0 * (core::Vec3(0, yr, 0) - master.true_position()) - 8.0 * master.true_velocity();
+    master.step(um, fh, dt);
+    slave.step(us, core::Vec3::Zero(), dt);
+    if (t < 2.5) {
+      r.master_peak_m = std::max(r.master_peak_m, std::abs(master.true_position()(1)) / a_x);
+      r.slave_peak_m = std::max(r.slave_peak_m, std::abs(slave.true_position()(1)));
+    }
+  }
+  r.drift_m = slave.true_position()(1) - master.true_position()(1) / a_x;
+  return r;
+}
+
+WaveParams mms_wave_defaults() {  // examples/mms_wave.yaml
+  WaveParams w;
+  w.b = core::Vec3::Constant(5.0);
+  w.filter_hz = 5.0;
+  w.kp = core::Vec3::Constant(2500.0);
+  w.kd = core::Vec3::Constant(50.0);
+  w.output_limit = 10.0;
+  return w;
+}
+
+}  // namespace
+
+TEST(Wave, MmsFreeMotionOvershootComesFromTheUndampedReflection) {
+  // docs/schemes.md "wave for the micromanipulation setup": with F_s ≈ 0 (free motion) the slave end
+  // reflects, ẋ_sd(t) = 2 ẋ_m(t − T) − ẋ_sd(t − 2T): a start/stop excites the undamped 1/(4T) mode.
+  std::printf("[wave-mms] free y cycle (±25 um ref), variant | master peak | slave peak | ratio | drift at 4 s (um)\n");
+  struct V {
+    std::string name;
+    WaveParams w;
+    int delay;
+  };
+  std::vector<V> vs;
+  vs.push_back({"example (b 5, filter 5 Hz), 1 ms", mms_wave_defaults(), 1});
+  vs.push_back({"example, 100 ms", mms_wave_defaults(), 100});
+  for (double b : {1.0, 2.0, 10.0, 20.0}) {
+    WaveParams w = mms_wave_defaults();
+    w.b = core::Vec3::Constant(b);
+    vs.push_back({"b " + std::to_string(static_cast<int>(b)) + ", 100 ms", w, 100});
+  }
+  for (double f : {0.0, 2.0, 20.0}) {
+    WaveParams w = mms_wave_defaults();
+    w.filter_hz = f;
+    vs.push_back({"filter " + std::to_string(static_cast<int>(f)) + " Hz, 100 ms", w, 100});
+  }
+  for (double d : {1.0, 5.0}) {
+    WaveParams w = mms_wave_defaults();
+    w.drift_gain_per_s = d;
+    vs.push_back({"drift gain " + std::to_string(static_cast<int>(d)) + " 1/s, 100 ms", w, 100});
+  }
+  std::vector<double> ratio;
+  for (const V& v : vs) {
+    const Overshoot o = wave_mms_free(v.w, v.delay);
+    ratio.push_back(o.slave_peak_m / o.master_peak_m);
+    std::printf("[wave-mms] %-32s | %6.2f | %6.2f | %.3f | %+.2f\n", v.name.c_str(), o.master_peak_m * 1e6,
+                o.slave_peak_m * 1e6, ratio.back(), o.drift_m * 1e6);
+  }
+  EXPECT_LT(ratio[0], 1.1);   // no delay: no reflection mode in the operator's band
+  EXPECT_GT(ratio[1], 1.2);   // 100 ms: the overshoot of the issue
+  EXPECT_GT(ratio[2], ratio[1]);  // a smaller impedance reflects more (b 1)
+  EXPECT_LT(ratio[5], ratio[1]);  // a larger one less (b 20)
 }
