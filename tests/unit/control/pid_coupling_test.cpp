@@ -8,6 +8,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdlib>
 #include <cstdio>
 #include <functional>
 #include <string>
@@ -186,4 +187,153 @@ TEST(PidCouplingLoop, PrintedGainsOscillateOnTheIdentifiedPlant) {
   const LoopResult r = run_loop(0.0, PidCouplingParams{}, 20.0);
   std::printf("[ scara loop ] printed gains (5,1,2)/(8,2,3), 0 s: RMS %.3f rad\n", r.rms_rad);
   EXPECT_GT(r.rms_rad, kTrackingBoundRad);
+}
+
+// ---------------------------------------------------------------- fidelity study (docs/scara.md §6)
+namespace {
+
+enum class Structure { Voltage, CurrentLoop };
+
+struct Study {
+  double amp_m[2] = {0, 0}, amp_s[2] = {0, 0};  ///< peak |θ| over the last 10 s
+  double rms_now = 0;                           ///< slave vs master at the same instant, both joints
+  double lag_s = 0;                             ///< the shift of the master that best explains the slave
+  double rms_lag = 0;                           ///< slave vs master delayed by lag_s
+  double ratio(int j) const { return amp_s[j] / amp_m[j]; }
+};
+
+// Master held by the example's hand (2 N·m/rad, 0.05 N·m·s/rad) on a 0.5 Hz sine of 0.5 / 0.3 rad
+// (examples/scara_pid.yaml), delay `delay_s` each way, 20 s; the coupling's output is the motor
+// voltage (Voltage) or the current reference of the paper's inner current loop (CurrentLoop:
+// V = 2.3522 (u − I_meas), u read in A).
+Study study(const plant::ScaraParams& sp, const PidCouplingParams& pp, Structure st, double delay_s = 0.0,
+            const PidCouplingParams* slave_pp = nullptr) {
+  const double dt = 1e-3;
+  plant::ScaraPlant master(sp), slave(sp);
+  plant::OperatorHandParams hp;
+  hp.reference.kind = plant::ReferenceKind::Sine;
+  hp.reference.amplitude = core::Vec3(0.5, 0.3, 0.0);
+  hp.reference.frequency_hz = 0.5;
+  plant::OperatorHand hand(hp);
+  PidCoupling cm(pp), cs(slave_pp ? *slave_pp : pp);
+  const auto n = static_cast<std::size_t>(std::lround(delay_s / dt));
+  Ring m2s(n), s2m(n);
+  std::vector<core::Vec3> hm, hs;
+  const int steps = 20000;
+  auto drive = [st](const core::Command& u, const core::Measurement& m) {
+    if (st == Structure::Voltage) return u;
+    core::Command v;
+    for (int j = 0; j < 2; ++j) v.effort(j) = std::clamp(2.3522 * (u.effort(j) - m.effort(j)), -12.0, 12.0);
+    return v;
+  };
+  for (int k = 0; k < steps; ++k) {
+    const double t = k * dt;
+    const core::Measurement mm = master.measure(), ms = slave.measure();
+    const core::Measurement md = m2s.push(mm), sd = s2m.push(ms);
+    core::RemoteView at_m, at_s;
+    at_m.valid = s2m.warmed();
+    at_m.position = sd.position;
+    at_m.velocity = sd.velocity;
+    at_s.valid = m2s.warmed();
+    at_s.position = md.position;
+    at_s.velocity = md.velocity;
+    master.step(drive(cm.step(mm, at_m, dt), mm), hand.effort(t, master.true_position(), master.true_velocity()), dt);
+    slave.step(drive(cs.step(ms, at_s, dt), ms), core::Vec3::Zero(), dt);
+    hm.push_back(master.true_position());
+    hs.push_back(slave.true_position());
+  }
+  Study r;
+  const int from = steps - 10000;
+  for (int k = from; k < steps; ++k) {
+    for (int j = 0; j < 2; ++j) {
+      r.amp_m[j] = std::max(r.amp_m[j], std::abs(hm[k](j)));
+      r.amp_s[j] = std::max(r.amp_s[j], std::abs(hs[k](j)));
+    }
+  }
+  auto rms_at = [&](int shift) {
+    double s = 0;
+    for (int k = from; k < steps; ++k) s += (hs[k] - hm[k - shift]).head<2>().squaredNorm();
+    return std::sqrt(s / (2.0 * (steps - from)));
+  };
+  r.rms_now = rms_at(0);
+  r.rms_lag = r.rms_now;
+  for (int shift = 1; shift <= 1500; ++shift) {
+    const double e = rms_at(shift);
+    if (e < r.rms_lag) {
+      r.rms_lag = e;
+      r.lag_s = shift * dt;
+    }
+  }
+  return r;
+}
+
+void print_study(const char* name, const Study& s) {
+  std::printf("[ scara study ] %-58s | amp m %.3f/%.3f s %.3f/%.3f | ratio %.2f/%.2f | rms %.3f | lag %.3f s rms %.3f\n",
+              name, s.amp_m[0], s.amp_m[1], s.amp_s[0], s.amp_s[1], s.ratio(0), s.ratio(1), s.rms_now, s.lag_s,
+              s.rms_lag);
+}
+
+}  // namespace
+
+TEST(PidCouplingLoop, PrintedGainsSensitivityToModellingChoices) {
+  const PidCouplingParams printed{};
+  struct V {
+    const char* name;
+    std::function<void(plant::ScaraParams&)> f;
+    Structure st;
+  };
+  const std::vector<V> vs = {
+      {"identified plant (dead time 49 ms in the drive, 15.9 Hz pot)", [](plant::ScaraParams&) {}, Structure::Voltage},
+      {"no dead time (input 0, current sensor 0)", [](plant::ScaraParams& p) { p.motor.input_delay_s = 0; p.motor.current_sensor_delay_s = 0; }, Structure::Voltage},
+      {"half the dead time (24.5 ms)", [](plant::ScaraParams& p) { p.motor.input_delay_s = 0.0245; }, Structure::Voltage},
+      {"pot filter 500 Hz (15.9 Hz)", [](plant::ScaraParams& p) { p.pot_filter_hz = 500; }, Structure::Voltage},
+      {"velocity filter 100 Hz (10 Hz)", [](plant::ScaraParams& p) { p.velocity_filter_hz = 100; }, Structure::Voltage},
+      {"ideal converters (no ADC/DAC quantisation)", [](plant::ScaraParams& p) { p.adc_bits = 0; p.dac_bits = 0; }, Structure::Voltage},
+      {"cascade: coupling -> inner current loop (2.3522 V/A)", [](plant::ScaraParams&) {}, Structure::CurrentLoop},
+      {"cascade, no dead time", [](plant::ScaraParams& p) { p.motor.input_delay_s = 0; p.motor.current_sensor_delay_s = 0; }, Structure::CurrentLoop},
+  };
+  std::vector<Study> out;
+  for (const V& v : vs) {
+    plant::ScaraParams sp;
+    v.f(sp);
+    out.push_back(study(sp, printed, v.st));
+    print_study(v.name, out.back());
+  }
+  // The identified plant oscillates with the printed gains (joint 2 far beyond the 0.3 rad reference)...
+  EXPECT_GT(out[0].amp_s[1], 3 * 0.3);
+  // ... and without the dead time in the loop it does not (a bounded 1.35x, no limit cycle).
+  EXPECT_LT(out[1].amp_s[1], 2.0 * 0.3);
+  EXPECT_LT(out[1].rms_lag, 0.2 * out[0].rms_lag);
+}
+
+TEST(PidCouplingLoop, ZeroDelayFollowerTracksAtUnitAmplitude) {
+  // examples/scara_pid.yaml's task (0.5 Hz, 0.5 / 0.3 rad, hand 2 N·m/rad) at zero delay.
+  PidCouplingParams retuned;
+  retuned.gains = scara_retuned_gains();
+  const Study before = study(plant::ScaraParams{}, retuned, Structure::Voltage);
+  print_study("retuned gains, PD(+I) only (the example before)", before);
+  PidCouplingParams master, slave;
+  master.gains = slave.gains = scara_follower_gains();
+  slave.feedforward = scara_feedforward(plant::ScaraParams{});
+  slave.feedforward.damping_V_s_per_rad = {0.0, 0.0};  // inertia only (docs/scara.md §6)
+  const Study after = study(plant::ScaraParams{}, master, Structure::Voltage, 0.0, &slave);
+  print_study("follower gains + slave inertia feed-forward", after);
+  PidCouplingParams with_b = slave;
+  with_b.feedforward = scara_feedforward(plant::ScaraParams{});
+  print_study("  ... with the damping feed-forward too", study(plant::ScaraParams{}, master, Structure::Voltage, 0.0, &with_b));
+  PidCouplingParams no_ff = slave;
+  no_ff.feedforward.enabled = false;
+  print_study("  ... follower gains without feed-forward", study(plant::ScaraParams{}, master, Structure::Voltage, 0.0, &no_ff));
+  for (double d : {0.1, 1.0}) {
+    const Study s = study(plant::ScaraParams{}, master, Structure::Voltage, d, &slave);
+    std::printf("[ scara study ] follower + feed-forward at %.1f s one-way: ratio %.2f/%.2f, rms vs master delayed by "
+                "the measured lag (%.3f s) %.3f rad\n", d, s.ratio(0), s.ratio(1), s.lag_s, s.rms_lag);
+    EXPECT_LT(s.amp_s[0], 3 * 0.5) << d;  // no limit cycle
+    EXPECT_LT(s.amp_s[1], 3 * 0.3) << d;
+  }
+  EXPECT_GT(before.ratio(0), 1.2);  // the 1.34 (0.72 vs 0.54 rad on joint 1)
+  for (int j = 0; j < 2; ++j) {
+    EXPECT_NEAR(after.ratio(j), 1.0, 0.1) << "joint " << j;
+  }
+  EXPECT_LT(after.rms_lag, 0.5 * before.rms_lag);
 }

@@ -16,6 +16,7 @@
 // integration and zero coupling output (the drive at 0 V brakes the arm through its back-EMF;
 // holding with damping is the safety layer's job). Non-finite local/remote data: same as invalid.
 #include "teleop/control/controller.hpp"
+#include "teleop/plant/scara.hpp"
 
 #include <array>
 
@@ -39,10 +40,33 @@ struct PidCouplingGains {
 /// link 2 (3, 0.6, 0.2). The printed set stays the default (docs/architecture.md: "gains as printed").
 inline PidCouplingGains scara_retuned_gains() { return {{5.0, 1.0, 0.8}, {3.0, 0.6, 0.2}}; }
 
+/// Gains for the pair whose slave has the inertia feed-forward (docs/scara.md §6), both sides: link 1
+/// (5, 0, 0.8), link 2 (3, 0, 0.3); no integral (it adds phase lag at the 0.5 Hz task).
+inline PidCouplingGains scara_follower_gains() { return {{5.0, 0.0, 0.8}, {3.0, 0.0, 0.3}}; }
+
 enum class CouplingSign { Stabilizing, AsPrinted };
+
+/// [R] Model feed-forward of the remote motion (docs/scara.md §6): u += J_ff ẍ_remote,d + B_ff ẋ_remote,d,
+/// with J_ff, B_ff the arm's voltage-referred inertia and damping (J Ra/Kt, Ke + B Ra/Kt). Why: with a
+/// PD alone, two identical arms give X_s/X_m = C/(Z + C) (Z = the arm's V-to-θ impedance), i.e. the
+/// slave is a mass on the coupling spring and overshoots below its resonance (×1.3 at 0.5 Hz for
+/// kp = 5 V/rad on joint 1); with the feed-forward it is (C + Ẑ)/(Z + C) ≈ 1. For the follower
+/// (slave) only: on both sides the master would lose its own inertia under the operator's hand.
+/// ẍ_remote is a first-order filtered difference of the received velocity (accel_filter_hz).
+struct PidFeedforward {
+  bool enabled = false;
+  std::array<double, 2> inertia_V_s2_per_rad{0.0, 0.0};
+  std::array<double, 2> damping_V_s_per_rad{0.0, 0.0};
+  double accel_filter_hz = 10.0;
+};
+
+/// The feed-forward model of a SCARA arm: J_j Ra/Kt (J_1 = p1 + 2 p3 + Jr at θ2 = 0, J_2 = p2 + Jr)
+/// and Ke + B Ra/Kt per joint; enabled.
+PidFeedforward scara_feedforward(const plant::ScaraParams& p);
 
 struct PidCouplingParams {
   PidCouplingGains gains;
+  PidFeedforward feedforward{};
   double integral_limit_V = 6.0;   ///< |ki ∫e| clamp per joint (half the 12 V supply)
   double output_limit_V = 12.0;    ///< |u| clamp per joint (Sabertooth supply)
   CouplingSign sign = CouplingSign::Stabilizing;
@@ -63,6 +87,8 @@ class PidCoupling : public Controller {
   PidCouplingParams p_;
   std::array<PidGains, 2> g_;
   std::array<double, 2> integral_{0.0, 0.0};
+  std::array<double, 2> accel_{0.0, 0.0}, v_prev_{0.0, 0.0};
+  bool have_v_ = false;
 };
 
 }  // namespace teleop::control
