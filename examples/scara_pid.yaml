@@ -14,9 +14,12 @@ slave:
 scheme:
   kind: pid_coupling
   # The paper's printed gains are link1 (5, 1, 2), link2 (8, 2, 3) and are the library default, but
-  # on the identified motor model (0.049 s dead time inside the loop, 15.9 Hz pot filter) joint 2
-  # oscillates with them (RMS 0.85 rad, docs/scara.md). This set keeps link 1's kp/ki and lowers the
-  # derivative gains below the dead-time limit. Try the printed ones with:
-  #   --set scheme.gains.link1.kd=2 --set scheme.gains.link2.kp=8 --set scheme.gains.link2.ki=2 --set scheme.gains.link2.kd=3
-  gains: {link1: {kp: 5, ki: 1, kd: 0.8}, link2: {kp: 3, ki: 0.6, kd: 0.2}}
+  # on the identified motor model (0.049 s dead time inside the loop) joint 2 oscillates with them
+  # (docs/scara.md §6: the dead time's place in the loop decides it). Here: PD gains below the
+  # dead-time limits and the slave's inertia feed-forward of the received master acceleration, so
+  # the slave follows at the master's amplitude (1.03 / 1.10 instead of 1.32 / 1.25, unit test).
+  # Try the printed ones with:
+  #   --set 'scheme={kind: pid_coupling}'
+  gains: {link1: {kp: 5, ki: 0, kd: 0.8}, link2: {kp: 3, ki: 0, kd: 0.3}}
+  feedforward: true          # slave only: u += J Ra/Kt * received master acceleration
 log: {flush_ms: 100}

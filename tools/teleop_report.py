@@ -542,6 +542,46 @@ def plot_force(run, out, written):
     return path
 
 
+def has_redundant_sensors(run):
+    """The slave logged a secondary sensor (f_aux) and the force it sent (tx_f): an MMS slave."""
+    import numpy as np
+    c = run.s.col("f_aux0")
+    return len(c) > 0 and len(run.s.col("tx_f0")) > 0 and np.isfinite(c).any() and np.nanmax(np.abs(c)) > 0
+
+
+def plot_sensors(run, out, written):
+    """Fig. 8 of Cahyadi & Yamamoto 2008: primary and secondary sensors and the fused output on the
+    axis that saw contact (the largest fused force), fault events marked."""
+    import matplotlib.pyplot as plt
+    import numpy as np
+    fu = run.force_unit or "N"
+    best, axis = -1.0, 0
+    for a in run.axes:
+        c = run.s.col("tx_f%d" % a)
+        v = float(np.nanmax(np.abs(c))) if len(c) and np.isfinite(c).any() else 0.0
+        if v > best:
+            best, axis = v, a
+    fig, ax = plt.subplots(1, 1, figsize=(10, 4.2))
+    shade_states(ax, run.ts, run.state_s)
+    for col, color, label, lw in (("f%d", "C3", "primary (strain gauge), raw", 0.8),
+                                  ("f_aux%d", "C2", "secondary (capacitive), raw", 0.8),
+                                  ("tx_f%d", "k", "fused output (sent to the master)", 1.4)):
+        t, y = decimate(run.ts, run.s.col(col % axis))
+        ax.plot(t, y, color=color, lw=lw, label=label)
+    faults = get(run.metrics, "faults", default=[]) or []
+    for f in faults:
+        ts = num(f.get("t_s")) if isinstance(f, dict) else None
+        if ts is not None and "sensor" in str(f.get("cause", "")):
+            ax.axvline(ts, color="C3", ls="--", lw=1.0)
+    ax.set_ylabel("force axis %d [%s]" % (axis, fu))
+    ax.set_xlabel("time [s]")
+    ax.grid(True, alpha=0.3)
+    fig_legend_layout(fig, [ax], "Redundant force sensing (fig. 8) — scheme %s, axis %d" % (run.scheme, axis))
+    path = os.path.join(out, "sensors.png")
+    save(fig, path, written)
+    return path
+
+
 def finite(a):
     import numpy as np
     return a[np.isfinite(a)]
@@ -627,6 +667,8 @@ def render_run(run_dir, out):
             ("Tracking error", plot_error(run, out, written))]
     if run.has_force():
         figs.append(("Forces", plot_force(run, out, written)))
+    if has_redundant_sensors(run):
+        figs.append(("Force sensors and fused output", plot_sensors(run, out, written)))
     figs.append(("Network delay", plot_delay(run, out, written)))
     path = os.path.join(out, "report.md")
     with open(path, "w", encoding="utf-8") as f:

@@ -132,6 +132,8 @@ TEST(Mms, ContactForceHasTheSignAndScaleOfAfVirtual) {
 }
 
 TEST(Mms, PrimarySensorFaultSwitchesToSecondaryVirtual) {
+  // The paper's fig. 8 demonstration (examples/mms_sensor_fault.yaml): a 1 mN bias on the primary's
+  // contact axis (x) only, 7.5-8.5 s, under the sustained press.
   harness::TempDir tmp;
   const auto out = tmp.str("run");
   const auto r = teleop_run("examples/mms_sensor_fault.yaml", out, {}, true);
@@ -139,36 +141,62 @@ TEST(Mms, PrimarySensorFaultSwitchesToSecondaryVirtual) {
   const auto m = harness::read_json(out + "/metrics.json");
   ASSERT_TRUE(m["faults"].is_array()) << m.dump(2);
   double t_fault = -1;
+  int sensor_faults = 0;
   for (const auto& f : m["faults"]) {
-    if (f["cause"].get<std::string>().find("scheme: primary force sensor fault") != std::string::npos) t_fault = f["t_s"].get<double>();
+    if (f["cause"].get<std::string>().find("scheme: primary force sensor fault") != std::string::npos) {
+      if (t_fault < 0) t_fault = f["t_s"].get<double>();
+      ++sensor_faults;
+    }
   }
   ASSERT_GE(t_fault, 0.0) << m["faults"].dump(2);
-  const double t_inj = 4.5, dt = 1e-3;  // examples/mms_sensor_fault.yaml
-  // Spike: the force the slave transmits (the master's rf0, one cycle later) against the true
-  // contact force k_e·δ from the logged slave position, within 100 ms after the fault.
+  const double t_inj = 7.5, dt = 1e-3;  // examples/mms_sensor_fault.yaml
   const auto s = teleop::metrics::read_csv(out + "/slave.csv");
   const auto ms = teleop::metrics::read_csv(out + "/master.csv");
-  const int t = s.col("t_s"), sx = s.col("x0"), rf = ms.col("rf0"), f0 = s.col("f0");
-  double spike = 0, before = 0, primary_jump = 0;
-  for (std::size_t k = 0; k + 1 < s.rows.size() && k + 1 < ms.rows.size(); ++k) {
-    const double tk = s.rows[k][t];
-    const double fe = kObjectK * std::max(0.0, s.rows[k][sx] - kSurface);
-    const double e = std::abs(ms.rows[k + 1][rf] - fe);
+  const int t = s.col("t_s"), sx = s.col("x0"), tx = s.col("tx_f0"), f0 = s.col("f0"), f1 = s.col("f1");
+  const int mt = ms.col("t_s"), u1 = ms.col("u1"), u2 = ms.col("u2");
+  ASSERT_GE(tx, 0) << "the slave log carries the force it sent";
+  double spike = 0, primary_jump = 0, other_axis = 0, in_contact_at_fault = 0;
+  for (const auto& row : s.rows) {
+    const double tk = row[t];
+    const double fe = kObjectK * std::max(0.0, row[sx] - kSurface);
     if (tk >= t_inj && tk < t_inj + 0.1) {
-      spike = std::max(spike, e);
-      primary_jump = std::max(primary_jump, s.rows[k][f0] - fe);
+      spike = std::max(spike, std::abs(row[tx] - fe));
+      primary_jump = std::max(primary_jump, row[f0] - fe);
+      other_axis = std::max(other_axis, std::abs(row[f1]));
+      if (tk < t_inj + dt) in_contact_at_fault = fe;
     }
-    if (tk > 3.5 && tk < t_inj) before = std::max(before, e);
   }
-  std::printf("[mms] sensor fault, virtual: injected %.3f s, logged %.3f s (%.0f samples), primary off by %.2e N, "
-              "max |f_s - k_e d| within 100 ms %.2e N (before %.2e N), exit %d\n",
-              t_inj, t_fault, (t_fault - t_inj) / dt, primary_jump, spike, before, r.exit_code);
+  // What the operator feels on the axes without contact after the switch (y, z), rms.
+  double s2 = 0;
+  int n = 0;
+  for (const auto& row : ms.rows) {
+    if (row[mt] >= t_fault && row[mt] < t_inj + 1.0) {
+      s2 += row[u1] * row[u1] + row[u2] * row[u2];
+      n += 2;
+    }
+  }
+  const double free_axes_rms = n ? std::sqrt(s2 / n) : 0.0;
+  std::printf("[mms] sensor fault, virtual: injected %.3f s (contact force then %.2e N), logged %.3f s (%.0f samples), "
+              "primary x off by %.2e N, primary y |f| <= %.2e N, max |f_s - k_e d| within 100 ms %.2e N, rendered rms on "
+              "y/z after the switch %.4f N, %d sensor fault event(s), exit %d\n",
+              t_inj, in_contact_at_fault, t_fault, (t_fault - t_inj) / dt, primary_jump, other_axis, spike, free_axes_rms,
+              sensor_faults, r.exit_code);
+  EXPECT_GT(in_contact_at_fault, 1e-5);       // under sustained contact
   EXPECT_GE(t_fault, t_inj);
   EXPECT_LE(t_fault, t_inj + 2 * dt + 1e-9);  // within two samples
-  EXPECT_GT(primary_jump, 5e-4);              // the fault was really there
-  // The 1e-3 N jump never reaches f_s: 5e-5 N (5 % of the fault; ≈3σ capacitive noise + the 61 nm
-  // position LSB in k_e·δ) bounds what the switch leaves.
+  EXPECT_GT(primary_jump, 5e-4);              // the fault was really there, on x
+  EXPECT_LT(other_axis, 1e-4);                // and only on x
   EXPECT_LT(spike, 5e-5);
+  EXPECT_LT(free_axes_rms, 0.02);  // the secondary's noise stays off the axes without contact
+
+  // The fault-free run: `force` is the real rendering error (rendered vs scaled sent force).
+  const auto out2 = tmp.str("nofault");
+  const auto r2 = teleop_run("examples/mms_sensor_fault.yaml", out2, {"--set", "slave.device.faults=[]"}, true);
+  const auto m2 = harness::read_json(out2 + "/metrics.json");
+  ASSERT_TRUE(m2["force"]["rms"].is_number()) << r2.output;
+  std::printf("[mms] sensor fault example without the fault: force rms %.4f N (rendered vs -K_e a_f x sent), with the "
+              "fault %.4f N\n", m2["force"]["rms"].get<double>(), m["force"]["rms"].get<double>());
+  EXPECT_LT(m2["force"]["rms"].get<double>(), 0.05);
 }
 
 TEST(Mms, DelayOutcomeIsRecordedVirtual) {

@@ -148,6 +148,7 @@ PassivitySlave::PassivitySlave(const PassivitySlaveParams& p) : p_(p), est_(p.mo
   core::require_nonnegative("lambda", p_.lambda);
   core::require_nonnegative("lambda_free", p_.lambda_free);
   core::require_nonnegative("lambda_ramp_s", p_.lambda_ramp_s);
+  core::require_nonnegative("surface_memory_s", p_.surface_memory_s);
   core::require_positive("a_x", p_.a_x);
   core::require_nonnegative("K_s", p_.K_s);
   core::require_nonnegative("feedforward_hz", p_.feedforward_hz);
@@ -159,8 +160,9 @@ void PassivitySlave::reset() {
   prev_valid_ = false;
   x_md_.setZero();
   v_md_.setZero();
-  x_md_prev_.setZero();
+  x_t_prev_.setZero();
   v_md_prev_.setZero();
+  contact_dir_.setZero();
   rdot_md_.setZero();
   s_.setZero();
   free_s_.setConstant(1e9);
@@ -180,29 +182,37 @@ core::Command PassivitySlave::step(const core::Measurement& local, const core::R
     have_ref_ = true;
     v_md_.setZero();
   }
-  // λ per axis, scheduled on contact (header, step 5).
+  // λ per axis, scheduled on contact (header, step 5), and the position target x_t: x_md, but not
+  // beyond the surface the slave last left while that memory lasts (header, step 5).
   core::Vec3 lam;
+  core::Vec3 x_t = x_md_;
   for (int i = 0; i < 3; ++i) {
     if (est_.in_contact(i)) {
       free_s_(i) = 0.0;
+      const double f = est_.force_N()(i);
+      if (f != 0.0) contact_dir_(i) = f > 0.0 ? 1.0 : -1.0;
+      surface_(i) = y(i);
     } else if (dt_s > 0.0) {
       free_s_(i) += dt_s;
+    }
+    if (!est_.in_contact(i) && contact_dir_(i) != 0.0 && free_s_(i) < p_.surface_memory_s) {
+      x_t(i) = contact_dir_(i) > 0.0 ? std::min(x_md_(i), surface_(i)) : std::max(x_md_(i), surface_(i));
     }
     const double w = p_.lambda_free <= 0.0 ? 0.0
                      : p_.lambda_ramp_s > 0.0 ? std::min(1.0, free_s_(i) / p_.lambda_ramp_s)
                                               : (free_s_(i) > 0.0 ? 1.0 : 0.0);
     lam(i) = p_.lambda + w * (std::max(p_.lambda_free, p_.lambda) - p_.lambda);
   }
-  const core::Vec3 r_md = lam.cwiseProduct(x_md_) + v_md_;
+  const core::Vec3 r_md = lam.cwiseProduct(x_t) + v_md_;
   if (p_.feedforward_hz > 0.0 && dt_s > 0.0 && valid && prev_valid_) {
     const double a = 1.0 - std::exp(-2.0 * std::numbers::pi * p_.feedforward_hz * dt_s);
     // d/dt of λ x_md + ẋ_md at the present λ: a change of λ itself is not a motion of the master.
-    const core::Vec3 r_prev = lam.cwiseProduct(x_md_prev_) + v_md_prev_;
+    const core::Vec3 r_prev = lam.cwiseProduct(x_t_prev_) + v_md_prev_;
     rdot_md_ += a * ((r_md - r_prev) / dt_s - rdot_md_);
   } else {
     rdot_md_.setZero();  // no derivative across a gap or a (re)start: it would be a spike
   }
-  x_md_prev_ = x_md_;
+  x_t_prev_ = x_t;
   v_md_prev_ = v_md_;
   prev_valid_ = valid;
 

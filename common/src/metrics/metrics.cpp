@@ -95,27 +95,51 @@ CsvTable read_csv(const std::string& path) {
 }
 
 StabilityVerdict classify_stability(const StabilityInput& in) {
-  if (in.non_finite) return {false, "non-finite position or force logged"};
+  auto verdict = [](bool st, std::string reason, std::string side, std::string rule) {
+    StabilityVerdict v;
+    v.stable = st;
+    v.reason = std::move(reason);
+    v.side = std::move(side);
+    v.rule = std::move(rule);
+    return v;
+  };
+  if (in.non_finite) return verdict(false, "non-finite position or force logged", "both", "non_finite");
   if (in.max_abs_position > in.divergence_bound) {
-    return {false, "position " + core::fmt_value(in.max_abs_position) + " beyond divergence bound " +
-                       core::fmt_value(in.divergence_bound)};
+    return verdict(false, "position " + core::fmt_value(in.max_abs_position) + " beyond divergence bound " +
+                              core::fmt_value(in.divergence_bound), "both", "divergence");
   }
-  if (in.reference_amplitude > 0 && in.master_late_amplitude > kAmplification * in.reference_amplitude) {
-    return {false, "limit cycle: the master swings to " + core::fmt_value(in.master_late_amplitude) + ", " +
-                       core::fmt_value(in.master_late_amplitude / in.reference_amplitude) +
-                       " x the operator's reference amplitude " + core::fmt_value(in.reference_amplitude)};
+  if (in.reference_amplitude > 0) {
+    const bool m_lc = in.master_late_amplitude > kAmplification * in.reference_amplitude;
+    const bool s_lc = in.slave_late_amplitude > kAmplification * in.reference_amplitude;
+    if (m_lc || s_lc) {
+      std::string r = "limit cycle:";
+      if (m_lc) {
+        r += " the master swings to " + core::fmt_value(in.master_late_amplitude) + ", " +
+             core::fmt_value(in.master_late_amplitude / in.reference_amplitude) + " x";
+      }
+      if (s_lc) {
+        r += std::string(m_lc ? ";" : "") + " the slave swings to " + core::fmt_value(in.slave_late_amplitude) +
+             " (master units), " + core::fmt_value(in.slave_late_amplitude / in.reference_amplitude) + " x";
+      }
+      r += " the operator's reference amplitude " + core::fmt_value(in.reference_amplitude);
+      return verdict(false, r, m_lc && s_lc ? "both" : m_lc ? "master" : "slave", "limit_cycle");
+    }
+  }
+  if (in.contact_bounces >= kMaxBounces) {
+    return verdict(false, "limit cycle: the slave bounces on the object (" + std::to_string(in.contact_bounces) +
+                              " contact breaks before the release)", "slave", "contact_bounce");
   }
   const std::size_t n = in.error_norm.size();
-  if (n < 8) return {true, "too short to judge growth"};
+  if (n < 8) return verdict(true, "too short to judge growth", "none", "too_short");
   double q2 = 0, q4 = 0;
   for (std::size_t i = n / 4; i < n / 2; ++i) q2 = std::max(q2, in.error_norm[i]);
   for (std::size_t i = 3 * n / 4; i < n; ++i) q4 = std::max(q4, in.error_norm[i]);
   const double floor = 0.05 * in.motion_amplitude;
   if (q4 > 2.0 * q2 + floor) {
-    return {false, "tracking error growing: last-quarter max " + core::fmt_value(q4) + " > 2 x second-quarter max " +
-                       core::fmt_value(q2) + " + " + core::fmt_value(floor)};
+    return verdict(false, "tracking error growing: last-quarter max " + core::fmt_value(q4) + " > 2 x second-quarter max " +
+                              core::fmt_value(q2) + " + " + core::fmt_value(floor), "both", "growth");
   }
-  return {true, "bounded"};
+  return verdict(true, "bounded", "none", "bounded");
 }
 
 namespace {
@@ -208,6 +232,18 @@ json compute_metrics(const std::string& dir, const setup::ExperimentConfig& cfg,
       if (r[mt] >= t_half) si.master_late_amplitude = std::max(si.master_late_amplitude, std::sqrt(x2));
     }
   }
+  // The slave's late amplitude in master units (both sides judged, docs/metrics.md).
+  if (!s.rows.empty()) {
+    const double t_half = 0.5 * (s.rows.front()[st] + s.rows.back()[st]);
+    for (const auto& r : s.rows) {
+      if (r[st] < t_half) continue;
+      double x2 = 0;
+      for (int a = 0; a < tr.dof; ++a) {
+        if (std::isfinite(r[sxc[a]])) x2 += r[sxc[a]] * r[sxc[a]];
+      }
+      si.slave_late_amplitude = std::max(si.slave_late_amplitude, std::sqrt(x2) / tr.slave_per_master);
+    }
+  }
   std::vector<double> err;
   double amp = 0;
   bool engaged_seen = false;
@@ -284,29 +320,118 @@ json compute_metrics(const std::string& dir, const setup::ExperimentConfig& cfg,
   out["tracking"]["slave_per_master"] = tr.slave_per_master;
 
   if (tr.has_force) {
-    // Force: what the master renders against the scaled force the slave senses, same instant.
+    // Force: what the master rendered (its command, `u`) against the force the slave SENT (`tx_f`:
+    // the fused, fault-handled force for the MMS schemes) times master_per_slave, taken at the time
+    // it was sent: the master's sample at t against the slave's at t − d (d = the realised s2m
+    // one-way delay, p50), so the transport delay itself is not counted as a rendering error. Logs
+    // without tx_f (older runs) fall back to the slave's primary sensor `f`. Per axis and norm.
+    const bool tx = s.col("tx_f0") >= 0;
+    int sfs[3];
+    for (int a = 0; a < 3; ++a) sfs[a] = tx ? s.col("tx_f" + std::to_string(a)) : sfc[a];
+    double d_s2m = 0;
+    if (ms.is_object() && ms.contains("one_way_ms") && ms["one_way_ms"].contains("p50") && ms["one_way_ms"]["p50"].is_number()) {
+      d_s2m = ms["one_way_ms"]["p50"].get<double>() * 1e-3;
+    }
     std::vector<double> fs_t, fs[3];
     for (const auto& r : s.rows) {
       fs_t.push_back(r[st]);
-      for (int a = 0; a < 3; ++a) fs[a].push_back(r[sfc[a]]);
+      for (int a = 0; a < 3; ++a) fs[a].push_back(r[sfs[a]]);
     }
-    double f2 = 0, fmax = 0;
+    double f2 = 0, fmax = 0, fa2[3] = {0, 0, 0};
     std::size_t nf = 0;
     for (const auto& r : m.rows) {
-      if (fs_t.empty() || r[mt] < fs_t.front() || r[mt] > fs_t.back()) continue;
+      const double at = r[mt] - d_s2m;
+      if (fs_t.empty() || at < fs_t.front() || at > fs_t.back()) continue;
       double e2 = 0;
       for (int a = 0; a < tr.dof; ++a) {
-        const double e = r[mfc[a]] - interp(fs_t, fs[a], r[mt]) * tr.force_master_per_slave;
+        const double e = r[mfc[a]] - interp(fs_t, fs[a], at) * tr.force_master_per_slave;
         e2 += e * e;
+        fa2[a] += e * e;
       }
       f2 += e2;
       fmax = std::max(fmax, std::sqrt(e2));
       ++nf;
     }
+    json per_axis = json::array();
+    for (int a = 0; a < tr.dof; ++a) per_axis.push_back(nf ? json(std::sqrt(fa2[a] / static_cast<double>(nf))) : json(nullptr));
     out["force"] = json{{"rms", nf ? json(std::sqrt(f2 / static_cast<double>(nf))) : json(nullptr)},
                         {"max", nf ? json(fmax) : json(nullptr)},
+                        {"rms_per_axis", per_axis},
                         {"unit", tr.force_unit},
-                        {"master_per_slave", tr.force_master_per_slave}};
+                        {"master_per_slave", tr.force_master_per_slave},
+                        {"slave_column", tx ? "tx_f" : "f"},
+                        {"delay_ms", d_s2m * 1e3}};
+  }
+
+  if (tr.contact_axis >= 0) {
+    // Contact task (docs/metrics.md): penetration δ = direction·(x_axis − surface) of the slave's
+    // measured position; a contact starts at δ > +0.2 µm and ends at δ < −0.2 µm (hysteresis: the
+    // 61 nm position LSB and noise do not count as breaks); breaks = every contact → free
+    // transition; bounces = breaks before the last contact began (the final release not counted).
+    // Steady force error over the longest contact (from 1 s after it began to 0.2 s before it
+    // ended, at least 0.5 s): mean rendered force on the axis − master_per_slave · mean k_e δ.
+    const int ax = tr.contact_axis;
+    double pen_max = -INFINITY;
+    bool in = false;
+    int breaks = 0, contacts = 0, breaks_at_last_start = 0;
+    double best_t0 = NAN, best_t1 = NAN, cur_t0 = NAN;
+    for (const auto& r : s.rows) {
+      const double d = tr.contact_direction * (r[sxc[ax]] - tr.contact_surface_m);
+      if (!std::isfinite(d)) continue;
+      pen_max = std::max(pen_max, d);
+      if (!in && d > 0.2e-6) {
+        in = true;
+        ++contacts;
+        breaks_at_last_start = breaks;
+        cur_t0 = r[st];
+      } else if (in && d < -0.2e-6) {
+        in = false;
+        ++breaks;
+        if (!(best_t1 - best_t0 >= r[st] - cur_t0)) {
+          best_t0 = cur_t0;
+          best_t1 = r[st];
+        }
+      }
+    }
+    if (in && !s.rows.empty() && !(best_t1 - best_t0 >= s.rows.back()[st] - cur_t0)) {
+      best_t0 = cur_t0;
+      best_t1 = s.rows.back()[st];
+    }
+    json steady = nullptr, steady_rel = nullptr;
+    const double w0 = best_t0 + 1.0, w1 = best_t1 - 0.2;
+    if (std::isfinite(w0) && w1 - w0 >= 0.5) {
+      double su = 0, sf = 0;
+      std::size_t nu = 0, nd = 0;
+      for (const auto& r : m.rows) {
+        if (r[mt] >= w0 && r[mt] <= w1) {
+          su += r[mfc[ax]];
+          ++nu;
+        }
+      }
+      for (const auto& r : s.rows) {
+        if (r[st] >= w0 && r[st] <= w1) {
+          sf += tr.contact_stiffness_N_per_m * std::max(0.0, tr.contact_direction * (r[sxc[ax]] - tr.contact_surface_m));
+          ++nd;
+        }
+      }
+      if (nu && nd) {
+        const double want = tr.force_master_per_slave * tr.contact_direction * sf / static_cast<double>(nd);
+        const double got = su / static_cast<double>(nu);
+        steady = got - want;
+        if (want != 0.0) steady_rel = (got - want) / std::abs(want);
+      }
+    }
+    out["contact"] = json{{"axis", ax},
+                          {"penetration_max", std::isfinite(pen_max) ? json(std::max(0.0, pen_max)) : json(nullptr)},
+                          {"penetration_unit", tr.position_unit},
+                          {"contacts", contacts},
+                          {"breaks", breaks},
+                          {"bounces", contacts > 0 ? breaks_at_last_start : 0},
+                          {"steady_force_error", steady},
+                          {"steady_force_error_rel", steady_rel},
+                          {"steady_window_s", std::isfinite(w0) && w1 - w0 >= 0.5 ? json::array({w0 - s.rows.front()[st], w1 - s.rows.front()[st]}) : json(nullptr)},
+                          {"force_unit", tr.force_unit}};
+    si.contact_bounces = contacts > 0 ? breaks_at_last_start : 0;
   }
 
   auto pick = [](const json& j, const char* k) { return j.is_object() && j.contains(k) ? j[k] : json(nullptr); };
@@ -330,16 +455,30 @@ json compute_metrics(const std::string& dir, const setup::ExperimentConfig& cfg,
   if (tr.tracks_energy) {
     const int me = m.col("energy_J"), se = s.col("energy_J");
     if (!m.rows.empty() && !s.rows.empty()) channel_J = m.rows.back()[me] + s.rows.back()[se];
+    // tdpa: energy_J is each port's E_in; the channel's net energy also takes out what it delivered.
+    const int mo = m.col("energy_out_J"), so = s.col("energy_out_J");
+    if (tr.energy_has_out && mo >= 0 && so >= 0 && std::isfinite(channel_J)) {
+      channel_J -= m.rows.back()[mo] + s.rows.back()[so];
+    }
     out["energy"] = json{{"channel_J", std::isfinite(channel_J) ? json(channel_J) : json(nullptr)}};
   }
 
   StabilityVerdict v = classify_stability(si);
   if (v.stable && tr.tracks_energy && std::isfinite(channel_J) && channel_J < -1e-3) {
-    v = {false, "channel generated energy: " + core::fmt_value(channel_J) + " J"};
+    v.stable = false;
+    v.reason = "channel generated energy: " + core::fmt_value(channel_J) + " J";
+    v.side = "both";
+    v.rule = "energy";
   }
-  if (!engaged_seen) v = {false, "slave never engaged (no valid master sample)"};
+  if (!engaged_seen) {
+    v.stable = false;
+    v.reason = "slave never engaged (no valid master sample)";
+    v.side = "slave";
+    v.rule = "not_engaged";
+  }
   out["stable"] = v.stable;
   out["stability_reason"] = v.reason;
+  out["stability"] = json{{"stable", v.stable}, {"side", v.side}, {"rule", v.rule}, {"reason", v.reason}};
   return out;
 }
 

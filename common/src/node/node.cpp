@@ -10,7 +10,11 @@ const std::vector<std::string>& Node::columns() {
   static const std::vector<std::string> cols = {
       "t_s", "t_mono_s", "state", "x0", "x1", "x2", "v0", "v1", "v2", "f0", "f1", "f2", "u0", "u1", "u2",
       "rx0", "rx1", "rx2", "rf0", "rf1", "rf2", "r_valid", "r_age_ms", "r_seq", "rtt_ms", "one_way_ms",
-      "ref0", "ref1", "ref2", "energy_J", "flags"};
+      "ref0", "ref1", "ref2", "energy_J", "flags",
+      // Appended (readers find columns by name): what the scheme sent as force (the slave's fused,
+      // fault-handled force for the MMS schemes), the secondary force sensor's raw reading, and the
+      // energy the network delivered to this port (E_out, tdpa).
+      "tx_f0", "tx_f1", "tx_f2", "f_aux0", "f_aux1", "f_aux2", "energy_out_J"};
   return cols;
 }
 
@@ -216,6 +220,9 @@ core::StateMsg Node::cycle(std::int64_t now_ns, std::int64_t wall_ns, std::span<
   for (int i = 0; i < 3; ++i) r[k++] = ref[i];
   r[k++] = o.energy_J;
   r[k++] = static_cast<double>(out.flags);
+  for (int i = 0; i < 3; ++i) r[k++] = o.force[i];
+  for (int i = 0; i < 3; ++i) r[k++] = meas_.force_aux[i];
+  r[k++] = o.energy_out_J;
   return out;
 }
 

@@ -78,6 +78,7 @@ void ForceSensor::inject(const FaultSpec& f) {
   if (!(f.duration_s > 0.0)) throw core::ParamError("fault.duration_s", "must be > 0 (inf = permanent)");
   if (f.kind == FaultKind::NoiseBurst) core::require_nonnegative("fault.magnitude_N", f.magnitude_N);
   if (f.kind == FaultKind::BiasJump) core::require_range("fault.magnitude_N", f.magnitude_N, -1e3, 1e3);
+  core::require_range("fault.axis", f.axis, -1, 2);
   faults_.push_back(Scheduled{f, false, core::Vec3::Zero()});
 }
 
@@ -104,10 +105,18 @@ const core::Vec3& ForceSensor::sample(const core::Vec3& f_N, double t_s, double 
       s.frozen = false;
       continue;
     }
+    const auto hit = [&](int i) { return s.spec.axis < 0 || s.spec.axis == i; };
     switch (s.spec.kind) {
-      case FaultKind::BiasJump: v_V.array() += s.spec.magnitude_N / sens; break;
+      case FaultKind::BiasJump:
+        for (int i = 0; i < 3; ++i) {
+          if (hit(i)) v_V(i) += s.spec.magnitude_N / sens;
+        }
+        break;
       case FaultKind::NoiseBurst:
-        for (int i = 0; i < 3; ++i) v_V(i) += s.spec.magnitude_N / sens * rng_.normal();
+        for (int i = 0; i < 3; ++i) {
+          const double n = rng_.normal();  // drawn for every axis: the stream does not depend on `axis`
+          if (hit(i)) v_V(i) += s.spec.magnitude_N / sens * n;
+        }
         break;
       case FaultKind::Stuck:
         if (!s.frozen) {
@@ -121,7 +130,7 @@ const core::Vec3& ForceSensor::sample(const core::Vec3& f_N, double t_s, double 
   }
   core::Vec3 f_meas;
   for (int i = 0; i < 3; ++i) f_meas(i) = quantize(p_.adc, v_V(i)) * sens;
-  if (stuck != nullptr) {
+  if (stuck != nullptr && stuck->spec.axis < 0) {
     out_ = stuck->frozen_value;  // a stuck channel repeats its last output, filter included
     return out_;
   }
@@ -131,6 +140,7 @@ const core::Vec3& ForceSensor::sample(const core::Vec3& f_N, double t_s, double 
   } else {
     out_ = f_meas;
   }
+  if (stuck != nullptr) out_(stuck->spec.axis) = stuck->frozen_value(stuck->spec.axis);  // one stuck axis
   first_ = false;
   return out_;
 }

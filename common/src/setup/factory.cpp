@@ -186,7 +186,8 @@ std::unique_ptr<control::Controller> make_tdpa(node::Role role, ConfigNode& s, d
 }
 
 // torque_per_effort: N*m per V of the drive's torque-source part (Kt/Ra), for energies in joules.
-std::unique_ptr<control::Controller> make_scara_controller(node::Role role, ConfigNode s, double torque_per_effort) {
+std::unique_ptr<control::Controller> make_scara_controller(node::Role role, ConfigNode s, double torque_per_effort,
+                                                          const plant::ScaraParams& arm) {
   const std::string kind =
       s.get_enum("kind", "pid_coupling", {"pid_coupling", "position_forward", "wave", "tdpa", "passivity"});
   if (kind == "wave") return make_wave(role, s, torque_per_effort);
@@ -207,6 +208,13 @@ std::unique_ptr<control::Controller> make_scara_controller(node::Role role, Conf
     p.output_limit_V = s.get_double_gt("output_limit_V", p.output_limit_V, 0.0, 1e3);
     const std::string sign = s.get_enum("sign", "stabilizing", {"stabilizing", "as_printed"});
     p.sign = sign == "stabilizing" ? control::CouplingSign::Stabilizing : control::CouplingSign::AsPrinted;
+    // Slave inertia feed-forward of the received master acceleration (docs/scara.md §6): the slave
+    // arm's own model, inertia only; the master never gets it (it would lose its inertia under the hand).
+    if (s.get_bool("feedforward", false) && role == node::Role::Slave) {
+      p.feedforward = control::scara_feedforward(arm);
+      p.feedforward.damping_V_s_per_rad = {0.0, 0.0};
+    }
+    p.feedforward.accel_filter_hz = s.get_double_gt("feedforward_accel_filter_hz", p.feedforward.accel_filter_hz, 0.0, 1e4);
     s.finish();
     return core::with_prefix(s.path(), [&] { return std::make_unique<control::PidCoupling>(p); });
   }
@@ -263,7 +271,7 @@ NodeParts build_parts(node::Role role, const ExperimentConfig& cfg) {
       world = make_environment(ConfigNode(YAML::Clone(ns.world), "slave.environment"), "rad");
     }
     parts.device = std::make_unique<hw::SimDevice>(std::move(plant), std::move(world));
-    parts.controller = make_scara_controller(role, ConfigNode(YAML::Clone(cfg.scheme), "scheme"), torque_per_V);
+    parts.controller = make_scara_controller(role, ConfigNode(YAML::Clone(cfg.scheme), "scheme"), torque_per_V, plant->params());
     return parts;
   }
   return build_mms_parts(role, cfg, kind, seed);
@@ -280,9 +288,10 @@ SetupTraits setup_traits(const ExperimentConfig& cfg) {
     t.force_unit = "N*m";
     t.divergence_bound = 50.0;  // rad: several turns means the coupling ran away
     // wave: each node's energy_J is its port energy into the channel, so their sum is the channel's
-    // energy (wave.hpp). tdpa sends E_in only (the peer's observer needs it); the channel's net
-    // energy would also need each side's E_out, which the logs do not carry (docs/schemes.md).
-    t.tracks_energy = t.scheme == "wave";
+    // energy (wave.hpp). tdpa: energy_J is E_in and energy_out_J E_out of each port; the channel's
+    // net energy is E_in,m + E_in,s − E_out,m − E_out,s.
+    t.tracks_energy = t.scheme == "wave" || t.scheme == "tdpa";
+    t.energy_has_out = t.scheme == "tdpa";
     return t;
   }
   return mms_traits(cfg, kind);

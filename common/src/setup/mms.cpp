@@ -1,6 +1,7 @@
 #include "teleop/setup/mms.hpp"
 
 #include "teleop/control/passivity.hpp"
+#include "teleop/control/tdpa.hpp"
 #include "teleop/control/wave.hpp"
 #include "teleop/core/config.hpp"
 #include "teleop/hw/sim_device.hpp"
@@ -62,6 +63,8 @@ std::unique_ptr<plant::MmsPlant> make_mms(ConfigNode d, std::uint64_t seed) {
       fs.t_s = f.require_double("t_s", 0.0, 1e6);
       fs.duration_s = f.get_double_gt("duration_s", std::numeric_limits<double>::infinity(), 0.0, 1e300);
       fs.magnitude_N = f.get_double("magnitude_N", 1e-3, -1e3, 1e3);
+      // -1 = every axis; 0..2 = that axis only (the paper's fault is on the contact axis).
+      fs.axis = static_cast<int>(f.get_int("axis", -1, -1, 2));
       f.finish();
       (sensor == "primary" ? primary_faults : secondary_faults).push_back(fs);
     }
@@ -112,6 +115,12 @@ void parse_estimator(ConfigNode& s, control::MmsEstimatorParams& e) {
   e.redundant_sensing = s.get_bool("redundant_sensing", true);
   e.observer_pole_rad_s = s.get_double_gt("observer_pole_rad_s", 10.0, 0.0, 1e6);
   e.observer_bias_pole_rad_s = s.get_double("observer_bias_pole_rad_s", e.observer_bias_pole_rad_s, 0.0, 1e6);
+  // Fusion (control/redundant_force.hpp): zero band derived from the secondary's noise unless fixed.
+  control::RedundantForceParams& r = e.redundant_force;
+  r.zero_band_N = s.get_double("zero_band_N", r.zero_band_N, 0.0, 1.0);
+  r.zero_band_sigmas = s.get_double_gt("zero_band_sigmas", r.zero_band_sigmas, 0.0, 100.0);
+  r.contact_lowpass_hz = s.get_double_gt("contact_lowpass_hz", r.contact_lowpass_hz, 0.0, 1e4);
+  r.drift_tracking_hz = s.get_double("drift_tracking_hz", r.drift_tracking_hz, 0.0, 1e4);
 }
 
 struct PassivityConfig {
@@ -129,6 +138,9 @@ PassivityConfig parse_passivity(ConfigNode s) {
   c.slave.K_s = s.get_double("K_s", 10.0, 0.0, 1e9);
   c.master.damping_Ns_per_m = s.get_double("damping_Ns_per_m", 0.1, 0.0, 1e6);
   c.slave.feedforward_hz = s.get_double("feedforward_hz", c.slave.feedforward_hz, 0.0, 1e5);
+  // λ scheduled on contact (docs/schemes.md): lambda in contact, lambda_free in free space (0 = off).
+  c.slave.lambda_free = s.get_double("lambda_free", c.slave.lambda_free, 0.0, 1e6);
+  c.slave.lambda_ramp_s = s.get_double("lambda_ramp_s", c.slave.lambda_ramp_s, 0.0, 1e3);
   parse_estimator(s, c.slave.estimator);
   s.finish();
   return c;
@@ -176,6 +188,32 @@ WaveConfig parse_wave(ConfigNode s) {
   return c;
 }
 
+struct TdpaConfig {
+  control::TdpaParams master;
+  control::MmsTdpaSlaveParams slave;
+};
+
+// TDPA for the PHANToM/MMS pair (control/tdpa.hpp, MmsTdpaSlave): the channel in master units, as
+// for wave; gains N/m, N*s/m, limits in master N.
+TdpaConfig parse_tdpa(ConfigNode s) {
+  TdpaConfig c;
+  s.get_enum("kind", "tdpa", {"tdpa"});
+  c.slave.a_x = s.get_double_gt("a_x", c.slave.a_x, 0.0, 1e12);
+  c.slave.a_f = s.get_double_gt("a_f", c.slave.a_f, 0.0, 1e12);
+  control::TdpaParams p = control::mms_tdpa_params(control::TdpaRole::Slave, c.slave.a_x);
+  p.kp = axis_gains(s, "kp", p.kp[0], 0.0, 1e9);
+  p.kd = axis_gains(s, "kd", p.kd[0], 0.0, 1e9);
+  p.passivity_controller = s.get_bool("passivity_controller", p.passivity_controller);
+  p.alpha_max = s.get_double_gt("alpha_max", p.alpha_max, 0.0, 1e9);
+  p.output_limit = s.get_double_gt("output_limit_N", p.output_limit, 0.0, 1e6);
+  parse_estimator(s, c.slave.estimator);
+  s.finish();
+  c.slave.tdpa = p;
+  c.master = p;
+  c.master.remote_scale = c.slave.a_x;  // the slave sends slave metres
+  return c;
+}
+
 }  // namespace
 
 NodeParts build_mms_parts(node::Role role, const ExperimentConfig& cfg, const std::string& plant_kind, std::uint64_t seed) {
@@ -189,10 +227,11 @@ NodeParts build_mms_parts(node::Role role, const ExperimentConfig& cfg, const st
     throw ConfigError("slave.device.plant: '" + plant_kind + "' cannot be a slave here (the micromanipulation slave is mms)");
   }
   const std::string scheme_kind = ConfigNode(YAML::Clone(cfg.scheme), "scheme").get_string("kind", "passivity");
-  if (scheme_kind != "passivity" && scheme_kind != "wave") {
-    throw ConfigError("scheme.kind: '" + scheme_kind + "' is not available for the phantom/mms setup (use passivity or wave; tdpa is built for the scara setup)");
+  if (scheme_kind != "passivity" && scheme_kind != "wave" && scheme_kind != "tdpa") {
+    throw ConfigError("scheme.kind: '" + scheme_kind + "' is not available for the phantom/mms setup (use passivity, wave or tdpa)");
   }
   const bool wave = scheme_kind == "wave";
+  const bool tdpa = scheme_kind == "tdpa";
   if (wave && cfg.master.rate_hz != cfg.slave.rate_hz) {
     // The wave receivers budget each arriving sample as one local cycle of wave power.
     throw ConfigError("slave.rate_hz: " + core::fmt_value(cfg.slave.rate_hz) + " differs from master.rate_hz " +
@@ -200,8 +239,11 @@ NodeParts build_mms_parts(node::Role role, const ExperimentConfig& cfg, const st
   }
   PassivityConfig pc;
   WaveConfig wc;
+  TdpaConfig tc;
   if (wave) {
     wc = parse_wave(ConfigNode(YAML::Clone(cfg.scheme), "scheme"));
+  } else if (tdpa) {
+    tc = core::with_prefix("scheme", [&] { return parse_tdpa(ConfigNode(YAML::Clone(cfg.scheme), "scheme")); });
   } else {
     pc = core::with_prefix("scheme", [&] { return parse_passivity(ConfigNode(YAML::Clone(cfg.scheme), "scheme")); });
   }
@@ -236,6 +278,10 @@ NodeParts build_mms_parts(node::Role role, const ExperimentConfig& cfg, const st
     parts.device = std::make_unique<hw::SimDevice>(std::move(plant), std::move(hand));
     if (wave) {
       parts.controller = core::with_prefix("scheme", [&] { return std::make_unique<control::WaveMaster>(wc.master); });
+    } else if (tdpa) {
+      parts.controller = core::with_prefix("scheme", [&] {
+        return std::make_unique<control::TdpaController>(control::TdpaRole::Master, tc.master);
+      });
     } else {
       parts.controller = core::with_prefix("scheme", [&] { return std::make_unique<control::PassivityMaster>(pc.master); });
     }
@@ -251,6 +297,10 @@ NodeParts build_mms_parts(node::Role role, const ExperimentConfig& cfg, const st
     control::MmsWaveSlaveParams wp = wc.slave;
     wp.model = model;
     parts.controller = core::with_prefix("scheme", [&] { return std::make_unique<control::MmsWaveSlave>(wp); });
+  } else if (tdpa) {
+    control::MmsTdpaSlaveParams tp = tc.slave;
+    tp.model = model;
+    parts.controller = core::with_prefix("scheme", [&] { return std::make_unique<control::MmsTdpaSlave>(tp); });
   } else {
     control::PassivitySlaveParams sp = pc.slave;
     sp.model = model;
@@ -264,10 +314,10 @@ SetupTraits mms_traits(const ExperimentConfig& cfg, const std::string& plant_kin
   ConfigNode s(YAML::Clone(cfg.scheme), "scheme");
   SetupTraits t;
   t.scheme = s.get_string("kind", "passivity");
-  const bool wave = t.scheme == "wave";
+  const bool wave = t.scheme == "wave", tdpa = t.scheme == "tdpa";
   const double a_x = s.get_double_gt("a_x", 1.2e3, 0.0, 1e9);
-  const double a_f = s.get_double_gt("a_f", wave ? 1e4 : 1e3, 0.0, 1e9);
-  const double K_e = wave ? 1.0 : s.get_double("K_e", 10.0, 0.0, 1e9);
+  const double a_f = s.get_double_gt("a_f", wave || tdpa ? 1e4 : 1e3, 0.0, 1e9);
+  const double K_e = wave || tdpa ? 1.0 : s.get_double("K_e", 10.0, 0.0, 1e9);
   t.dof = 3;
   t.position_unit = "m";
   t.force_unit = "N";
@@ -276,8 +326,20 @@ SetupTraits mms_traits(const ExperimentConfig& cfg, const std::string& plant_kin
   t.force_master_per_slave = -K_e * a_f;
   t.master_force_column = "u";
   t.has_force = true;
-  // wave: each node's energy_J is its channel-port energy in master units (wave.hpp, MmsWaveSlave).
-  t.tracks_energy = wave;
+  // wave: each node's energy_J is its channel-port energy in master units (wave.hpp, MmsWaveSlave);
+  // tdpa: E_in in energy_J, E_out in energy_out_J (master units).
+  t.tracks_energy = wave || tdpa;
+  t.energy_has_out = tdpa;
+  {
+    ConfigNode env(YAML::Clone(cfg.slave.world), "slave.environment");
+    if (env.get_string("kind", "free") == "contact") {
+      plant::ContactParams cp;
+      t.contact_axis = static_cast<int>(env.get_int("axis", cp.axis, 0, 2));
+      t.contact_surface_m = env.get_double("surface_m", cp.surface_m, -1.0, 1.0);
+      t.contact_direction = env.get_int("direction", cp.direction, -1, 1) < 0 ? -1.0 : 1.0;
+      t.contact_stiffness_N_per_m = env.get_double("stiffness_N_per_m", cp.stiffness_N_per_m, -1e12, 1e12);
+    }
+  }
   t.divergence_bound = 150e-6;  // the MMS has 200 um of fine travel: beyond 150 um it ran away
   return t;
 }

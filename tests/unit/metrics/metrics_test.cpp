@@ -255,3 +255,119 @@ TEST(ClassifyStability, AMasterSwingingBeyondThreeTimesTheReferenceIsALimitCycle
 
 }  // namespace
 }  // namespace teleop::metrics
+
+namespace teleop::metrics {
+namespace {
+
+// A run directory whose rows are filled by name: fill(role, t, set) with set(column, value).
+using Setter = std::function<void(const std::string&, double)>;
+void write_named_run(const TmpDir& d, double duration_s,
+                     const std::function<void(const std::string& role, double t, const Setter&)>& fill) {
+  const auto& cols = node::Node::columns();
+  for (const char* role : {"master", "slave"}) {
+    std::ofstream f(d.path / (std::string(role) + ".csv"));
+    f.precision(17);
+    for (std::size_t i = 0; i < cols.size(); ++i) f << (i ? "," : "") << cols[i];
+    f << "\n";
+    const int n = static_cast<int>(std::lround(duration_s / 1e-3));
+    for (int k = 0; k < n; ++k) {
+      const double t = k * 1e-3;
+      std::vector<double> r(cols.size(), 0.0);
+      auto set = [&](const std::string& c, double v) {
+        for (std::size_t i = 0; i < cols.size(); ++i) {
+          if (cols[i] == c) r[i] = v;
+        }
+      };
+      set("t_s", t);
+      set("t_mono_s", 1.0 + t);
+      set("state", static_cast<double>(node::NodeState::Engaged));
+      set("ref0", 0.0);
+      fill(role, t, set);
+      for (std::size_t i = 0; i < r.size(); ++i) f << (i ? "," : "") << r[i];
+      f << "\n";
+    }
+  }
+}
+
+setup::ExperimentConfig mms_config() {
+  return setup::load_experiment(std::string(TELEOP_SOURCE_DIR) + "/examples/mms_passivity.yaml", {"experiment.duration_s=4"});
+}
+
+TEST(Metrics, ForceComparesRenderedWithTheScaledSentForce) {
+  // Hand calculation: the slave sends tx_f0 = 1e-4 N; passivity renders -K_e a_f = -1e4 times it,
+  // -1 N; the master's command is off by +0.01 N on x and +0.02 N on y (tx_f1 = 0): rms per axis
+  // 0.01 / 0.02 N, norm sqrt(0.01^2 + 0.02^2) = 0.02236 N. The primary sensor f0 reads a 1 mN fault,
+  // which must not enter (it was what `force` compared before).
+  TmpDir d;
+  write_named_run(d, 4.0, [](const std::string& role, double, const Setter& set) {
+    if (role == "slave") {
+      set("tx_f0", 1e-4);
+      set("f0", 1.1e-3);
+      set("f_aux0", 1e-4);
+    } else {
+      set("u0", -1.0 + 0.01);
+      set("u1", 0.02);
+    }
+  });
+  const auto m = compute_metrics(d.path.string(), mms_config(), true);
+  ASSERT_TRUE(m.contains("force")) << m.dump(2);
+  EXPECT_EQ(m["force"]["master_per_slave"].get<double>(), -1e4);
+  EXPECT_EQ(m["force"]["slave_column"], "tx_f");
+  EXPECT_NEAR(m["force"]["rms_per_axis"][0].get<double>(), 0.01, 1e-9);
+  EXPECT_NEAR(m["force"]["rms_per_axis"][1].get<double>(), 0.02, 1e-9);
+  EXPECT_NEAR(m["force"]["rms"].get<double>(), std::sqrt(0.01 * 0.01 + 0.02 * 0.02), 1e-9);
+  EXPECT_EQ(m["force"]["unit"], "N");
+}
+
+TEST(Metrics, ContactMetricsByHand) {
+  // Object at 20 um on x (mms_passivity.yaml: k_e = 100 N/m). Slave x0: 0 until 0.5 s, 22 um
+  // (delta 2 um) 0.5-1.5 s, 19 um (delta -1 um: a break) 1.5-1.6 s, 22 um 1.6-3.5 s, 0 after
+  // (release). contacts 2, breaks 2, bounces 1 (the release does not count), penetration 2 um.
+  // Steady window: longest contact 1.6-3.5 s -> 2.6-3.3 s; k_e delta = 2e-4 N; the master renders
+  // -1e4 * 2e-4 + 0.05 = -1.95 N: steady error +0.05 N, relative 0.05 / 2 = 2.5 %.
+  TmpDir d;
+  write_named_run(d, 4.0, [](const std::string& role, double t, const Setter& set) {
+    if (role == "slave") {
+      set("x0", t < 0.5 ? 0.0 : t < 1.5 ? 22e-6 : t < 1.6 ? 19e-6 : t < 3.5 ? 22e-6 : 0.0);
+    } else {
+      set("x0", 1.2e3 * (t < 0.5 ? 0.0 : t < 3.5 ? 22e-6 : 0.0));
+      set("u0", t >= 1.6 && t < 3.5 ? -1.95 : 0.0);
+    }
+  });
+  const auto m = compute_metrics(d.path.string(), mms_config(), true);
+  ASSERT_TRUE(m.contains("contact")) << m.dump(2);
+  const auto& c = m["contact"];
+  EXPECT_EQ(c["axis"], 0);
+  EXPECT_NEAR(c["penetration_max"].get<double>(), 2e-6, 1e-12);
+  EXPECT_EQ(c["contacts"], 2);
+  EXPECT_EQ(c["breaks"], 2);
+  EXPECT_EQ(c["bounces"], 1);
+  EXPECT_NEAR(c["steady_force_error"].get<double>(), 0.05, 1e-9);
+  EXPECT_NEAR(c["steady_force_error_rel"].get<double>(), 0.025, 1e-9);
+  EXPECT_EQ(m["stability"]["rule"], "bounded");  // one bounce is below the rule's 3
+}
+
+TEST(ClassifyStability, SlaveSideLimitCycleAndBouncesAreNamed) {
+  auto in = ramp_input(1000, 0.1, 0.1, 0.5);
+  in.reference_amplitude = 0.5;
+  in.master_late_amplitude = 0.55;
+  in.slave_late_amplitude = 2.0;  // 4x: the SCARA slave at ±2 rad for a ±0.5 rad reference
+  auto v = classify_stability(in);
+  EXPECT_FALSE(v.stable);
+  EXPECT_EQ(v.side, "slave");
+  EXPECT_EQ(v.rule, "limit_cycle");
+  in.slave_late_amplitude = 0.5;
+  in.contact_bounces = 9;  // the passivity contact at 100 ms
+  v = classify_stability(in);
+  EXPECT_FALSE(v.stable);
+  EXPECT_EQ(v.side, "slave");
+  EXPECT_EQ(v.rule, "contact_bounce");
+  in.contact_bounces = 2;
+  EXPECT_TRUE(classify_stability(in).stable);
+  in.master_late_amplitude = 2.0;
+  in.slave_late_amplitude = 2.0;
+  EXPECT_EQ(classify_stability(in).side, "both");
+}
+
+}  // namespace
+}  // namespace teleop::metrics

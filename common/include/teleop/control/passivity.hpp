@@ -40,6 +40,11 @@
 //          force the operator feels per µm pressed) and the rate at which a position offset decays;
 //          with 0.1 1/s the offset the object imposed took 1/λ = 10 s to go after release. The slave
 //          tracks ẋ_md either way, so the switch moves no force at contact onset (y ≈ x_md there).
+//      [R] In free space the position target is x_md clipped at the surface where the slave last
+//          left contact (for surface_memory_s): when the operator retreats from a press, x_md is
+//          still inside the object; pulled there at lambda_free the slave would bounce back onto
+//          it (measured: 3 re-contacts in the release of mms_passivity.yaml). Clipped, it waits at
+//          the surface until the master comes out, then tracks. Velocity tracking is unchanged.
 //   6. Fs = K y_s + D x̂̇_s − F̂hs + M (ṙ_md − λ x̂̇_s) − K_s s                              [R]
 //      [R] model-based sliding law ("requires the exact slave model", §5): it cancels the flexure's
 //          K x and D ẋ and the modelled hysteresis, and with an exact model gives the closed loop
@@ -172,6 +177,7 @@ struct PassivitySlaveParams {
   double lambda = 0.1;         ///< in contact (paper)
   double lambda_free = 5.0;    ///< 1/s, free space [R]; 0 = λ everywhere (the paper's law)
   double lambda_ramp_s = 0.2;  ///< from λ to lambda_free after contact ends
+  double surface_memory_s = 2.0;  ///< how long the free-space target stays clipped at the last surface
   double a_x = 1.2e3;
   double K_s = 10.0;           ///< N·s/m
   double feedforward_hz = 20.0;///< cutoff of the ṙ_md differentiator; 0 = no feed-forward
@@ -203,7 +209,9 @@ class PassivitySlave : public Controller {
   bool have_ref_ = false;
   bool prev_valid_ = false;
   core::Vec3 x_md_ = core::Vec3::Zero(), v_md_ = core::Vec3::Zero();
-  core::Vec3 x_md_prev_ = core::Vec3::Zero(), v_md_prev_ = core::Vec3::Zero(), rdot_md_ = core::Vec3::Zero();
+  core::Vec3 x_t_prev_ = core::Vec3::Zero(), v_md_prev_ = core::Vec3::Zero(), rdot_md_ = core::Vec3::Zero();
+  core::Vec3 surface_ = core::Vec3::Zero();      ///< slave position at the last contact, per axis
+  core::Vec3 contact_dir_ = core::Vec3::Zero();  ///< sign of the last contact force (0 = none yet)
   core::Vec3 s_ = core::Vec3::Zero();
   core::Vec3 r_s_ = core::Vec3::Zero();
   core::Vec3 free_s_ = core::Vec3::Constant(1e9);  ///< time since contact ended per axis

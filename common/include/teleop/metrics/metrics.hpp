@@ -39,11 +39,20 @@ struct StabilityInput {
   /// reference_amplitude <= 0: not judged (no reference logged, or the operator stands still).
   double reference_amplitude = 0;
   double master_late_amplitude = 0;
+  /// The same for the slave, in master units (slave position / slave_per_master): a slave swinging
+  /// beyond kAmplification x the operator's reference is a limit cycle on the slave side.
+  double slave_late_amplitude = 0;
+  /// Contact tasks: contact breaks after the first contact, the final release not counted
+  /// (bounces); < 0 = not a contact task. kMaxBounces or more is a limit cycle on the slave side.
+  int contact_bounces = -1;
 };
 inline constexpr double kAmplification = 3.0;
+inline constexpr int kMaxBounces = 3;
 struct StabilityVerdict {
   bool stable = true;
   std::string reason;
+  std::string side = "none";  ///< master | slave | both | none (which node the rule saw)
+  std::string rule = "bounded";  ///< non_finite | divergence | limit_cycle | contact_bounce | growth | energy | not_engaged | bounded | too_short
 };
 StabilityVerdict classify_stability(const StabilityInput& in);
 

@@ -52,12 +52,13 @@ double quantize(const ConverterParams& p, double v);
 
 enum class FaultKind { None, BiasJump, Stuck, NoiseBurst };
 
-/// YAML: {kind: bias_jump|stuck|noise_burst, t_s, duration_s, magnitude_N}
+/// YAML: {kind: bias_jump|stuck|noise_burst, t_s, duration_s, magnitude_N, axis}
 struct FaultSpec {
   FaultKind kind = FaultKind::None;
   double t_s = 0.0;                                           ///< onset
   double duration_s = std::numeric_limits<double>::infinity();///< inf = permanent
   double magnitude_N = 0.0;  ///< bias (N) for BiasJump, noise std (N) for NoiseBurst; unused for Stuck
+  int axis = -1;             ///< -1 = every axis; 0..2 = that axis only
 };
 
 /// YAML: {sensitivity_N_per_V, noise_V, drift_V_per_s, drift_walk_V_per_sqrt_s, lowpass_hz, adc, seed}

@@ -28,7 +28,13 @@ struct SetupTraits {
   bool has_force = false;
   std::string master_force_column = "f";  ///< "f": sensed; "u": what the master renders (its command)
   bool tracks_energy = false;
+  bool energy_has_out = false;       ///< energy_J is E_in; energy_out_J is logged beside it (tdpa)
   double divergence_bound = 1e3;     ///< |position| above this (position unit) = diverged
+  /// Contact task (slave.environment.kind contact): axis (-1 = none), surface, direction, k_e.
+  int contact_axis = -1;
+  double contact_surface_m = 0.0;
+  double contact_direction = 1.0;
+  double contact_stiffness_N_per_m = 0.0;
 };
 
 }  // namespace teleop::setup
