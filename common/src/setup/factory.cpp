@@ -261,6 +261,7 @@ NodeParts build_parts(node::Role role, const ExperimentConfig& cfg) {
   if (kind == "scara") {
     auto plant = make_scara(ConfigNode(YAML::Clone(ns.device), dpath), seed);
     const double torque_per_V = plant->params().motor.torque_constant_Nm_per_A / plant->params().motor.resistance_ohm;
+    const plant::ScaraParams arm = plant->params();  // the plant moves into the device below
     std::unique_ptr<plant::Environment> world;
     if (master) {
       auto hand = make_operator(ConfigNode(YAML::Clone(ns.world), "master.operator"), "rad", 2.0, 0.05);
@@ -271,7 +272,7 @@ NodeParts build_parts(node::Role role, const ExperimentConfig& cfg) {
       world = make_environment(ConfigNode(YAML::Clone(ns.world), "slave.environment"), "rad");
     }
     parts.device = std::make_unique<hw::SimDevice>(std::move(plant), std::move(world));
-    parts.controller = make_scara_controller(role, ConfigNode(YAML::Clone(cfg.scheme), "scheme"), torque_per_V, plant->params());
+    parts.controller = make_scara_controller(role, ConfigNode(YAML::Clone(cfg.scheme), "scheme"), torque_per_V, arm);
     return parts;
   }
   return build_mms_parts(role, cfg, kind, seed);
