@@ -14,7 +14,7 @@ set:
   dds.deadline_ms: 2000
   dds.lease_ms: 3000
 axes:
-  - name: scheme
+  - name: scheme_kind
     values: [passivity, wave, tdpa]
     set:
       scheme: "{kind: {}}"

@@ -832,6 +832,20 @@ class Sweep:
             if s and s not in schemes:
                 schemes.append(s)
         self.schemes = schemes
+        # Per-point verdict details from each point's metrics.json (rule, side, contact bounces).
+        self.rule, self.bounces = [], []
+        for r in self.rows:
+            d = (r.get("dir") or r.get("point") or "").strip()
+            mp = os.path.join(sweep_dir, d, "metrics.json") if d else ""
+            m = None
+            if mp and os.path.isfile(mp):
+                try:
+                    m = read_json(mp)
+                except Exception:  # a damaged point file: the summary row still stands
+                    m = None
+            self.rule.append(get(m, "stability", "rule") if m else None)
+            b = get(m, "contact", "bounces") if m else None
+            self.bounces.append(int(b) if isinstance(b, (int, float)) else None)
 
     def label(self):
         return ", ".join(self.schemes) if self.schemes else "?"
@@ -975,6 +989,44 @@ def plot_rms_vs(sw, axis, out, written):
     return path
 
 
+def plot_rms_per_category(sw, cat, numax, out, written):
+    """One line of tracking RMS against the numeric axis per value of the categorical axis (e.g.
+    RMS vs delay per scheme); unstable points crossed."""
+    import matplotlib.pyplot as plt
+    fig, ax = plt.subplots(figsize=(8.5, 5.2))
+    for ci, cv in enumerate(cat.values):
+        pts = []
+        for i in range(len(sw.rows)):
+            if cat.index(i) != ci or sw.rms[i] is None:
+                continue
+            x = numax.key[i]
+            if x is None:
+                continue
+            pts.append((x, sw.rms[i], sw.stable[i]))
+        pts.sort()
+        if not pts:
+            continue
+        color = "C%d" % (ci % 10)
+        ax.plot([p[0] for p in pts], [p[1] for p in pts], color=color, lw=1.4, marker="o", ms=4,
+                label=cat.labels[ci])
+        bad = [p for p in pts if p[2] is False]
+        if bad:
+            ax.scatter([p[0] for p in bad], [p[1] for p in bad], marker="x", s=90, color="C3", linewidths=2.2,
+                       zorder=3)
+    ys = [x for x in sw.rms if x is not None and x > 0]
+    if ys and max(ys) / min(ys) > 100:
+        ax.set_yscale("log")
+    ax.set_xlabel(numax.name)
+    ax.set_ylabel("tracking error RMS [%s]" % sw.unit if sw.unit else "tracking error RMS")
+    ax.set_title("Tracking error RMS vs %s per %s (x = unstable)" % (numax.name, cat.name), fontsize=11)
+    ax.grid(True, alpha=0.3, which="both")
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    path = os.path.join(out, "rms_vs_%s_per_%s.png" % (safe_name(numax.name), safe_name(cat.name)))
+    save(fig, path, written)
+    return path
+
+
 def plot_stability_map(sw, ax_x, ax_y, out, written):
     import numpy as np
     import matplotlib.pyplot as plt
@@ -985,11 +1037,17 @@ def plot_stability_map(sw, ax_x, ax_y, out, written):
     U = np.zeros((ny, nx), dtype=bool)
     S = [[None] * nx for _ in range(ny)]  # status text of cells without a value
     count = np.zeros((ny, nx), dtype=int)
+    R = [[None] * nx for _ in range(ny)]  # rule of an unstable cell (metrics.json stability.rule)
+    B = [[None] * nx for _ in range(ny)]  # contact bounces (contact tasks)
     for i in range(len(sw.rows)):
         cx, cy = ax_x.index(i), ax_y.index(i)
         if cx is None or cy is None:
             continue
         count[cy, cx] += 1
+        if sw.stable[i] is False and sw.rule[i]:
+            R[cy][cx] = sw.rule[i].replace("_", " ")
+        if sw.bounces[i] is not None:
+            B[cy][cx] = sw.bounces[i] if B[cy][cx] is None else max(B[cy][cx], sw.bounces[i])
         if sw.rms[i] is None:
             S[cy][cx] = sw.rows[i].get("status", "").strip() or "n/a"
             continue
@@ -1018,7 +1076,9 @@ def plot_stability_map(sw, ax_x, ax_y, out, written):
             if np.isfinite(v):
                 r, g, b, _ = cmap(norm(v))
                 color = "white" if 0.299 * r + 0.587 * g + 0.114 * b < 0.5 else "black"
-                txt = "%.3g" % v + ("\nunstable" if U[cy, cx] else "")
+                txt = "%.3g" % v + ("\n" + (R[cy][cx] or "unstable") if U[cy, cx] else "")
+                if B[cy][cx] is not None:
+                    txt += "\n%d bounce%s" % (B[cy][cx], "" if B[cy][cx] == 1 else "s")
                 if U[cy, cx]:
                     ax.add_patch(Rectangle((cx - 0.5, cy - 0.5), 1, 1, fill=False, hatch="xx", edgecolor="red",
                                            lw=0, alpha=0.9))
@@ -1056,6 +1116,10 @@ def render_sweep(sweep_dir, out, with_runs):
     varying = [a for a in sw.axes if a.varies]
     if len(varying) >= 2:
         figs.append(("Stability map", plot_stability_map(sw, varying[0], varying[1], out, written)))
+        if len(varying) == 2 and varying[0].numeric != varying[1].numeric:
+            cat, numax = (varying[1], varying[0]) if varying[0].numeric else (varying[0], varying[1])
+            figs.append(("Tracking RMS vs %s per %s" % (numax.name, cat.name),
+                         plot_rms_per_category(sw, cat, numax, out, written)))
         if len(varying) > 2:
             notes.append("%d axes vary; the map shows %s × %s and each cell the worst point over %s."
                          % (len(varying), varying[0].name, varying[1].name, ", ".join(a.name for a in varying[2:])))

@@ -82,6 +82,8 @@ SweepPlan plan_sweep(const std::string& sweep_path) {
     if (base.empty()) throw core::ConfigError(sweep_path + ": needs `base:` (an experiment file) or `base_config:`");
     plan.base_path = fs::path(base).is_absolute() ? base : (dir / base).string();
     plan.base = core::load_yaml_file(plan.base_path);
+    // A trace (or credentials) named in the base file is relative to that file, as in `teleop run`.
+    setup::absolutize_paths(plan.base, fs::path(plan.base_path).parent_path());
   }
   if (auto set = top.get_node("set")) {
     if (!set->IsMap()) throw core::ConfigError("set: expected a map key -> value");

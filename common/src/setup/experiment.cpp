@@ -240,23 +240,25 @@ ExperimentConfig parse_experiment(const YAML::Node& root_in) {
   return cfg;
 }
 
+void absolutize_paths(YAML::Node& root, const std::filesystem::path& base) {
+  static constexpr const char* kPathKeys[] = {"master.operator.trace", "dds.security.dir", "dds.config_file",
+                                              "master.device.calibration_file", "slave.device.calibration_file"};
+  for (const char* key : kPathKeys) {
+    if (auto v = core::lookup(root, key); v && v->IsScalar() && !v->Scalar().empty()) {
+      const std::filesystem::path f(v->Scalar());
+      if (f.is_relative()) {
+        core::assign(root, key, YAML::Node(std::filesystem::absolute(base / f).lexically_normal().string()));
+      }
+    }
+  }
+}
+
 ExperimentConfig load_experiment(const std::string& path, const std::vector<std::string>& overrides) {
   // Files named in the config FILE are relative to the file (a config kept next to its credentials
   // or trace works from any directory); files named in a --set override are relative to the current
   // directory, as on any command line. Both are made absolute so that the resolved copy a run
   // writes into its output directory still finds them.
-  static constexpr const char* kPathKeys[] = {"master.operator.trace", "dds.security.dir", "dds.config_file",
-                                              "master.device.calibration_file", "slave.device.calibration_file"};
-  auto absolutize = [](YAML::Node& root, const std::filesystem::path& base) {
-    for (const char* key : kPathKeys) {
-      if (auto v = core::lookup(root, key); v && v->IsScalar() && !v->Scalar().empty()) {
-        const std::filesystem::path f(v->Scalar());
-        if (f.is_relative()) {
-          core::assign(root, key, YAML::Node(std::filesystem::absolute(base / f).lexically_normal().string()));
-        }
-      }
-    }
-  };
+  const auto absolutize = [](YAML::Node& root, const std::filesystem::path& base) { absolutize_paths(root, base); };
   YAML::Node root = core::load_yaml_file(path);  // names file, line and column itself
   const YAML::Node as_loaded = core::load_yaml_file(path);  // a second parse: Clone() drops the line marks
   absolutize(root, std::filesystem::path(path).parent_path());

@@ -6,6 +6,7 @@
 
 #include <cstdint>
 #include <optional>
+#include <filesystem>
 #include <string>
 #include <vector>
 
@@ -93,6 +94,9 @@ struct ExperimentConfig {
 
 /// Parses and validates; throws core::ConfigError (exit 2) naming the key, the value and the range.
 ExperimentConfig parse_experiment(const YAML::Node& root);
+/// Makes the file paths of a config (master.operator.trace, dds.security.dir, dds.config_file, the
+/// devices' calibration_file) absolute against `base` (the directory of the file they were written in).
+void absolutize_paths(YAML::Node& root, const std::filesystem::path& base);
 /// load + overrides + parse, the way every executable does it. Every error names the file, the
 /// key and, where the key is in the file (not from an override), its line: "FILE:LINE: key: ...".
 ExperimentConfig load_experiment(const std::string& path, const std::vector<std::string>& overrides);
