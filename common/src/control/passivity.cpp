@@ -163,6 +163,7 @@ void PassivitySlave::reset() {
   x_t_prev_.setZero();
   v_md_prev_.setZero();
   contact_dir_.setZero();
+  retreat_ = {false, false, false};
   rdot_md_.setZero();
   s_.setZero();
   free_s_.setConstant(1e9);
@@ -188,15 +189,23 @@ core::Command PassivitySlave::step(const core::Measurement& local, const core::R
   core::Vec3 x_t = x_md_;
   for (int i = 0; i < 3; ++i) {
     if (est_.in_contact(i)) {
+      // The surface: the slave's extreme position over this contact (it rests there; after the
+      // release the detector's lag must not move the memory back with the retreating slave).
+      if (free_s_(i) > 0.0) surface_hi_(i) = surface_lo_(i) = y(i);
+      surface_hi_(i) = std::max(surface_hi_(i), y(i));
+      surface_lo_(i) = std::min(surface_lo_(i), y(i));
       free_s_(i) = 0.0;
-      const double f = est_.force_N()(i);
-      if (f != 0.0) contact_dir_(i) = f > 0.0 ? 1.0 : -1.0;
-      surface_(i) = y(i);
+      // The object's side from a force clearly above the zero band (noise must not flip it).
+      const double f = est_.force_N()(i), band = est_.sensing().zero_band_N(dt_s);
+      if (std::abs(f) > band && band > 0.0) contact_dir_(i) = f > 0.0 ? 1.0 : -1.0;
+      retreat_[static_cast<std::size_t>(i)] = false;
     } else if (dt_s > 0.0) {
+      // Contact just ended: a release only if the master is moving back out of the object.
+      if (free_s_(i) == 0.0) retreat_[static_cast<std::size_t>(i)] = contact_dir_(i) * v_md_(i) < 0.0;
       free_s_(i) += dt_s;
     }
-    if (!est_.in_contact(i) && contact_dir_(i) != 0.0 && free_s_(i) < p_.surface_memory_s) {
-      x_t(i) = contact_dir_(i) > 0.0 ? std::min(x_md_(i), surface_(i)) : std::max(x_md_(i), surface_(i));
+    if (!est_.in_contact(i) && retreat_[static_cast<std::size_t>(i)] && contact_dir_(i) != 0.0 && free_s_(i) < p_.surface_memory_s) {
+      x_t(i) = contact_dir_(i) > 0.0 ? std::min(x_md_(i), surface_hi_(i)) : std::max(x_md_(i), surface_lo_(i));
     }
     const double w = p_.lambda_free <= 0.0 ? 0.0
                      : p_.lambda_ramp_s > 0.0 ? std::min(1.0, free_s_(i) / p_.lambda_ramp_s)

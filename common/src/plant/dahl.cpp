@@ -23,6 +23,13 @@ void validate(const DahlParams& p, const char* prefix) {
   core::require_nonnegative(pre + "b1", p.b1);
   core::require_positive(pre + "length_scale_m", p.length_scale_m);
   core::require_nonnegative(pre + "output_scale_m", p.output_scale_m);
+  if (p.form == DahlForm::FirstOrder && p.enabled && !(2.0 * p.output_scale_m < p.length_scale_m)) {
+    // After a reversal from saturation dx_h/du = −2H/ℓ: at 2H >= ℓ the stage would move against its input.
+    throw core::ParamError(pre + "output_scale_m", "value " + core::fmt_value(p.output_scale_m) +
+                                                       " must be < length_scale_m / 2 = " +
+                                                       core::fmt_value(0.5 * p.length_scale_m) +
+                                                       " (else the displacement moves against the input after a reversal)");
+  }
   if (p.form == DahlForm::SecondOrderPath && p.a1 == 0.0) {
     // a1 = 0 leaves the path-length dynamics undamped: the loop would ring forever.
     throw core::ParamError(pre + "a1", "must be > 0 (a1 = 0 gives an undamped, ringing loop)");

@@ -286,6 +286,7 @@ TEST(Passivity, StaticContactForceIsFeltAndReleaseRecoversPromptly) {
     sp.estimator.redundant_force.zero_band_N = 4e-5;
     sp.estimator.redundant_force.drift_tracking_hz = 0;
     sp.lambda_free = 0;
+    sp.surface_memory_s = 0;
   };
   const Result old = run(su);
   std::printf("[passivity] same press with the fixed band, no drift tracking, lambda 0.1 everywhere: Fe %.3e N, "

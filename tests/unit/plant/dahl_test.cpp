@@ -65,7 +65,7 @@ double lag_width(const DahlParams& p, double X, int cycles = 12) {
 const double kStrokes_m[] = {10e-6, 20e-6, 40e-6, 60e-6, 80e-6, 100e-6};
 
 TEST(Dahl, FirstOrderLoopKeepsDirectionAndGrowsMonotonicallyToSaturation) {
-  const DahlParams p;  // default: first order, ℓ = 30 µm, H = 18 µm
+  const DahlParams p;  // default: first order, ℓ = 35 µm, H = 12 µm
   ASSERT_EQ(p.form, DahlForm::FirstOrder);
   double prev = 0.0;
   std::printf("[dahl] first order, 1 Hz: loop width at x=0 (+ = displacement lags):");
@@ -118,6 +118,22 @@ TEST(Dahl, LoopDoesNotDecayOverManyCycles) {
   EXPECT_GT(w10, 2 * d.saturated_half_height_m());  // a real loop
   EXPECT_NEAR(w50, w10, 0.01 * w10);                // and it stays
   EXPECT_NEAR(w200, w10, 0.01 * w10);
+}
+
+TEST(Dahl, DisplacementNeverMovesAgainstTheInputAfterAReversal) {
+  // Input u up to saturation, then small steps back: u + x_h must move with u at every step.
+  const DahlParams p;
+  DahlHysteresis d(p);
+  for (int k = 0; k < 1000; ++k) d.step(1e-4, 1e-3);  // 100 µm up: saturated
+  double prev = 100e-6 + d.output_m();
+  double u = 100e-6;
+  for (int k = 0; k < 200; ++k) {
+    d.step(-1e-6 / 1e-3, 1e-3);  // 1 µm steps down
+    u -= 1e-6;
+    const double x = u + d.output_m();
+    EXPECT_LT(x, prev) << "step " << k;
+    prev = x;
+  }
 }
 
 TEST(Dahl, FirstOrderLoopDoesNotDecay) {
@@ -219,6 +235,14 @@ TEST(Dahl, BadParamsNameTheKey) {
   p = DahlParams{};
   p.length_scale_m = 0;
   EXPECT_THROW(DahlHysteresis{p}, core::ParamError);
+  p = DahlParams{};
+  p.output_scale_m = 0.6 * p.length_scale_m;  // 2H > ℓ: would move against the input
+  try {
+    DahlHysteresis d(p);
+    FAIL();
+  } catch (const core::ParamError& e) {
+    EXPECT_EQ(e.key(), "hysteresis.output_scale_m");
+  }
 }
 
 }  // namespace

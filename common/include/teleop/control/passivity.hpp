@@ -45,6 +45,8 @@
 //          still inside the object; pulled there at lambda_free the slave would bounce back onto
 //          it (measured: 3 re-contacts in the release of mms_passivity.yaml). Clipped, it waits at
 //          the surface until the master comes out, then tracks. Velocity tracking is unchanged.
+//          Only after a release (the master moving out of the object when contact ends): a contact
+//          the detector loses during a still hold is not clipped (the hold keeps its force).
 //   6. Fs = K y_s + D x̂̇_s − F̂hs + M (ṙ_md − λ x̂̇_s) − K_s s                              [R]
 //      [R] model-based sliding law ("requires the exact slave model", §5): it cancels the flexure's
 //          K x and D ẋ and the modelled hysteresis, and with an exact model gives the closed loop
@@ -64,6 +66,7 @@
 // Delay: the scheme, like the paper's experiments, assumes a negligible delay; nothing here
 // compensates it (the paper names wave variables as the fix). See docs/schemes.md for the measured
 // behaviour at 10 ms and 100 ms one-way.
+#include <array>
 #include <cstdint>
 
 #include "teleop/control/controller.hpp"
@@ -210,8 +213,10 @@ class PassivitySlave : public Controller {
   bool prev_valid_ = false;
   core::Vec3 x_md_ = core::Vec3::Zero(), v_md_ = core::Vec3::Zero();
   core::Vec3 x_t_prev_ = core::Vec3::Zero(), v_md_prev_ = core::Vec3::Zero(), rdot_md_ = core::Vec3::Zero();
-  core::Vec3 surface_ = core::Vec3::Zero();      ///< slave position at the last contact, per axis
+  core::Vec3 surface_hi_ = core::Vec3::Zero();   ///< max / min slave position over the last contact
+  core::Vec3 surface_lo_ = core::Vec3::Zero();
   core::Vec3 contact_dir_ = core::Vec3::Zero();  ///< sign of the last contact force (0 = none yet)
+  std::array<bool, 3> retreat_{false, false, false};  ///< the last contact ended with the master retreating
   core::Vec3 s_ = core::Vec3::Zero();
   core::Vec3 r_s_ = core::Vec3::Zero();
   core::Vec3 free_s_ = core::Vec3::Constant(1e9);  ///< time since contact ended per axis

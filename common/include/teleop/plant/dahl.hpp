@@ -5,9 +5,11 @@
 //       dw/dσ = sgn(ẋ) − w,     x_h = −output_scale_m · w,     |w| ≤ 1.
 //     Its loop keeps one direction at every amplitude and grows monotonically with it up to the
 //     saturated height: at x = 0 the width is 2·H·[1 − (1 + tanh r)·e^{−r}], r = X/ℓ, H = output_scale
-//     (≈ H r²/2 for small strokes, Rayleigh's law; → 2H). With ℓ = 30 µm, H = 18 µm:
-//     ±10/20/40/60/80/100 µm give 1.9/6.8/18.3/26.4/31.0/33.4 µm (saturation 36 µm), as fig. 5/11;
-//     on the 6 Hz stage, open loop (plant/mms_test): 1.9/6.7/17.8/24.9/28.1/29.0 µm.
+//     (≈ H r²/2 for small strokes, Rayleigh's law; → 2H). With ℓ = 35 µm, H = 12 µm:
+//     ±10/20/40/60/80/100 µm give 0.95/3.5/10.1/15.6/19.2/21.3 µm (saturation 24 µm), as fig. 5/11.
+//     Right after a reversal from saturation dx_h/du = −2H/ℓ: with 2H/ℓ ≥ 1 the stage would move
+//     AGAINST its input for a moment (no piezo does; and a compensator inverting that map chatters),
+//     so validate() requires 2H < ℓ; here 2H/ℓ = 0.69.
 //   DahlForm::SecondOrderPath: the paper's higher-order form with the printed a1, a2, b0, b1 (below).
 //     Kept for comparison: with a1 = 0.082 it is a Q ≈ 12 resonator in path, so its loop rings: the
 //     width at x = 0 changes sign and size with the stroke (ℓ = 20 µm: −1.2/−10/+46/+25/+28/−28 µm at
@@ -54,13 +56,14 @@ struct DahlParams {
   double b0 = 0.80;
   double b1 = 2.32;
   /// Path-length unit ℓ (the paper gives none). FirstOrder: the path over which the loop saturates
-  /// (1 − e^{−1} of the way per ℓ); 30 µm makes the loop saturate at the ±100 µm fine travel.
+  /// (1 − e^{−1} of the way per ℓ); 35 µm brings the loop near saturation (89 %) at the ±100 µm travel.
   /// SecondOrderPath: 20 µm was its value (SecondOrderPath with ℓ = 2 µm rings ×2.9 at every reversal).
-  double length_scale_m = 30e-6;
-  /// Equivalent displacement per unit Dahl output. FirstOrder: the saturated half-height H, 18 µm —
-  /// a 26 µm loop at ±60 µm (≈ 20 % of the stroke, the proportion of fig. 5), 36 µm saturated.
+  double length_scale_m = 35e-6;
+  /// Equivalent displacement per unit Dahl output. FirstOrder: the saturated half-height H, 12 µm —
+  /// a 15.6 µm loop at ±60 µm (13 % of the stroke; fig. 5's loop is of that order), 24 µm saturated;
+  /// must be < ℓ/2 (header).
   /// SecondOrderPath: 2.5 µm was its value (25 µm loop at ±60 µm).
-  double output_scale_m = 18e-6;
+  double output_scale_m = 12e-6;
 
   /// The paper's second-order form with its earlier scales (ℓ = 20 µm, 2.5 µm per unit).
   static DahlParams second_order_path();
