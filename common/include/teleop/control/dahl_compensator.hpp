@@ -5,7 +5,7 @@
 // applied input (control::DahlDrive::Command, the default of MmsEstimator) — giving
 //     F̂hs = K · x_h(ŵ)          and the actuator adds −F̂hs.
 // Measured (dahl_compensator_test, 1 Hz ±60 µm voltage steering, first-order plant model): loop width
-// 24.9 µm uncompensated, 0.52 µm command-driven, 7.8 µm observed-velocity-driven (which also excites
+// 15.0 µm uncompensated, 0.18 µm command-driven, 9.7 µm observed-velocity-driven (which also excites
 // the ζ = 0.01 stage); per stroke ±10…±100 µm in docs/schemes.md.
 // Chattering (fig. 12: "chattering occur due to non-smooth Signum function"): in the path-length
 // form sgn(ẋ) never switches the output (w is continuous across a reversal; the sign only sets the
@@ -13,7 +13,7 @@
 // observer's noise: at rest x̂₂ dithers around 0 and every dither adds path length, which relaxes ŵ
 // toward zero. A velocity deadband removes that: |x̂₂| < deadband_mps advances nothing. The path
 // lost in the deadband at a reversal is ≈ deadband²/|ẍ| — 0.04 µm for 5 µm/s at the ±60 µm, 0.5 Hz
-// stroke, against a 30 µm path-length unit — so the deadband costs no accuracy.
+// stroke, against a 35 µm path-length unit — so the deadband costs no accuracy.
 #include "teleop/core/types.hpp"
 #include "teleop/plant/dahl.hpp"
 
