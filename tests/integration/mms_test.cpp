@@ -200,14 +200,16 @@ TEST(Mms, PrimarySensorFaultSwitchesToSecondaryVirtual) {
 }
 
 TEST(Mms, DelayOutcomeIsRecordedVirtual) {
-  // The scheme has no delay compensation (docs/schemes.md): the outcome is recorded, free space must
-  // stay stable; contact under delay is a bounded limit cycle (bouncing), reported, not asserted.
+  // The scheme has no delay compensation (docs/schemes.md): free space must stay stable; contact
+  // under delay bounces on the object, which the classifier now calls a slave-side limit cycle
+  // (rule contact_bounce, exit 1); at zero delay the contact holds (exit 0).
   for (int d : {0, 10, 100}) {
     for (int contact = 0; contact < 2; ++contact) {
       harness::TempDir tmp;
       const auto out = tmp.str("run");
       const auto r = teleop_run("examples/mms_passivity.yaml", out, (contact ? std::vector<std::string>{} : free_space_args()) + delay(d), true);
-      ASSERT_EQ(r.exit_code, 0) << r.output;
+      const bool bounces = contact && d > 0;
+      ASSERT_EQ(r.exit_code, bounces ? 1 : 0) << r.output;
       const auto m = harness::read_json(out + "/metrics.json");
       ASSERT_TRUE(m["stable"].is_boolean()) << m.dump(2);
       const auto s = teleop::metrics::read_csv(out + "/slave.csv");
@@ -218,8 +220,12 @@ TEST(Mms, DelayOutcomeIsRecordedVirtual) {
                   d, contact ? "contact   " : "free space", m["stable"].get<bool>() ? "yes" : "no",
                   m["stability_reason"].get<std::string>().c_str(), m["tracking"]["rms"].get<double>() * 1e6,
                   m["tracking_delay_compensated"]["rms"].get<double>() * 1e6, m["force"]["rms"].get<double>(), contact ? pen * 1e6 : 0.0);
-      if (!contact) {
+      if (!bounces) {
         EXPECT_TRUE(m["stable"].get<bool>()) << d << " ms";
+      } else {
+        EXPECT_EQ(m["stability"]["rule"], "contact_bounce") << d << " ms";
+        EXPECT_EQ(m["stability"]["side"], "slave") << d << " ms";
+        EXPECT_GE(m["contact"]["bounces"].get<int>(), 3) << d << " ms";
       }
     }
   }

@@ -55,9 +55,9 @@ TEST(Schemes, UnknownSchemeKeyAndMmsKindAreRejectedWithExit2) {
                         60);
   EXPECT_EQ(r.exit_code, 2) << r.output;
   EXPECT_NE(r.output.find("scheme.b"), std::string::npos) << r.output;
-  // tdpa is built for the scara only (wave is available for the MMS since mms_wave.yaml).
+  // passivity, wave and tdpa exist for the MMS; anything else is rejected naming the key.
   r = harness::run({bin("teleop"), "run", src("examples/mms_passivity.yaml"), "--out", tmp.str("b"), "--virtual", "--set",
-                    "scheme.kind=tdpa"},
+                    "scheme.kind=hinf"},
                    60);
   EXPECT_EQ(r.exit_code, 2) << r.output;
   EXPECT_NE(r.output.find("scheme.kind"), std::string::npos) << r.output;
@@ -144,4 +144,20 @@ TEST(Schemes, MmsWaveHoldsTheContactWherePassivityBouncesAt100ms) {
   EXPECT_EQ(w.breaks_in_hold, 0);
   EXPECT_GE(p.breaks_in_hold, 3);
   EXPECT_LT(w.master_speed_rms_mps, 0.25 * p.master_speed_rms_mps);
+  EXPECT_EQ(harness::read_json(tmp.str("pass/metrics.json"))["stability"]["rule"], "contact_bounce");
+
+  // TDPA (control::MmsTdpaSlave) holds it too, with a channel that stays passive.
+  r = harness::run({bin("teleop"), "run", src("examples/mms_passivity.yaml"), "--out", tmp.str("tdpa"), "--virtual", "--quiet",
+                    "--set", "scheme={kind: tdpa}", "--netem-m2s", "delay 100ms", "--netem-s2m", "delay 100ms"},
+                   300);
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  const auto td = harness::read_json(tmp.str("tdpa/metrics.json"));
+  EXPECT_EQ(td["scheme"], "tdpa");
+  ASSERT_TRUE(td["energy"]["channel_J"].is_number()) << td.dump(2);
+  EXPECT_GE(td["energy"]["channel_J"].get<double>(), 0.0);
+  const ContactIndicators t = contact_indicators(tmp.str("tdpa"));
+  std::printf("[schemes] mms contact, 100 ms each way: tdpa penetration %.2f um, %d breaks, channel %.4f J\n",
+              t.penetration_m * 1e6, t.breaks_in_hold, td["energy"]["channel_J"].get<double>());
+  EXPECT_EQ(t.breaks_in_hold, 0);
+  EXPECT_LT(t.penetration_m, 0.5 * p.penetration_m);
 }
