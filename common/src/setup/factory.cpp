@@ -255,7 +255,7 @@ NodeParts build_parts(node::Role role, const ExperimentConfig& cfg) {
     // The schemes' torque per volt is the arm's motor's, as in the model the gains were tuned on.
     const plant::ScaraParams arm;
     parts.controller = make_scara_controller(role, ConfigNode(YAML::Clone(cfg.scheme), "scheme"),
-                                             arm.motor.torque_constant_Nm_per_A / arm.motor.resistance_ohm);
+                                             arm.motor.torque_constant_Nm_per_A / arm.motor.resistance_ohm, arm);
     return parts;
   }
   if (kind == "scara") {
