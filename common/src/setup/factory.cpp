@@ -278,7 +278,7 @@ NodeParts build_parts(node::Role role, const ExperimentConfig& cfg) {
       parts.reference = [ref](double t) { return ref.sample(t).position; };
     }
     parts.device = make_can_device(cp, dpath);
-    parts.controller = make_scara_controller(role, ConfigNode(YAML::Clone(cfg.scheme), "scheme"), torque_per_V);
+    parts.controller = make_scara_controller(role, ConfigNode(YAML::Clone(cfg.scheme), "scheme"), torque_per_V, sp);
     return parts;
   }
   if (kind == "scara") {
