@@ -3,7 +3,8 @@
 // lock, timer slack, affinity). The two run in alternating blocks (--block-ms), so a burst of load
 // from other users of the machine hits both alike. Lateness = wake time - deadline, both
 // CLOCK_MONOTONIC; percentiles are computed exactly from every sample, with the same function for
-// both. Target (issue "Foundation"): project p99 <= 1.2 x bare p99.
+// both. Target (issue "Foundation"): project p99 <= 1.2 x bare p99 (--target-p99-ratio).
+// --skip-baseline runs the project loop only (and exits 1: no ratio).
 #include <CLI/CLI.hpp>
 
 #include <algorithm>
@@ -18,6 +19,7 @@
 #include "teleop/core/realtime.hpp"
 #include "teleop/core/stats.hpp"
 #include "teleop/core/time.hpp"
+#include "verdict.hpp"
 
 namespace core = teleop::core;
 
@@ -73,7 +75,8 @@ int main(int argc, char** argv) {
   double seconds = 5.0;
   double rate_hz = 1000.0;
   int block_ms = 500;
-  bool json = false;
+  double target_p99_ratio = 1.2;
+  teleop::bench::CommonFlags flags;
   bool no_rt = false;
   core::RealtimeOptions rt;
   app.add_option("--seconds", seconds, "measured time per loop kind (total run is twice this)")->check(CLI::PositiveNumber);
@@ -83,7 +86,8 @@ int main(int argc, char** argv) {
   app.add_option("--cpu", rt.cpu, "pin to this CPU (-1: no pinning)");
   app.add_option("--timer-slack-ns", rt.timer_slack_ns, "PR_SET_TIMERSLACK (<= 0: leave alone)");
   app.add_flag("--no-rt", no_rt, "do not request SCHED_FIFO / mlockall (both loops SCHED_OTHER)");
-  app.add_flag("--json", json, "end with one JSON line");
+  app.add_option("--target-p99-ratio", target_p99_ratio, "target: lateness p99 project/bare at most this");
+  flags.add_to(app);
   CLI11_PARSE(app, argc, argv);
 
   if (no_rt) {
@@ -110,14 +114,18 @@ int main(int argc, char** argv) {
       return t.cycle + 1 < n;
     });
     overruns += st.overruns;
-    base_overruns += bare_loop(loop.period_ns(), n, lat_base, sink);
+    if (!flags.skip_baseline) base_overruns += bare_loop(loop.period_ns(), n, lat_base, sink);
     done += n;
   }
 
   const Summary p = summarize(lat_project);
   const Summary b = summarize(lat_base);
-  const double r50 = b.p50_us > 0 ? p.p50_us / b.p50_us : 0.0;
-  const double r99 = b.p99_us > 0 ? p.p99_us / b.p99_us : 0.0;
+  teleop::bench::Verdict v("loop", flags);
+  if (flags.skip_baseline) v.baseline_missing("bare clock_nanosleep loop", "skipped (--skip-baseline)");
+  const double nan = teleop::bench::kNotMeasured;
+  const double r50 = v.ratio("lateness_p50_project_over_bare", p.p50_us, b.n ? b.p50_us : nan);
+  const double r99 = v.ratio("lateness_p99_project_over_bare", p.p99_us, b.n ? b.p99_us : nan);
+  v.target("lateness_p99_project_over_bare", r99, teleop::bench::Cmp::AtMost, target_p99_ratio);
   const std::string policy = rep.policy_string() + (rep.memory_locked ? "+mlock" : "") +
                              (rep.affinity_applied ? "+cpu" + std::to_string(rep.cpu) : "");
 
@@ -126,17 +134,16 @@ int main(int argc, char** argv) {
   std::printf("%-22s %8s %10s %10s %10s %9s\n", "loop", "cycles", "p50_us", "p99_us", "max_us", "overruns");
   std::printf("%-22s %8zu %10.2f %10.2f %10.2f %9llu\n", "project PeriodicLoop", p.n, p.p50_us, p.p99_us, p.max_us,
               static_cast<unsigned long long>(overruns));
-  std::printf("%-22s %8zu %10.2f %10.2f %10.2f %9llu\n", "baseline bare sleep", b.n, b.p50_us, b.p99_us, b.max_us,
-              static_cast<unsigned long long>(base_overruns));
-  std::printf("%-22s %8s %10.3f %10.3f\n", "ratio project/base", "", r50, r99);
-  std::printf("target p99 ratio <= 1.2: %s\n", r99 <= 1.2 ? "met" : "NOT met");
-  if (json) {
-    std::printf(
-        "{\"bench\":\"loop\",\"project\":{\"p50_us\":%.3f,\"p99_us\":%.3f,\"max_us\":%.3f,\"overruns\":%llu,"
-        "\"policy\":\"%s\"},\"baseline\":{\"p50_us\":%.3f,\"p99_us\":%.3f,\"max_us\":%.3f,\"overruns\":%llu},"
-        "\"ratio\":{\"p50\":%.4f,\"p99\":%.4f}}\n",
-        p.p50_us, p.p99_us, p.max_us, static_cast<unsigned long long>(overruns), policy.c_str(), b.p50_us, b.p99_us,
-        b.max_us, static_cast<unsigned long long>(base_overruns), r50, r99);
+  if (b.n) {
+    std::printf("%-22s %8zu %10.2f %10.2f %10.2f %9llu\n", "baseline bare sleep", b.n, b.p50_us, b.p99_us, b.max_us,
+                static_cast<unsigned long long>(base_overruns));
+    std::printf("%-22s %8s %10.3f %10.3f\n", "ratio project/bare", "", r50, r99);
   }
-  return 0;
+  v.project = {{"p50_us", p.p50_us}, {"p99_us", p.p99_us}, {"max_us", p.max_us}, {"cycles", p.n},
+               {"overruns", overruns}, {"policy", policy}, {"rate_hz", rate_hz}};
+  if (b.n) {
+    v.baseline = {{"p50_us", b.p50_us}, {"p99_us", b.p99_us}, {"max_us", b.max_us}, {"cycles", b.n},
+                  {"overruns", base_overruns}};
+  }
+  return v.finish();
 }

@@ -3,15 +3,19 @@
 //
 // Project side: a "master" (this process) writes State on partition m2s; a "slave" echo (a forked
 // child, so two processes as in a real run) takes it and republishes on s2m with the echo fields
-// filled; the master computes RTT = now - echo_t_mono_ns - echo_hold_ns (docs/architecture.md: the header's
-// echo lets each side measure round trip without synchronized clocks). One sample in flight at a
-// time, as ddsperf's ping does. Measured twice: with Reader::on_data (the sample handled on
-// Cyclone's delivery thread, ddsperf's default "listener" mode: the headline and the ratio) and
-// with Reader::wait + take on an application thread (one extra thread wake-up per hop; measured
-// here at about 2x the listener's median, as `ddsperf ping waitset` is against its listener).
-// Baseline: `ddsperf [-u] ping size 168` + `ddsperf pong` (two processes), same Cyclone XML via
-// CYCLONEDDS_URI. ddsperf reports half the round trip per second of run; we double it, drop the
-// first second (discovery, warm-up) and weight the per-second percentiles by their counts.
+// filled; the master computes RTT = arrival - echo_t_mono_ns (its own send stamp, echoed), the
+// echo's hold time included, as ddsperf's pong's is. One sample in flight at a time, as ddsperf's
+// ping does. Measured twice: with Reader::on_data (the sample handled on Cyclone's delivery thread,
+// ddsperf's default "listener" mode: the headline and the ratio) and with Reader::wait + take on an
+// application thread (one extra thread wake-up per hop; measured here at about 2x the listener's
+// median, as `ddsperf ping waitset` is against its listener).
+// Baseline: `ddsperf [-u] ping size 168` + `ddsperf pong` (two processes, ddsperf found in PATH),
+// same Cyclone XML via CYCLONEDDS_URI, ddsperf's -D = --seconds + 1.
+// Both sides get the same statistics: ddsperf prints half the round trip's percentiles once per
+// second of run; we double them, and cut our own samples into seconds of run (by send time) and take
+// each second's percentiles the same way; on both sides the first second (discovery, warm-up) is
+// dropped and the per-second p50/p99 are averaged weighted by the seconds' counts (max: the largest).
+// The pooled percentiles of our samples are printed beside, for information.
 // --rate-hz paces both sides (e.g. 1000, a teleop loop) instead of pinging back-to-back.
 // --security: the same project round trip with DDS Security (authenticated participants,
 // encrypted payload, signed submessages: deploy/security/make-credentials.sh's governance) against
@@ -19,8 +23,9 @@
 // ddsperf is not run. Credentials: --credentials DIR (identities master and slave), else made
 // into a temporary directory with deploy/security/make-credentials.sh (found from the current
 // directory or two levels above this executable, i.e. a build dir inside the source tree).
-// Bounded: ddsperf <= baseline-s + 6 s, the project <= budget-s plus matching; children are
-// ended by PID (and the echo also dies with us through PR_SET_PDEATHSIG).
+// Targets, verdict and exit code: bench/verdict.hpp (docs/benchmarks.md).
+// Bounded: ddsperf <= seconds + 7 s, each project pass <= seconds + 1 s plus matching; children
+// are ended by PID (and the echo also dies with us through PR_SET_PDEATHSIG).
 #include <fcntl.h>
 #include <limits.h>
 #include <signal.h>
@@ -51,6 +56,7 @@
 
 #include "teleop/core/time.hpp"
 #include "teleop/dds/dds.hpp"
+#include "verdict.hpp"
 
 extern char** environ;
 
@@ -60,17 +66,95 @@ using namespace std::chrono_literals;
 namespace tdds = teleop::dds;
 using teleop::core::mono_ns;
 
-constexpr const char* kDdsperf = "/usr/bin/ddsperf";
+/// ddsperf from PATH (as a user would run it); empty when it is not there.
+std::string find_in_path(const std::string& name) {
+  const char* path = std::getenv("PATH");
+  std::stringstream ss(path ? path : "");
+  std::string dir;
+  while (std::getline(ss, dir, ':')) {
+    if (dir.empty()) continue;
+    const std::string c = dir + "/" + name;
+    if (access(c.c_str(), X_OK) == 0) return c;
+  }
+  return {};
+}
 
 struct Stats {
-  double p50_us = 0, p99_us = 0, max_us = 0;
+  double p50_us = teleop::bench::kNotMeasured, p99_us = teleop::bench::kNotMeasured,
+         max_us = teleop::bench::kNotMeasured;
   std::size_t samples = 0;
 };
 
+/// Nearest rank of a sorted vector (NaN when empty).
 double percentile(const std::vector<double>& sorted, double q) {
-  if (sorted.empty()) return 0.0;
+  if (sorted.empty()) return teleop::bench::kNotMeasured;
   const auto idx = static_cast<std::size_t>(q * static_cast<double>(sorted.size() - 1) + 0.5);
   return sorted[std::min(idx, sorted.size() - 1)];
+}
+
+/// One second of run: its percentiles and count (ddsperf's line, or a second of our samples).
+struct Row {
+  double p50_us, p99_us, max_us, n;
+};
+
+/// The statistics both sides get: the first second dropped, the per-second percentiles weighted
+/// by their counts, the max of the maxima.
+Stats combine_rows(std::vector<Row> rows) {
+  Stats s;
+  if (!rows.empty()) rows.erase(rows.begin());
+  double w = 0, p50 = 0, p99 = 0, mx = 0;
+  for (const auto& r : rows) {
+    if (r.n <= 0) continue;
+    w += r.n;
+    p50 += r.p50_us * r.n;
+    p99 += r.p99_us * r.n;
+    mx = std::max(mx, r.max_us);
+  }
+  if (w <= 0) return s;
+  s.p50_us = p50 / w;
+  s.p99_us = p99 / w;
+  s.max_us = mx;
+  s.samples = static_cast<std::size_t>(w);
+  return s;
+}
+
+/// A measured round trip: when it was sent (CLOCK_MONOTONIC) and how long it took.
+struct Sample {
+  std::int64_t t_send_ns;
+  double value_us;
+};
+
+/// Our samples cut into seconds of run from t0 (by send time), each second's nearest-rank
+/// percentiles, as ddsperf prints them.
+std::vector<Row> rows_per_second(const std::vector<Sample>& samples, std::int64_t t0) {
+  std::vector<std::vector<double>> buckets;
+  for (const auto& s : samples) {
+    if (s.t_send_ns < t0) continue;
+    const auto b = static_cast<std::size_t>((s.t_send_ns - t0) / 1'000'000'000);
+    if (buckets.size() <= b) buckets.resize(b + 1);
+    buckets[b].push_back(s.value_us);
+  }
+  std::vector<Row> rows;
+  for (auto& b : buckets) {
+    std::sort(b.begin(), b.end());
+    rows.push_back({percentile(b, 0.50), percentile(b, 0.99), b.empty() ? 0.0 : b.back(),
+                    static_cast<double>(b.size())});
+  }
+  return rows;
+}
+
+/// Every sample in one pool (information only: ddsperf gives no such figure).
+Stats pooled(const std::vector<Sample>& samples) {
+  std::vector<double> v;
+  v.reserve(samples.size());
+  for (const auto& s : samples) v.push_back(s.value_us);
+  std::sort(v.begin(), v.end());
+  Stats st;
+  st.samples = v.size();
+  st.p50_us = percentile(v, 0.50);
+  st.p99_us = percentile(v, 0.99);
+  st.max_us = v.empty() ? teleop::bench::kNotMeasured : v.back();
+  return st;
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -154,13 +238,14 @@ struct Baseline {
 Baseline run_ddsperf(std::uint32_t domain, const std::string& uri_file, bool best_effort, std::size_t size,
                      int seconds, double rate_hz, const std::string& tmp_prefix) {
   Baseline b;
-  if (access(kDdsperf, X_OK) != 0) {
-    b.error = std::string(kDdsperf) + " not found (package cyclonedds-tools)";
+  const std::string ddsperf = find_in_path("ddsperf");
+  if (ddsperf.empty()) {
+    b.error = "ddsperf not found in PATH (Debian package cyclonedds-tools)";
     return b;
   }
   const std::string env = "CYCLONEDDS_URI=file://" + uri_file;
   const std::string dom = std::to_string(domain);
-  std::vector<std::string> common{kDdsperf};
+  std::vector<std::string> common{ddsperf};
   if (best_effort) common.push_back("-u");
   common.insert(common.end(), {"-i", dom});
   std::vector<std::string> pong = common;
@@ -172,43 +257,27 @@ Baseline run_ddsperf(std::uint32_t domain, const std::string& uri_file, bool bes
   ping.insert(ping.end(), {"size", std::to_string(size)});
   Child pong_p = spawn(pong, env, tmp_prefix + "-pong.log");
   Child ping_p = spawn(ping, env, tmp_prefix + "-ping.log");
-  const bool ok = ping_p.wait_exit(std::chrono::seconds(seconds + 6));
+  const bool ok = ping_p.wait_exit(std::chrono::seconds(seconds + 7));
   pong_p.stop();
   std::ifstream in(tmp_prefix + "-ping.log");
   std::string line;
   // "[pid] 2.000  host:pid size 168 mean 18.1us min 10.6us 50% 17.5us 90% 18.9us 99% 36.2us max 984.9us cnt 27473"
   const std::regex re(R"(size (\d+) mean ([\d.]+)us min ([\d.]+)us 50% ([\d.]+)us 90% ([\d.]+)us 99% ([\d.]+)us max ([\d.]+)us cnt (\d+))");
-  struct Row {
-    double p50, p99, max;
-    double cnt;
-  };
   std::vector<Row> rows;
   while (std::getline(in, line)) {
     std::smatch m;
     if (std::regex_search(line, m, re)) {
-      rows.push_back({std::stod(m[4]), std::stod(m[6]), std::stod(m[7]), std::stod(m[8])});
+      // ddsperf prints half the round trip.
+      rows.push_back({2.0 * std::stod(m[4]), 2.0 * std::stod(m[6]), 2.0 * std::stod(m[7]), std::stod(m[8])});
     }
   }
   std::remove((tmp_prefix + "-ping.log").c_str());
   std::remove((tmp_prefix + "-pong.log").c_str());
-  // The first second includes discovery and warm-up (as our warm-up samples do): drop it.
-  if (rows.size() > 1) rows.erase(rows.begin());
-  if (rows.empty()) {
-    b.error = ok ? "ddsperf printed no latency line" : "ddsperf ping did not finish";
-    return b;
+  b.rtt = combine_rows(rows);
+  if (b.rtt.samples == 0) {
+    b.error = ok ? "ddsperf printed no latency line after its first second"
+                 : "ddsperf ping did not finish within " + std::to_string(seconds + 7) + " s";
   }
-  double w = 0, p50 = 0, p99 = 0, mx = 0;
-  for (const auto& r : rows) {
-    w += r.cnt;
-    p50 += r.p50 * r.cnt;
-    p99 += r.p99 * r.cnt;
-    mx = std::max(mx, r.max);
-  }
-  // ddsperf prints half the round trip.
-  b.rtt.p50_us = 2.0 * p50 / w;
-  b.rtt.p99_us = 2.0 * p99 / w;
-  b.rtt.max_us = 2.0 * mx;
-  b.rtt.samples = static_cast<std::size_t>(w);
   return b;
 }
 
@@ -274,25 +343,24 @@ void fill_echo(const teleop_msg_State& in, std::uint64_t seq, std::int64_t t_rx,
 }
 
 struct ProjectResult {
-  Stats rtt;
+  std::vector<Sample> rtt;       // every round trip measured (send stamp, arrival - send stamp)
+  std::vector<double> hold_us;   // the echo's hold time of each (inside the round trip)
+  std::int64_t t0 = 0;           // start of the pass: seconds of run count from here
   std::size_t lost = 0;
   std::string error;
+  Stats stats;  // ddsperf's statistics (per second, first dropped): the compared figure
+  Stats pool;   // every sample pooled, for information
 };
 
-ProjectResult summarize(std::vector<double>& rtt_us, std::size_t lost, std::size_t wanted) {
-  ProjectResult res;
-  std::sort(rtt_us.begin(), rtt_us.end());
-  res.rtt.samples = rtt_us.size();
-  res.rtt.p50_us = percentile(rtt_us, 0.50);
-  res.rtt.p99_us = percentile(rtt_us, 0.99);
-  res.rtt.max_us = rtt_us.empty() ? 0.0 : rtt_us.back();
-  res.lost = lost;
-  if (rtt_us.size() < wanted) res.error = "only " + std::to_string(rtt_us.size()) + " round trips within the budget";
-  return res;
+void finish(ProjectResult& r) {
+  r.stats = combine_rows(rows_per_second(r.rtt, r.t0));
+  r.pool = pooled(r.rtt);
+  if (r.error.empty() && r.stats.samples == 0) r.error = "no round trip after the first second of the pass";
 }
 
-double rtt_of(const teleop_msg_State& echo, std::int64_t t_rx) {
-  return static_cast<double>(t_rx - echo.hdr.echo_t_mono_ns - echo.hdr.echo_hold_ns) * 1e-3;
+double median_of(std::vector<double> v) {
+  std::sort(v.begin(), v.end());
+  return percentile(v, 0.5);
 }
 
 // One ping in flight; the next one is sent from the listener on the echo's arrival (ddsperf's
@@ -301,22 +369,24 @@ double rtt_of(const teleop_msg_State& echo, std::int64_t t_rx) {
 // With period_ns > 0 this thread sends instead, one ping per period (absolute-time sleeps), and a
 // ping whose echo has not come by the next one counts as lost.
 ProjectResult ping_listener(tdds::Participant& pp, tdds::Topic<teleop_msg_State>& topic, const tdds::QosProfile& qos,
-                            std::size_t samples, std::size_t warmup, std::int64_t t_end, std::int64_t period_ns) {
+                            double run_s, std::int64_t period_ns) {
   // Everything the listener uses is declared before the reader: the reader goes first, and its
   // deletion waits for a callback in progress.
-  const std::size_t total = samples + warmup;
-  std::vector<double> rtt_us;
-  rtt_us.reserve(total);
+  ProjectResult res;
+  res.rtt.reserve(static_cast<std::size_t>(run_s * (period_ns > 0 ? 1e9 / static_cast<double>(period_ns) : 40000.0)));
   std::mutex mu;  // uncontended except when the watcher re-pings
   std::uint64_t seq = 0;
-  std::size_t done = 0;
-  std::uint64_t last_echo = 0;
-  std::atomic<std::size_t> progress{0};
+  bool stopping = false;
+  std::uint64_t last_echo = 0, received = 0;
+  std::atomic<std::uint64_t> progress{0};
   teleop_msg_State out{};
   out.hdr.session_id = static_cast<std::uint64_t>(getpid());
   tdds::Writer<teleop_msg_State> wr(pp, topic, qos, m2s_of(Mode::Listener));
   tdds::Reader<teleop_msg_State> rd(pp, topic, qos, s2m_of(Mode::Listener));
-  if (!wr.wait_matched(1, 5s) || !rd.wait_matched(1, 5s)) return {{}, 0, "the echo process did not match within 5 s"};
+  if (!wr.wait_matched(1, 5s) || !rd.wait_matched(1, 5s)) {
+    res.error = "the echo process did not match within 5 s";
+    return res;
+  }
   auto send_next = [&] {  // with mu held
     out.hdr.seq = ++seq;
     out.hdr.t_mono_ns = mono_ns();
@@ -330,72 +400,73 @@ ProjectResult ping_listener(tdds::Participant& pp, tdds::Topic<teleop_msg_State>
     std::lock_guard<std::mutex> lock(mu);
     // Back-to-back: only the echo of the ping in flight (a late echo of a lost round is skipped).
     // Paced: every echo newer than the last counts; its own stamps make a late one still exact.
-    if (done >= total || (period_ns == 0 ? in.hdr.echo_seq != seq : in.hdr.echo_seq <= last_echo)) return;
+    if (stopping || (period_ns == 0 ? in.hdr.echo_seq != seq : in.hdr.echo_seq <= last_echo)) return;
     last_echo = in.hdr.echo_seq;
-    if (done++ >= warmup) rtt_us.push_back(rtt_of(in, t_rx));
-    progress.store(done, std::memory_order_relaxed);
-    if (done < total && period_ns == 0) send_next();
+    ++received;
+    res.rtt.push_back({in.hdr.echo_t_mono_ns, static_cast<double>(t_rx - in.hdr.echo_t_mono_ns) * 1e-3});
+    res.hold_us.push_back(static_cast<double>(in.hdr.echo_hold_ns) * 1e-3);
+    progress.store(received, std::memory_order_relaxed);
+    if (period_ns == 0) send_next();
   });
-  std::size_t lost = 0, seen = 0;
+  res.t0 = mono_ns();
+  const std::int64_t t_end = res.t0 + teleop::core::s_to_ns(run_s);
   if (period_ns > 0) {
-    const std::int64_t t0 = mono_ns();
-    for (std::int64_t i = 0; progress.load(std::memory_order_relaxed) < total && mono_ns() < t_end; ++i) {
-      const timespec at = teleop::core::to_timespec(t0 + i * period_ns);
+    for (std::int64_t i = 0; mono_ns() < t_end; ++i) {
+      const timespec at = teleop::core::to_timespec(res.t0 + i * period_ns);
       clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &at, nullptr);
       std::lock_guard<std::mutex> lock(mu);
       send_next();
     }
     std::this_thread::sleep_for(20ms);  // the last echo
-    std::lock_guard<std::mutex> lock(mu);
-    lost = static_cast<std::size_t>(seq) - done;
-    done = total;
-    std::vector<double> copy = rtt_us;
-    return summarize(copy, lost, samples);
-  }
-  {
-    std::lock_guard<std::mutex> lock(mu);
-    send_next();
-  }
-  while (mono_ns() < t_end) {
-    std::this_thread::sleep_for(100ms);
-    const std::size_t p = progress.load(std::memory_order_relaxed);
-    if (p >= total) break;
-    if (p == seen) {
+  } else {
+    {
       std::lock_guard<std::mutex> lock(mu);
-      ++lost;
       send_next();
     }
-    seen = p;
+    std::uint64_t seen = 0;
+    while (mono_ns() < t_end) {
+      std::this_thread::sleep_for(std::chrono::nanoseconds(std::min<std::int64_t>(100'000'000, t_end - mono_ns())));
+      const std::uint64_t p = progress.load(std::memory_order_relaxed);
+      if (p == seen && mono_ns() < t_end) {
+        std::lock_guard<std::mutex> lock(mu);
+        ++res.lost;
+        send_next();
+      }
+      seen = p;
+    }
   }
   std::lock_guard<std::mutex> lock(mu);
-  done = total;  // stops the listener from sending while the reader goes away
-  std::vector<double> copy = rtt_us;
-  return summarize(copy, lost, samples);
+  stopping = true;  // stops the listener from sending while the reader goes away
+  if (period_ns > 0) res.lost = static_cast<std::size_t>(seq - received);
+  ProjectResult copy = res;
+  finish(copy);
+  return copy;
 }
 
 ProjectResult ping_waitset(tdds::Participant& pp, tdds::Topic<teleop_msg_State>& topic, const tdds::QosProfile& qos,
-                           std::size_t samples, std::size_t warmup, std::int64_t t_end, std::int64_t period_ns) {
+                           double run_s, std::int64_t period_ns) {
+  ProjectResult res;
   tdds::Writer<teleop_msg_State> wr(pp, topic, qos, m2s_of(Mode::Waitset));
   tdds::Reader<teleop_msg_State> rd(pp, topic, qos, s2m_of(Mode::Waitset));
-  if (!wr.wait_matched(1, 5s) || !rd.wait_matched(1, 5s)) return {{}, 0, "the echo process did not match within 5 s"};
-  std::vector<double> rtt_us;
-  rtt_us.reserve(samples);
+  if (!wr.wait_matched(1, 5s) || !rd.wait_matched(1, 5s)) {
+    res.error = "the echo process did not match within 5 s";
+    return res;
+  }
   teleop_msg_State out{}, in{};
   out.hdr.session_id = static_cast<std::uint64_t>(getpid());
   std::uint64_t seq = 0;
-  std::size_t lost = 0;
-  const std::int64_t t0 = mono_ns();
-  std::size_t collected = 0;
-  for (std::int64_t i = 0; collected < samples + warmup && mono_ns() < t_end; ++i) {
+  res.t0 = mono_ns();
+  const std::int64_t t_end = res.t0 + teleop::core::s_to_ns(run_s);
+  for (std::int64_t i = 0; mono_ns() < t_end; ++i) {
     if (period_ns > 0) {
-      const timespec at = teleop::core::to_timespec(t0 + static_cast<std::int64_t>(i) * period_ns);
+      const timespec at = teleop::core::to_timespec(res.t0 + i * period_ns);
       clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &at, nullptr);
     }
     out.hdr.seq = ++seq;
     out.hdr.t_mono_ns = mono_ns();
     out.hdr.t_wall_ns = teleop::core::wall_ns();
     if (!wr.write(out)) {
-      ++lost;
+      ++res.lost;
       continue;
     }
     // Wait for this sample's echo (late echoes of a lost round are skipped); a loss costs 100 ms.
@@ -409,12 +480,14 @@ ProjectResult ping_waitset(tdds::Participant& pp, tdds::Topic<teleop_msg_State>&
     }
     const std::int64_t t_rx = mono_ns();
     if (!got) {
-      ++lost;
+      ++res.lost;
       continue;
     }
-    if (collected++ >= warmup) rtt_us.push_back(rtt_of(in, t_rx));
+    res.rtt.push_back({in.hdr.echo_t_mono_ns, static_cast<double>(t_rx - in.hdr.echo_t_mono_ns) * 1e-3});
+    res.hold_us.push_back(static_cast<double>(in.hdr.echo_hold_ns) * 1e-3);
   }
-  return summarize(rtt_us, lost, samples);
+  finish(res);
+  return res;
 }
 
 struct ProjectRuns {
@@ -422,30 +495,25 @@ struct ProjectRuns {
 };
 
 // `xml` for this process (the master), `echo_xml` for the echo (they differ in the identity
-// when secured).
+// when secured). Each pass runs seconds + 1 s after matching (ddsperf's -D), the first dropped.
 ProjectRuns run_project(std::uint32_t domain, const std::string& xml, const std::string& echo_xml,
-                        const tdds::QosProfile& qos, std::size_t samples, std::size_t warmup, double budget_s,
-                        std::int64_t period_ns) {
+                        const tdds::QosProfile& qos, int seconds, std::int64_t period_ns) {
   ProjectRuns runs;
   Child echo;
   std::fflush(nullptr);
   // Fork with no participant of ours alive: the child starts Cyclone from scratch.
   echo.pid = fork();
   if (echo.pid < 0) throw std::runtime_error("fork failed");
-  if (echo.pid == 0) run_echo(domain, echo_xml, qos, budget_s + 10.0);
+  if (echo.pid == 0) run_echo(domain, echo_xml, qos, 2.0 * (seconds + 1) + 15.0);
   {
     tdds::Participant pp(domain, xml);
     tdds::Topic<teleop_msg_State> topic(pp, "teleop_state");  // the nodes' topic (permitted by the credentials)
-    const std::int64_t t0 = mono_ns();
-    const std::int64_t half = teleop::core::s_to_ns(budget_s / 2.0);
-    runs.listener = ping_listener(pp, topic, qos, samples, warmup, t0 + half, period_ns);
-    runs.waitset = ping_waitset(pp, topic, qos, samples, warmup, mono_ns() + half, period_ns);
+    runs.listener = ping_listener(pp, topic, qos, seconds + 1.0, period_ns);
+    runs.waitset = ping_waitset(pp, topic, qos, seconds + 1.0, period_ns);
   }
   echo.stop();
   return runs;
 }
-
-double ratio(double a, double b) { return b > 0 ? a / b : 0.0; }
 
 // Credentials for --security: DIR given, or made with the project's script into a temporary
 // directory (removed by the destructor).
@@ -506,20 +574,48 @@ std::string secured_xml(const std::string& dir, const std::string& identity) {
   return tdds::cyclone_config_xml(n);
 }
 
-void print_row(const std::string& label, const ProjectResult& r) {
-  std::printf("%-28s %10.1f %10.1f %10.1f %10zu\n", label.c_str(), r.rtt.p50_us, r.rtt.p99_us, r.rtt.max_us,
-              r.rtt.samples);
+void print_header() {
+  std::printf("%-30s %10s %10s %10s %10s %12s %12s\n", "round trip (us)", "p50", "p99", "max", "samples",
+              "pooled_p50", "pooled_p99");
 }
 
-nlohmann::json stats_json(const ProjectResult& r) {
-  return {{"p50_us", r.rtt.p50_us}, {"p99_us", r.rtt.p99_us}, {"max_us", r.rtt.max_us}, {"samples", r.rtt.samples},
-          {"lost", r.lost}};
+void print_row(const std::string& label, const Stats& s, const Stats* pool = nullptr) {
+  std::printf("%-30s %10.1f %10.1f %10.1f %10zu", label.c_str(), s.p50_us, s.p99_us, s.max_us, s.samples);
+  if (pool) std::printf(" %12.1f %12.1f", pool->p50_us, pool->p99_us);
+  std::printf("\n");
 }
 
-// --security: secured against unsecured project round trips, both measured here.
+nlohmann::json stats_json(const Stats& s) {
+  auto num = [](double x) { return std::isfinite(x) ? nlohmann::json(x) : nlohmann::json(nullptr); };
+  return {{"p50_us", num(s.p50_us)}, {"p99_us", num(s.p99_us)}, {"max_us", num(s.max_us)}, {"samples", s.samples}};
+}
+
+nlohmann::json result_json(const ProjectResult& r) {
+  nlohmann::json j = stats_json(r.stats);
+  j["lost"] = r.lost;
+  j["pooled"] = stats_json(r.pool);
+  j["echo_hold_p50_us"] = r.hold_us.empty() ? nlohmann::json(nullptr) : nlohmann::json(median_of(r.hold_us));
+  return j;
+}
+
+void report_pass(const char* name, const ProjectResult& r, teleop::bench::Verdict& v, bool is_project) {
+  if (r.lost) std::printf("%s: lost or timed-out round trips: %zu\n", name, r.lost);
+  if (r.error.empty()) return;
+  if (is_project) {
+    v.project_failed(std::string(name) + ": " + r.error);
+  } else {
+    v.baseline_missing(name, r.error);
+  }
+}
+
+std::string rate_label(double rate_hz) {
+  return rate_hz > 0 ? std::to_string(static_cast<long>(rate_hz)) + " Hz" : "back-to-back";
+}
+
+// --security: secured against unsecured project round trips, both measured here the same way.
 int run_security(std::uint32_t domain, const tdds::QosProfile& qos, const std::string& qos_name,
-                 const std::string& credentials, std::size_t samples, std::size_t warmup, double budget_s,
-                 double rate_hz, bool json, const std::string& tmp_prefix) {
+                 const std::string& credentials, int seconds, double rate_hz, const teleop::bench::CommonFlags& flags,
+                 const std::string& tmp_prefix) {
   Credentials cred;
   std::string xml_m, xml_s;
   try {
@@ -534,90 +630,83 @@ int run_security(std::uint32_t domain, const tdds::QosProfile& qos, const std::s
   const auto period_ns = rate_hz > 0 ? static_cast<std::int64_t>(1e9 / rate_hz) : std::int64_t{0};
   ProjectRuns sec, base;
   try {
-    base = run_project(domain, plain, plain, qos, samples, warmup, budget_s, period_ns);
-    sec = run_project(domain, xml_m, xml_s, qos, samples, warmup, budget_s, period_ns);
+    if (!flags.skip_baseline) base = run_project(domain, plain, plain, qos, seconds, period_ns);
+    sec = run_project(domain, xml_m, xml_s, qos, seconds, period_ns);
   } catch (const std::exception& e) {
     std::cerr << "bench-rtt: " << e.what() << "\n";
     return 1;
   }
   const std::size_t payload = sizeof(teleop_msg_State);
-  std::printf("bench-rtt --security  qos=%s  payload=%zu B  domain=%u  profile=localhost  rate=%s  (two processes each)\n",
-              qos_name.c_str(), payload, domain,
-              rate_hz > 0 ? (std::to_string(static_cast<long>(rate_hz)) + " Hz").c_str() : "back-to-back");
-  std::printf("%-28s %10s %10s %10s %10s\n", "round trip (us)", "p50", "p99", "max", "samples");
-  print_row("secured (listener)", sec.listener);
-  print_row("secured (waitset)", sec.waitset);
-  print_row("unsecured (listener)", base.listener);
-  print_row("unsecured (waitset)", base.waitset);
-  std::printf("%-28s %10.2f %10.2f   (secured/unsecured, listener)\n", "ratio",
-              ratio(sec.listener.rtt.p50_us, base.listener.rtt.p50_us),
-              ratio(sec.listener.rtt.p99_us, base.listener.rtt.p99_us));
-  bool ok = true;
-  for (const auto* r : {&sec.listener, &sec.waitset, &base.listener, &base.waitset}) {
-    const char* m = r == &sec.listener ? "secured listener"
-                    : r == &sec.waitset ? "secured waitset"
-                    : r == &base.listener ? "unsecured listener"
-                                          : "unsecured waitset";
-    if (r->lost) std::printf("%s: lost or timed-out round trips: %zu\n", m, r->lost);
-    if (!r->error.empty()) {
-      std::printf("%s: %s\n", m, r->error.c_str());
-      ok = false;
-    }
+  std::printf("bench-rtt --security  qos=%s  payload=%zu B  domain=%u  profile=localhost  rate=%s  %d s per pass "
+              "(two processes each)\n",
+              qos_name.c_str(), payload, domain, rate_label(rate_hz).c_str(), seconds);
+  print_header();
+  print_row("secured (listener)", sec.listener.stats, &sec.listener.pool);
+  print_row("secured (waitset)", sec.waitset.stats, &sec.waitset.pool);
+  teleop::bench::Verdict v("rtt", flags);
+  if (flags.skip_baseline) {
+    v.baseline_missing("unsecured round trip", "skipped (--skip-baseline)");
+  } else {
+    print_row("unsecured (listener)", base.listener.stats, &base.listener.pool);
+    print_row("unsecured (waitset)", base.waitset.stats, &base.waitset.pool);
   }
-  if (json) {
-    nlohmann::json j;
-    j["bench"] = "rtt";
-    j["project"] = stats_json(sec.listener);
-    j["project"]["security"] = "auth PKI-DH, access control, payload ENCRYPT, submessages SIGN, discovery ENCRYPT";
-    j["project"]["waitset"] = stats_json(sec.waitset);
-    j["baseline"] = stats_json(base.listener);
-    j["baseline"]["security"] = "none";
-    j["baseline"]["waitset"] = stats_json(base.waitset);
-    for (auto* side : {&j["project"], &j["baseline"]}) {
-      (*side)["qos"] = qos_name;
-      (*side)["mode"] = "listener";
-      (*side)["rate_hz"] = rate_hz;
-      (*side)["payload_bytes"] = payload;
-    }
-    j["ratio"] = {{"p50", ratio(sec.listener.rtt.p50_us, base.listener.rtt.p50_us)},
-                  {"p99", ratio(sec.listener.rtt.p99_us, base.listener.rtt.p99_us)},
-                  {"waitset_p50", ratio(sec.waitset.rtt.p50_us, base.waitset.rtt.p50_us)}};
-    std::cout << j.dump() << std::endl;
+  report_pass("secured listener", sec.listener, v, true);
+  report_pass("secured waitset", sec.waitset, v, true);
+  if (!flags.skip_baseline) {
+    report_pass("unsecured listener", base.listener, v, false);
+    report_pass("unsecured waitset", base.waitset, v, false);
   }
-  return ok ? 0 : 1;
+  const double r50 = v.ratio("rtt_p50_secured_over_unsecured", sec.listener.stats.p50_us, base.listener.stats.p50_us);
+  const double r99 = v.ratio("rtt_p99_secured_over_unsecured", sec.listener.stats.p99_us, base.listener.stats.p99_us);
+  v.ratio("rtt_waitset_p50_secured_over_unsecured", sec.waitset.stats.p50_us, base.waitset.stats.p50_us);
+  std::printf("%-30s %10.2f %10.2f   (secured/unsecured, listener)\n", "ratio", r50, r99);
+  v.project = result_json(sec.listener);
+  v.project["security"] = "auth PKI-DH, access control, payload ENCRYPT, submessages SIGN, discovery ENCRYPT";
+  v.project["waitset"] = result_json(sec.waitset);
+  if (!flags.skip_baseline) {
+    nlohmann::json b = result_json(base.listener);
+    b["security"] = "none";
+    b["waitset"] = result_json(base.waitset);
+    if (v.baseline.contains("error")) b["error"] = v.baseline["error"];
+    v.baseline = b;
+  }
+  for (auto* side : {&v.project, &v.baseline}) {
+    (*side)["qos"] = qos_name;
+    (*side)["mode"] = "listener";
+    (*side)["rate_hz"] = rate_hz;
+    (*side)["payload_bytes"] = payload;
+  }
+  return v.finish();
 }
 
 }  // namespace
 
 int main(int argc, char** argv) {
   CLI::App app{"bench-rtt: teleop State round trip over DDS vs ddsperf ping-pong (localhost profile)"};
-  std::size_t samples = 2000;
-  std::size_t warmup = 200;
   std::string qos_name = "udp";
-  bool json = false;
   bool security = false;
-  bool skip_baseline = false;
-  int baseline_s = 3;
-  double budget_s = 12.0;  // with ddsperf (<= 9 s) and matching, the whole run stays < 30 s
+  int seconds = 3;
   long long domain_opt = -1;
   double rate_hz = 0.0;
-  app.add_option("--samples", samples, "round trips measured (after the warm-up)")->check(CLI::Range(1, 1000000));
-  app.add_option("--warmup", warmup, "round trips discarded first")->check(CLI::Range(0, 100000));
+  double target_p50 = 1.2, target_p99 = 1.5;
+  teleop::bench::CommonFlags flags;
+  app.add_option("--seconds", seconds,
+                 "measured seconds per pass, both sides (each runs one second more, dropped: discovery, warm-up)")
+      ->check(CLI::Range(1, 60));
   app.add_option("--qos", qos_name, "QoS profile: udp | reliable");
-  app.add_option("--baseline-s", baseline_s, "seconds of ddsperf ping-pong")->check(CLI::Range(1, 10));
-  app.add_option("--budget-s", budget_s, "time bound of the project's run (s)")->check(CLI::Range(1.0, 120.0));
   app.add_option("--domain", domain_opt, "DDS domain id (default: a private one from the pid)");
   app.add_option("--rate-hz", rate_hz,
                  "ping rate for both sides, e.g. 1000 as a teleop loop (0 = next ping on each echo, ddsperf's default)")
       ->check(CLI::Range(0.0, 20000.0));
-  app.add_flag("--json", json, "end with one JSON line");
+  app.add_option("--target-rtt-ratio", target_p50, "target: round trip p50 project/ddsperf at most this");
+  app.add_option("--target-rtt-p99-ratio", target_p99, "target: round trip p99 project/ddsperf at most this");
   std::string credentials;
   app.add_flag("--security", security,
-               "secured round trip (DDS Security) against unsecured, same run; ddsperf is not run");
+               "secured round trip (DDS Security) against unsecured, same run; ddsperf is not run (no target)");
   app.add_option("--credentials", credentials,
                  "with --security: directory from deploy/security/make-credentials.sh (identities master, slave); "
                  "default: made in a temporary directory");
-  app.add_flag("--skip-baseline", skip_baseline, "do not run ddsperf (ratios are then 0)");
+  flags.add_to(app);
   CLI11_PARSE(app, argc, argv);
 
   tdds::QosProfile qos;
@@ -644,7 +733,7 @@ int main(int argc, char** argv) {
     }
     close(dfd);
     std::remove(dtmpl);
-    return run_security(domain, qos, qos_name, credentials, samples, warmup, budget_s, rate_hz, json, dtmpl);
+    return run_security(domain, qos, qos_name, credentials, seconds, rate_hz, flags, dtmpl);
   }
   const std::string xml = tdds::localhost_config_xml();
   const std::size_t payload = sizeof(teleop_msg_State);  // 168: CDR of this @final struct is the same size
@@ -667,14 +756,14 @@ int main(int argc, char** argv) {
 
   Baseline base;
   ProjectRuns runs;
+  const auto period_ns = rate_hz > 0 ? static_cast<std::int64_t>(1e9 / rate_hz) : std::int64_t{0};
   try {
-    if (!skip_baseline) {
-      base = run_ddsperf(domain, prefix, qos.kind == tdds::QosKind::Udp, payload, baseline_s, rate_hz, prefix);
+    if (!flags.skip_baseline) {
+      base = run_ddsperf(domain, prefix, qos.kind == tdds::QosKind::Udp, payload, seconds, rate_hz, prefix);
     } else {
-      base.error = "skipped";
+      base.error = "skipped (--skip-baseline)";
     }
-    const auto period_ns = rate_hz > 0 ? static_cast<std::int64_t>(1e9 / rate_hz) : std::int64_t{0};
-    runs = run_project(domain, xml, xml, qos, samples, warmup, budget_s, period_ns);
+    runs = run_project(domain, xml, xml, qos, seconds, period_ns);
   } catch (const std::exception& e) {
     std::remove(prefix.c_str());
     std::cerr << "bench-rtt: " << e.what() << "\n";
@@ -683,51 +772,40 @@ int main(int argc, char** argv) {
   std::remove(prefix.c_str());
 
   const ProjectResult& proj = runs.listener;  // the headline: the path ddsperf's default uses too
-  std::printf("bench-rtt  qos=%s  payload=%zu B  domain=%u  profile=localhost  rate=%s  (two processes each)\n",
-              qos_name.c_str(), payload, domain,
-              rate_hz > 0 ? (std::to_string(static_cast<long>(rate_hz)) + " Hz").c_str() : "back-to-back");
-  std::printf("%-28s %10s %10s %10s %10s\n", "round trip (us)", "p50", "p99", "max", "samples");
-  for (const auto* r : {&runs.listener, &runs.waitset}) {
-    const std::string label = std::string("teleop State (") + (r == &runs.listener ? "listener" : "waitset") + ")";
-    std::printf("%-28s %10.1f %10.1f %10.1f %10zu\n", label.c_str(), r->rtt.p50_us, r->rtt.p99_us, r->rtt.max_us,
-                r->rtt.samples);
-  }
+  std::printf("bench-rtt  qos=%s  payload=%zu B  domain=%u  profile=localhost  rate=%s  %d s per pass, first second "
+              "dropped, per-second percentiles averaged by count on both sides (two processes each)\n",
+              qos_name.c_str(), payload, domain, rate_label(rate_hz).c_str(), seconds);
+  print_header();
+  print_row("teleop State (listener)", runs.listener.stats, &runs.listener.pool);
+  print_row("teleop State (waitset)", runs.waitset.stats, &runs.waitset.pool);
+  teleop::bench::Verdict v("rtt", flags);
   if (base.error.empty()) {
-    std::printf("%-28s %10.1f %10.1f %10.1f %10zu\n", "ddsperf ping-pong (2 x half)", base.rtt.p50_us,
-                base.rtt.p99_us, base.rtt.max_us, base.rtt.samples);
-    std::printf("%-28s %10.2f %10.2f   (targets: p50 <= 1.2, p99 <= 1.5)\n", "ratio listener/ddsperf",
-                ratio(proj.rtt.p50_us, base.rtt.p50_us), ratio(proj.rtt.p99_us, base.rtt.p99_us));
+    print_row("ddsperf ping-pong (2 x half)", base.rtt);
   } else {
-    std::printf("baseline: %s\n", base.error.c_str());
+    std::printf("baseline ddsperf: %s\n", base.error.c_str());
+    v.baseline_missing("ddsperf", base.error);
   }
-  for (const auto* r : {&runs.listener, &runs.waitset}) {
-    const char* m = r == &runs.listener ? "listener" : "waitset";
-    if (r->lost) std::printf("%s: lost or timed-out round trips: %zu\n", m, r->lost);
-    if (!r->error.empty()) std::printf("%s: %s\n", m, r->error.c_str());
+  report_pass("listener", runs.listener, v, true);
+  report_pass("waitset", runs.waitset, v, true);
+  if (!proj.hold_us.empty()) {
+    std::printf("echo hold time (inside every round trip, as in ddsperf's pong): p50 %.1f us\n", median_of(proj.hold_us));
   }
+  const double r50 = v.ratio("rtt_p50_project_over_ddsperf", proj.stats.p50_us, base.rtt.p50_us);
+  const double r99 = v.ratio("rtt_p99_project_over_ddsperf", proj.stats.p99_us, base.rtt.p99_us);
+  v.ratio("rtt_waitset_p50_project_over_ddsperf", runs.waitset.stats.p50_us, base.rtt.p50_us);
+  if (base.error.empty()) std::printf("%-30s %10.2f %10.2f\n", "ratio listener/ddsperf", r50, r99);
+  v.target("rtt_p50_project_over_ddsperf", r50, teleop::bench::Cmp::AtMost, target_p50);
+  v.target("rtt_p99_project_over_ddsperf", r99, teleop::bench::Cmp::AtMost, target_p99);
 
-  if (json) {
-    nlohmann::json j;
-    j["bench"] = "rtt";
-    j["project"] = {{"p50_us", proj.rtt.p50_us},
-                    {"p99_us", proj.rtt.p99_us},
-                    {"max_us", proj.rtt.max_us},
-                    {"samples", proj.rtt.samples},
-                    {"qos", qos_name},
-                    {"mode", "listener"},
-                    {"rate_hz", rate_hz},
-                    {"lost", proj.lost},
-                    {"payload_bytes", payload},
-                    {"waitset", {{"p50_us", runs.waitset.rtt.p50_us},
-                                 {"p99_us", runs.waitset.rtt.p99_us},
-                                 {"max_us", runs.waitset.rtt.max_us},
-                                 {"samples", runs.waitset.rtt.samples}}}};
-    j["baseline"] = {{"p50_us", base.rtt.p50_us}, {"p99_us", base.rtt.p99_us}, {"max_us", base.rtt.max_us},
-                     {"samples", base.rtt.samples}, {"tool", "ddsperf"}};
-    if (!base.error.empty()) j["baseline"]["error"] = base.error;
-    j["ratio"] = {{"p50", ratio(proj.rtt.p50_us, base.rtt.p50_us)}, {"p99", ratio(proj.rtt.p99_us, base.rtt.p99_us)},
-                  {"waitset_p50", ratio(runs.waitset.rtt.p50_us, base.rtt.p50_us)}};
-    std::cout << j.dump() << std::endl;
-  }
-  return runs.listener.error.empty() && runs.waitset.error.empty() ? 0 : 1;
+  v.project = result_json(proj);
+  v.project["qos"] = qos_name;
+  v.project["mode"] = "listener";
+  v.project["rate_hz"] = rate_hz;
+  v.project["payload_bytes"] = payload;
+  v.project["waitset"] = result_json(runs.waitset);
+  nlohmann::json b = stats_json(base.rtt);
+  b["tool"] = "ddsperf";
+  if (v.baseline.contains("error")) b["error"] = v.baseline["error"];
+  v.baseline = b;
+  return v.finish();
 }
