@@ -72,6 +72,7 @@
 #include "teleop/runner/live.hpp"
 #include "teleop/runner/process.hpp"
 #include "teleop/emulator/relay.hpp"
+#include "verdict.hpp"
 
 extern char** environ;
 
@@ -80,11 +81,13 @@ namespace {
 using namespace std::chrono_literals;
 namespace tdds = teleop::dds;
 namespace fs = std::filesystem;
+namespace tb = teleop::bench;
 using teleop::core::mono_ns;
 using nlohmann::json;
 
 struct Pct {
-  double min = 0, p50 = 0, p99 = 0, max = 0;
+  double min = teleop::bench::kNotMeasured, p50 = teleop::bench::kNotMeasured, p99 = teleop::bench::kNotMeasured,
+         max = teleop::bench::kNotMeasured;
   std::size_t n = 0;
 };
 
@@ -252,6 +255,7 @@ struct Bench {
   bool rt = true;
   bool hop_comp = true;
   bool link_busy_poll = false;
+  bool skip_baseline = false;  // no direct pings in the zero-delay phase
   teleop::setup::ExperimentConfig cfg;  // the session's (domain, partitions, XML)
 
   std::string write_config(const std::string& name, const std::string& m2s, const std::string& s2m, double dur) {
@@ -389,7 +393,7 @@ RttResult run_rtt_phase(Bench& B, tdds::Participant& pp, tdds::Topic<teleop_msg_
         w_relay.write(s);
         w_direct.write(s);
         std::lock_guard<std::mutex> l1(rel.mu), l2(dir.mu);
-        return rel.got >= 20 && dir.got >= 20;
+        return rel.got >= 20 && (B.skip_baseline || dir.got >= 20);
       },
       15.0);
   if (!ok) throw std::runtime_error("no echo through the relay / direct within 15 s (logs in " + B.tmp + ")");
@@ -402,7 +406,11 @@ RttResult run_rtt_phase(Bench& B, tdds::Participant& pp, tdds::Topic<teleop_msg_
     next += 1'000'000;
     s.hdr.seq = seq_base + i;
     s.hdr.t_mono_ns = mono_ns();
-    (i % 2 == 0 ? w_relay : w_direct).write(s);
+    if (i % 2 == 0) {
+      w_relay.write(s);
+    } else if (!B.skip_baseline) {
+      w_direct.write(s);
+    }
   }
   std::this_thread::sleep_for(100ms);
   echo.stop();
@@ -715,6 +723,7 @@ struct LinkBench {
       }
     }
     std::vector<double> rl, rb, fl, fb;
+    res.late_link = Pct{0, 0, 0, 0, 0};
     for (const auto& p : res.phases) {
       if (p.delay_ms != 0) continue;
       auto& r = p.link ? rl : rb;
@@ -745,12 +754,159 @@ std::vector<double> parse_list(const std::string& s) {
   return v;
 }
 
+
+struct Targets {
+  double err_p99_us = 100.0;     // issue 3 (relay) and issue 10 (inline): delay error p99
+  double relay_rtt_ratio = 1.5;  // issue 3: relay round trip at 0 ms / direct, p50
+  double link_rtt_ratio = 1.5;   // issue 3: link round trip at 0 ms / kernel bridge, p50
+};
+
+std::string ms_key(double delay_ms) { return std::to_string(static_cast<long>(delay_ms)) + "ms"; }
+
+// The relay passes: delay error per delay (absolute target) and the zero-delay round trip against
+// the direct one (ratio target).
+void report_relay(const std::vector<DelayResult>& res, const RttResult& rr, const Bench& B, const Targets& tg,
+                  tb::Verdict& v) {
+  std::printf("error = arrival - sender stamp - delay (release lateness + the hop out of the relay%s)\n",
+              B.hop_comp ? ", less its estimate" : "");
+  std::printf("%10s %8s %10s %10s %10s %10s %12s\n", "delay_ms", "n", "err_min_us", "err_p50_us", "err_p99_us",
+              "err_max_us", "late_p99_us");
+  for (const auto& r : res) {
+    std::printf("%10g %8zu %10.1f %10.1f %10.1f %10.1f %12.1f\n", r.delay_ms, r.err_us.n, r.err_us.min, r.err_us.p50,
+                r.err_us.p99, r.err_us.max, r.late_us.p99);
+    const std::string k = "err_" + ms_key(r.delay_ms) + "_";
+    v.project[k + "min_us"] = r.err_us.min;
+    v.project[k + "p50_us"] = r.err_us.p50;
+    v.project[k + "p99_us"] = r.err_us.p99;
+    v.project[k + "max_us"] = r.err_us.max;
+    v.project[k + "received"] = r.err_us.n;
+    v.project["release_late_" + ms_key(r.delay_ms) + "_p99_us"] = r.late_us.p99;
+    v.target(k + "p99_us", r.err_us.p99, tb::Cmp::AtMost, tg.err_p99_us);
+  }
+  std::printf("zero delay, interleaved pings (one per ms, alternating paths):\n");
+  std::printf("%-22s %8s %10s %10s %10s %14s %14s\n", "path", "n", "rtt_p50_us", "rtt_p99_us", "rtt_max_us",
+              "there_p50_us", "there_p99_us");
+  std::printf("%-22s %8zu %10.1f %10.1f %10.1f %14.1f %14.1f\n", "relay (delay 0ms)", rr.rtt_relay.n, rr.rtt_relay.p50,
+              rr.rtt_relay.p99, rr.rtt_relay.max, rr.fwd_relay.p50, rr.fwd_relay.p99);
+  if (!B.skip_baseline) {
+    std::printf("%-22s %8zu %10.1f %10.1f %10.1f %14.1f %14.1f\n", "direct (baseline)", rr.rtt_direct.n,
+                rr.rtt_direct.p50, rr.rtt_direct.p99, rr.rtt_direct.max, rr.fwd_direct.p50, rr.fwd_direct.p99);
+  }
+  std::printf("time inside the relay at 0 ms (arrival -> written, m2s): p50 %.1f us, p99 %.1f us\n",
+              rr.relay_inside_p50_us, rr.relay_inside_p99_us);
+  // What one direct DDS hop jitters in the same run: the floor under any relay's delay error.
+  const double hop_spread = rr.fwd_direct.p99 - rr.fwd_direct.min;
+  if (!B.skip_baseline) std::printf("direct one-way hop spread (p99 - min) in this run: %.1f us\n", hop_spread);
+  const double r50 = v.ratio("rtt_relay_0ms_p50_project_over_direct", rr.rtt_relay.p50, rr.rtt_direct.p50);
+  const double r99 = v.ratio("rtt_relay_0ms_p99_project_over_direct", rr.rtt_relay.p99, rr.rtt_direct.p99);
+  std::printf("ratio relay/direct: rtt p50 %.2f, p99 %.2f (p99 for information)\n", r50, r99);
+  v.target("rtt_relay_0ms_p50_project_over_direct", r50, tb::Cmp::AtMost, tg.relay_rtt_ratio);
+  v.project["rtt_relay_0ms_p50_us"] = rr.rtt_relay.p50;
+  v.project["rtt_relay_0ms_p99_us"] = rr.rtt_relay.p99;
+  v.project["rtt_relay_0ms_max_us"] = rr.rtt_relay.max;
+  v.project["one_way_relay_0ms_p50_us"] = rr.fwd_relay.p50;
+  v.project["one_way_relay_0ms_p99_us"] = rr.fwd_relay.p99;
+  v.project["rtt_relay_0ms_n"] = rr.rtt_relay.n;
+  v.project["relay_inside_0ms_p50_us"] = rr.relay_inside_p50_us;
+  v.project["relay_inside_0ms_p99_us"] = rr.relay_inside_p99_us;
+  if (B.skip_baseline) {
+    v.baseline_missing("direct DDS round trip", "skipped (--skip-baseline)");
+    return;
+  }
+  if (rr.rtt_direct.n == 0) v.baseline_missing("direct DDS round trip", "no direct ping came back");
+  v.baseline["rtt_direct_p50_us"] = rr.rtt_direct.p50;
+  v.baseline["rtt_direct_p99_us"] = rr.rtt_direct.p99;
+  v.baseline["rtt_direct_max_us"] = rr.rtt_direct.max;
+  v.baseline["one_way_direct_min_us"] = rr.fwd_direct.min;
+  v.baseline["one_way_direct_p50_us"] = rr.fwd_direct.p50;
+  v.baseline["one_way_direct_p99_us"] = rr.fwd_direct.p99;
+  v.baseline["one_way_direct_spread_us"] = hop_spread;
+  v.baseline["rtt_direct_n"] = rr.rtt_direct.n;
+}
+
+// The link pass: round trip at 0 ms against the kernel bridge (ratio target), delay error at 10
+// and 100 ms (information: the bridge's one-way p50 is subtracted, so it is not an absolute figure
+// like the relay's).
+void report_link(const LinkResult& lr, const std::string& testbed_script, double link_seconds, const Bench& B,
+                 const Targets& tg, tb::Verdict& v) {
+  std::printf("link mode on a netns testbed (%s), pings at 1 kHz from NAME-m to the echo in NAME-s, phases of %.1f s, "
+              "the same participants throughout:\n",
+              testbed_script.c_str(), link_seconds);
+  std::printf("%-16s %6s %6s %10s %10s %10s %12s %12s %12s\n", "phase", "sent", "back", "rtt_p50_us", "rtt_p99_us",
+              "rtt_max_us", "there_p50_us", "there_p99_us", "late_p99_us");
+  for (const auto& p : lr.phases) {
+    const Pct r = pct(p.rtt_us), f = pct(p.fwd_us);
+    char late[32] = "-";  // no emulator in a bridge phase
+    if (p.link) std::snprintf(late, sizeof late, "%.1f", p.late_us.p99);
+    std::printf("%-16s %6zu %6zu %10.1f %10.1f %10.1f %12.1f %12.1f %12s\n", p.label.c_str(), p.sent, r.n, r.p50, r.p99,
+                r.max, f.p50, f.p99, late);
+  }
+  std::printf("%-22s %8s %10s %10s %10s %14s %14s\n", "path (both phases)", "n", "rtt_p50_us", "rtt_p99_us",
+              "rtt_max_us", "there_p50_us", "there_p99_us");
+  std::printf("%-22s %8zu %10.1f %10.1f %10.1f %14.1f %14.1f\n", "link (delay 0ms)", lr.rtt_link.n, lr.rtt_link.p50,
+              lr.rtt_link.p99, lr.rtt_link.max, lr.fwd_link.p50, lr.fwd_link.p99);
+  std::printf("%-22s %8zu %10.1f %10.1f %10.1f %14.1f %14.1f\n", "bridge (baseline)", lr.rtt_bridge.n,
+              lr.rtt_bridge.p50, lr.rtt_bridge.p99, lr.rtt_bridge.max, lr.fwd_bridge.p50, lr.fwd_bridge.p99);
+  std::printf("emulator release lateness at 0 ms (m2s, worst phase): p50 %.1f us, p99 %.1f us, max %.1f us\n",
+              lr.late_link.p50, lr.late_link.p99, lr.late_link.max);
+  const double bridge50 = B.skip_baseline ? tb::kNotMeasured : lr.rtt_bridge.p50;
+  const double bridge99 = B.skip_baseline ? tb::kNotMeasured : lr.rtt_bridge.p99;
+  const double r50 = v.ratio("rtt_link_0ms_p50_project_over_bridge", lr.rtt_link.p50, bridge50);
+  const double r99 = v.ratio("rtt_link_0ms_p99_project_over_bridge", lr.rtt_link.p99, bridge99);
+  std::printf("ratio link/bridge: rtt p50 %.2f, p99 %.2f (p99 for information)\n", r50, r99);
+  v.target("rtt_link_0ms_p50_project_over_bridge", r50, tb::Cmp::AtMost, tg.link_rtt_ratio);
+  if (B.skip_baseline) {
+    v.baseline_missing("kernel bridge round trip", "skipped (--skip-baseline)");
+  } else if (lr.rtt_bridge.n == 0) {
+    v.baseline_missing("kernel bridge round trip", "no ping came back over the bridge");
+  }
+  v.project["rtt_link_0ms_p50_us"] = lr.rtt_link.p50;
+  v.project["rtt_link_0ms_p99_us"] = lr.rtt_link.p99;
+  v.project["rtt_link_0ms_max_us"] = lr.rtt_link.max;
+  v.project["rtt_link_0ms_n"] = lr.rtt_link.n;
+  v.project["rtt_link_0ms_sent"] = lr.sent_link;
+  v.project["one_way_link_0ms_p50_us"] = lr.fwd_link.p50;
+  v.project["one_way_link_0ms_p99_us"] = lr.fwd_link.p99;
+  v.project["link_release_late_0ms_p50_us"] = lr.late_link.p50;
+  v.project["link_release_late_0ms_p99_us"] = lr.late_link.p99;
+  v.project["link_release_late_0ms_max_us"] = lr.late_link.max;
+  v.baseline["rtt_bridge_p50_us"] = lr.rtt_bridge.p50;
+  v.baseline["rtt_bridge_p99_us"] = lr.rtt_bridge.p99;
+  v.baseline["rtt_bridge_max_us"] = lr.rtt_bridge.max;
+  v.baseline["rtt_bridge_n"] = lr.rtt_bridge.n;
+  v.baseline["rtt_bridge_sent"] = lr.sent_bridge;
+  v.baseline["one_way_bridge_p50_us"] = lr.fwd_bridge.p50;
+  v.baseline["one_way_bridge_p99_us"] = lr.fwd_bridge.p99;
+  // Delay accuracy through the link: one way (both namespaces read the same CLOCK_MONOTONIC),
+  // less the bridge's one-way p50 (the DDS hop without an emulator) and the configured delay.
+  std::printf("link delay error = (echo arrival - sender stamp) - delay - bridge one-way p50 (%.1f us):\n",
+              lr.fwd_bridge.p50);
+  std::printf("%10s %8s %10s %10s %10s %10s %12s\n", "delay_ms", "n", "err_min_us", "err_p50_us", "err_p99_us",
+              "err_max_us", "late_p99_us");
+  for (const auto& p : lr.phases) {
+    if (p.delay_ms == 0) continue;
+    std::vector<double> e;
+    e.reserve(p.fwd_us.size());
+    for (double f : p.fwd_us) e.push_back(f - p.delay_ms * 1e3 - lr.fwd_bridge.p50);
+    const Pct ep = pct(e);
+    std::printf("%10g %8zu %10.1f %10.1f %10.1f %10.1f %12.1f\n", p.delay_ms, ep.n, ep.min, ep.p50, ep.p99, ep.max,
+                p.late_us.p99);
+    const std::string k = "err_link_" + ms_key(p.delay_ms) + "_";
+    v.project[k + "min_us"] = ep.min;
+    v.project[k + "p50_us"] = ep.p50;
+    v.project[k + "p99_us"] = ep.p99;
+    v.project[k + "max_us"] = ep.max;
+    v.project[k + "received"] = ep.n;
+    v.project["link_release_late_" + ms_key(p.delay_ms) + "_p99_us"] = p.late_us.p99;
+  }
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
   CLI::App app{"bench-netem: realized delay error of teleop-netem (1 kHz State stream) and its zero-delay round "
                "trip against direct DDS"};
-  bool as_json = false, rt = true, keep = false;
+  bool rt = true, keep = false;
   double seconds = 2.0, spin_us = teleop::emulator::RelayOptions{}.spin_us;
   std::string delays = "1,10,100,1000", role, config;
   bool no_hop_comp = false;
@@ -759,7 +915,8 @@ int main(int argc, char** argv) {
   double link_seconds = 1.5, ping_duration = 60.0;
   bool link_busy_poll_flag = false;
   std::string testbed_script, ping_out;
-  app.add_flag("--json", as_json, "end with one JSON line");
+  Targets tg;
+  tb::CommonFlags flags;
   app.add_option("--seconds", seconds, "measured seconds per phase")->check(CLI::Range(0.1, 30.0));
   app.add_option("--delays", delays, "comma-separated delays in ms");
   app.add_option("--spin-us", spin_us, "teleop-netem --spin-us")->check(CLI::Range(0.0, 1000.0));
@@ -768,10 +925,14 @@ int main(int argc, char** argv) {
   app.add_flag("--keep", keep, "keep the scratch directory (relay traces, netem.json, logs)");
   app.add_flag("--link,!--no-link", link,
                "link pass: round trip through teleop-netem --link at 0 ms against the kernel bridge on a netns "
-               "testbed (default on; needs root and network namespaces)");
+               "testbed (default on; needs root and network namespaces; --no-link drops it and its target)");
   app.add_flag("--link-busy-poll", link_busy_poll_flag, "teleop-netem --link ... --busy-poll in the link pass");
   app.add_option("--link-seconds", link_seconds, "measured seconds per link-pass phase")->check(CLI::Range(0.2, 30.0));
   app.add_option("--testbed-script", testbed_script, "deploy/netns-testbed.sh (default: found above the binary)");
+  app.add_option("--target-err-p99-us", tg.err_p99_us, "target: delay error p99 at most this (us), every delay");
+  app.add_option("--target-relay-rtt-ratio", tg.relay_rtt_ratio, "target: relay round trip at 0 ms / direct, p50");
+  app.add_option("--target-link-rtt-ratio", tg.link_rtt_ratio, "target: link round trip at 0 ms / bridge, p50");
+  flags.add_to(app);
   app.add_option("--role", role, "internal: echo | pinger")->group("");
   app.add_option("--ping-out", ping_out, "internal")->group("");
   app.add_option("--ping-duration", ping_duration, "internal")->group("");
@@ -790,6 +951,7 @@ int main(int argc, char** argv) {
     B.rt = rt;
     B.hop_comp = !no_hop_comp;
     B.link_busy_poll = link_busy_poll_flag;
+    B.skip_baseline = flags.skip_baseline;
     ScratchDir scratch;
     scratch.keep = keep;
     B.tmp = scratch.path;
@@ -806,8 +968,7 @@ int main(int argc, char** argv) {
     tdds::Topic<teleop_msg_State> topic(pp, "teleop_state");
     const auto qos = tdds::make_qos_profile(B.cfg.dds.qos, B.cfg.dds.deadline_ms, B.cfg.dds.lease_ms, B.cfg.dds.depth);
 
-    json proj, base_j, ratio;
-    bool targets_ok = true;
+    tb::Verdict v("netem", flags);
     std::uint64_t base = 1'000'000;
     std::printf("bench-netem: teleop-netem relay on localhost, State at 1 kHz, %.1f s per phase, spin %.0f us, %s, "
                 "hop compensation %s\n",
@@ -820,62 +981,11 @@ int main(int argc, char** argv) {
       }
       const RttResult rr = run_rtt_phase(B, pp, topic, qos, base, self);
       base += 1'000'000;
-      const std::string sfx;
-      std::printf("error = arrival - sender stamp - delay (release lateness + the hop out of the relay%s)\n",
-                  B.hop_comp ? ", less its estimate" : "");
-      std::printf("%10s %8s %10s %10s %10s %10s %12s\n", "delay_ms", "n", "err_min_us", "err_p50_us", "err_p99_us",
-                  "err_max_us", "late_p99_us");
-      bool err_ok = true;
-      for (const auto& r : res) {
-        std::printf("%10g %8zu %10.1f %10.1f %10.1f %10.1f %12.1f\n", r.delay_ms, r.err_us.n, r.err_us.min, r.err_us.p50,
-                    r.err_us.p99, r.err_us.max, r.late_us.p99);
-        const std::string k = "err_" + std::to_string(static_cast<long>(r.delay_ms)) + "ms_";
-        proj[k + "min_us" + sfx] = r.err_us.min;
-        proj[k + "p50_us" + sfx] = r.err_us.p50;
-        proj[k + "p99_us" + sfx] = r.err_us.p99;
-        proj[k + "max_us" + sfx] = r.err_us.max;
-        proj[k + "received" + sfx] = r.err_us.n;
-        proj["release_late_" + std::to_string(static_cast<long>(r.delay_ms)) + "ms_p99_us" + sfx] = r.late_us.p99;
-        err_ok = err_ok && r.err_us.n > 0 && r.err_us.p99 <= 100.0;
-      }
-      std::printf("zero delay, interleaved pings (one per ms, alternating paths):\n");
-      std::printf("%-22s %8s %10s %10s %10s %14s %14s\n", "path", "n", "rtt_p50_us", "rtt_p99_us", "rtt_max_us",
-                  "there_p50_us", "there_p99_us");
-      std::printf("%-22s %8zu %10.1f %10.1f %10.1f %14.1f %14.1f\n", "relay (delay 0ms)", rr.rtt_relay.n,
-                  rr.rtt_relay.p50, rr.rtt_relay.p99, rr.rtt_relay.max, rr.fwd_relay.p50, rr.fwd_relay.p99);
-      std::printf("%-22s %8zu %10.1f %10.1f %10.1f %14.1f %14.1f\n", "direct (baseline)", rr.rtt_direct.n,
-                  rr.rtt_direct.p50, rr.rtt_direct.p99, rr.rtt_direct.max, rr.fwd_direct.p50, rr.fwd_direct.p99);
-      std::printf("time inside the relay at 0 ms (arrival -> written, m2s): p50 %.1f us, p99 %.1f us\n",
-                  rr.relay_inside_p50_us, rr.relay_inside_p99_us);
-      // What one direct DDS hop jitters in the same run: the floor under any relay's delay error.
-      const double hop_spread = rr.fwd_direct.p99 - rr.fwd_direct.min;
-      const double r50 = rr.rtt_direct.p50 > 0 ? rr.rtt_relay.p50 / rr.rtt_direct.p50 : 0.0;
-      const double r99 = rr.rtt_direct.p99 > 0 ? rr.rtt_relay.p99 / rr.rtt_direct.p99 : 0.0;
-      std::printf("direct one-way hop spread (p99 - min) in this run: %.1f us\n", hop_spread);
-      std::printf("ratio relay/direct: rtt p50 %.2f, p99 %.2f (target <= 1.5); delay error p99 <= 100 us: %s\n", r50,
-                  r99, err_ok ? "yes" : "NO");
-      targets_ok = targets_ok && err_ok && r50 <= 1.5;
-      proj["rtt_relay_0ms_p50_us" + sfx] = rr.rtt_relay.p50;
-      proj["rtt_relay_0ms_p99_us" + sfx] = rr.rtt_relay.p99;
-      proj["rtt_relay_0ms_max_us" + sfx] = rr.rtt_relay.max;
-      proj["one_way_relay_0ms_p50_us" + sfx] = rr.fwd_relay.p50;
-      proj["one_way_relay_0ms_p99_us" + sfx] = rr.fwd_relay.p99;
-      proj["rtt_relay_0ms_n" + sfx] = rr.rtt_relay.n;
-      proj["relay_inside_0ms_p50_us" + sfx] = rr.relay_inside_p50_us;
-      proj["relay_inside_0ms_p99_us" + sfx] = rr.relay_inside_p99_us;
-      base_j["rtt_direct_p50_us" + sfx] = rr.rtt_direct.p50;
-      base_j["rtt_direct_p99_us" + sfx] = rr.rtt_direct.p99;
-      base_j["rtt_direct_max_us" + sfx] = rr.rtt_direct.max;
-      base_j["one_way_direct_min_us" + sfx] = rr.fwd_direct.min;
-      base_j["one_way_direct_p50_us" + sfx] = rr.fwd_direct.p50;
-      base_j["one_way_direct_p99_us" + sfx] = rr.fwd_direct.p99;
-      base_j["one_way_direct_spread_us" + sfx] = hop_spread;
-      base_j["rtt_direct_n" + sfx] = rr.rtt_direct.n;
-      ratio["rtt_p50" + sfx] = r50;
-      ratio["rtt_p99" + sfx] = r99;
+      report_relay(res, rr, B, tg, v);
     }
     // Link pass (after the relay passes, which it does not touch: its processes are children in
-    // the testbed's namespaces).
+    // the testbed's namespaces). Not run (not root, no script): its target is not measured, and
+    // counts as missed; --no-link drops the pass and its target.
     std::string link_skip;
     if (!link) {
       link_skip = "--no-link";
@@ -892,95 +1002,26 @@ int main(int argc, char** argv) {
     if (link_skip.empty()) {
       LinkBench L{B, testbed_script, self, link_seconds, &teleop::core::install_stop_signals()};
       try {
-        L.run("bn" + std::to_string(getpid() % 1000000000), lr, link_skip);
+        if (!L.run("bn" + std::to_string(getpid() % 1000000000), lr, link_skip)) link_error = link_skip;
       } catch (const std::exception& e) {
         link_error = e.what();
       }
     }
     if (!link_error.empty()) {
-      std::fprintf(stderr, "bench-netem: link pass failed: %s\n", link_error.c_str());
       std::printf("link pass FAILED: %s\n", link_error.c_str());
-      proj["link_error"] = link_error;
-      targets_ok = false;
+      v.project_failed("link pass: " + link_error);
       scratch.keep = true;  // its logs say why
     } else if (!link_skip.empty()) {
-      std::printf("link pass skipped: %s\n", link_skip.c_str());
-      proj["link_skipped"] = link_skip;
+      std::printf("link pass not run: %s\n", link_skip.c_str());
+      v.project["link_skipped"] = link_skip;
+      if (link) v.target("rtt_link_0ms_p50_project_over_bridge", tb::kNotMeasured, tb::Cmp::AtMost, tg.link_rtt_ratio);
     } else {
-      std::printf("link mode on a netns testbed (%s), pings at 1 kHz from NAME-m to the echo in NAME-s, phases of %.1f s, "
-                  "the same participants throughout:\n",
-                  testbed_script.c_str(), link_seconds);
-      std::printf("%-16s %6s %6s %10s %10s %10s %12s %12s %12s\n", "phase", "sent", "back", "rtt_p50_us", "rtt_p99_us",
-                  "rtt_max_us", "there_p50_us", "there_p99_us", "late_p99_us");
-      for (const auto& p : lr.phases) {
-        const Pct r = pct(p.rtt_us), f = pct(p.fwd_us);
-        char late[32] = "-";  // no emulator in a bridge phase
-        if (p.link) std::snprintf(late, sizeof late, "%.1f", p.late_us.p99);
-        std::printf("%-16s %6zu %6zu %10.1f %10.1f %10.1f %12.1f %12.1f %12s\n", p.label.c_str(), p.sent, r.n, r.p50,
-                    r.p99, r.max, f.p50, f.p99, late);
-      }
-      const double r50 = lr.rtt_bridge.p50 > 0 ? lr.rtt_link.p50 / lr.rtt_bridge.p50 : 0.0;
-      const double r99 = lr.rtt_bridge.p99 > 0 ? lr.rtt_link.p99 / lr.rtt_bridge.p99 : 0.0;
-      std::printf("%-22s %8s %10s %10s %10s %14s %14s\n", "path (both phases)", "n", "rtt_p50_us", "rtt_p99_us",
-                  "rtt_max_us", "there_p50_us", "there_p99_us");
-      std::printf("%-22s %8zu %10.1f %10.1f %10.1f %14.1f %14.1f\n", "link (delay 0ms)", lr.rtt_link.n, lr.rtt_link.p50,
-                  lr.rtt_link.p99, lr.rtt_link.max, lr.fwd_link.p50, lr.fwd_link.p99);
-      std::printf("%-22s %8zu %10.1f %10.1f %10.1f %14.1f %14.1f\n", "bridge (baseline)", lr.rtt_bridge.n,
-                  lr.rtt_bridge.p50, lr.rtt_bridge.p99, lr.rtt_bridge.max, lr.fwd_bridge.p50, lr.fwd_bridge.p99);
-      std::printf("emulator release lateness at 0 ms (m2s, worst phase): p50 %.1f us, p99 %.1f us, max %.1f us\n",
-                  lr.late_link.p50, lr.late_link.p99, lr.late_link.max);
-      std::printf("ratio link/bridge: rtt p50 %.2f, p99 %.2f (target <= 1.5)\n", r50, r99);
-      targets_ok = targets_ok && lr.rtt_link.n > 0 && r50 <= 1.5;
-      proj["rtt_link_0ms_p50_us"] = lr.rtt_link.p50;
-      proj["rtt_link_0ms_p99_us"] = lr.rtt_link.p99;
-      proj["rtt_link_0ms_max_us"] = lr.rtt_link.max;
-      proj["rtt_link_0ms_n"] = lr.rtt_link.n;
-      proj["rtt_link_0ms_sent"] = lr.sent_link;
-      proj["one_way_link_0ms_p50_us"] = lr.fwd_link.p50;
-      proj["one_way_link_0ms_p99_us"] = lr.fwd_link.p99;
-      proj["link_release_late_0ms_p50_us"] = lr.late_link.p50;
-      proj["link_release_late_0ms_p99_us"] = lr.late_link.p99;
-      proj["link_release_late_0ms_max_us"] = lr.late_link.max;
-      base_j["rtt_bridge_p50_us"] = lr.rtt_bridge.p50;
-      base_j["rtt_bridge_p99_us"] = lr.rtt_bridge.p99;
-      base_j["rtt_bridge_max_us"] = lr.rtt_bridge.max;
-      base_j["rtt_bridge_n"] = lr.rtt_bridge.n;
-      base_j["rtt_bridge_sent"] = lr.sent_bridge;
-      base_j["one_way_bridge_p50_us"] = lr.fwd_bridge.p50;
-      base_j["one_way_bridge_p99_us"] = lr.fwd_bridge.p99;
-      ratio["rtt_link_p50"] = r50;
-      ratio["rtt_link_p99"] = r99;
-      // Delay accuracy through the link: one way (both namespaces read the same CLOCK_MONOTONIC),
-      // less the bridge's one-way p50 (the DDS hop without an emulator) and the configured delay.
-      std::printf("link delay error = (echo arrival - sender stamp) - delay - bridge one-way p50 (%.1f us):\n",
-                  lr.fwd_bridge.p50);
-      std::printf("%10s %8s %10s %10s %10s %10s %12s\n", "delay_ms", "n", "err_min_us", "err_p50_us", "err_p99_us",
-                  "err_max_us", "late_p99_us");
-      for (const auto& p : lr.phases) {
-        if (p.delay_ms == 0) continue;
-        std::vector<double> e;
-        e.reserve(p.fwd_us.size());
-        for (double f : p.fwd_us) e.push_back(f - p.delay_ms * 1e3 - lr.fwd_bridge.p50);
-        const Pct ep = pct(e);
-        std::printf("%10g %8zu %10.1f %10.1f %10.1f %10.1f %12.1f\n", p.delay_ms, ep.n, ep.min, ep.p50, ep.p99, ep.max,
-                    p.late_us.p99);
-        const std::string k = "err_link_" + std::to_string(static_cast<long>(p.delay_ms)) + "ms_";
-        proj[k + "min_us"] = ep.min;
-        proj[k + "p50_us"] = ep.p50;
-        proj[k + "p99_us"] = ep.p99;
-        proj[k + "max_us"] = ep.max;
-        proj[k + "received"] = ep.n;
-        proj["link_release_late_" + std::to_string(static_cast<long>(p.delay_ms)) + "ms_p99_us"] = p.late_us.p99;
-      }
+      report_link(lr, testbed_script, link_seconds, B, tg, v);
     }
-    proj["spin_us"] = spin_us;
-    proj["policy"] = policy;
-    proj["hop_compensation"] = B.hop_comp;
-    std::printf("all targets met: %s\n", targets_ok ? "yes" : "NO");
-    if (as_json) {
-      std::cout << json{{"bench", "netem"}, {"project", proj}, {"baseline", base_j}, {"ratio", ratio}}.dump() << "\n";
-    }
-    return link_error.empty() ? 0 : 1;
+    v.project["spin_us"] = spin_us;
+    v.project["policy"] = policy;
+    v.project["hop_compensation"] = B.hop_comp;
+    return v.finish();
   } catch (const std::exception& e) {
     std::fprintf(stderr, "bench-netem: %s\n", e.what());
     return 1;

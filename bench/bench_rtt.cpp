@@ -10,7 +10,8 @@
 // application thread (one extra thread wake-up per hop; measured here at about 2x the listener's
 // median, as `ddsperf ping waitset` is against its listener).
 // Baseline: `ddsperf [-u] ping size 168` + `ddsperf pong` (two processes, ddsperf found in PATH),
-// same Cyclone XML via CYCLONEDDS_URI, ddsperf's -D = --seconds + 1.
+// same Cyclone XML via CYCLONEDDS_URI, ddsperf's -D = --seconds + 2 (it prints nothing for its
+// first second, the discovery).
 // Both sides get the same statistics: ddsperf prints half the round trip's percentiles once per
 // second of run; we double them, and cut our own samples into seconds of run (by send time) and take
 // each second's percentiles the same way; on both sides the first second (discovery, warm-up) is
@@ -24,7 +25,7 @@
 // into a temporary directory with deploy/security/make-credentials.sh (found from the current
 // directory or two levels above this executable, i.e. a build dir inside the source tree).
 // Targets, verdict and exit code: bench/verdict.hpp (docs/benchmarks.md).
-// Bounded: ddsperf <= seconds + 7 s, each project pass <= seconds + 1 s plus matching; children
+// Bounded: ddsperf <= seconds + 8 s, each project pass <= seconds + 1 s plus matching; children
 // are ended by PID (and the echo also dies with us through PR_SET_PDEATHSIG).
 #include <fcntl.h>
 #include <limits.h>
@@ -249,15 +250,17 @@ Baseline run_ddsperf(std::uint32_t domain, const std::string& uri_file, bool bes
   if (best_effort) common.push_back("-u");
   common.insert(common.end(), {"-i", dom});
   std::vector<std::string> pong = common;
-  pong.insert(pong.end(), {"-D", std::to_string(seconds + 8), "pong"});
+  pong.insert(pong.end(), {"-D", std::to_string(seconds + 9), "pong"});
   // -W is rejected by 0.10.2: -Qinitwait/-Qminmatch make ping wait for pong before starting.
   std::vector<std::string> ping = common;
-  ping.insert(ping.end(), {"-D", std::to_string(seconds + 1), "-Qminmatch:1", "-Qinitwait:5", "ping"});
+  // ddsperf prints no line for its first second (discovery), then one per second: -D seconds + 2
+  // gives seconds + 1 lines, the first of which (the first second of pinging) is dropped.
+  ping.insert(ping.end(), {"-D", std::to_string(seconds + 2), "-Qminmatch:1", "-Qinitwait:5", "ping"});
   if (rate_hz > 0) ping.push_back(std::to_string(static_cast<long>(rate_hz)) + "Hz");
   ping.insert(ping.end(), {"size", std::to_string(size)});
   Child pong_p = spawn(pong, env, tmp_prefix + "-pong.log");
   Child ping_p = spawn(ping, env, tmp_prefix + "-ping.log");
-  const bool ok = ping_p.wait_exit(std::chrono::seconds(seconds + 7));
+  const bool ok = ping_p.wait_exit(std::chrono::seconds(seconds + 8));
   pong_p.stop();
   std::ifstream in(tmp_prefix + "-ping.log");
   std::string line;
@@ -276,7 +279,7 @@ Baseline run_ddsperf(std::uint32_t domain, const std::string& uri_file, bool bes
   b.rtt = combine_rows(rows);
   if (b.rtt.samples == 0) {
     b.error = ok ? "ddsperf printed no latency line after its first second"
-                 : "ddsperf ping did not finish within " + std::to_string(seconds + 7) + " s";
+                 : "ddsperf ping did not finish within " + std::to_string(seconds + 8) + " s";
   }
   return b;
 }
@@ -495,7 +498,7 @@ struct ProjectRuns {
 };
 
 // `xml` for this process (the master), `echo_xml` for the echo (they differ in the identity
-// when secured). Each pass runs seconds + 1 s after matching (ddsperf's -D), the first dropped.
+// when secured). Each pass runs seconds + 1 s after matching, as ddsperf pings, the first second dropped.
 ProjectRuns run_project(std::uint32_t domain, const std::string& xml, const std::string& echo_xml,
                         const tdds::QosProfile& qos, int seconds, std::int64_t period_ns) {
   ProjectRuns runs;

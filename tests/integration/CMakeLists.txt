@@ -5,4 +5,7 @@ target_link_libraries(test-integration PRIVATE teleop::runner teleop::emulator G
 target_compile_definitions(test-integration PRIVATE TELEOP_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
                                                     TELEOP_BIN_DIR="${CMAKE_BINARY_DIR}/bin")
 add_dependencies(test-integration teleop teleop-master teleop-slave teleop-netem)
+if(TELEOP_BUILD_BENCH)
+  add_dependencies(test-integration bench-loop bench-rtt bench-netem bench-virtual)  # bench_test.cpp runs them
+endif()
 gtest_discover_tests(test-integration DISCOVERY_MODE PRE_TEST PROPERTIES LABELS integration TIMEOUT 600 RUN_SERIAL TRUE)

@@ -1,0 +1,153 @@
+// The benchmarks' honesty rules (bench/verdict.hpp, docs/benchmarks.md), on each bench with small
+// sample counts: a baseline that could not run (--skip-baseline, or its tool not in PATH) exits 1
+// with the reason and a null ratio, never a ratio of 0; a missed target exits 1, the same run with
+// a reachable target exits 0; --report-only turns a missed target (only) into exit 0.
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+
+#include <sstream>
+
+#include "harness.hpp"
+
+using harness::bin;
+using testing::HasSubstr;
+
+namespace {
+
+/// The last line of the output that parses as a JSON object (the --json line).
+nlohmann::json json_line(const std::string& out) {
+  std::istringstream in(out);
+  std::string line;
+  nlohmann::json last;
+  while (std::getline(in, line)) {
+    if (line.empty() || line.front() != '{') continue;
+    auto j = nlohmann::json::parse(line, nullptr, false);
+    if (j.is_object()) last = j;
+  }
+  return last;
+}
+
+harness::Result bench(const std::string& name, std::vector<std::string> args, double timeout_s = 120) {
+  args.insert(args.begin(), bin("bench-" + name));
+  return harness::run(args, timeout_s);
+}
+
+void expect_contract(const nlohmann::json& j, const std::string& name) {
+  ASSERT_TRUE(j.is_object()) << "no JSON line";
+  EXPECT_EQ(j["bench"], name);
+  for (const char* k : {"project", "baseline", "ratio"}) EXPECT_TRUE(j[k].is_object()) << k;
+}
+
+// Every ratio null (a missing baseline), none 0.
+void expect_null_ratios(const nlohmann::json& j) {
+  ASSERT_FALSE(j["ratio"].empty());
+  for (const auto& [k, v] : j["ratio"].items()) EXPECT_TRUE(v.is_null()) << k << " = " << v;
+}
+
+bool have_ddsperf() { return harness::run({"/bin/sh", "-c", "command -v ddsperf"}, 10).exit_code == 0; }
+
+TEST(BenchLoop, SkippedBaselineExits1WithTheReasonAndNoRatio) {
+  const auto r = bench("loop", {"--seconds", "0.2", "--skip-baseline", "--json"});
+  EXPECT_EQ(r.exit_code, 1) << r.output;
+  EXPECT_THAT(r.output, HasSubstr("not measured: skipped (--skip-baseline)"));
+  const auto j = json_line(r.output);
+  expect_contract(j, "loop");
+  expect_null_ratios(j);
+}
+
+TEST(BenchLoop, MissedTargetExits1ReachableTargetExits0ReportOnlyExits0) {
+  auto r = bench("loop", {"--seconds", "0.3", "--target-p99-ratio", "0.001", "--json"});
+  EXPECT_EQ(r.exit_code, 1) << r.output;
+  EXPECT_THAT(r.output, HasSubstr("MISSED"));
+  EXPECT_EQ(json_line(r.output)["project"]["verdict"], "missed");
+  r = bench("loop", {"--seconds", "0.3", "--target-p99-ratio", "0.001", "--report-only"});
+  EXPECT_EQ(r.exit_code, 0) << r.output;
+  r = bench("loop", {"--seconds", "0.3", "--target-p99-ratio", "1000", "--json"});
+  EXPECT_EQ(r.exit_code, 0) << r.output;
+  const auto j = json_line(r.output);
+  expect_contract(j, "loop");
+  EXPECT_GT(j["ratio"]["lateness_p99_project_over_bare"].get<double>(), 0.0);
+}
+
+TEST(BenchRtt, DdsperfNotInPathExits1WithTheReason) {
+  // /usr/bin/env runs the bench with a PATH that holds no ddsperf; even --report-only exits 1.
+  const auto r = harness::run({"/usr/bin/env", "PATH=/nonexistent", bin("bench-rtt"), "--seconds", "1", "--json",
+                               "--report-only"},
+                              60);
+  EXPECT_EQ(r.exit_code, 1) << r.output;
+  EXPECT_THAT(r.output, HasSubstr("ddsperf not found in PATH"));
+  const auto j = json_line(r.output);
+  expect_contract(j, "rtt");
+  expect_null_ratios(j);
+  EXPECT_GT(j["project"]["samples"].get<double>(), 0.0);  // the project side still ran
+}
+
+TEST(BenchRtt, SkippedBaselineExits1) {
+  const auto r = bench("rtt", {"--seconds", "1", "--skip-baseline", "--json"}, 60);
+  EXPECT_EQ(r.exit_code, 1) << r.output;
+  EXPECT_THAT(r.output, HasSubstr("skipped (--skip-baseline)"));
+  expect_null_ratios(json_line(r.output));
+}
+
+TEST(BenchRtt, MissedTargetExits1ReachableTargetExits0) {
+  if (!have_ddsperf()) GTEST_SKIP() << "ddsperf not installed (cyclonedds-tools)";
+  auto r = bench("rtt", {"--seconds", "1", "--target-rtt-ratio", "0.001", "--json"}, 60);
+  EXPECT_EQ(r.exit_code, 1) << r.output;
+  EXPECT_THAT(r.output, HasSubstr("MISSED"));
+  auto j = json_line(r.output);
+  expect_contract(j, "rtt");
+  EXPECT_GT(j["ratio"]["rtt_p50_project_over_ddsperf"].get<double>(), 0.0);
+  r = bench("rtt", {"--seconds", "1", "--target-rtt-ratio", "1000", "--target-rtt-p99-ratio", "1000"}, 60);
+  EXPECT_EQ(r.exit_code, 0) << r.output;
+}
+
+TEST(BenchNetem, SkippedBaselineExits1) {
+  const auto r = bench("netem", {"--no-link", "--delays", "1", "--seconds", "0.2", "--skip-baseline", "--json"});
+  EXPECT_EQ(r.exit_code, 1) << r.output;
+  EXPECT_THAT(r.output, HasSubstr("direct DDS round trip not measured: skipped (--skip-baseline)"));
+  const auto j = json_line(r.output);
+  expect_contract(j, "netem");
+  EXPECT_TRUE(j["ratio"]["rtt_relay_0ms_p50_project_over_direct"].is_null());
+}
+
+TEST(BenchNetem, MissedTargetExits1ReachableTargetsExit0) {
+  const std::vector<std::string> a = {"--no-link", "--delays", "1", "--seconds", "0.2", "--json"};
+  auto args = a;
+  args.insert(args.end(), {"--target-err-p99-us", "0.001", "--target-relay-rtt-ratio", "1000"});
+  auto r = bench("netem", args);
+  EXPECT_EQ(r.exit_code, 1) << r.output;
+  EXPECT_THAT(r.output, HasSubstr("MISSED"));
+  args = a;
+  args.insert(args.end(), {"--target-err-p99-us", "1e7", "--target-relay-rtt-ratio", "1000"});
+  r = bench("netem", args);
+  EXPECT_EQ(r.exit_code, 0) << r.output;
+  const auto j = json_line(r.output);
+  expect_contract(j, "netem");
+  EXPECT_GT(j["ratio"]["rtt_relay_0ms_p50_project_over_direct"].get<double>(), 0.0);
+}
+
+const std::vector<std::string> kSmallVirtual = {"--sim-s", "2", "--live-s", "1", "--points", "2",
+                                                "--sweep-s", "1", "--reps", "1", "--json"};
+
+TEST(BenchVirtual, SkippedBaselineExits1) {
+  auto args = kSmallVirtual;
+  args.push_back("--skip-baseline");
+  const auto r = bench("virtual", args);
+  EXPECT_EQ(r.exit_code, 1) << r.output;
+  EXPECT_THAT(r.output, HasSubstr("live run not measured: skipped (--skip-baseline)"));
+  expect_null_ratios(json_line(r.output));
+}
+
+TEST(BenchVirtual, MissedTargetExits1) {
+  auto args = kSmallVirtual;
+  args.insert(args.end(), {"--target-speed-x", "1e12"});
+  const auto r = bench("virtual", args);
+  EXPECT_EQ(r.exit_code, 1) << r.output;
+  EXPECT_THAT(r.output, HasSubstr("MISSED"));
+  const auto j = json_line(r.output);
+  expect_contract(j, "virtual");
+  EXPECT_GT(j["ratio"]["wall_per_sim_s_project_over_live"].get<double>(), 0.0);
+  EXPECT_LT(j["ratio"]["wall_per_sim_s_project_over_live"].get<double>(), 1.0);  // virtual is faster than live
+}
+
+}  // namespace
