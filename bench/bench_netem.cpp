@@ -67,7 +67,9 @@
 #include "teleop/core/periodic_loop.hpp"
 #include "teleop/core/realtime.hpp"
 #include "teleop/core/time.hpp"
+#include "teleop/dds/convert.hpp"
 #include "teleop/dds/dds.hpp"
+#include "teleop/net/inline_link.hpp"
 #include "teleop/setup/experiment.hpp"
 #include "teleop/runner/live.hpp"
 #include "teleop/runner/process.hpp"
@@ -163,6 +165,19 @@ std::string config_yaml(std::uint64_t session, const std::string& m2s, const std
 
 std::string direct_m2s(const teleop::setup::ExperimentConfig& c) { return "teleop/" + std::to_string(c.session_id) + "/bench.m2s"; }
 std::string direct_s2m(const teleop::setup::ExperimentConfig& c) { return "teleop/" + std::to_string(c.session_id) + "/bench.s2m"; }
+// The inline path: direct partitions, each receiver passing arrivals through net::InlineLink.
+std::string inline_m2s(const teleop::setup::ExperimentConfig& c) { return "teleop/" + std::to_string(c.session_id) + "/bench.im2s"; }
+std::string inline_s2m(const teleop::setup::ExperimentConfig& c) { return "teleop/" + std::to_string(c.session_id) + "/bench.is2m"; }
+
+// What a State sample costs on the wire, for the channel's rate/slot budgets (the relay's figure).
+constexpr std::size_t kWireBytes = sizeof(teleop_msg_State) + 28 + 20 + 8;
+// The inline receivers' wait: sleep to this before a release, spin the rest (the node's value).
+constexpr std::int64_t kInlineSpinNs = 100'000;
+
+teleop::net::InlineLink make_inline(const std::string& words, std::uint64_t seed) {
+  return teleop::net::InlineLink(teleop::net::Schedule::constant(teleop::net::parse_netem(words)), seed, mono_ns(),
+                                 kWireBytes, 1 << 16);
+}
 
 std::string apply_rt(bool rt) {
   if (!rt) return "SCHED_OTHER (--no-rt)";
@@ -197,6 +212,27 @@ int run_echo(const std::string& config_path, pid_t parent, bool rt) {
       w.write(s);
     }
   };
+  // The inline path at 0 ms: arrivals through an InlineLink (as a node in network.mode: inline
+  // takes them), due at once, echoed from the listener.
+  teleop::net::InlineLink il = make_inline("delay 0ms", 2);
+  std::vector<teleop_msg_State> ib;
+  ib.reserve(8);
+  std::vector<teleop::core::StateMsg> idue;
+  idue.reserve(8);
+  tdds::Writer<teleop_msg_State> w_inline(pp, topic, qos, inline_s2m(cfg));
+  tdds::Reader<teleop_msg_State> r_inline(pp, topic, qos, inline_m2s(cfg));
+  r_inline.on_data([&] {
+    const std::int64_t t = mono_ns();
+    ib.clear();
+    r_inline.take_all(ib);
+    for (const auto& s : ib) il.arrive(teleop::dds::from_dds(s), t);
+    idue.clear();
+    il.take_due(mono_ns(), idue);
+    for (auto& m : idue) {
+      m.hdr.echo_t_mono_ns = t;
+      w_inline.write(teleop::dds::to_dds(m));
+    }
+  });
   r_relay.on_data([&] { echo(r_relay, w_relay); });
   r_direct.on_data([&] { echo(r_direct, w_direct); });
   const std::int64_t end = mono_ns() + teleop::core::s_to_ns(120.0);  // never outlive a run by much
@@ -205,6 +241,34 @@ int run_echo(const std::string& config_path, pid_t parent, bool rt) {
 }
 
 // ---------------------------------------------------------------------------------------------
+
+// --role sender: `count` States at 1 kHz on the inline partition, seq from `seq_base`, each stamped
+// right before its write (the sending node of an inline run); starts once the reader matched.
+int run_sender(const std::string& config_path, pid_t parent, bool rt, std::uint64_t seq_base, std::uint64_t count) {
+  prctl(PR_SET_PDEATHSIG, SIGTERM);
+  if (getppid() != parent) return 1;
+  auto& stop = teleop::core::install_stop_signals();
+  apply_rt(rt);
+  const auto cfg = teleop::setup::load_experiment(config_path, {});
+  tdds::Participant pp(teleop::setup::effective_domain(cfg), teleop::setup::cyclone_xml_for(cfg));
+  tdds::Topic<teleop_msg_State> topic(pp, "teleop_state");
+  const auto qos = tdds::make_qos_profile(cfg.dds.qos, cfg.dds.deadline_ms, cfg.dds.lease_ms, cfg.dds.depth);
+  tdds::Writer<teleop_msg_State> w(pp, topic, qos, inline_m2s(cfg));
+  if (!w.wait_matched(1, 10s)) return 1;
+  std::this_thread::sleep_for(50ms);  // the reader's side matched too
+  teleop_msg_State s{};
+  s.hdr.session_id = cfg.session_id;
+  std::int64_t next = mono_ns() + 1'000'000;
+  for (std::uint64_t i = 0; i < count && !stop.load() && getppid() == parent; ++i) {
+    teleop::core::sleep_until_ns(next);
+    next += 1'000'000;
+    s.hdr.seq = seq_base + i;
+    s.hdr.t_mono_ns = mono_ns();
+    w.write(s);
+  }
+  std::this_thread::sleep_for(100ms);
+  return 0;
+}
 
 struct Recv {
   std::mutex mu;
@@ -342,8 +406,78 @@ DelayResult run_delay_phase(Bench& B, tdds::Participant& pp, tdds::Topic<teleop_
   return r;
 }
 
+// Inline, delay accuracy: a sender process writes State at 1 kHz on the inline partition; here,
+// as in a node with network.mode: inline, the reader's listener passes each arrival to an
+// InlineLink ("delay D"), and a consumer thread waits for the releases (sleep, then spin: the
+// node's wait) and stamps when it has each. Error = that time - sender stamp - D.
+DelayResult run_inline_delay_phase(Bench& B, tdds::Participant& pp, tdds::Topic<teleop_msg_State>& topic,
+                                   const tdds::QosProfile& qos, double delay_ms, std::uint64_t seq_base,
+                                   const std::string& self) {
+  std::ostringstream w;
+  w << "delay " << delay_ms << "ms";
+  const double warm_s = 0.2;
+  const auto n_meas = static_cast<std::uint64_t>(B.seconds * 1000.0);
+  const auto n_warm = static_cast<std::uint64_t>(warm_s * 1000.0);
+  const auto d_ns = static_cast<std::int64_t>(delay_ms * 1e6);
+  teleop::net::InlineLink il = make_inline(w.str(), 4);
+  std::vector<teleop_msg_State> ib;
+  ib.reserve(8);
+  std::vector<double> err_us;
+  err_us.reserve(n_meas);
+  std::atomic<bool> done{false};
+  std::thread consumer([&] {
+    std::vector<teleop::core::StateMsg> due;
+    due.reserve(64);
+    while (!done.load()) {
+      if (!il.wait_due(mono_ns() + 20'000'000, kInlineSpinNs)) continue;
+      due.clear();
+      il.take_due(mono_ns(), due);
+      const std::int64_t t = mono_ns();
+      for (const auto& m : due) {
+        if (m.hdr.seq >= seq_base + n_warm && m.hdr.seq < seq_base + n_warm + n_meas) {
+          err_us.push_back(static_cast<double>(t - m.hdr.t_mono_ns - d_ns) * 1e-3);
+        }
+      }
+    }
+  });
+  struct Join {
+    std::atomic<bool>& done;
+    std::thread& t;
+    ~Join() {
+      done = true;
+      if (t.joinable()) t.join();
+    }
+  } join{done, consumer};
+  {
+    tdds::Reader<teleop_msg_State> rd(pp, topic, qos, inline_m2s(B.cfg));
+    rd.on_data([&] {
+      const std::int64_t t = mono_ns();
+      ib.clear();
+      rd.take_all(ib);
+      for (const auto& x : ib) il.arrive(teleop::dds::from_dds(x), t);
+    });
+    Child sender = spawn({self, "--role", "sender", "--config", B.tmp + "/session.yaml", "--parent",
+                          std::to_string(getpid()), B.rt ? "--rt" : "--no-rt", "--seq-base", std::to_string(seq_base),
+                          "--count", std::to_string(n_warm + n_meas)},
+                         B.tmp + "/sender.log");
+    // Bounded: matching (<= 10 s), the samples, the delay and the sender's exit.
+    const std::int64_t end = mono_ns() + teleop::core::s_to_ns(12.0 + warm_s + B.seconds) + d_ns;
+    int st = 0;
+    while (mono_ns() < end && waitpid(sender.pid, &st, WNOHANG) == 0) std::this_thread::sleep_for(10ms);
+    if (sender.pid > 0 && waitpid(sender.pid, &st, WNOHANG) != 0) sender.pid = -1;
+    std::this_thread::sleep_for(std::chrono::nanoseconds(d_ns) + 100ms);  // the last releases
+  }
+  done = true;
+  consumer.join();
+  DelayResult r;
+  r.delay_ms = delay_ms;
+  r.sent = n_meas;
+  r.err_us = pct(err_us);
+  return r;
+}
+
 struct RttResult {
-  Pct rtt_relay, rtt_direct, fwd_relay, fwd_direct;
+  Pct rtt_relay, rtt_direct, fwd_relay, fwd_direct, rtt_inline, fwd_inline;
   double relay_inside_p50_us = 0, relay_inside_p99_us = 0;  // arrival at the relay -> written
 };
 
@@ -357,9 +491,16 @@ RttResult run_rtt_phase(Bench& B, tdds::Participant& pp, tdds::Topic<teleop_msg_
   Child echo = spawn({self, "--role", "echo", "--config", echo_cfg, "--parent", std::to_string(getpid()),
                       B.rt ? "--rt" : "--no-rt"},
                      B.tmp + "/echo.log");
-  Recv rel, dir;  // before the readers (their listeners write here)
+  Recv rel, dir, inl;  // before the readers (their listeners write here)
+  teleop::net::InlineLink il = make_inline("delay 0ms", 3);
+  std::vector<teleop_msg_State> ib;
+  ib.reserve(8);
+  std::vector<teleop::core::StateMsg> idue;
+  idue.reserve(8);
   tdds::Writer<teleop_msg_State> w_relay(pp, topic, qos, parts.m2s_tx), w_direct(pp, topic, qos, direct_m2s(B.cfg));
+  tdds::Writer<teleop_msg_State> w_inline(pp, topic, qos, inline_m2s(B.cfg));
   tdds::Reader<teleop_msg_State> r_relay(pp, topic, qos, parts.s2m_rx), r_direct(pp, topic, qos, direct_s2m(B.cfg));
+  tdds::Reader<teleop_msg_State> r_inline(pp, topic, qos, inline_s2m(B.cfg));
   auto handler = [](tdds::Reader<teleop_msg_State>& r, Recv& rec) {
     const std::int64_t t = mono_ns();
     std::vector<teleop_msg_State> b;
@@ -375,10 +516,27 @@ RttResult run_rtt_phase(Bench& B, tdds::Participant& pp, tdds::Topic<teleop_msg_
   };
   r_relay.on_data([&] { handler(r_relay, rel); });
   r_direct.on_data([&] { handler(r_direct, dir); });
+  // Inline: through this side's InlineLink (0 ms: due at once), then recorded as the others.
+  r_inline.on_data([&] {
+    const std::int64_t t = mono_ns();
+    ib.clear();
+    r_inline.take_all(ib);
+    for (const auto& x : ib) il.arrive(teleop::dds::from_dds(x), t);
+    idue.clear();
+    il.take_due(mono_ns(), idue);
+    const std::int64_t t_use = mono_ns();
+    std::lock_guard<std::mutex> lk(inl.mu);
+    for (const auto& m : idue) {
+      ++inl.got;
+      if (m.hdr.seq < inl.seq_lo || m.hdr.seq >= inl.seq_hi) continue;
+      inl.a.push_back(static_cast<double>(t_use - m.hdr.t_mono_ns) * 1e-3);
+      inl.b.push_back(static_cast<double>(m.hdr.echo_t_mono_ns - m.hdr.t_mono_ns) * 1e-3);
+    }
+  });
   const auto n_meas = static_cast<std::uint64_t>(B.seconds * 1000.0);  // pings per path
-  for (Recv* r : {&rel, &dir}) {
-    r->seq_lo = seq_base + static_cast<std::uint64_t>(warm_s * 1000.0) * 2;
-    r->seq_hi = r->seq_lo + 2 * n_meas;
+  for (Recv* r : {&rel, &dir, &inl}) {
+    r->seq_lo = seq_base + static_cast<std::uint64_t>(warm_s * 1000.0) * 3;
+    r->seq_hi = r->seq_lo + 3 * n_meas;
     r->a.reserve(n_meas);
     r->b.reserve(n_meas);
   }
@@ -392,22 +550,25 @@ RttResult run_rtt_phase(Bench& B, tdds::Participant& pp, tdds::Topic<teleop_msg_
         s.hdr.t_mono_ns = mono_ns();
         w_relay.write(s);
         w_direct.write(s);
-        std::lock_guard<std::mutex> l1(rel.mu), l2(dir.mu);
-        return rel.got >= 20 && (B.skip_baseline || dir.got >= 20);
+        w_inline.write(s);
+        std::lock_guard<std::mutex> l1(rel.mu), l2(dir.mu), l3(inl.mu);
+        return rel.got >= 20 && inl.got >= 20 && (B.skip_baseline || dir.got >= 20);
       },
       15.0);
-  if (!ok) throw std::runtime_error("no echo through the relay / direct within 15 s (logs in " + B.tmp + ")");
+  if (!ok) throw std::runtime_error("no echo through the relay / direct / inline within 15 s (logs in " + B.tmp + ")");
   std::this_thread::sleep_for(50ms);
-  // One ping a millisecond, alternating paths (even seq: relay, odd: direct), one in flight.
+  // One ping a millisecond, the paths in turn (seq % 3: relay, direct, inline), one in flight.
   std::int64_t next = mono_ns() + 1'000'000;
-  const std::uint64_t total = static_cast<std::uint64_t>(warm_s * 1000.0) * 2 + 2 * n_meas;
+  const std::uint64_t total = static_cast<std::uint64_t>(warm_s * 1000.0) * 3 + 3 * n_meas;
   for (std::uint64_t i = 0; i < total; ++i) {
     teleop::core::sleep_until_ns(next);
     next += 1'000'000;
     s.hdr.seq = seq_base + i;
     s.hdr.t_mono_ns = mono_ns();
-    if (i % 2 == 0) {
+    if (i % 3 == 0) {
       w_relay.write(s);
+    } else if (i % 3 == 2) {
+      w_inline.write(s);
     } else if (!B.skip_baseline) {
       w_direct.write(s);
     }
@@ -416,7 +577,9 @@ RttResult run_rtt_phase(Bench& B, tdds::Participant& pp, tdds::Topic<teleop_msg_
   echo.stop();
   relay.stop();
   RttResult r;
-  std::lock_guard<std::mutex> l1(rel.mu), l2(dir.mu);
+  std::lock_guard<std::mutex> l1(rel.mu), l2(dir.mu), l3(inl.mu);
+  r.rtt_inline = pct(inl.a);
+  r.fwd_inline = pct(inl.b);
   r.rtt_relay = pct(rel.a);
   r.fwd_relay = pct(rel.b);
   r.rtt_direct = pct(dir.a);
@@ -759,6 +922,7 @@ struct Targets {
   double err_p99_us = 100.0;     // issue 3 (relay) and issue 10 (inline): delay error p99
   double relay_rtt_ratio = 1.5;  // issue 3: relay round trip at 0 ms / direct, p50
   double link_rtt_ratio = 1.5;   // issue 3: link round trip at 0 ms / kernel bridge, p50
+  double inline_rtt_ratio = 1.1; // issue 10: inline round trip at 0 ms / direct, p50
 };
 
 std::string ms_key(double delay_ms) { return std::to_string(static_cast<long>(delay_ms)) + "ms"; }
@@ -783,7 +947,7 @@ void report_relay(const std::vector<DelayResult>& res, const RttResult& rr, cons
     v.project["release_late_" + ms_key(r.delay_ms) + "_p99_us"] = r.late_us.p99;
     v.target(k + "p99_us", r.err_us.p99, tb::Cmp::AtMost, tg.err_p99_us);
   }
-  std::printf("zero delay, interleaved pings (one per ms, alternating paths):\n");
+  std::printf("zero delay, interleaved pings (one per ms, the paths relay / direct / inline in turn):\n");
   std::printf("%-22s %8s %10s %10s %10s %14s %14s\n", "path", "n", "rtt_p50_us", "rtt_p99_us", "rtt_max_us",
               "there_p50_us", "there_p99_us");
   std::printf("%-22s %8zu %10.1f %10.1f %10.1f %14.1f %14.1f\n", "relay (delay 0ms)", rr.rtt_relay.n, rr.rtt_relay.p50,
@@ -822,6 +986,40 @@ void report_relay(const std::vector<DelayResult>& res, const RttResult& rr, cons
   v.baseline["one_way_direct_p99_us"] = rr.fwd_direct.p99;
   v.baseline["one_way_direct_spread_us"] = hop_spread;
   v.baseline["rtt_direct_n"] = rr.rtt_direct.n;
+}
+
+// The inline passes: delay error per delay at the consumer (absolute target) and the zero-delay
+// round trip against the direct one, measured in the same seconds as the relay's (ratio target).
+void report_inline(const std::vector<DelayResult>& res, const RttResult& rr, const Bench& B, const Targets& tg,
+                   tb::Verdict& v) {
+  std::printf("inline (network.mode: inline): error = release seen by the receiver's wait - sender stamp - delay\n");
+  std::printf("%10s %8s %10s %10s %10s %10s\n", "delay_ms", "n", "err_min_us", "err_p50_us", "err_p99_us",
+              "err_max_us");
+  for (const auto& r : res) {
+    std::printf("%10g %8zu %10.1f %10.1f %10.1f %10.1f\n", r.delay_ms, r.err_us.n, r.err_us.min, r.err_us.p50,
+                r.err_us.p99, r.err_us.max);
+    const std::string k = "err_inline_" + ms_key(r.delay_ms) + "_";
+    v.project[k + "min_us"] = r.err_us.min;
+    v.project[k + "p50_us"] = r.err_us.p50;
+    v.project[k + "p99_us"] = r.err_us.p99;
+    v.project[k + "max_us"] = r.err_us.max;
+    v.project[k + "received"] = r.err_us.n;
+    v.target(k + "p99_us", r.err_us.p99, tb::Cmp::AtMost, tg.err_p99_us);
+  }
+  std::printf("%-22s %8zu %10.1f %10.1f %10.1f %14.1f %14.1f\n", "inline (delay 0ms)", rr.rtt_inline.n,
+              rr.rtt_inline.p50, rr.rtt_inline.p99, rr.rtt_inline.max, rr.fwd_inline.p50, rr.fwd_inline.p99);
+  const double r50 = v.ratio("rtt_inline_0ms_p50_project_over_direct", rr.rtt_inline.p50,
+                             B.skip_baseline ? tb::kNotMeasured : rr.rtt_direct.p50);
+  const double r99 = v.ratio("rtt_inline_0ms_p99_project_over_direct", rr.rtt_inline.p99,
+                             B.skip_baseline ? tb::kNotMeasured : rr.rtt_direct.p99);
+  std::printf("ratio inline/direct: rtt p50 %.2f, p99 %.2f (p99 for information)\n", r50, r99);
+  v.target("rtt_inline_0ms_p50_project_over_direct", r50, tb::Cmp::AtMost, tg.inline_rtt_ratio);
+  v.project["rtt_inline_0ms_p50_us"] = rr.rtt_inline.p50;
+  v.project["rtt_inline_0ms_p99_us"] = rr.rtt_inline.p99;
+  v.project["rtt_inline_0ms_max_us"] = rr.rtt_inline.max;
+  v.project["rtt_inline_0ms_n"] = rr.rtt_inline.n;
+  v.project["one_way_inline_0ms_p50_us"] = rr.fwd_inline.p50;
+  v.project["one_way_inline_0ms_p99_us"] = rr.fwd_inline.p99;
 }
 
 // The link pass: round trip at 0 ms against the kernel bridge (ratio target), delay error at 10
@@ -932,16 +1130,21 @@ int main(int argc, char** argv) {
   app.add_option("--target-err-p99-us", tg.err_p99_us, "target: delay error p99 at most this (us), every delay");
   app.add_option("--target-relay-rtt-ratio", tg.relay_rtt_ratio, "target: relay round trip at 0 ms / direct, p50");
   app.add_option("--target-link-rtt-ratio", tg.link_rtt_ratio, "target: link round trip at 0 ms / bridge, p50");
+  app.add_option("--target-inline-rtt-ratio", tg.inline_rtt_ratio, "target: inline round trip at 0 ms / direct, p50");
   flags.add_to(app);
-  app.add_option("--role", role, "internal: echo | pinger")->group("");
+  app.add_option("--role", role, "internal: echo | pinger | sender")->group("");
   app.add_option("--ping-out", ping_out, "internal")->group("");
   app.add_option("--ping-duration", ping_duration, "internal")->group("");
   app.add_option("--config", config, "internal")->group("");
   app.add_option("--parent", parent, "internal")->group("");
+  std::uint64_t seq_base_opt = 0, count_opt = 0;
+  app.add_option("--seq-base", seq_base_opt, "internal")->group("");
+  app.add_option("--count", count_opt, "internal")->group("");
   CLI11_PARSE(app, argc, argv);
   try {
     if (role == "echo") return run_echo(config, static_cast<pid_t>(parent), rt);
     if (role == "pinger") return run_pinger(config, static_cast<pid_t>(parent), rt, ping_out, ping_duration);
+    if (role == "sender") return run_sender(config, static_cast<pid_t>(parent), rt, seq_base_opt, count_opt);
 
     const std::string self = fs::read_symlink("/proc/self/exe").string();
     Bench B;
@@ -979,9 +1182,15 @@ int main(int argc, char** argv) {
         res.push_back(run_delay_phase(B, pp, topic, qos, d, base));
         base += 1'000'000;
       }
+      std::vector<DelayResult> inl;
+      for (double d : ds) {
+        inl.push_back(run_inline_delay_phase(B, pp, topic, qos, d, base, self));
+        base += 1'000'000;
+      }
       const RttResult rr = run_rtt_phase(B, pp, topic, qos, base, self);
       base += 1'000'000;
       report_relay(res, rr, B, tg, v);
+      report_inline(inl, rr, B, tg, v);
     }
     // Link pass (after the relay passes, which it does not touch: its processes are children in
     // the testbed's namespaces). Not run (not root, no script): its target is not measured, and

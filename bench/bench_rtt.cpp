@@ -615,6 +615,148 @@ std::string rate_label(double rate_hz) {
   return rate_hz > 0 ? std::to_string(static_cast<long>(rate_hz)) + " Hz" : "back-to-back";
 }
 
+// ---------------------------------------------------------------------------------------------
+// --phase-lock pass: the real nodes (`teleop run`, two processes) with dds.phase_lock, against
+// ddsperf's round trip paced at the nodes' rate (1 kHz: the same wake-ups from sleep per sample).
+// The figure is the master's round trip at use: when its controller steps with the slave's reply,
+// minus the stamp of its own sample that reply answers (the node's rtt_ms column; the slave's hold
+// is 0 because it answers in the cycle the sample arrived): two DDS hops, the slave's cycle and
+// the master's wake-up. The remote sample's age at use (r_age_ms: use - the remote's stamp) is
+// printed for both nodes. Same statistics as the other passes (per second, first dropped).
+
+std::string find_example(const std::string& rel) {
+  namespace fs = std::filesystem;
+  char exe[PATH_MAX] = {};
+  const ssize_t n = readlink("/proc/self/exe", exe, sizeof exe - 1);
+  const fs::path bin = fs::path(std::string(exe, n > 0 ? static_cast<std::size_t>(n) : 0)).parent_path();
+  for (const fs::path& p : {bin / "../.." / rel, bin / ".." / rel, fs::path(rel)}) {
+    std::error_code ec;
+    if (fs::is_regular_file(p, ec)) return fs::canonical(p, ec).string();
+  }
+  return {};
+}
+
+/// One column of a node's CSV log as (t_s, value) samples, NaN rows skipped.
+std::vector<Sample> csv_column(const std::string& path, const std::string& col) {
+  std::ifstream in(path);
+  std::string line;
+  std::vector<Sample> out;
+  if (!std::getline(in, line)) return out;
+  std::vector<std::string> names;
+  {
+    std::stringstream ss(line);
+    std::string c;
+    while (std::getline(ss, c, ',')) names.push_back(c);
+  }
+  const auto it_t = std::find(names.begin(), names.end(), "t_s");
+  const auto it_v = std::find(names.begin(), names.end(), col);
+  if (it_t == names.end() || it_v == names.end()) return out;
+  const auto it = static_cast<std::size_t>(it_t - names.begin()), iv = static_cast<std::size_t>(it_v - names.begin());
+  std::vector<std::string> f;
+  while (std::getline(in, line)) {
+    f.clear();
+    std::stringstream ss(line);
+    std::string c;
+    while (std::getline(ss, c, ',')) f.push_back(c);
+    if (f.size() <= std::max(it, iv)) continue;
+    const double t = std::strtod(f[it].c_str(), nullptr), v = std::strtod(f[iv].c_str(), nullptr);
+    if (std::isfinite(t) && std::isfinite(v)) out.push_back({static_cast<std::int64_t>(t * 1e9), v * 1e3});  // ms -> us
+  }
+  return out;
+}
+
+struct NodesResult {
+  Stats rtt_at_use, master_age, slave_age;
+  std::string error;
+};
+
+NodesResult run_nodes(bool phase_lock, int seconds, const std::string& tmp_prefix) {
+  NodesResult r;
+  namespace fs = std::filesystem;
+  const std::string config = find_example("examples/scara_pid.yaml");
+  char exe[PATH_MAX] = {};
+  const ssize_t n = readlink("/proc/self/exe", exe, sizeof exe - 1);
+  const std::string teleop =
+      (fs::path(std::string(exe, n > 0 ? static_cast<std::size_t>(n) : 0)).parent_path() / "teleop").string();
+  if (config.empty()) {
+    r.error = "examples/scara_pid.yaml not found (run from the source tree)";
+    return r;
+  }
+  const std::string out = tmp_prefix + (phase_lock ? "-locked" : "-periodic");
+  Child c = spawn({teleop, "run", config, "--out", out, "--duration", std::to_string(seconds + 1), "--quiet", "--set",
+                   std::string("dds.phase_lock=") + (phase_lock ? "true" : "false")},
+                  "TELEOP_BENCH=1", out + ".log");
+  const bool ok = c.wait_exit(std::chrono::seconds(seconds + 40));
+  std::error_code ec;
+  if (!ok || !fs::exists(out + "/master.csv")) {
+    std::ifstream in(out + ".log");
+    r.error = std::string("teleop run (phase_lock ") + (phase_lock ? "on" : "off") +
+              ") failed: " + std::string(std::istreambuf_iterator<char>(in), {});
+  } else {
+    // t_s counts from each node's first cycle: the first second (start-up) is dropped.
+    r.rtt_at_use = combine_rows(rows_per_second(csv_column(out + "/master.csv", "rtt_ms"), 0));
+    r.master_age = combine_rows(rows_per_second(csv_column(out + "/master.csv", "r_age_ms"), 0));
+    r.slave_age = combine_rows(rows_per_second(csv_column(out + "/slave.csv", "r_age_ms"), 0));
+    if (r.rtt_at_use.samples == 0) r.error = "the master logged no round trip after its first second";
+  }
+  fs::remove_all(out, ec);
+  std::remove((out + ".log").c_str());
+  return r;
+}
+
+// Runs the pass and adds it to `v`: project.phase_lock, baseline.ddsperf_1khz, the ratios and the
+// target (rtt_at_use_p50_project_over_ddsperf_1khz).
+void phase_lock_pass(std::uint32_t domain, const tdds::QosProfile& qos, int seconds, double target,
+                     const teleop::bench::CommonFlags& flags, const std::string& uri_file, const std::string& prefix,
+                     teleop::bench::Verdict& v) {
+  const double rate_hz = 1000.0;  // examples/scara_pid.yaml's master.rate_hz and slave.rate_hz
+  Baseline base;
+  if (flags.skip_baseline) {
+    base.error = "skipped (--skip-baseline)";
+  } else {
+    base = run_ddsperf(domain, uri_file, qos.kind == tdds::QosKind::Udp, sizeof(teleop_msg_State), seconds, rate_hz,
+                       prefix);
+  }
+  const NodesResult locked = run_nodes(true, seconds, prefix);
+  const NodesResult periodic = run_nodes(false, seconds, prefix);
+  std::printf("phase-locked cycles: examples/scara_pid.yaml live (teleop run, two processes), 1 kHz, %d s per pass, "
+              "first second dropped, per-second percentiles averaged by count\n",
+              seconds);
+  print_header();
+  print_row("rtt at use, phase-locked", locked.rtt_at_use);
+  print_row("rtt at use, periodic", periodic.rtt_at_use);
+  print_row("age at use, master, locked", locked.master_age);
+  print_row("age at use, slave, locked", locked.slave_age);
+  print_row("age at use, master, periodic", periodic.master_age);
+  print_row("age at use, slave, periodic", periodic.slave_age);
+  if (base.error.empty()) {
+    print_row("ddsperf ping-pong 1 kHz", base.rtt);
+  } else {
+    std::printf("baseline ddsperf 1 kHz: %s\n", base.error.c_str());
+    v.baseline_missing("ddsperf 1 kHz", base.error);
+  }
+  if (!locked.error.empty()) v.project_failed(locked.error);
+  if (!periodic.error.empty()) v.project_failed(periodic.error);
+  const double r50 = v.ratio("rtt_at_use_p50_project_over_ddsperf_1khz", locked.rtt_at_use.p50_us, base.rtt.p50_us);
+  const double r99 = v.ratio("rtt_at_use_p99_project_over_ddsperf_1khz", locked.rtt_at_use.p99_us, base.rtt.p99_us);
+  const double rp = v.ratio("rtt_at_use_periodic_p50_project_over_ddsperf_1khz", periodic.rtt_at_use.p50_us,
+                            base.rtt.p50_us);
+  std::printf("%-30s %10.2f %10.2f   (periodic p50: %.2f)\n", "ratio locked/ddsperf 1 kHz", r50, r99, rp);
+  v.target("rtt_at_use_p50_project_over_ddsperf_1khz", r50, teleop::bench::Cmp::AtMost, target);
+  v.project["phase_lock"] = {{"rate_hz", rate_hz},
+                             {"rtt_at_use", stats_json(locked.rtt_at_use)},
+                             {"age_at_use_master", stats_json(locked.master_age)},
+                             {"age_at_use_slave", stats_json(locked.slave_age)},
+                             {"periodic", {{"rtt_at_use", stats_json(periodic.rtt_at_use)},
+                                           {"age_at_use_master", stats_json(periodic.master_age)},
+                                           {"age_at_use_slave", stats_json(periodic.slave_age)}}}};
+  nlohmann::json b = stats_json(base.rtt);
+  b["tool"] = "ddsperf";
+  b["rate_hz"] = rate_hz;
+  if (!base.error.empty()) b["error"] = base.error;
+  v.baseline["ddsperf_1khz"] = b;
+}
+
 // --security: secured against unsecured project round trips, both measured here the same way.
 int run_security(std::uint32_t domain, const tdds::QosProfile& qos, const std::string& qos_name,
                  const std::string& credentials, int seconds, double rate_hz, const teleop::bench::CommonFlags& flags,
@@ -703,6 +845,14 @@ int main(int argc, char** argv) {
       ->check(CLI::Range(0.0, 20000.0));
   app.add_option("--target-rtt-ratio", target_p50, "target: round trip p50 project/ddsperf at most this");
   app.add_option("--target-rtt-p99-ratio", target_p99, "target: round trip p99 project/ddsperf at most this");
+  bool phase_lock = true;
+  double target_lock = 3.0;
+  app.add_flag("--phase-lock,!--no-phase-lock", phase_lock,
+               "pass with the live nodes (teleop run examples/scara_pid.yaml) with dds.phase_lock, and without: the "
+               "master's round trip at use against ddsperf paced at 1 kHz (default on; --no-phase-lock drops it and "
+               "its target)");
+  app.add_option("--target-lock-ratio", target_lock,
+                 "with --phase-lock, target: round trip at use p50 / ddsperf 1 kHz p50 at most this");
   std::string credentials;
   app.add_flag("--security", security,
                "secured round trip (DDS Security) against unsecured, same run; ddsperf is not run (no target)");
@@ -772,7 +922,6 @@ int main(int argc, char** argv) {
     std::cerr << "bench-rtt: " << e.what() << "\n";
     return 1;
   }
-  std::remove(prefix.c_str());
 
   const ProjectResult& proj = runs.listener;  // the headline: the path ddsperf's default uses too
   std::printf("bench-rtt  qos=%s  payload=%zu B  domain=%u  profile=localhost  rate=%s  %d s per pass, first second "
@@ -810,5 +959,13 @@ int main(int argc, char** argv) {
   b["tool"] = "ddsperf";
   if (v.baseline.contains("error")) b["error"] = v.baseline["error"];
   v.baseline = b;
+  if (phase_lock) {
+    try {
+      phase_lock_pass(domain, qos, seconds, target_lock, flags, prefix, prefix, v);
+    } catch (const std::exception& e) {
+      v.project_failed(std::string("phase-lock pass: ") + e.what());
+    }
+  }
+  std::remove(prefix.c_str());
   return v.finish();
 }

@@ -114,7 +114,8 @@ core::StateMsg Node::cycle(std::int64_t now_ns, std::int64_t wall_ns, std::span<
     view.seq = remote_.hdr.seq;
   }
 
-  const hw::Status rs = device_->read(meas_);
+  const hw::Status rs = pre_read_ ? pre_read_status_ : device_->read(meas_);
+  pre_read_ = false;
   if (rs != hw::Status::Ok) ++device_errors_;
 
   // Slave alignment: a reference in the master's units that starts at the slave's own pose and
@@ -175,26 +176,8 @@ core::StateMsg Node::cycle(std::int64_t now_ns, std::int64_t wall_ns, std::span<
   device_->advance(dt_s_);
 
   const control::Outgoing o = controller_->outgoing(meas_);
-  core::StateMsg out;
-  out.hdr.seq = ++seq_;
-  out.hdr.session_id = p_.session_id;
-  out.hdr.t_mono_ns = now_ns;
-  out.hdr.t_wall_ns = wall_ns;
-  if (have_remote_) {
-    out.hdr.echo_seq = remote_.hdr.seq;
-    out.hdr.echo_t_mono_ns = remote_.hdr.t_mono_ns;
-    out.hdr.echo_hold_ns = now_ns - remote_recv_ns_;
-  }
-  for (int i = 0; i < 3; ++i) {
-    out.position[i] = o.position[i];
-    out.velocity[i] = o.velocity[i];
-    out.force[i] = o.force[i];
-    out.wave[i] = o.wave[i];
-  }
-  out.energy_J = o.energy_J;
-  out.node_state = static_cast<std::uint32_t>(st);
-  out.flags = (st == NodeState::Engaged ? core::kFlagEngaged : 0u) | (st == NodeState::Fault ? core::kFlagFault : 0u) |
-              (sm_.estop_latched() ? core::kFlagEstop : 0u);
+  const core::StateMsg out = published_ ? published_out_ : make_out(now_ns, wall_ns, st, o);
+  published_ = false;
 
   const core::Vec3 ref = reference_ ? reference_(t) : core::Vec3::Constant(NAN);
   double* r = row_.data();
@@ -217,6 +200,39 @@ core::StateMsg Node::cycle(std::int64_t now_ns, std::int64_t wall_ns, std::span<
   r[k++] = o.energy_J;
   r[k++] = static_cast<double>(out.flags);
   return out;
+}
+
+core::StateMsg Node::make_out(std::int64_t now_ns, std::int64_t wall_ns, NodeState st, const control::Outgoing& o) {
+  core::StateMsg out;
+  out.hdr.seq = ++seq_;
+  out.hdr.session_id = p_.session_id;
+  out.hdr.t_mono_ns = now_ns;
+  out.hdr.t_wall_ns = wall_ns;
+  if (have_remote_) {
+    out.hdr.echo_seq = remote_.hdr.seq;
+    out.hdr.echo_t_mono_ns = remote_.hdr.t_mono_ns;
+    out.hdr.echo_hold_ns = now_ns - remote_recv_ns_;
+  }
+  for (int i = 0; i < 3; ++i) {
+    out.position[i] = o.position[i];
+    out.velocity[i] = o.velocity[i];
+    out.force[i] = o.force[i];
+    out.wave[i] = o.wave[i];
+  }
+  out.energy_J = o.energy_J;
+  out.node_state = static_cast<std::uint32_t>(st);
+  out.flags = (st == NodeState::Engaged ? core::kFlagEngaged : 0u) | (st == NodeState::Fault ? core::kFlagFault : 0u) |
+              (sm_.estop_latched() ? core::kFlagEstop : 0u);
+  return out;
+}
+
+core::StateMsg Node::publish(std::int64_t now_ns, std::int64_t wall_ns) {
+  if (start_ns_ < 0) start_ns_ = now_ns;
+  pre_read_status_ = device_->read(meas_);
+  pre_read_ = true;
+  published_out_ = make_out(now_ns, wall_ns, sm_.state(), controller_->outgoing(meas_));
+  published_ = true;
+  return published_out_;
 }
 
 }  // namespace teleop::node

@@ -6,22 +6,85 @@
 
 #include <chrono>
 #include <fstream>
+#include <memory>
 #include <nlohmann/json.hpp>
 
-#include "teleop/setup/dds.hpp"
 #include "teleop/core/csv_logger.hpp"
+#include "teleop/core/file.hpp"
 #include "teleop/core/periodic_loop.hpp"
 #include "teleop/core/realtime.hpp"
+#include "teleop/core/stats.hpp"
 #include "teleop/core/time.hpp"
+#include "teleop/dds/config_xml.hpp"
 #include "teleop/dds/convert.hpp"
 #include "teleop/dds/endpoint.hpp"
-#include "teleop/dds/config_xml.hpp"
 #include "teleop/dds/threads.hpp"
-#include "teleop/setup/factory.hpp"
 #include "teleop/metrics/metrics.hpp"
+#include "teleop/net/inline_link.hpp"
 #include "teleop/node/summary.hpp"
+#include "teleop/setup/dds.hpp"
+#include "teleop/setup/factory.hpp"
 
 namespace teleop::runner {
+
+namespace {
+
+// What a State sample costs on the wire (payload + UDP/IP + RTPS, approx.), for `rate` / `slot`:
+// the relay's figure.
+constexpr std::size_t kWireBytes = sizeof(teleop_msg_State) + 28 + 20 + 8;
+// Phase-locked waits on an inline channel sleep to this before a release and spin the rest (the
+// relay's default --spin-us): a woken thread is tens of us late on an idle vCPU.
+constexpr std::int64_t kInlineSpinNs = 100'000;
+
+// Where the node's remote samples come from: straight from the reader, or (network.mode: inline)
+// from the direction's emulated channel, which the reader's listener feeds on arrival.
+class Inbox {
+ public:
+  Inbox(dds::Reader<teleop_msg_State>& reader, net::InlineLink* link) : reader_(reader), link_(link) {
+    raw_.reserve(256);
+  }
+  /// Appends what can be used at `now_ns`.
+  void take(std::int64_t now_ns, std::vector<core::StateMsg>& out) {
+    if (link_) {
+      link_->take_due(now_ns, out);
+      return;
+    }
+    raw_.clear();
+    reader_.take_all(raw_);
+    for (const auto& r : raw_) out.push_back(dds::from_dds(r));
+  }
+  /// Waits until a sample can be taken or CLOCK_MONOTONIC reaches `deadline_ns`.
+  bool wait(std::int64_t deadline_ns) {
+    if (link_) return link_->wait_due(deadline_ns, kInlineSpinNs);
+    const std::int64_t left = deadline_ns - core::mono_ns();
+    return left > 0 && reader_.wait(std::chrono::nanoseconds(left));
+  }
+
+ private:
+  dds::Reader<teleop_msg_State>& reader_;
+  net::InlineLink* link_;
+  std::vector<teleop_msg_State> raw_;
+};
+
+// The inline channel's account of its direction (received = arrivals at this node).
+void write_inline_json(const net::InlineLink& link, const char* dir, const std::string& path) {
+  const net::InlineStats st = link.stats();
+  const std::vector<double> d = link.delays_ms();
+  nlohmann::json j;
+  j["mode"] = "inline";
+  j[dir] = {{"received", st.channel.sent},       {"dropped", st.channel.dropped},
+            {"duplicated", st.channel.duplicated}, {"reordered", st.channel.reordered},
+            {"released", st.released},           {"held_at_exit", st.held},
+            {"stamp_anchored", st.stamp_anchored}};
+  if (!d.empty()) {
+    const std::vector<double> qs{0.5, 0.99, 1.0};
+    const auto p = core::percentiles(d, qs);
+    j[dir]["delay_ms"] = {{"p50", p[0]}, {"p99", p[1]}, {"max", p[2]}, {"n", d.size()}};
+  }
+  core::write_file_atomic(path, j.dump(2) + "\n");
+}
+
+}  // namespace
 
 int run_live_node(node::Role role, const setup::ExperimentConfig& cfg, const std::string& out_dir, std::atomic<bool>& stop) {
   const bool is_master = role == node::Role::Master;
@@ -38,8 +101,29 @@ int run_live_node(node::Role role, const setup::ExperimentConfig& cfg, const std
   dds::Topic<teleop_msg_Control> ctl_topic(pp, "teleop_control");
   const dds::QosProfile qos = dds::make_qos_profile(cfg.dds.qos, cfg.dds.deadline_ms, cfg.dds.lease_ms, cfg.dds.depth);
   const dds::QosProfile ctl_qos = dds::make_qos_profile("reliable", 1e6, 1e6, 16);
+  // network.mode: inline: the direction this node receives, emulated here (the same schedule and
+  // seed as the relay and the virtual runner give it; its schedule counts from now). Declared
+  // before the reader: its listener uses them until the reader is gone.
+  const bool inline_mode = cfg.network.enabled && cfg.network.mode == setup::NetworkMode::Inline;
+  std::unique_ptr<net::InlineLink> link;
+  if (inline_mode) {
+    link = std::make_unique<net::InlineLink>(net::parse_schedule(is_master ? cfg.network.s2m : cfg.network.m2s),
+                                             setup::channel_seed(cfg, !is_master), core::mono_ns(), kWireBytes,
+                                             expected_cycles + 1024);
+  }
+  std::vector<teleop_msg_State> arrived;
+  arrived.reserve(64);
   dds::Writer<teleop_msg_State> writer(pp, topic, qos, is_master ? parts_names.m2s_tx : parts_names.s2m_tx);
   dds::Reader<teleop_msg_State> reader(pp, topic, qos, is_master ? parts_names.s2m_rx : parts_names.m2s_rx);
+  if (link) {
+    reader.on_data([&] {
+      const std::int64_t t = core::mono_ns();
+      arrived.clear();
+      reader.take_all(arrived);
+      for (const auto& s : arrived) link->arrive(dds::from_dds(s), t);
+    });
+  }
+  Inbox inbox(reader, link.get());
   dds::Writer<teleop_msg_Control> ctl_writer(pp, ctl_topic, ctl_qos, parts_names.control);
   dds::Reader<teleop_msg_Control> ctl_reader(pp, ctl_topic, ctl_qos, parts_names.control);
 
@@ -56,15 +140,13 @@ int run_live_node(node::Role role, const setup::ExperimentConfig& cfg, const std
 
   core::CsvLogger log(out_dir + "/" + to_string(role) + ".csv", node::Node::columns(), 1 << 16,
                       static_cast<int>(cfg.log_flush_ms));
-  std::vector<teleop_msg_State> raw;
-  raw.reserve(256);
   std::vector<core::StateMsg> arrivals;
   arrivals.reserve(256);
   std::vector<teleop_msg_Control> ctl;
   ctl.reserve(16);
   node::SummaryBuilder summary(role);
 
-  core::PeriodicLoop loop(ns.rate_hz, &stop);
+  const std::int64_t period_ns = core::s_to_ns(1.0 / ns.rate_hz);
   const std::int64_t total_cycles = static_cast<std::int64_t>(cfg.duration_s * ns.rate_hz);
   // The slave runs until the master's STOP: its loop starts first (it waits for the master), and
   // ending first would drive the master's last cycles into safe as a lost link. Bounded: 2 s past
@@ -72,31 +154,76 @@ int run_live_node(node::Role role, const setup::ExperimentConfig& cfg, const std
   const std::int64_t last_cycle = total_cycles + (is_master ? 0 : static_cast<std::int64_t>(2.0 * ns.rate_hz));
   bool stopped_by_peer = false;
   bool estopped = false;
-  const core::LoopStats ls = loop.run([&](const core::Tick& t) {
-    raw.clear();
-    arrivals.clear();
-    reader.take_all(raw);
-    for (const auto& r : raw) arrivals.push_back(dds::from_dds(r));
+
+  auto set_counters = [&] {
     const dds::LivelinessCounts lc = reader.liveliness();
     node.set_link_counters({reader.deadline_missed_total(), lc.not_alive, lc.lost_total});
-    const core::StateMsg out = node.cycle(t.woke_ns, core::wall_ns(), arrivals, t.woke_ns);
-    writer.write(dds::to_dds(out));
-    log.log(node.last_row());
-    // Both nodes obey an e-stop on the control topic (the master's own STOP/ESTOP is only written
-    // after its loop); the slave also ends on the master's STOP.
+  };
+  // Both nodes obey an e-stop on the control topic (the master's own STOP/ESTOP is only written
+  // after its loop); the slave also ends on the master's STOP. False: end the loop.
+  auto poll_control = [&](std::int64_t now, std::int64_t cycle) {
     ctl.clear();
     ctl_reader.take_all(ctl);
     for (const auto& c : ctl) {
       if (c.session_id != cfg.session_id) continue;
       if (c.command == teleop_msg_CMD_ESTOP && !estopped) {
-        node.estop(t.woke_ns, "e-stop message");
+        node.estop(now, "e-stop message");
         estopped = true;
       }
       if (!is_master && (c.command == teleop_msg_CMD_STOP || c.command == teleop_msg_CMD_ESTOP)) stopped_by_peer = true;
     }
     if (stopped_by_peer || estopped) return false;
-    return static_cast<std::int64_t>(t.cycle) + 1 < last_cycle;
-  });
+    return cycle + 1 < last_cycle;
+  };
+  // One cycle on what has arrived by `now` (the default, and the triggered slave).
+  auto plain_cycle = [&](std::int64_t now, std::int64_t cycle) {
+    arrivals.clear();
+    inbox.take(now, arrivals);
+    set_counters();
+    writer.write(dds::to_dds(node.cycle(now, core::wall_ns(), arrivals, now)));
+    log.log(node.last_row());
+    return poll_control(now, cycle);
+  };
+  // Phase-locked master: send first, wait up to half a period for the slave's reply to this
+  // sample, then step with it.
+  auto locked_master_cycle = [&](std::int64_t tick_ns, std::int64_t cycle) {
+    const core::StateMsg out = node.publish(tick_ns, core::wall_ns());
+    writer.write(dds::to_dds(out));
+    arrivals.clear();
+    const std::int64_t deadline = tick_ns + period_ns / 2;
+    for (;;) {
+      inbox.take(core::mono_ns(), arrivals);
+      bool replied = false;
+      for (const auto& a : arrivals) replied = replied || a.hdr.echo_seq == out.hdr.seq;
+      if (replied || !inbox.wait(deadline)) break;
+    }
+    inbox.take(core::mono_ns(), arrivals);
+    const std::int64_t now = core::mono_ns();
+    set_counters();
+    (void)node.cycle(now, core::wall_ns(), arrivals, now);  // returns `out`, already sent
+    log.log(node.last_row());
+    return poll_control(now, cycle);
+  };
+
+  core::LoopStats ls;
+  if (cfg.dds.phase_lock && !is_master) {
+    // Triggered by the master's sample; a period without one is the timeout (the watchdog keeps
+    // running at least at the nominal rate).
+    std::int64_t last = core::mono_ns();
+    for (std::int64_t k = 0; !stop.load(); ++k) {
+      (void)inbox.wait(last + period_ns);
+      last = core::mono_ns();
+      ++ls.cycles;
+      if (!plain_cycle(last, k)) break;
+    }
+    ls.period_s = 1.0 / ns.rate_hz;
+  } else {
+    core::PeriodicLoop loop(ns.rate_hz, &stop);
+    ls = loop.run([&](const core::Tick& t) {
+      const auto k = static_cast<std::int64_t>(t.cycle);
+      return cfg.dds.phase_lock ? locked_master_cycle(t.woke_ns, k) : plain_cycle(t.woke_ns, k);
+    });
+  }
   if (stop.load() || estopped) {
     // Interrupted or e-stopped: one more cycle, in safe, so that the device's last command is the
     // safe one, the peer sees the state, and the log ends in state safe.
@@ -117,6 +244,7 @@ int run_live_node(node::Role role, const setup::ExperimentConfig& cfg, const std
     dds_wait_for_acks(ctl_writer.handle(), DDS_MSECS(500));
   }
   log.close();
+  if (link) write_inline_json(*link, is_master ? "s2m" : "m2s", out_dir + "/inline_" + to_string(role) + ".json");
   summary.finish(node, ls, rt.policy_string(), log.dropped(), stopped_by_peer, stop.load());
   summary.write(out_dir + "/" + to_string(role) + ".json");
   return 0;

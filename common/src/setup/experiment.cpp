@@ -144,6 +144,8 @@ DdsSettings parse_dds(core::ConfigNode& top, YAML::Node& root) {
   out.realtime_threads = d.get_bool("realtime_threads", true);
   out.thread_priority = static_cast<int>(d.get_int("thread_priority", 70, 1, 99));
   out.bind_interface = d.get_bool("bind_interface", false);
+  out.phase_lock = d.get_bool("phase_lock", false);
+  out.phase_lock_spin_us = d.get_double("phase_lock_spin_us", 0.0, 0.0, 1000.0);
   if (out.bind_interface && out.profile != DdsProfile::Localhost && out.profile != DdsProfile::File && out.interface.empty()) {
     throw core::ConfigError("dds.bind_interface: needs dds.interface (the interface to bind to)");
   }
@@ -189,7 +191,8 @@ NetworkSettings parse_network(core::ConfigNode& top) {
     parse_direction(net, "m2s", out.m2s_words, out.m2s);
     parse_direction(net, "s2m", out.s2m_words, out.s2m);
     out.relay_base_latency_us = net.get_double("base_latency_us", 100.0, 0.0, 1e6);
-    out.mode = net.get_enum("mode", "relay", {"relay", "link"}) == "link" ? NetworkMode::Link : NetworkMode::Relay;
+    const std::string mode = net.get_enum("mode", "relay", {"relay", "link", "inline"});
+    out.mode = mode == "link" ? NetworkMode::Link : mode == "inline" ? NetworkMode::Inline : NetworkMode::Relay;
     net.finish();
   } else {
     top.accept("network");
@@ -310,7 +313,9 @@ Participant participant_of(node::Role role) noexcept {
   return role == node::Role::Master ? Participant::Master : Participant::Slave;
 }
 
-std::string_view to_string(NetworkMode m) noexcept { return m == NetworkMode::Link ? "link" : "relay"; }
+std::string_view to_string(NetworkMode m) noexcept {
+  return m == NetworkMode::Link ? "link" : m == NetworkMode::Inline ? "inline" : "relay";
+}
 
 std::uint64_t channel_seed(const ExperimentConfig& cfg, bool m2s) {
   std::uint64_t x = cfg.seed * 2 + (m2s ? 1 : 2);

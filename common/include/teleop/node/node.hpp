@@ -75,6 +75,13 @@ class Node {
   core::StateMsg cycle(std::int64_t now_ns, std::int64_t wall_ns, std::span<const core::StateMsg> arrivals,
                        std::int64_t recv_ns);
 
+  /// Phase-locked master (dds.phase_lock): this cycle's sample, built and sent *before* the
+  /// controller steps, so that the slave's reply to it can be used in the same cycle. Reads the
+  /// device; the cycle() that follows uses that reading and returns this same sample (its seq is
+  /// not advanced twice). The outgoing fields come from the controller's state after the previous
+  /// step, as any sample's do. Never throws.
+  core::StateMsg publish(std::int64_t now_ns, std::int64_t wall_ns);
+
   /// DDS status counters of the remote-state reader, polled by the live runner before each cycle.
   void set_link_counters(const safety::LinkCounters& c) { counters_ = c; }
   /// The operator reference (master only), logged for plots; optional.
@@ -112,6 +119,7 @@ class Node {
  private:
   double rel_s(std::int64_t ns) const { return static_cast<double>(ns - start_ns_) * 1e-9; }
   void collect_faults();
+  core::StateMsg make_out(std::int64_t now_ns, std::int64_t wall_ns, NodeState st, const control::Outgoing& o);
 
   NodeParams p_;
   std::unique_ptr<hw::Device> device_;
@@ -136,6 +144,10 @@ class Node {
   std::int64_t remote_recv_ns_ = 0;
   std::uint64_t first_seq_ = 0;
   core::Measurement meas_{};
+  bool pre_read_ = false;           // publish() read the device for the coming cycle()
+  hw::Status pre_read_status_ = hw::Status::Ok;
+  bool published_ = false;          // publish() built the coming cycle()'s sample
+  core::StateMsg published_out_{};
   core::Command last_cmd_{};
   bool have_cmd_ = false;
   double max_cmd_step_ = 0.0;

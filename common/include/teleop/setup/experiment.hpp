@@ -44,6 +44,13 @@ struct DdsSettings {
   /// lan/peers: restrict the receive sockets to dds.interface (SO_BINDTODEVICE; localhost always
   /// binds to lo). Breaks two nodes on one host talking over that interface's address.
   bool bind_interface = false;
+  /// Phase-locked cycles (docs/timing.md): the slave cycles when the master's sample arrives (its
+  /// period as the timeout), the master waits up to half a period after its write for the reply
+  /// and uses it in the same cycle. Live runs only (virtual time is unchanged).
+  bool phase_lock = false;
+  /// With phase_lock: the waits poll the reader (busy) from this long before the expected sample
+  /// instead of sleeping, which saves a thread wake-up per hop at the cost of CPU; 0 = sleep.
+  double phase_lock_spin_us = 0.0;
   struct Security {
     std::string dir;                ///< credentials (deploy/security/make-credentials.sh); empty = off
     std::string identity = "auto";  ///< DIR/<identity>/...; auto = the role (master, slave, netem)
@@ -61,9 +68,10 @@ struct NodeSettings {
   YAML::Node safety;                ///< limits, alignment and hold settings (factory: node_params)
 };
 
-/// Where the emulator sits: a DDS relay between partitions (one host), or a link-mode wire
-/// between interfaces (teleop-netem --link; the nodes then use the direct partitions).
-enum class NetworkMode { Relay, Link };
+/// Where the emulator sits: a DDS relay between partitions (one host), a link-mode wire
+/// between interfaces (teleop-netem --link; the nodes then use the direct partitions), or inline:
+/// inside each receiving node (net::InlineLink; direct partitions, no emulator process).
+enum class NetworkMode { Relay, Link, Inline };
 std::string_view to_string(NetworkMode m) noexcept;
 
 struct NetworkSettings {
@@ -75,7 +83,7 @@ struct NetworkSettings {
   /// The same schedules in the user's own words, (t_s, netem words), for logs and summaries.
   std::vector<std::pair<double, std::string>> m2s_words, s2m_words;
   double relay_base_latency_us = 100.0;  ///< virtual time: what a direct DDS hop costs
-  NetworkMode mode = NetworkMode::Relay;  ///< `network.mode: relay | link`
+  NetworkMode mode = NetworkMode::Relay;  ///< `network.mode: relay | link | inline`
 };
 
 struct ExperimentConfig {
