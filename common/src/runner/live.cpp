@@ -42,6 +42,7 @@ class Inbox {
  public:
   Inbox(dds::Reader<teleop_msg_State>& reader, net::InlineLink* link) : reader_(reader), link_(link) {
     raw_.reserve(256);
+    pending_.reserve(256);
   }
   /// Appends what can be used at `now_ns`.
   void take(std::int64_t now_ns, std::vector<core::StateMsg>& out) {
@@ -49,21 +50,37 @@ class Inbox {
       link_->take_due(now_ns, out);
       return;
     }
-    raw_.clear();
-    reader_.take_all(raw_);
-    for (const auto& r : raw_) out.push_back(dds::from_dds(r));
+    poll();
+    out.insert(out.end(), pending_.begin(), pending_.end());
+    pending_.clear();
   }
-  /// Waits until a sample can be taken or CLOCK_MONOTONIC reaches `deadline_ns`.
-  bool wait(std::int64_t deadline_ns) {
+  /// Waits until a sample can be taken or CLOCK_MONOTONIC reaches `deadline_ns`. From
+  /// `spin_from_ns` on it polls the reader instead of sleeping (dds.phase_lock_spin_us: no thread
+  /// wake-up on arrival, at the cost of a busy CPU meanwhile).
+  bool wait(std::int64_t deadline_ns, std::int64_t spin_from_ns) {
     if (link_) return link_->wait_due(deadline_ns, kInlineSpinNs);
-    const std::int64_t left = deadline_ns - core::mono_ns();
-    return left > 0 && reader_.wait(std::chrono::nanoseconds(left));
+    if (!pending_.empty()) return true;
+    const std::int64_t sleep_to = std::min(deadline_ns, spin_from_ns);
+    const std::int64_t left = sleep_to - core::mono_ns();
+    if (left > 0 && reader_.wait(std::chrono::nanoseconds(left))) return true;
+    while (core::mono_ns() < deadline_ns) {
+      if (poll()) return true;
+      core::cpu_relax();
+    }
+    return poll();
   }
 
  private:
+  bool poll() {
+    raw_.clear();
+    reader_.take_all(raw_);
+    for (const auto& r : raw_) pending_.push_back(dds::from_dds(r));
+    return !pending_.empty();
+  }
   dds::Reader<teleop_msg_State>& reader_;
   net::InlineLink* link_;
   std::vector<teleop_msg_State> raw_;
+  std::vector<core::StateMsg> pending_;
 };
 
 // The inline channel's account of its direction (received = arrivals at this node).
@@ -184,6 +201,11 @@ int run_live_node(node::Role role, const setup::ExperimentConfig& cfg, const std
     log.log(node.last_row());
     return poll_control(now, cycle);
   };
+  // dds.phase_lock_spin_us: how long before the expected sample the waits poll instead of sleeping
+  // (the master expects the reply one round trip after its write, the slave the master's sample
+  // one period after the last).
+  const std::int64_t spin_ns = static_cast<std::int64_t>(cfg.dds.phase_lock_spin_us * 1e3);
+  std::int64_t reply_estimate_ns = 0;
   // Phase-locked master: send first, wait up to half a period for the slave's reply to this
   // sample, then step with it.
   auto locked_master_cycle = [&](std::int64_t tick_ns, std::int64_t cycle) {
@@ -191,11 +213,14 @@ int run_live_node(node::Role role, const setup::ExperimentConfig& cfg, const std
     writer.write(dds::to_dds(out));
     arrivals.clear();
     const std::int64_t deadline = tick_ns + period_ns / 2;
+    const std::int64_t spin_from =
+        spin_ns > 0 ? core::mono_ns() + std::max<std::int64_t>(0, reply_estimate_ns - spin_ns) : deadline;
     for (;;) {
       inbox.take(core::mono_ns(), arrivals);
       bool replied = false;
       for (const auto& a : arrivals) replied = replied || a.hdr.echo_seq == out.hdr.seq;
-      if (replied || !inbox.wait(deadline)) break;
+      if (replied) reply_estimate_ns = core::mono_ns() - tick_ns;
+      if (replied || !inbox.wait(deadline, spin_from)) break;
     }
     inbox.take(core::mono_ns(), arrivals);
     const std::int64_t now = core::mono_ns();
@@ -211,7 +236,7 @@ int run_live_node(node::Role role, const setup::ExperimentConfig& cfg, const std
     // running at least at the nominal rate).
     std::int64_t last = core::mono_ns();
     for (std::int64_t k = 0; !stop.load(); ++k) {
-      (void)inbox.wait(last + period_ns);
+      (void)inbox.wait(last + period_ns, last + period_ns - spin_ns);
       last = core::mono_ns();
       ++ls.cycles;
       if (!plain_cycle(last, k)) break;
