@@ -72,7 +72,7 @@ TEST(BenchLoop, MissedTargetExits1ReachableTargetExits0ReportOnlyExits0) {
 TEST(BenchRtt, DdsperfNotInPathExits1WithTheReason) {
   // /usr/bin/env runs the bench with a PATH that holds no ddsperf; even --report-only exits 1.
   const auto r = harness::run({"/usr/bin/env", "PATH=/nonexistent", bin("bench-rtt"), "--seconds", "1", "--json",
-                               "--report-only"},
+                               "--report-only", "--no-phase-lock"},
                               60);
   EXPECT_EQ(r.exit_code, 1) << r.output;
   EXPECT_THAT(r.output, HasSubstr("ddsperf not found in PATH"));
@@ -83,7 +83,7 @@ TEST(BenchRtt, DdsperfNotInPathExits1WithTheReason) {
 }
 
 TEST(BenchRtt, SkippedBaselineExits1) {
-  const auto r = bench("rtt", {"--seconds", "1", "--skip-baseline", "--json"}, 60);
+  const auto r = bench("rtt", {"--seconds", "1", "--skip-baseline", "--json", "--no-phase-lock"}, 60);
   EXPECT_EQ(r.exit_code, 1) << r.output;
   EXPECT_THAT(r.output, HasSubstr("skipped (--skip-baseline)"));
   expect_null_ratios(json_line(r.output));
@@ -91,14 +91,30 @@ TEST(BenchRtt, SkippedBaselineExits1) {
 
 TEST(BenchRtt, MissedTargetExits1ReachableTargetExits0) {
   if (!have_ddsperf()) GTEST_SKIP() << "ddsperf not installed (cyclonedds-tools)";
-  auto r = bench("rtt", {"--seconds", "1", "--target-rtt-ratio", "0.001", "--json"}, 60);
+  auto r = bench("rtt", {"--seconds", "1", "--target-rtt-ratio", "0.001", "--json", "--no-phase-lock"}, 60);
   EXPECT_EQ(r.exit_code, 1) << r.output;
   EXPECT_THAT(r.output, HasSubstr("MISSED"));
   auto j = json_line(r.output);
   expect_contract(j, "rtt");
   EXPECT_GT(j["ratio"]["rtt_p50_project_over_ddsperf"].get<double>(), 0.0);
-  r = bench("rtt", {"--seconds", "1", "--target-rtt-ratio", "1000", "--target-rtt-p99-ratio", "1000"}, 60);
+  r = bench("rtt", {"--seconds", "1", "--target-rtt-ratio", "1000", "--target-rtt-p99-ratio", "1000", "--no-phase-lock"},
+            60);
   EXPECT_EQ(r.exit_code, 0) << r.output;
+}
+
+TEST(BenchRtt, PhaseLockPassHasItsTargetAndBaseline) {
+  if (!have_ddsperf()) GTEST_SKIP() << "ddsperf not installed (cyclonedds-tools)";
+  const auto r = bench("rtt", {"--seconds", "1", "--target-rtt-ratio", "1000", "--target-rtt-p99-ratio", "1000",
+                               "--target-lock-ratio", "0.001", "--json"},
+                       120);
+  EXPECT_EQ(r.exit_code, 1) << r.output;
+  EXPECT_THAT(r.output, HasSubstr("rtt_at_use_p50_project_over_ddsperf_1khz"));
+  const auto j = json_line(r.output);
+  expect_contract(j, "rtt");
+  EXPECT_GT(j["ratio"]["rtt_at_use_p50_project_over_ddsperf_1khz"].get<double>(), 0.0);
+  EXPECT_GT(j["baseline"]["ddsperf_1khz"]["samples"].get<double>(), 0.0);
+  EXPECT_GT(j["project"]["phase_lock"]["rtt_at_use"]["samples"].get<double>(), 0.0);
+  EXPECT_EQ(j["project"]["verdict"], "missed");
 }
 
 TEST(BenchNetem, SkippedBaselineExits1) {
@@ -108,17 +124,20 @@ TEST(BenchNetem, SkippedBaselineExits1) {
   const auto j = json_line(r.output);
   expect_contract(j, "netem");
   EXPECT_TRUE(j["ratio"]["rtt_relay_0ms_p50_project_over_direct"].is_null());
+  EXPECT_TRUE(j["ratio"]["rtt_inline_0ms_p50_project_over_direct"].is_null());
 }
 
 TEST(BenchNetem, MissedTargetExits1ReachableTargetsExit0) {
   const std::vector<std::string> a = {"--no-link", "--delays", "1", "--seconds", "0.2", "--json"};
   auto args = a;
-  args.insert(args.end(), {"--target-err-p99-us", "0.001", "--target-relay-rtt-ratio", "1000"});
+  args.insert(args.end(), {"--target-err-p99-us", "0.001", "--target-relay-rtt-ratio", "1000",
+                            "--target-inline-rtt-ratio", "1000"});
   auto r = bench("netem", args);
   EXPECT_EQ(r.exit_code, 1) << r.output;
   EXPECT_THAT(r.output, HasSubstr("MISSED"));
   args = a;
-  args.insert(args.end(), {"--target-err-p99-us", "1e7", "--target-relay-rtt-ratio", "1000"});
+  args.insert(args.end(), {"--target-err-p99-us", "1e7", "--target-relay-rtt-ratio", "1000",
+                            "--target-inline-rtt-ratio", "1000"});
   r = bench("netem", args);
   EXPECT_EQ(r.exit_code, 0) << r.output;
   const auto j = json_line(r.output);

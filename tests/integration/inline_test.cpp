@@ -108,5 +108,5 @@ TEST(PhaseLock, MasterUsesTheReplyWithinItsOwnCycle) {
             << num(run.m["rtt_ms"]["p99"]) << " ms\n";
   EXPECT_LT(num(run.m["rtt_ms"]["p50"]), 0.9) << run.m.dump(2);
   EXPECT_EQ(run.m["faults"].size(), 0U) << run.m.dump(2);  // the watchdog saw a healthy link
-  EXPECT_GT(num(run.m["cycles"]), 2500.0) << run.m.dump(2);
+  EXPECT_GT(num(run.m["cycles"]["master"]), 2500.0) << run.m.dump(2);
 }

@@ -272,3 +272,35 @@ TEST(Node, ConstructorValidatesParams) {
 
 }  // namespace
 }  // namespace teleop::node
+
+namespace teleop::node {
+namespace {
+
+// dds.phase_lock's master: publish() sends before the step; the cycle() after it uses the same
+// device reading, returns the same sample and numbers it once, and steps with the reply that
+// arrived in between.
+TEST(Node, PublishThenCycleIsOneCycleWithTheSampleSentFirst) {
+  Fixture f;
+  f.cycle(kT0);  // a plain cycle first: seq 1
+  const std::int64_t reads_before = f.device->reads();
+  const core::StateMsg sent = f.node->publish(kT0 + kMs, kT0 + kMs);
+  EXPECT_EQ(sent.hdr.seq, 2U);
+  EXPECT_EQ(sent.hdr.t_mono_ns, kT0 + kMs);
+  EXPECT_EQ(f.device->reads(), reads_before + 1);
+  auto reply = sample(1, kT0 + kMs + 100'000);
+  reply.hdr.echo_seq = sent.hdr.seq;
+  reply.hdr.echo_t_mono_ns = sent.hdr.t_mono_ns;
+  const core::StateMsg out = f.node->cycle(kT0 + kMs + 200'000, kT0 + kMs + 200'000, {&reply, 1}, kT0 + kMs + 200'000);
+  EXPECT_EQ(f.device->reads(), reads_before + 1) << "the cycle reuses publish()'s reading";
+  EXPECT_EQ(out.hdr.seq, sent.hdr.seq);
+  EXPECT_EQ(out.hdr.t_mono_ns, sent.hdr.t_mono_ns);
+  EXPECT_EQ(f.node->cycles(), 2U);
+  EXPECT_EQ(f.node->last_seq(), 1U);  // the reply was accepted in this cycle
+  ASSERT_FALSE(f.node->rtt_ms().empty());
+  EXPECT_NEAR(f.node->rtt_ms().back(), 0.2, 1e-9);  // used 0.2 ms after its own sample was stamped
+  const core::StateMsg next = f.cycle(kT0 + 2 * kMs);  // back to plain cycles: numbered on
+  EXPECT_EQ(next.hdr.seq, 3U);
+}
+
+}  // namespace
+}  // namespace teleop::node
