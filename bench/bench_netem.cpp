@@ -1005,6 +1005,7 @@ void report_inline(const std::vector<DelayResult>& res, const RttResult& rr, con
     v.project[k + "max_us"] = r.err_us.max;
     v.project[k + "received"] = r.err_us.n;
     v.target(k + "p99_us", r.err_us.p99, tb::Cmp::AtMost, tg.err_p99_us);
+    if (r.err_us.n == 0) v.project_failed("inline " + ms_key(r.delay_ms) + ": no sample came through (see --keep, sender.log)");
   }
   std::printf("%-22s %8zu %10.1f %10.1f %10.1f %14.1f %14.1f\n", "inline (delay 0ms)", rr.rtt_inline.n,
               rr.rtt_inline.p50, rr.rtt_inline.p99, rr.rtt_inline.max, rr.fwd_inline.p50, rr.fwd_inline.p99);
