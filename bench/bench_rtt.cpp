@@ -665,15 +665,19 @@ std::vector<Sample> csv_column(const std::string& path, const std::string& col) 
   return out;
 }
 
-// The spin variant measured beside the default (dds.phase_lock_spin_us).
+// The tuned phase lock (docs/timing.md): the waits poll from 150 us before the expected sample,
+// and Cyclone's threads run above the node loop (90 > 80) so that the polling loop cannot hold
+// off the receive thread it waits for. The target is on this variant; the defaults are printed.
 constexpr double kLockSpinUs = 150.0;
+constexpr int kLockDdsPriority = 90;
 
 struct NodesResult {
   Stats rtt_at_use, master_age, slave_age;
   std::string error;
 };
 
-NodesResult run_nodes(bool phase_lock, int seconds, const std::string& tmp_prefix, double spin_us = 0.0) {
+NodesResult run_nodes(bool phase_lock, int seconds, const std::string& tmp_prefix, double spin_us = 0.0,
+                      int dds_thread_priority = 70) {
   NodesResult r;
   namespace fs = std::filesystem;
   const std::string config = find_example("examples/scara_pid.yaml");
@@ -688,7 +692,8 @@ NodesResult run_nodes(bool phase_lock, int seconds, const std::string& tmp_prefi
   const std::string out = tmp_prefix + (phase_lock ? "-locked" : "-periodic") + std::to_string(static_cast<int>(spin_us));
   Child c = spawn({teleop, "run", config, "--out", out, "--duration", std::to_string(seconds + 1), "--quiet", "--set",
                    std::string("dds.phase_lock=") + (phase_lock ? "true" : "false"), "--set",
-                   "dds.phase_lock_spin_us=" + std::to_string(spin_us)},
+                   "dds.phase_lock_spin_us=" + std::to_string(spin_us), "--set",
+                   "dds.thread_priority=" + std::to_string(dds_thread_priority)},
                   "TELEOP_BENCH=1", out + ".log");
   const bool ok = c.wait_exit(std::chrono::seconds(seconds + 40));
   std::error_code ec;
@@ -721,18 +726,29 @@ void phase_lock_pass(std::uint32_t domain, const tdds::QosProfile& qos, int seco
     base = run_ddsperf(domain, uri_file, qos.kind == tdds::QosKind::Udp, sizeof(teleop_msg_State), seconds, rate_hz,
                        prefix);
   }
+  // A paced round trip longer than the ping period means ddsperf's pings queued behind each other
+  // (seen once here: p50 22 ms): not a round trip of one sample in flight, so no baseline.
+  if (base.error.empty() && base.rtt.p50_us > 1e6 / rate_hz) {
+    char why[160];
+    std::snprintf(why, sizeof why, "p50 %.0f us is longer than the %.0f us ping period: its pings queued; re-run",
+                  base.rtt.p50_us, 1e6 / rate_hz);
+    base.error = why;
+    base.rtt = Stats{};  // no ratio from it
+  }
   const NodesResult locked = run_nodes(true, seconds, prefix);
   const NodesResult periodic = run_nodes(false, seconds, prefix);
-  const NodesResult spun = run_nodes(true, seconds, prefix, kLockSpinUs);
+  const NodesResult spun = run_nodes(true, seconds, prefix, kLockSpinUs, kLockDdsPriority);
   std::printf("phase-locked cycles: examples/scara_pid.yaml live (teleop run, two processes), 1 kHz, %d s per pass, "
               "first second dropped, per-second percentiles averaged by count\n",
               seconds);
   print_header();
-  print_row("rtt at use, phase-locked", locked.rtt_at_use);
-  print_row("rtt at use, locked + spin", spun.rtt_at_use);
+  print_row("rtt at use, locked, tuned", spun.rtt_at_use);
+  print_row("rtt at use, locked, defaults", locked.rtt_at_use);
   print_row("rtt at use, periodic", periodic.rtt_at_use);
-  print_row("age at use, master, locked", locked.master_age);
-  print_row("age at use, slave, locked", locked.slave_age);
+  print_row("age at use, master, tuned", spun.master_age);
+  print_row("age at use, slave, tuned", spun.slave_age);
+  print_row("age at use, master, defaults", locked.master_age);
+  print_row("age at use, slave, defaults", locked.slave_age);
   print_row("age at use, master, periodic", periodic.master_age);
   print_row("age at use, slave, periodic", periodic.slave_age);
   if (base.error.empty()) {
@@ -744,22 +760,26 @@ void phase_lock_pass(std::uint32_t domain, const tdds::QosProfile& qos, int seco
   if (!locked.error.empty()) v.project_failed(locked.error);
   if (!periodic.error.empty()) v.project_failed(periodic.error);
   if (!spun.error.empty()) v.project_failed(spun.error);
-  const double r50 = v.ratio("rtt_at_use_p50_project_over_ddsperf_1khz", locked.rtt_at_use.p50_us, base.rtt.p50_us);
-  const double r99 = v.ratio("rtt_at_use_p99_project_over_ddsperf_1khz", locked.rtt_at_use.p99_us, base.rtt.p99_us);
+  const double r50 = v.ratio("rtt_at_use_p50_project_over_ddsperf_1khz", spun.rtt_at_use.p50_us, base.rtt.p50_us);
+  const double r99 = v.ratio("rtt_at_use_p99_project_over_ddsperf_1khz", spun.rtt_at_use.p99_us, base.rtt.p99_us);
+  const double rd = v.ratio("rtt_at_use_defaults_p50_project_over_ddsperf_1khz", locked.rtt_at_use.p50_us,
+                            base.rtt.p50_us);
   const double rp = v.ratio("rtt_at_use_periodic_p50_project_over_ddsperf_1khz", periodic.rtt_at_use.p50_us,
                             base.rtt.p50_us);
-  const double rs = v.ratio("rtt_at_use_spin_p50_project_over_ddsperf_1khz", spun.rtt_at_use.p50_us, base.rtt.p50_us);
-  std::printf("%-30s %10.2f %10.2f   (locked + spin %.0f us p50: %.2f; periodic p50: %.2f)\n",
-              "ratio locked/ddsperf 1 kHz", r50, r99, kLockSpinUs, rs, rp);
+  std::printf("%-30s %10.2f %10.2f   (phase lock with defaults p50: %.2f; periodic p50: %.2f)\n",
+              "ratio tuned/ddsperf 1 kHz", r50, r99, rd, rp);
   v.target("rtt_at_use_p50_project_over_ddsperf_1khz", r50, teleop::bench::Cmp::AtMost, target);
   v.project["phase_lock"] = {{"rate_hz", rate_hz},
-                             {"rtt_at_use", stats_json(locked.rtt_at_use)},
-                             {"age_at_use_master", stats_json(locked.master_age)},
-                             {"age_at_use_slave", stats_json(locked.slave_age)},
-                             {"spin", {{"phase_lock_spin_us", kLockSpinUs},
-                                       {"rtt_at_use", stats_json(spun.rtt_at_use)},
-                                       {"age_at_use_master", stats_json(spun.master_age)},
-                                       {"age_at_use_slave", stats_json(spun.slave_age)}}},
+                             {"settings", {{"dds.phase_lock", true},
+                                           {"dds.phase_lock_spin_us", kLockSpinUs},
+                                           {"dds.thread_priority", kLockDdsPriority}}},
+                             {"rtt_at_use", stats_json(spun.rtt_at_use)},
+                             {"age_at_use_master", stats_json(spun.master_age)},
+                             {"age_at_use_slave", stats_json(spun.slave_age)},
+                             {"defaults", {{"settings", {{"dds.phase_lock", true}}},
+                                           {"rtt_at_use", stats_json(locked.rtt_at_use)},
+                                           {"age_at_use_master", stats_json(locked.master_age)},
+                                           {"age_at_use_slave", stats_json(locked.slave_age)}}},
                              {"periodic", {{"rtt_at_use", stats_json(periodic.rtt_at_use)},
                                            {"age_at_use_master", stats_json(periodic.master_age)},
                                            {"age_at_use_slave", stats_json(periodic.slave_age)}}}};
