@@ -12,6 +12,7 @@
 
 #include "teleop/core/error.hpp"
 #include "teleop/net/netem_spec.hpp"
+#include "teleop/setup/dds.hpp"
 
 namespace teleop::setup {
 namespace {
@@ -144,6 +145,24 @@ TEST(Experiment, PathsInTheFileAreRelativeToItAndOverridesToTheWorkingDirectory)
   EXPECT_EQ(err, "");
   EXPECT_EQ(from_file, (dir / "cfg/mms_contact_trace.csv").string());
   EXPECT_EQ(from_set, (dir / "other.csv").string());
+}
+
+TEST(Experiment, InlineModeUsesTheDirectPartitions) {
+  const auto cfg = load_experiment(kScara, {"network.m2s=delay 20ms", "network.mode=inline"});
+  EXPECT_EQ(cfg.network.mode, NetworkMode::Inline);
+  const auto p = partitions_for(cfg);
+  EXPECT_EQ(p.m2s_tx, p.m2s_rx) << "no relay between tx and rx";
+  EXPECT_EQ(p.s2m_tx, p.s2m_rx);
+  EXPECT_THAT(error_of({"network.m2s=delay 1ms", "network.mode=inlined"}),
+              testing::AllOf(HasSubstr("network.mode"), HasSubstr("inline")));
+}
+
+TEST(Experiment, PhaseLockKeys) {
+  EXPECT_FALSE(load_experiment(kScara, {}).dds.phase_lock) << "default off";
+  const auto cfg = load_experiment(kScara, {"dds.phase_lock=true", "dds.phase_lock_spin_us=150"});
+  EXPECT_TRUE(cfg.dds.phase_lock);
+  EXPECT_DOUBLE_EQ(cfg.dds.phase_lock_spin_us, 150.0);
+  EXPECT_THAT(error_of({"dds.phase_lock_spin_us=5000"}), HasSubstr("dds.phase_lock_spin_us"));
 }
 
 }  // namespace
