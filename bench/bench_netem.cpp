@@ -169,14 +169,10 @@ std::string direct_s2m(const teleop::setup::ExperimentConfig& c) { return "teleo
 std::string inline_m2s(const teleop::setup::ExperimentConfig& c) { return "teleop/" + std::to_string(c.session_id) + "/bench.im2s"; }
 std::string inline_s2m(const teleop::setup::ExperimentConfig& c) { return "teleop/" + std::to_string(c.session_id) + "/bench.is2m"; }
 
-// What a State sample costs on the wire, for the channel's rate/slot budgets (the relay's figure).
-constexpr std::size_t kWireBytes = sizeof(teleop_msg_State) + 28 + 20 + 8;
-// The inline receivers' wait: sleep to this before a release, spin the rest (the node's value).
-constexpr std::int64_t kInlineSpinNs = 100'000;
 
 teleop::net::InlineLink make_inline(const std::string& words, std::uint64_t seed) {
   return teleop::net::InlineLink(teleop::net::Schedule::constant(teleop::net::parse_netem(words)), seed, mono_ns(),
-                                 kWireBytes, 1 << 16);
+                                 teleop::net::kStateWireBytes, 1 << 16);
 }
 
 std::string apply_rt(bool rt) {
@@ -429,7 +425,7 @@ DelayResult run_inline_delay_phase(Bench& B, tdds::Participant& pp, tdds::Topic<
     std::vector<teleop::core::StateMsg> due;
     due.reserve(64);
     while (!done.load()) {
-      if (!il.wait_due(mono_ns() + 20'000'000, kInlineSpinNs)) continue;
+      if (!il.wait_due(mono_ns() + 20'000'000, teleop::net::kDefaultSpinNs)) continue;
       due.clear();
       il.take_due(mono_ns(), due);
       const std::int64_t t = mono_ns();

@@ -18,6 +18,11 @@
 // dropped and the per-second p50/p99 are averaged weighted by the seconds' counts (max: the largest).
 // The pooled percentiles of our samples are printed beside, for information.
 // --rate-hz paces both sides (e.g. 1000, a teleop loop) instead of pinging back-to-back.
+// Phase-lock pass (default on, --no-phase-lock drops it): the real nodes (`teleop run
+// examples/scara_pid.yaml`, 1 kHz) with dds.phase_lock, tuned (spin 150 us, Cyclone threads at 90)
+// and with the defaults, and without phase lock; the master's round trip at use (the time its
+// controller steps with the slave's reply minus the stamp of its own sample that reply answers)
+// against `ddsperf ping 1000Hz` in the same run, the same statistics; target p50 <= 3x.
 // --security: the same project round trip with DDS Security (authenticated participants,
 // encrypted payload, signed submessages: deploy/security/make-credentials.sh's governance) against
 // without it, in the same run; "project" is the secured one, "baseline" the unsecured one, and

@@ -102,7 +102,11 @@ TEST(PhaseLock, MasterUsesTheReplyWithinItsOwnCycle) {
       [&](int i) {
         return teleop_run(tmp, "locked" + std::to_string(i), {"--duration", "3", "--set", "dds.phase_lock=true"});
       },
-      [](const LiveRun& r) { return completed(r) && num(r.m["rtt_ms"]["p50"]) < 0.9; });
+      [](const LiveRun& r) {
+        // A host stall longer than the 50 ms staleness limit trips the watchdog in either mode: retried.
+        if (r.m.is_object() && !r.m["faults"].empty()) std::cout << "[ faults ] " << r.m["faults"].dump() << "\n";
+        return completed(r) && num(r.m["rtt_ms"]["p50"]) < 0.9 && r.m["faults"].empty();
+      });
   ASSERT_TRUE(completed(run));
   std::cout << "[ measured ] phase-locked rtt p50 " << num(run.m["rtt_ms"]["p50"]) << " ms, p99 "
             << num(run.m["rtt_ms"]["p99"]) << " ms\n";

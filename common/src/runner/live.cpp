@@ -29,13 +29,6 @@ namespace teleop::runner {
 
 namespace {
 
-// What a State sample costs on the wire (payload + UDP/IP + RTPS, approx.), for `rate` / `slot`:
-// the relay's figure.
-constexpr std::size_t kWireBytes = sizeof(teleop_msg_State) + 28 + 20 + 8;
-// Phase-locked waits on an inline channel sleep to this before a release and spin the rest (the
-// relay's default --spin-us): a woken thread is tens of us late on an idle vCPU.
-constexpr std::int64_t kInlineSpinNs = 100'000;
-
 // Where the node's remote samples come from: straight from the reader, or (network.mode: inline)
 // from the direction's emulated channel, which the reader's listener feeds on arrival.
 class Inbox {
@@ -58,7 +51,7 @@ class Inbox {
   /// `spin_from_ns` on it polls the reader instead of sleeping (dds.phase_lock_spin_us: no thread
   /// wake-up on arrival, at the cost of a busy CPU meanwhile).
   bool wait(std::int64_t deadline_ns, std::int64_t spin_from_ns) {
-    if (link_) return link_->wait_due(deadline_ns, kInlineSpinNs);
+    if (link_) return link_->wait_due(deadline_ns, net::kDefaultSpinNs);
     if (!pending_.empty()) return true;
     const std::int64_t sleep_to = std::min(deadline_ns, spin_from_ns);
     const std::int64_t left = sleep_to - core::mono_ns();
@@ -125,7 +118,7 @@ int run_live_node(node::Role role, const setup::ExperimentConfig& cfg, const std
   std::unique_ptr<net::InlineLink> link;
   if (inline_mode) {
     link = std::make_unique<net::InlineLink>(net::parse_schedule(is_master ? cfg.network.s2m : cfg.network.m2s),
-                                             setup::channel_seed(cfg, !is_master), core::mono_ns(), kWireBytes,
+                                             setup::channel_seed(cfg, !is_master), core::mono_ns(), net::kStateWireBytes,
                                              expected_cycles + 1024);
   }
   std::vector<teleop_msg_State> arrived;

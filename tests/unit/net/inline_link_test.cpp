@@ -10,7 +10,7 @@ namespace teleop::net {
 namespace {
 
 constexpr std::int64_t kMs = 1'000'000;
-constexpr std::size_t kBytes = 224;
+constexpr std::size_t kBytes = kStateWireBytes;
 
 InlineLink make(const std::string& words, std::uint64_t seed = 7) {
   return InlineLink(Schedule::constant(parse_netem(words)), seed, 0, kBytes);

@@ -23,6 +23,13 @@
 
 namespace teleop::net {
 
+/// What one State sample costs on the wire for the channel's `rate` / `slot` budgets: payload +
+/// UDP/IP + RTPS, approximately (the virtual runner's figure, so both draw the same fates).
+inline constexpr std::size_t kStateWireBytes = sizeof(core::StateMsg) + 28 + 20 + 8;
+/// wait_due()'s default spin: a thread woken by the kernel is tens of us late on an idle vCPU;
+/// spinning the last 100 us (the relay's default --spin-us) costs 10 % of a core at 1 kHz.
+inline constexpr std::int64_t kDefaultSpinNs = 100'000;
+
 /// The delay anchor described above: `stamp_ns` if it is plausibly on this clock, else `arrival_ns`.
 std::int64_t delay_anchor_ns(std::int64_t stamp_ns, std::int64_t arrival_ns) noexcept;
 
@@ -37,7 +44,7 @@ class InlineLink {
  public:
   /// `bytes` per sample for the channel's `rate` / `slot` budgets (payload + UDP/IP + RTPS).
   /// Throws core::ConfigError for a schedule the channel cannot build.
-  InlineLink(Schedule schedule, std::uint64_t seed, std::int64_t epoch_ns, std::size_t bytes,
+  InlineLink(Schedule schedule, std::uint64_t seed, std::int64_t epoch_ns, std::size_t bytes = kStateWireBytes,
              std::size_t reserve = 1 << 14);
 
   /// One sample arrived at `arrival_ns` (CLOCK_MONOTONIC).
@@ -49,7 +56,7 @@ class InlineLink {
   /// Blocks until a copy is due or CLOCK_MONOTONIC reaches `deadline_ns`; true if one is due.
   /// Sleeps to `spin_ns` before the earliest release and busy-waits the rest (a thread woken by the
   /// kernel is tens of us late on an idle CPU; 0 = sleep all the way).
-  bool wait_due(std::int64_t deadline_ns, std::int64_t spin_ns = 0);
+  bool wait_due(std::int64_t deadline_ns, std::int64_t spin_ns = kDefaultSpinNs);
 
   /// Release time of the earliest held copy (INT64_MAX when none).
   std::int64_t next_release_ns() const;
