@@ -6,6 +6,6 @@ target_compile_definitions(test-integration PRIVATE TELEOP_SOURCE_DIR="${PROJECT
                                                     TELEOP_BIN_DIR="${CMAKE_BINARY_DIR}/bin")
 add_dependencies(test-integration teleop teleop-master teleop-slave teleop-netem)
 if(TELEOP_BUILD_BENCH)
-  add_dependencies(test-integration bench-loop bench-rtt bench-netem bench-virtual)  # bench_test.cpp runs them
+  add_dependencies(test-integration bench-loop bench-rtt bench-netem bench-virtual bench-piezo)  # bench_test.cpp runs them
 endif()
 gtest_discover_tests(test-integration DISCOVERY_MODE PRE_TEST PROPERTIES LABELS integration TIMEOUT 600 RUN_SERIAL TRUE)

@@ -169,4 +169,13 @@ TEST(BenchVirtual, MissedTargetExits1) {
   EXPECT_LT(j["ratio"]["wall_per_sim_s_project_over_live"].get<double>(), 1.0);  // virtual is faster than live
 }
 
+TEST(BenchPiezo, SkippedBaselineExits1) {
+  const auto r = bench("piezo", {"--skip-baseline", "--json"});
+  EXPECT_EQ(r.exit_code, 1) << r.output;
+  EXPECT_THAT(r.output, HasSubstr("not measured: skipped (--skip-baseline)"));
+  const auto j = json_line(r.output);
+  expect_contract(j, "piezo");
+  expect_null_ratios(j);
+}
+
 }  // namespace

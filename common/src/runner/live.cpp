@@ -117,7 +117,7 @@ int run_live_node(node::Role role, const setup::ExperimentConfig& cfg, const std
   const bool inline_mode = cfg.network.enabled && cfg.network.mode == setup::NetworkMode::Inline;
   std::unique_ptr<net::InlineLink> link;
   if (inline_mode) {
-    link = std::make_unique<net::InlineLink>(net::parse_schedule(is_master ? cfg.network.s2m : cfg.network.m2s),
+    link = std::make_unique<net::InlineLink>(is_master ? cfg.network.s2m : cfg.network.m2s,
                                              setup::channel_seed(cfg, !is_master), core::mono_ns(), net::kStateWireBytes,
                                              expected_cycles + 1024);
   }
