@@ -41,8 +41,13 @@ std::string try_time(std::string_view w, std::int64_t& out) {
   std::string_view unit;
   if (!split_number(w, v, unit)) return "not a time";
   double scale = 0;
-  if (unit.empty() || iequals(unit, "us") || iequals(unit, "usec") || iequals(unit, "usecs")) {
-    scale = 1e3;  // tc: a bare number is microseconds
+  if (unit.empty()) {
+    // tc reads a bare number as microseconds; here it is refused (a bare 0 excepted): "delay 100"
+    // meant as 100 ms silently ran at 0.1 ms and spoiled sweeps (docs/netem.md, "Units").
+    if (v != 0.0) return "a time needs a unit (write 100ms or 100us)";
+    scale = 1.0;
+  } else if (iequals(unit, "us") || iequals(unit, "usec") || iequals(unit, "usecs")) {
+    scale = 1e3;
   } else if (iequals(unit, "ms") || iequals(unit, "msec") || iequals(unit, "msecs")) {
     scale = 1e6;
   } else if (iequals(unit, "s") || iequals(unit, "sec") || iequals(unit, "secs")) {
@@ -59,7 +64,7 @@ std::string try_time(std::string_view w, std::int64_t& out) {
   out = static_cast<std::int64_t>(std::llround(ns));
   return {};
 }
-constexpr const char* kTimeAllowed = "TIME >= 0 as a number with unit ns|us|ms|s (usec, msec, sec also; no unit = us), "
+constexpr const char* kTimeAllowed = "TIME >= 0 as a number with unit ns|us|ms|s (usec, msec, sec also; a bare number only for 0), "
                                      "at most 86400s";
 
 std::string try_percent(std::string_view w, double& out) {

@@ -34,9 +34,29 @@ TEST(ParseNetem, TimeUnitsAsTc) {
   EXPECT_EQ(parse_time_ns("3msec"), 3'000'000);
   EXPECT_EQ(parse_time_ns("500us"), 500'000);
   EXPECT_EQ(parse_time_ns("500usec"), 500'000);
-  EXPECT_EQ(parse_time_ns("10"), 10'000);  // tc: no unit = microseconds
+  EXPECT_EQ(parse_time_ns("0"), 0);  // a bare zero is unambiguous
   EXPECT_EQ(parse_time_ns("7ns"), 7);
   EXPECT_EQ(parse_time_ns("1MS"), 1'000'000);  // units are case-insensitive
+}
+
+// Deviation from tc (which reads "delay 100" as 100 us): a time without a unit is refused with a
+// hint, so "delay {}" in a sweep cannot silently run at microseconds.
+TEST(ParseNetem, TimeWithoutUnitRefusedWithHint) {
+  for (const char* w : {"100", "1.5", "+3"}) {
+    try {
+      (void)parse_time_ns(w, "delay");
+      ADD_FAILURE() << w << " was accepted";
+    } catch (const teleop::core::ConfigError& e) {
+      EXPECT_NE(std::string(e.what()).find("write 100ms or 100us"), std::string::npos) << e.what();
+    }
+  }
+  try {
+    (void)parse_netem("delay 100ms 10");
+    ADD_FAILURE() << "a jitter without a unit was accepted";
+  } catch (const teleop::core::ConfigError& e) {
+    EXPECT_NE(std::string(e.what()).find("write 100ms or 100us"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("jitter"), std::string::npos) << e.what();
+  }
 }
 
 TEST(ParseNetem, RatesAsTc) {

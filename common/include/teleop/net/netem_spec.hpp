@@ -18,7 +18,8 @@
 //
 // Keywords may be abbreviated as tc allows (a prefix, first match in tc's order); sub-keywords
 // (random, state, gemodel, distribution names, units) must be exact. TIME: number + ns|us|usec|
-// usecs|ms|msec|msecs|s|sec|secs (no unit = us); PERCENT: number with optional '%', in [0, 100];
+// usecs|ms|msec|msecs|s|sec|secs (a unit is required except for 0;
+// tc reads a bare number as us); PERCENT: number with optional '%', in [0, 100];
 // RATE: number + bit|kbit|mbit|gbit|tbit|kibit|mibit|gibit|tibit|bps|kbps|mbps|gbps|tbps|kibps|
 // mibps|gibps|tibps (case-insensitive; bps = bytes/s; no unit = bit/s).
 #include <cstdint>
