@@ -275,6 +275,22 @@ def shade_states(ax, t_s, state_s):
             ax.axvspan(a, b, color=color, alpha=0.6, lw=0, zorder=0, label=label if i == 0 else None)
 
 
+STATE_NAMES = {0: "idle", 1: "aligning", 2: "engaged", 3: "fault", 4: "safe"}
+
+
+def mark_events(ax, run):
+    """A vertical line at every state change: red (dashed) into fault/safe, grey (dotted) otherwise."""
+    first_bad = first_other = True
+    for t, node, _a, b in run.events[:60]:
+        bad = b in (3, 4)
+        label = None
+        if bad and first_bad:
+            label, first_bad = "fault / safe transition", False
+        elif not bad and first_other:
+            label, first_other = "state change", False
+        ax.axvline(t, color="C3" if bad else "0.45", ls="--" if bad else ":", lw=1.0, zorder=1, label=label)
+
+
 def fig_legend_layout(fig, axes_list, title):
     """One legend for the whole figure, under the title, so no curve is hidden behind it."""
     handles, labels = [], []
@@ -355,6 +371,11 @@ class Run:
                 self.notes.append("t_mono_s missing: master and slave are aligned on their own t_s only.")
         self.state_s = self.s.col("state")
 
+        self.name = os.path.basename(os.path.abspath(run_dir))
+        self.virtual = get(self.metrics, "virtual")
+        self.clock = "virtual clock" if self.virtual else "host monotonic clock"
+        self.netem = {d: get(self.metrics, "netem_words", d) for d in ("m2s", "s2m")}
+        self.events = self._events()
         self.unit = get(self.metrics, "tracking", "unit", default="")
         self.force_unit = get(self.metrics, "force", "unit", default="N")
         self.scheme = get(self.metrics, "scheme", default="?")
@@ -404,8 +425,39 @@ class Run:
             self.err_norm = np.empty(0)
             self.rms_logs = None
 
+    def netem_words(self):
+        """'m2s "delay 100ms" / s2m none' (what the emulator was told), or '' when unknown."""
+        if self.metrics is None or get(self.metrics, "netem_words") is None:
+            return ""
+        w = lambda d: '"%s"' % self.netem[d] if self.netem.get(d) else "none"  # noqa: E731
+        return "m2s %s / s2m %s" % (w("m2s"), w("s2m"))
+
+    def caption(self):
+        """Run name, scheme and netem words: what tells two figures apart."""
+        nw = self.netem_words()
+        return "run %s — scheme %s%s" % (self.name, self.scheme, (" — " + nw) if nw else "")
+
+    def _events(self):
+        """[(t, node, from_state, to_state)] of every state change in the two logs (common time axis)."""
+        import numpy as np
+        ev = []
+        for lg, t, node in ((self.m, self.tm, "master"), (self.s, self.ts, "slave")):
+            st = lg.col("state")
+            if len(st) < 2:
+                continue
+            ch = np.nonzero(np.diff(np.nan_to_num(st, nan=-1)) != 0)[0] + 1
+            for i in ch[:200]:
+                ev.append((float(t[i]), node, int(st[i - 1]) if np.isfinite(st[i - 1]) else -1,
+                           int(st[i]) if np.isfinite(st[i]) else -1))
+        ev.sort()
+        return ev
+
     def has_force(self):
         import numpy as np
+        # metrics.json says whether the setup has a force at all (a SCARA run logs f columns, but
+        # no force metric: no force plot); then the logs must show one.
+        if self.metrics is not None and get(self.metrics, "force") is None:
+            return False
         for lg in (self.m, self.s):
             for a in self.axes:
                 c = lg.col("f%d" % a)
@@ -428,6 +480,7 @@ def plot_tracking(run, out, written):
     for row, a in enumerate(run.axes):
         ax = axs[row][0]
         shade_states(ax, run.ts, run.state_s)
+        mark_events(ax, run)
         t, xm, ref = decimate(run.tm, run.m.col("x%d" % a), run.m.col("ref%d" % a))
         ax.plot(t, xm, color="C0", lw=1.3, label="master position")
         if np.isfinite(ref).any():
@@ -450,9 +503,9 @@ def plot_tracking(run, out, written):
             ax.text(0.5, 0.5, "no samples logged", ha="center", va="center", transform=ax.transAxes, fontsize=12)
         ax.set_title("axis %d" % a, fontsize=10)
         ax.grid(True, alpha=0.3)
-    axs[-1][0].set_xlabel("time [s] (host monotonic clock, from the first cycle)")
+    axs[-1][0].set_xlabel("time [s] (%s, from the first cycle)" % run.clock)
     scale = ("\nright axis = %g x left axis%s" % (run.k, " (scale assumed)" if run.scale_assumed else "")) if twin else ""
-    fig_legend_layout(fig, all_axes, "Position tracking — scheme %s%s" % (run.scheme, scale))
+    fig_legend_layout(fig, all_axes, "Position tracking — %s%s" % (run.caption(), scale))
     path = os.path.join(out, "tracking.png")
     save(fig, path, written)
     return path
@@ -480,6 +533,7 @@ def plot_error(run, out, written):
     for i, (a, e, name) in enumerate(rows):
         ax = axs[i][0]
         shade_states(ax, run.ts, run.state_s)
+        mark_events(ax, run)
         if len(run.err_t):
             t, ee = decimate(run.err_t, e)
             ax.plot(t, ee, color="C3" if a is None else "C4", lw=1.0)
@@ -501,10 +555,10 @@ def plot_error(run, out, written):
         ax.set_ylabel(("|e|" if a is None else "e%d" % a) + unit)
         ax.set_title(name, fontsize=10)
         ax.grid(True, alpha=0.3)
-    axs[-1][0].set_xlabel("time [s]")
+    axs[-1][0].set_xlabel("time [s] (%s)" % run.clock)
     sc = "" if run.k == 1.0 else "\nmaster scaled by %g%s" % (run.k, " (assumed)" if run.scale_assumed else "")
     fig_legend_layout(fig, [r[0] for r in axs],
-                      "Tracking error, slave - master at the same instant — scheme %s%s" % (run.scheme, sc))
+                      "Tracking error, slave - master at the same instant\n%s%s" % (run.caption(), sc))
     path = os.path.join(out, "error.png")
     save(fig, path, written)
     return path
@@ -519,6 +573,7 @@ def plot_force(run, out, written):
     for row, a in enumerate(run.axes):
         ax = axs[row][0]
         shade_states(ax, run.ts, run.state_s)
+        mark_events(ax, run)
         t2, fs = decimate(run.ts, run.s.col("f%d" % a))
         t, fm = decimate(run.tm, run.m.col("f%d" % a))
         am, as_ = amplitude(fm), amplitude(fs)
@@ -535,8 +590,8 @@ def plot_force(run, out, written):
             ax.set_ylabel("f%d [%s]" % (a, fu))
         ax.set_title("axis %d" % a, fontsize=10)
         ax.grid(True, alpha=0.3)
-    axs[-1][0].set_xlabel("time [s]")
-    fig_legend_layout(fig, all_axes, "Forces — scheme %s" % run.scheme)
+    axs[-1][0].set_xlabel("time [s] (%s)" % run.clock)
+    fig_legend_layout(fig, all_axes, "Forces — %s" % run.caption())
     path = os.path.join(out, "force.png")
     save(fig, path, written)
     return path
@@ -547,19 +602,33 @@ def finite(a):
     return a[np.isfinite(a)]
 
 
-def _hist(ax, data, color, title, xlabel):
+def _hist(ax, data, color, title, xlabel, stats=None):
+    """Histogram of the logged per-cycle values; the p50/p99/max lines are metrics.json's (`stats`,
+    the node's figures over every accepted sample: one source of truth with report.md) when given,
+    else computed here from the log (then labelled so)."""
     import numpy as np
-    if len(data) == 0:
+    st = {k: num(stats.get(k)) for k in ("p50", "p99", "max")} if isinstance(stats, dict) else {}
+    have = all(st.get(k) is not None for k in ("p50", "p99"))
+    if len(data) == 0 and not have:
         ax.text(0.5, 0.5, "no samples", ha="center", va="center", transform=ax.transAxes, fontsize=11)
     else:
-        lo, hi = float(np.min(data)), float(np.max(data))
-        bins = int(min(80, max(10, math.sqrt(len(data)))))
-        if hi - lo < 1e-9:
-            lo, hi = lo - 0.5, hi + 0.5
-        ax.hist(data, bins=bins, range=(lo, hi), color=color, alpha=0.75, label="n = %d" % len(data))
-        p50, p99 = np.percentile(data, [50, 99])
-        ax.axvline(p50, color="k", ls="--", lw=1.2, label="p50 = %.3g ms" % p50)
+        if len(data):
+            lo, hi = float(np.min(data)), float(np.max(data))
+            if have and st.get("max") is not None:
+                hi = max(hi, st["max"])
+            bins = int(min(80, max(10, math.sqrt(len(data)))))
+            if hi - lo < 1e-9:
+                lo, hi = lo - 0.5, hi + 0.5
+            ax.hist(data, bins=bins, range=(lo, hi), color=color, alpha=0.75, label="n = %d (log rows)" % len(data))
+        if have:
+            p50, p99, mx, src = st["p50"], st["p99"], st.get("max"), " (metrics.json)"
+        else:
+            p50, p99 = np.percentile(data, [50, 99])
+            mx, src = float(np.max(data)), " (from the log)"
+        ax.axvline(p50, color="k", ls="--", lw=1.2, label="p50 = %.3g ms%s" % (p50, src))
         ax.axvline(p99, color="C3", ls=":", lw=1.6, label="p99 = %.3g ms" % p99)
+        if mx is not None:
+            ax.axvline(mx, color="C4", ls="-.", lw=1.2, label="max = %.3g ms" % mx)
         ax.legend(fontsize=8)
     ax.set_title(title, fontsize=10)
     ax.set_xlabel(xlabel)
@@ -572,20 +641,22 @@ def plot_delay(run, out, written):
     fig, axs = plt.subplots(2, 2, figsize=(11, 7.5))
     m2s = finite(run.s.col("one_way_ms"))  # measured where it arrives: the slave
     s2m = finite(run.m.col("one_way_ms"))
-    _hist(axs[0][0], m2s, "C0", "one-way delay master → slave", "delay [ms]")
-    _hist(axs[0][1], s2m, "C1", "one-way delay slave → master", "delay [ms]")
+    M = run.metrics or {}
+    _hist(axs[0][0], m2s, "C0", "one-way delay master → slave (accepted)", "delay [ms]", get(M, "one_way_ms", "m2s"))
+    _hist(axs[0][1], s2m, "C1", "one-way delay slave → master (accepted)", "delay [ms]", get(M, "one_way_ms", "s2m"))
     rtt = finite(run.m.col("rtt_ms"))
-    _hist(axs[1][0], rtt, "C2", "round-trip time (measured at master)", "RTT [ms]")
+    _hist(axs[1][0], rtt, "C2", "round-trip time (measured at master)", "RTT [ms]", get(M, "rtt_ms"))
     ax = axs[1][1]
     for lg, t, color, name in ((run.s, run.ts, "C0", "master → slave"), (run.m, run.tm, "C1", "slave → master")):
         tt, d = decimate(t, lg.col("one_way_ms"))
         ax.plot(tt, d, ".", ms=1.5, color=color, label=name)
+    mark_events(ax, run)
     ax.set_title("one-way delay over time", fontsize=10)
-    ax.set_xlabel("time [s]")
+    ax.set_xlabel("time [s] (%s)" % run.clock)
     ax.set_ylabel("delay [ms]")
     ax.grid(True, alpha=0.3)
     ax.legend(fontsize=8, markerscale=8, loc="upper right")
-    fig.suptitle("Network delay — scheme %s" % run.scheme, fontsize=12)
+    fig.suptitle("Network delay — %s" % run.caption(), fontsize=11)
     fig.tight_layout()
     path = os.path.join(out, "delay.png")
     save(fig, path, written)
@@ -645,6 +716,14 @@ def run_markdown(run, figs, out):
         fmt(num(get(M, "duration_s")), "s"), fmt(get(M, "cycles", "master", default=len(run.m))),
         fmt(get(M, "cycles", "slave", default=len(run.s))), ", ".join(str(a) for a in run.axes)))
     lines.append("")
+    if run.netem_words():
+        lines += ["Network: %s." % md_escape(run.netem_words()), ""]
+    ended = get(M, "ended")
+    if isinstance(ended, dict):
+        how = ended.get("how", "?")
+        lines += ["Ended: **%s**%s." % (how, (" — " + md_escape(ended.get("detail"))) if ended.get("detail") else ""), ""]
+    if get(M, "security") is not None:
+        lines += ["DDS Security: %s." % ("on" if get(M, "security") else "off"), ""]
     lines.append("## Figures")
     lines.append("")
     for title, p in figs:
@@ -663,8 +742,16 @@ def run_markdown(run, figs, out):
                                                  fmt(num(get(M, "rtt_ms", "p99")), "ms"),
                                                  fmt(num(get(M, "rtt_ms", "max")), "ms")))
     for d, name in (("m2s", "master → slave"), ("s2m", "slave → master")):
-        row("one-way %s p50 / p99" % name, "%s / %s" % (fmt(num(get(M, "one_way_ms", d, "p50")), "ms"),
+        row("one-way %s p50 / p99 (accepted samples)" % name, "%s / %s" % (fmt(num(get(M, "one_way_ms", d, "p50")), "ms"),
                                                         fmt(num(get(M, "one_way_ms", d, "p99")), "ms")))
+        if get(M, "one_way_ms_all", d) is not None:
+            row("one-way %s p50 / p99 (all arrivals)" % name, "%s / %s" % (
+                fmt(num(get(M, "one_way_ms_all", d, "p50")), "ms"), fmt(num(get(M, "one_way_ms_all", d, "p99")), "ms")))
+        a = get(M, "arrivals", d)
+        if isinstance(a, dict) and num(a.get("rejected_share")) is not None:
+            causes = ", ".join("%s %s" % (k, fmt(v)) for k, v in sorted((a.get("rejected_by_cause") or {}).items()))
+            row("rejected %s" % name, "%s of %s arrivals%s" % (pct(a.get("rejected_share")), fmt(a.get("arrivals")),
+                                                               (" (" + md_escape(causes) + ")") if causes else ""))
     row("loss master → slave / slave → master", "%s / %s" % (pct(get(M, "loss", "m2s")), pct(get(M, "loss", "s2m"))))
     row("overruns master / slave", "%s / %s" % (fmt(get(M, "overruns", "master")), fmt(get(M, "overruns", "slave"))))
     if get(M, "energy") is not None:
@@ -1089,21 +1176,138 @@ def render_sweep(sweep_dir, out, with_runs):
 
 
 # --------------------------------------------------------------------------------------------
+# Several runs compared: overlays and a side-by-side table
+
+# (column, path in metrics.json); a missing value is "—" (markdown) or empty (CSV).
+COMPARE_ROWS = [
+    ("scheme", ("scheme",)), ("virtual", ("virtual",)), ("netem m2s", ("netem_words", "m2s")),
+    ("netem s2m", ("netem_words", "s2m")), ("duration_s", ("duration_s",)), ("run_s", ("run_s",)),
+    ("completed", ("completed",)), ("tracking_rms", ("tracking", "rms")), ("tracking_max", ("tracking", "max")),
+    ("tracking_unit", ("tracking", "unit")), ("force_rms", ("force", "rms")), ("rtt_p50_ms", ("rtt_ms", "p50")),
+    ("rtt_p99_ms", ("rtt_ms", "p99")), ("rtt_max_ms", ("rtt_ms", "max")),
+    ("one_way_m2s_p50_ms", ("one_way_ms", "m2s", "p50")), ("one_way_m2s_p99_ms", ("one_way_ms", "m2s", "p99")),
+    ("one_way_s2m_p50_ms", ("one_way_ms", "s2m", "p50")), ("one_way_s2m_p99_ms", ("one_way_ms", "s2m", "p99")),
+    ("one_way_all_m2s_p50_ms", ("one_way_ms_all", "m2s", "p50")),
+    ("one_way_all_s2m_p50_ms", ("one_way_ms_all", "s2m", "p50")),
+    ("rejected_m2s", ("arrivals", "m2s", "rejected_share")), ("rejected_s2m", ("arrivals", "s2m", "rejected_share")),
+    ("loss_m2s", ("loss", "m2s")), ("loss_s2m", ("loss", "s2m")), ("energy_channel_J", ("energy", "channel_J")),
+    ("stable", ("stable",)), ("stability_reason", ("stability_reason",)),
+]
+
+
+def compare_value(M, path):
+    if path == ("faults",):
+        return len(get(M, "faults", default=[]) or [])
+    return get(M, *path)
+
+
+def unique_names(runs):
+    names, seen = [], {}
+    for r in runs:
+        n = r.name
+        if n in seen:
+            seen[n] += 1
+            n = "%s (%d)" % (n, seen[n])
+        else:
+            seen[n] = 1
+        names.append(n)
+    return names
+
+
+def render_compare(dirs, out):
+    """compare.png (tracking error and one-way delays over time, one colour per run; legend = run
+    name + netem words), compare.md and compare.csv (one column per run)."""
+    import numpy as np
+    import matplotlib.pyplot as plt
+    os.makedirs(out, exist_ok=True)
+    runs = [Run(d) for d in dirs]
+    names = unique_names(runs)
+    written = []
+    fig, axs = plt.subplots(3, 1, figsize=(11, 10), sharex=True)
+    for i, (r, n) in enumerate(zip(runs, names)):
+        color = "C%d" % (i % 10)
+        label = n + ((" — " + r.netem_words()) if r.netem_words() else "")
+        if len(r.err_t):
+            t, e = decimate(r.err_t, r.err_norm)
+            axs[0].plot(t, e, color=color, lw=1.0, label=label)
+        else:
+            axs[0].plot([], [], color=color, label=label + " (no tracking error: never engaged)")
+        for ax, lg, tt in ((axs[1], r.s, r.ts), (axs[2], r.m, r.tm)):
+            t, d = decimate(tt, lg.col("one_way_ms"))
+            ax.plot(t, d, ".", ms=1.5, color=color)
+        for t, _node, _a, b in r.events:
+            if b in (3, 4):
+                for ax in axs:
+                    ax.axvline(t, color=color, ls="--", lw=0.8)
+    unit = runs[0].unit if len({r.unit for r in runs}) == 1 else ""
+    axs[0].set_ylabel("|e|" + (" [%s]" % unit if unit else ""))
+    axs[0].set_title("tracking error norm, slave - master at the same instant (dashed: fault/safe)", fontsize=10)
+    axs[1].set_ylabel("delay [ms]")
+    axs[1].set_title("one-way delay master → slave (accepted samples)", fontsize=10)
+    axs[2].set_ylabel("delay [ms]")
+    axs[2].set_title("one-way delay slave → master (accepted samples)", fontsize=10)
+    clocks = {r.clock for r in runs}
+    axs[2].set_xlabel("time [s] (%s, from each run's first cycle)" % " / ".join(sorted(clocks)))
+    for ax in axs:
+        ax.grid(True, alpha=0.3)
+    fig_legend_layout(fig, [axs[0]], "Comparison of %d runs — schemes %s" % (
+        len(runs), ", ".join(sorted({r.scheme for r in runs}))))
+    path = os.path.join(out, "compare.png")
+    save(fig, path, written)
+
+    header = ["metric"] + names
+    rows = []
+    for key, pth in COMPARE_ROWS + [("faults", ("faults",))]:
+        rows.append([key] + [compare_value(r.metrics or {}, pth) for r in runs])
+    cpath = os.path.join(out, "compare.csv")
+    with open(cpath, "w", newline="", encoding="utf-8") as f:
+        w = csv.writer(f)
+        w.writerow(header)
+        for row in rows:
+            w.writerow([row[0]] + ["" if v is None else v for v in row[1:]])
+    written.append(cpath)
+    L = ["# Comparison of %d runs" % len(runs), "", "![compare](compare.png)", "",
+         "| " + " | ".join(md_escape(h) for h in header) + " |", "|" + "---|" * len(header)]
+    for row in rows:
+        L.append("| " + " | ".join([row[0]] + [md_escape(fmt(v)) for v in row[1:]]) + " |")
+    L += ["", "Runs:", ""] + ["- %s: `%s`" % (n, os.path.abspath(r.dir)) for n, r in zip(names, runs)] + [""]
+    mpath = os.path.join(out, "compare.md")
+    with open(mpath, "w", encoding="utf-8") as f:
+        f.write("\n".join(L))
+    written.append(mpath)
+    return written
+
+
+# --------------------------------------------------------------------------------------------
 
 def main(argv=None):
     ap = argparse.ArgumentParser(prog="teleop_report.py",
-                                 description="PNG figures and report.md for a teleop run or sweep directory.")
-    ap.add_argument("dir", help="a run directory (master.csv, slave.csv, metrics.json) or a sweep directory "
-                                "(summary.csv)")
+                                 description="PNG figures and report.md for a teleop run or sweep directory; "
+                                             "several run directories: compare.png, compare.md, compare.csv.")
+    ap.add_argument("dir", nargs="+", help="a run directory (master.csv, slave.csv, metrics.json), a sweep "
+                                           "directory (summary.csv), or several run directories to compare")
     ap.add_argument("--runs", action="store_true", help="sweep: also render every point's run figures")
-    ap.add_argument("--out", metavar="OUTDIR", help="where to write (default: DIR)")
+    ap.add_argument("--out", metavar="OUTDIR", help="where to write (default: DIR; required to compare runs)")
     args = ap.parse_args(argv)
     try:
-        d = args.dir
-        if not os.path.exists(d):
-            raise UsageError("%s: no such directory (expected a run or sweep directory)" % d)
-        if not os.path.isdir(d):
-            raise UsageError("%s: not a directory (expected a run or sweep directory)" % d)
+        for d in args.dir:
+            if not os.path.exists(d):
+                raise UsageError("%s: no such directory (expected a run or sweep directory)" % d)
+            if not os.path.isdir(d):
+                raise UsageError("%s: not a directory (expected a run or sweep directory)" % d)
+        if len(args.dir) > 1:
+            for d in args.dir:
+                if not is_run_dir(d):
+                    raise UsageError("%s: not a run directory (master.csv, slave.csv, metrics.json); only runs "
+                                     "can be compared" % d)
+            if not args.out:
+                raise UsageError("comparing %d runs needs --out DIR (where compare.png, compare.md, compare.csv go)"
+                                 % len(args.dir))
+            ensure_matplotlib()
+            for p in render_compare(args.dir, args.out):
+                print(p)
+            return 0
+        d = args.dir[0]
         sweep, run = is_sweep_dir(d), is_run_dir(d)
         if not sweep and not run:
             raise UsageError("%s: neither a run directory (master.csv, slave.csv, metrics.json) nor a sweep "

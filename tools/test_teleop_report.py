@@ -10,6 +10,7 @@ TELEOP_REPORT_SCRIPT overrides the script under test (default: teleop_report.py 
 Standard library only; deterministic (fixed seed).
 """
 
+import csv
 import json
 import math
 import os
@@ -168,6 +169,60 @@ class ReportTest(unittest.TestCase):
         self.assertFalse(os.path.exists(os.path.join(o, "force.png")), "force.png drawn although all forces are 0")
         self.assertFalse(os.path.exists(os.path.join(d, "report.md")), "wrote into DIR despite --out")
         self.assertIn("0.0123", self.read(os.path.join(o, "report.md")))
+
+    def test_no_force_plot_when_setup_has_no_force(self):
+        d = os.path.join(self.tmp, "scara")
+        m = write_run(d, force=True)
+        del m["force"]  # a SCARA run: f columns logged, but the setup has no force metric
+        with open(os.path.join(d, "metrics.json"), "w") as f:
+            json.dump(m, f)
+        rc, out, err = run_script(d)
+        self.assertEqual(rc, 0, err)
+        self.assertFalse(os.path.exists(os.path.join(d, "force.png")))
+
+    def test_titles_name_run_and_netem_and_clock(self):
+        d = os.path.join(self.tmp, "d250")
+        m = write_run(d)
+        m["netem_words"] = {"m2s": "delay 250ms", "s2m": "delay 250ms"}
+        m["virtual"] = True
+        with open(os.path.join(d, "metrics.json"), "w") as f:
+            json.dump(m, f)
+        # In the interpreter that has numpy (the script re-executes itself the same way).
+        py = sys.executable
+        if subprocess.run([py, "-c", "import numpy"], stderr=subprocess.DEVNULL).returncode != 0:
+            py = "/usr/bin/python3"
+        probe = ("import sys; sys.path.insert(0, %r); import teleop_report as t; r = t.Run(%r); "
+                 "print(r.caption()); print(r.clock); print(any(b == 3 for _t, _n, _a, b in r.events))"
+                 % (os.path.dirname(SCRIPT), d))
+        p = subprocess.run([py, "-c", probe], stdout=subprocess.PIPE, universal_newlines=True, check=True)
+        caption, clock, fault_event = p.stdout.splitlines()
+        self.assertEqual(caption, 'run d250 — scheme position_error — m2s "delay 250ms" / s2m "delay 250ms"')
+        self.assertEqual(clock, "virtual clock")
+        self.assertEqual(fault_event, "True", "the slave's fault is an event")
+        rc, out, err = run_script(d)
+        self.assertEqual(rc, 0, err)
+        self.assertIn('m2s "delay 250ms"', self.read(os.path.join(d, "report.md")))
+
+    def test_compare_runs(self):
+        a, b = os.path.join(self.tmp, "d0"), os.path.join(self.tmp, "d250")
+        write_run(a, delay_s=0.0)
+        m = write_run(b, delay_s=0.25)
+        m["netem_words"] = {"m2s": "delay 250ms", "s2m": ""}
+        with open(os.path.join(b, "metrics.json"), "w") as f:
+            json.dump(m, f)
+        o = os.path.join(self.tmp, "cmp")
+        rc, out, err = run_script(a, b)
+        self.assertEqual(rc, 2, "comparing needs --out")
+        rc, out, err = run_script(a, b, "--out", o)
+        self.assertEqual(rc, 0, err)
+        self.assertPng(os.path.join(o, "compare.png"))
+        md = self.read(os.path.join(o, "compare.md"))
+        self.assertIn("| metric | d0 | d250 |", md)
+        self.assertIn("delay 250ms", md)
+        with open(os.path.join(o, "compare.csv")) as f:
+            rows = list(csv.reader(f))
+        self.assertEqual(rows[0], ["metric", "d0", "d250"])
+        self.assertIn(["tracking_rms", "0.0123", "0.0123"], rows)
 
     def test_sweep_grid_map_trend_and_runs(self):
         d = os.path.join(self.tmp, "sweep")
