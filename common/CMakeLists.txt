@@ -39,5 +39,12 @@ teleop_module(setup    DEPS teleop::node teleop::net teleop::dds)
 teleop_module(metrics  DEPS teleop::setup)
 # emulator: teleop-netem's relay and link modes.
 teleop_module(emulator DEPS teleop::setup)
-# runner: live, virtual-time and sweep runners, process launch, node main.
+# runner: live, virtual-time and sweep runners, process launch, node main, the web view.
 teleop_module(runner   DEPS teleop::setup teleop::metrics CLI11::CLI11)
+# cpp-httplib (Debian libcpp-httplib-dev) is a compiled library there; its pkg-config file gives the
+# -D flags the library was built with (the header's classes depend on them). Only the sources that
+# include <httplib.h> get them (runner/view.cpp here; view_test, bench-view), so nothing else rebuilds.
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(HTTPLIB REQUIRED IMPORTED_TARGET GLOBAL cpp-httplib)
+set_source_files_properties(${CMAKE_CURRENT_SOURCE_DIR}/src/runner/view.cpp PROPERTIES COMPILE_OPTIONS "${HTTPLIB_CFLAGS}")
+target_link_libraries(teleop_runner PRIVATE ${HTTPLIB_LINK_LIBRARIES})

@@ -2,11 +2,14 @@
 // grid of experiments, `report` plots and a summary, `design hinf` the cantilever's H∞ design.
 // Thin: the work is in the library.
 #include <CLI/CLI.hpp>
+#include <cmath>
 #include <spdlog/spdlog.h>
 
 #include <cstdio>
 #include <filesystem>
+#include <optional>
 #include <random>
+#include <thread>
 
 #include "teleop/control/hinf_cache.hpp"
 #include "teleop/core/config.hpp"
@@ -17,6 +20,8 @@
 #include "teleop/setup/experiment.hpp"
 #include "teleop/runner/sweep.hpp"
 #include "teleop/setup/piezo.hpp"
+#include "teleop/runner/view.hpp"
+#include "teleop/core/signals.hpp"
 
 namespace {
 
@@ -32,8 +37,10 @@ int main(int argc, char** argv) {
   using namespace teleop;
   CLI::App app{"teleop: bilateral teleoperation over DDS with delay emulation.\n"
                "  teleop run CONFIG --out DIR [--set key=value]... [--virtual] [--duration S] [--testbed NAME]\n"
+               "             [--view [PORT]] [--force] [--quiet]\n"
                "  teleop sweep SWEEP.yaml --out DIR [--jobs N] [--live] [--shard I/N] [--merge]\n"
-               "  teleop report DIR\n"
+               "  teleop report DIR... [--out DIR]   (a run, a sweep, runs to compare, or MASTER_DIR SLAVE_DIR)\n"
+               "  teleop view RUN_DIR [--port PORT]\n"
                "  teleop design hinf CONFIG [--set key=value]...\n"
                "Exit codes: 0 success, 1 the experiment ran but faulted or failed its checks, 2 bad usage/config."};
   app.require_subcommand(1);
@@ -46,19 +53,39 @@ int main(int argc, char** argv) {
   run->add_option("--out", rr.out_dir, "output directory (config.yaml, CSV logs, metrics.json)")->required();
   run->add_option("--set", rr.overrides, "override a key: --set scheme.gains.link1.kp=4 (repeatable)");
   run->add_flag("--virtual", rr.is_virtual, "one process on a discrete-event clock: deterministic, fast");
-  run->add_option("--duration", duration, "experiment.duration_s override, seconds");
+  run->add_option("--duration", duration, "experiment.duration_s override, seconds (> 0)")
+      ->check(CLI::Validator(
+          [](const std::string& v) {
+            double d = 0;
+            try {
+              d = std::stod(v);
+            } catch (const std::exception&) {
+              return "--duration '" + v + "': not a number of seconds";
+            }
+            return d > 0 && std::isfinite(d) ? std::string() : "--duration " + v + ": must be > 0 seconds";
+          },
+          "SECONDS > 0"));
   run->add_option("--netem-m2s", netem_m2s, "netem words for master->slave, e.g. \"delay 100ms 10ms distribution normal\"");
   run->add_option("--netem-s2m", netem_s2m, "netem words for slave->master, e.g. \"loss 5%\"");
-  run->add_flag("--quiet", rr.quiet, "no summary on stdout");
+  run->add_flag("--quiet", rr.quiet, "no summary or status line on stdout");
+  run->add_flag("--force", rr.force, "--out may hold a previous run: its contents are removed first");
   run->add_option("--testbed", rr.testbed,
                   "run master, emulator (link mode) and slave in the network namespaces NAME-m, NAME-e,\n"
                   "NAME-s made by `deploy/netns-testbed.sh up NAME` (root): all traffic crosses the emulator");
+
+  run->add_option("--view", rr.view_port,
+                  "serve the live view on http://127.0.0.1:PORT/ during the run (default 8080; 0 = any free port)")
+      ->expected(0, 1)
+      ->default_str("8080");
 
   runner::SweepRequest sr;
   auto* sweep = app.add_subcommand("sweep", "run a grid of experiments (virtual time unless --live)");
   sweep->add_option("sweep", sr.sweep_path, "sweep YAML file (base config + axes)")->required();
   sweep->add_option("--out", sr.out_dir, "sweep directory (summary.csv + one run directory per point)")->required();
-  sweep->add_option("--jobs", sr.jobs, "points run in parallel (default: number of cores)");
+  // A sane maximum: more workers than this only thrash the machine (each is a whole experiment).
+  const int cores = std::max(1, static_cast<int>(std::thread::hardware_concurrency()));
+  sweep->add_option("--jobs", sr.jobs, "points run in parallel, 1.." + std::to_string(4 * cores) + " (default: number of cores)")
+      ->check(CLI::Range(1, 4 * cores));
   sweep->add_flag("--live", sr.live, "run real processes with the emulator instead of virtual time");
   std::string shard_text;
   sweep->add_option("--shard", shard_text,
@@ -68,9 +95,19 @@ int main(int argc, char** argv) {
                   "run nothing: check that every point finished (lists missing and failed ones, exit 1 if any)\n"
                   "and write summary.csv as a one-machine sweep would");
 
-  std::string report_dir;
-  auto* report = app.add_subcommand("report", "draw PNG plots and report.md for a run or sweep directory");
-  report->add_option("dir", report_dir, "a run or sweep directory")->required();
+  std::vector<std::string> report_dirs;
+  std::string report_out;
+  auto* report = app.add_subcommand(
+      "report", "draw PNG plots and report.md for a run or sweep directory; several runs: compare.png/.md/.csv;\n"
+                "a master and a slave directory from two machines: one run directory with the full metrics.json");
+  report->add_option("dir", report_dirs, "run or sweep directories (or MASTER_DIR SLAVE_DIR)")->required();
+  report->add_option("--out", report_out, "where to write (default: the directory; required to compare runs)");
+
+  std::string view_dir;
+  int view_port = 8080;
+  auto* view = app.add_subcommand("view", "web view of a run directory on http://127.0.0.1:PORT/ (live while it runs)");
+  view->add_option("dir", view_dir, "a run directory (teleop run --out, or a node's --out)")->required();
+  view->add_option("--port", view_port, "TCP port on 127.0.0.1 (0 = any free port)")->check(CLI::Range(0, 65535));
 
   std::string design_config;
   std::vector<std::string> design_overrides;
@@ -91,14 +128,24 @@ int main(int argc, char** argv) {
       if (duration != 0) rr.overrides.push_back("experiment.duration_s=" + std::to_string(duration));
       for (auto& o : setup::netem_overrides(netem_m2s, netem_s2m)) rr.overrides.push_back(std::move(o));
       rr.overrides.push_back("experiment.session_id=" + fresh_session());
+      if (run->count("--view") > 0) {
+        if (rr.view_port < 0) rr.view_port = 8080;
+        if (rr.view_port > 65535) throw core::ConfigError("--view " + std::to_string(rr.view_port) + ": a port is 0..65535");
+        if (rr.is_virtual) {
+          throw core::ConfigError("--view shows a live run; a virtual run ends in seconds: run it, then `teleop view DIR`");
+        }
+        rr.overrides.push_back("log.flush_ms=20");  // the view reads the logs: 50 updates a second
+      }
       const auto cfg = runner::load_for_run(rr);  // validates everything before anything is written
+      runner::prepare_out_dir(rr.out_dir, rr.force);
       return runner::run_experiment(rr, cfg);
     }
     if (*sweep) {
       if (!shard_text.empty() || sweep->count("--shard")) sr.shard = runner::parse_shard(shard_text);
       return runner::run_sweep(sr);
     }
-    if (*report) return metrics::make_report(report_dir);
+    if (*report) return metrics::make_report(report_dirs, report_out);
+    if (*view) return runner::run_view(view_dir, view_port, core::install_stop_signals());
     if (*hinf) {
       const auto cfg = setup::load_experiment(design_config, design_overrides);
       if (core::ConfigNode(YAML::Clone(cfg.slave.device), "slave.device").get_string("plant", "") != "cantilever") {

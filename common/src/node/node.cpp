@@ -45,6 +45,7 @@ Node::Node(NodeParams p, std::unique_ptr<hw::Device> device, std::unique_ptr<con
 void Node::reserve(std::size_t samples) {
   rtt_ms_.reserve(samples);
   one_way_ms_.reserve(samples);
+  one_way_all_ms_.reserve(samples);
 }
 
 void Node::estop(std::int64_t now_ns, const char* cause) {
@@ -79,6 +80,10 @@ core::StateMsg Node::cycle(std::int64_t now_ns, std::int64_t wall_ns, std::span<
         validator_.classify(m, recv_ns) == Reject::OldSequence) {
       validator_.reset_sequence();
       ++remote_restarts_;
+    }
+    if (p_.same_host_clock && m.hdr.session_id == p_.session_id &&
+        (one_way_all_ms_.size() < one_way_all_ms_.capacity() || one_way_all_ms_.capacity() == 0)) {
+      one_way_all_ms_.push_back(static_cast<double>(recv_ns - m.hdr.t_mono_ns) * 1e-6);
     }
     if (!validator_.accept(m, recv_ns)) continue;
     if (!have_remote_) first_seq_ = m.hdr.seq;

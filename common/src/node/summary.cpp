@@ -28,6 +28,7 @@ void SummaryBuilder::finish(const Node& node, const core::LoopStats& loop, const
   j_["remote_restarts"] = node.remote_restarts();
   j_["rtt_ms"] = core::to_json(core::percentile_summary(node.rtt_ms()));
   j_["one_way_ms"] = core::to_json(core::percentile_summary(node.one_way_ms()));
+  j_["one_way_all_ms"] = core::to_json(core::percentile_summary(node.one_way_all_ms()));
   json faults = json::array();
   for (const auto& f : node.faults()) faults.push_back(json{{"t_s", f.t_s}, {"node", to_string(role_)}, {"cause", f.cause}});
   j_["faults"] = faults;

@@ -37,6 +37,8 @@ int node_main(node::Role role, int argc, char** argv) {
     std::error_code ec;
     std::filesystem::create_directories(out, ec);
     if (ec) throw core::ConfigError("--out " + out + ": cannot create directory: " + ec.message());
+    // What ran, for `teleop report MASTER_DIR SLAVE_DIR` (teleop run has written it already).
+    if (!std::filesystem::exists(out + "/config.yaml")) write_resolved_config(cfg, out);
     auto& stop = core::install_stop_signals();
     return run_live_node(role, cfg, out, stop);
   });

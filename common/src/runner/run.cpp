@@ -15,6 +15,7 @@
 #include <filesystem>
 #include <fstream>
 #include <sstream>
+#include <memory>
 #include <thread>
 
 #include "teleop/core/signals.hpp"
@@ -25,7 +26,10 @@
 #include "teleop/core/time.hpp"
 #include "teleop/runner/live.hpp"
 #include "teleop/metrics/metrics.hpp"
+#include "teleop/metrics/explain.hpp"
 #include "teleop/runner/process.hpp"
+#include "teleop/runner/status.hpp"
+#include "teleop/runner/view.hpp"
 #include "teleop/node/summary.hpp"
 
 extern char** environ;
@@ -69,6 +73,28 @@ void write_resolved_config(const setup::ExperimentConfig& cfg, const std::string
   core::write_file_atomic(out_dir + "/config.yaml", std::string(em.c_str()) + "\n");
 }
 
+void prepare_out_dir(const std::string& out_dir, bool force) {
+  std::error_code ec;
+  if (!fs::exists(out_dir, ec)) return;
+  if (!fs::is_directory(out_dir, ec)) throw core::ConfigError("--out " + out_dir + ": exists and is not a directory");
+  std::string found;
+  for (const char* f : {"config.yaml", "metrics.json", "master.csv", "slave.csv", "FAILED", "report.md"}) {
+    if (fs::exists(fs::path(out_dir) / f, ec)) {
+      found = f;
+      break;
+    }
+  }
+  if (found.empty()) return;
+  if (!force) {
+    throw core::ConfigError("--out " + out_dir + ": already holds a run (" + found +
+                            "); choose another directory, or add --force to clear it first");
+  }
+  for (const auto& e : fs::directory_iterator(out_dir)) {
+    fs::remove_all(e.path(), ec);
+    if (ec) throw core::ConfigError("--out " + out_dir + ": --force cannot remove " + e.path().string() + ": " + ec.message());
+  }
+}
+
 namespace {
 
 struct Child {
@@ -77,6 +103,7 @@ struct Child {
   int status = -1;
   bool done = false;
   bool term_sent = false;
+  double t_end_s = NAN;  ///< when it ended, since the run started
 };
 
 std::string tail_of(const std::string& path, std::size_t max_lines) {
@@ -89,7 +116,7 @@ std::string tail_of(const std::string& path, std::size_t max_lines) {
   return out;
 }
 
-int run_live(const RunRequest& req, const setup::ExperimentConfig& cfg) {
+int run_live(const RunRequest& req, const setup::ExperimentConfig& cfg, metrics::RunEnd& end) {
   const std::string bin = req.bin_dir.empty() ? fs::read_symlink("/proc/self/exe").parent_path().string() : req.bin_dir;
   std::vector<Child> kids;
   const std::vector<std::string> args = {"--config", req.out_dir + "/config.yaml", "--out", req.out_dir};
@@ -104,6 +131,13 @@ int run_live(const RunRequest& req, const setup::ExperimentConfig& cfg) {
     c.pid = spawn_process(exe, a, log, netns);
     kids.push_back(c);
   };
+  // The view reads the logs the nodes write; started first so its URL is printed before the run.
+  std::unique_ptr<ViewServer> view;
+  if (req.view_port >= 0) {
+    view = std::make_unique<ViewServer>(req.out_dir, req.view_port);
+    view->start();
+    std::fprintf(stderr, "live view: %s\n", view->url().c_str());
+  }
   // Slave first, then the emulator, then the master: the master's clock starts the experiment.
   // On a testbed the emulator always runs (it is the only path between the namespaces): a perfect
   // wire when the config has no `network:` section. It is stopped once both nodes are done.
@@ -117,9 +151,11 @@ int run_live(const RunRequest& req, const setup::ExperimentConfig& cfg) {
   start("master", tb.master);
 
   std::atomic<bool>& stop = core::install_stop_signals();
+  StatusLine status(req.out_dir, cfg.duration_s, isatty(STDERR_FILENO) == 1);
   const double limit_s = cfg.duration_s + cfg.dds.match_timeout_s + 15.0;
   const std::int64_t t0 = core::mono_ns();
-  bool terminated = false, killed = false;
+  bool terminated = false, killed = false, interrupted = false;
+  double t_stop_s = NAN;
   for (;;) {
     bool all = true;
     for (auto& k : kids) {
@@ -129,6 +165,7 @@ int run_live(const RunRequest& req, const setup::ExperimentConfig& cfg) {
       if (r == k.pid) {
         k.done = true;
         k.status = st;
+        k.t_end_s = core::ns_to_s(core::mono_ns() - t0);
       } else {
         all = false;
       }
@@ -145,9 +182,12 @@ int run_live(const RunRequest& req, const setup::ExperimentConfig& cfg) {
       }
     }
     const double el = core::ns_to_s(core::mono_ns() - t0);
+    if (!req.quiet) status.update(el);
     if ((stop.load() || el > limit_s) && !terminated) {
       for (auto& k : kids) if (!k.done) kill(k.pid, SIGTERM);
       terminated = true;
+      interrupted = stop.load();
+      t_stop_s = el;
     }
     if (terminated && el > limit_s + 5.0 && !killed) {
       for (auto& k : kids) if (!k.done) kill(k.pid, SIGKILL);
@@ -155,19 +195,49 @@ int run_live(const RunRequest& req, const setup::ExperimentConfig& cfg) {
     }
     std::this_thread::sleep_for(std::chrono::milliseconds(20));
   }
+  if (!req.quiet) status.finish();
   int rc = core::kExitOk;
   std::string why;
+  end = {};
+  end.t_s = core::ns_to_s(core::mono_ns() - t0);
   for (const auto& k : kids) {
+    metrics::ProcessEnd pe;
+    pe.name = k.name;
+    pe.t_s = k.t_end_s;
+    if (WIFEXITED(k.status)) pe.exit_code = WEXITSTATUS(k.status);
+    if (WIFSIGNALED(k.status)) pe.signal = WTERMSIG(k.status);
+    end.processes.push_back(pe);
     const bool ok = WIFEXITED(k.status) && WEXITSTATUS(k.status) == 0;
     if (!ok) {
       rc = core::kExitFailed;
-      why += "teleop-" + k.name + " " +
-             (WIFEXITED(k.status) ? "exited with code " + std::to_string(WEXITSTATUS(k.status))
-                                  : "killed by signal " + std::to_string(WTERMSIG(k.status))) +
-             "; last lines of " + k.name + ".log:\n" + tail_of(req.out_dir + "/" + k.name + ".log", 5);
+      char at[48];
+      std::snprintf(at, sizeof at, " at %.2f s", k.t_end_s);
+      const std::string what = "teleop-" + k.name + " " +
+                               (WIFEXITED(k.status) ? "exited with code " + std::to_string(WEXITSTATUS(k.status))
+                                                    : "killed by signal " + std::to_string(WTERMSIG(k.status)) + " (" +
+                                                          metrics::signal_name(WTERMSIG(k.status)) + ")") +
+                               at;
+      // The first process that ended badly (not one we stopped afterwards) explains the run.
+      if (end.how == metrics::EndHow::Completed) {
+        end.how = WIFSIGNALED(k.status) ? metrics::EndHow::ProcessDied : metrics::EndHow::ProcessFailed;
+        end.detail = what;
+      }
+      why += what + "; last lines of " + k.name + ".log:\n" + tail_of(req.out_dir + "/" + k.name + ".log", 5);
     }
   }
-  if (terminated) why = "run exceeded its time limit or was interrupted\n" + why;
+  if (terminated) {
+    char line[160];
+    if (interrupted) {
+      std::snprintf(line, sizeof line, "run interrupted by the user (signal) at %.2f s of %.3g s", t_stop_s, cfg.duration_s);
+      end.how = metrics::EndHow::Interrupted;
+    } else {
+      std::snprintf(line, sizeof line, "run exceeded its time limit of %.3g s (duration + match timeout + 15 s)", limit_s);
+      end.how = metrics::EndHow::TimeLimit;
+    }
+    end.detail = line;
+    rc = core::kExitFailed;
+    why = std::string(line) + "\n" + why;
+  }
   if (rc != core::kExitOk) core::write_file_atomic(req.out_dir + "/FAILED", why);
   if (!why.empty()) spdlog::error("{}", why);
   return rc;
@@ -182,20 +252,30 @@ int run_experiment(const RunRequest& req, const setup::ExperimentConfig& cfg, nl
   fs::remove(req.out_dir + "/FAILED", ec);
   write_resolved_config(cfg, req.out_dir);
   int rc = core::kExitOk;
+  metrics::RunEnd end;
   if (req.is_virtual) {
     if (!run_virtual(cfg, req.out_dir, stop)) {
       core::write_file_atomic(req.out_dir + "/FAILED", "interrupted\n");
       return core::kExitFailed;
     }
   } else {
-    rc = run_live(req, cfg);
-    if (rc != core::kExitOk) return rc;
+    rc = run_live(req, cfg, end);
   }
-  nlohmann::json m = metrics::compute_metrics(req.out_dir, cfg, req.is_virtual);
+  // A run that did not complete still explains itself from whatever its logs hold (FAILED stays
+  // beside metrics.json with `completed: false`); only logs too broken to read leave none.
+  nlohmann::json m;
+  try {
+    m = metrics::compute_metrics(req.out_dir, cfg, req.is_virtual);
+  } catch (const core::ConfigError& e) {
+    if (rc == core::kExitOk) throw;
+    spdlog::error("no metrics for the failed run: {}", e.what());
+    return rc;
+  }
+  metrics::explain(m, req.out_dir, cfg, end);
   core::write_file_atomic(req.out_dir + "/metrics.json", m.dump(2) + "\n");
   if (!req.quiet) std::fputs(metrics::format_summary(m, req.out_dir).c_str(), stdout);
   if (metrics_out) *metrics_out = m;
-  if (!m.value("stable", false) || !m["faults"].empty()) rc = core::kExitFailed;
+  if (!m.value("stable", false) || !m["faults"].empty() || !m.value("completed", true)) rc = core::kExitFailed;
   return rc;
 }
 

@@ -102,6 +102,9 @@ class Node {
   std::uint64_t link_trips(safety::LinkLoss l) const { return watchdog_.trips(l); }
   const std::vector<double>& rtt_ms() const { return rtt_ms_; }
   const std::vector<double>& one_way_ms() const { return one_way_ms_; }
+  /// One-way delay of every arrival of this session, accepted or rejected (same-host clock only):
+  /// with reordering, the accepted samples are the early ones, so this is what the network did.
+  const std::vector<double>& one_way_all_ms() const { return one_way_all_ms_; }
   const std::vector<FaultEvent>& faults() const { return faults_; }
   const safety::TransitionLog& transitions() const { return sm_.log(); }
   /// Largest change of the commanded effort between consecutive cycles (per axis max), for tests.
@@ -144,6 +147,7 @@ class Node {
   std::uint64_t remote_restarts_ = 0;
   std::vector<double> rtt_ms_;
   std::vector<double> one_way_ms_;
+  std::vector<double> one_way_all_ms_;
   std::vector<FaultEvent> faults_;
   std::vector<double> row_;
 };

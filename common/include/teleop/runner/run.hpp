@@ -19,6 +19,8 @@ struct RunRequest {
   std::vector<std::string> overrides;  ///< --set key=value, in order
   bool is_virtual = false;
   bool quiet = false;                  ///< no summary on stdout (sweeps)
+  bool force = false;                  ///< --force: prepare_out_dir may clear a previous run
+  int view_port = -1;                  ///< --view [PORT]: serve the live view (runner/view.hpp); -1 = none, 0 = any port
   std::string bin_dir;                 ///< where teleop-master/-slave/-netem live (live runs)
   /// Live runs across network namespaces: master in TESTBED-m, slave in TESTBED-s, teleop-netem in
   /// link mode between m0 and s0 in TESTBED-e (deploy/netns-testbed.sh up TESTBED makes them).
@@ -40,6 +42,10 @@ setup::ExperimentConfig load_for_run(const RunRequest& req);
 /// `stop` (optional) ends a virtual run early (it then leaves no metrics.json).
 int run_experiment(const RunRequest& req, const setup::ExperimentConfig& cfg, nlohmann::json* metrics = nullptr,
                    const std::atomic<bool>* stop = nullptr);
+/// `teleop run --out DIR`: refuses (core::ConfigError -> exit 2) a DIR that already holds a run
+/// (config.yaml, metrics.json, a node log or FAILED) unless `force`, which then removes DIR's
+/// contents, so results of two runs are never mixed (e.g. an old report.md beside new CSVs).
+void prepare_out_dir(const std::string& out_dir, bool force);
 /// Writes the resolved config to DIR/config.yaml (creating DIR).
 void write_resolved_config(const setup::ExperimentConfig& cfg, const std::string& out_dir);
 
