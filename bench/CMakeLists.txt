@@ -7,3 +7,8 @@ foreach(_src ${_benches})
   add_executable(${_exe} ${_src})
   target_link_libraries(${_exe} PRIVATE teleop::emulator teleop::runner CLI11::CLI11 teleop_warnings)
 endforeach()
+# bench-view drives the web view with cpp-httplib's client (flags: common/CMakeLists.txt).
+if(TARGET bench-view)
+  set_source_files_properties(${CMAKE_CURRENT_SOURCE_DIR}/bench_view.cpp PROPERTIES COMPILE_OPTIONS "${HTTPLIB_CFLAGS}")
+  target_link_libraries(bench-view PRIVATE ${HTTPLIB_LINK_LIBRARIES})
+endif()

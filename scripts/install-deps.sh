@@ -8,14 +8,17 @@
 set -euo pipefail
 if [[ "${1:-}" == "--runtime" ]]; then
   pkgs=(libddsc0debian libyaml-cpp0.7 libspdlog1.10 libfmt9 libssl3 libcap2-bin iproute2 libcomedi0
-        libslicot0 liblapack3 libblas3 libgfortran5)
+        libslicot0 liblapack3 libblas3 libgfortran5 libcpp-httplib0.11 libjs-dygraphs)
 else
 pkgs=(build-essential cmake ninja-build pkg-config git
       cyclonedds-dev cyclonedds-tools libeigen3-dev libyaml-cpp-dev libcli11-dev
       libspdlog-dev nlohmann-json3-dev libgtest-dev libgmock-dev libbenchmark-dev
       python3 python3-matplotlib iproute2 openssl libcomedi-dev
-      libslicot-dev liblapack-dev libblas-dev gfortran)
-if [[ "${1:-}" != "--build" ]]; then pkgs+=(slurm-wlm munge podman podman-compose mmdebstrap); fi
+      libslicot-dev liblapack-dev libblas-dev gfortran
+      libcpp-httplib-dev libjs-dygraphs)
+# libcpp-httplib-dev + libjs-dygraphs: the web view (teleop view, teleop run --view);
+# chromium: its test renders the page headless (tests/integration/view_test.cpp).
+if [[ "${1:-}" != "--build" ]]; then pkgs+=(slurm-wlm munge podman podman-compose mmdebstrap chromium); fi
 if [[ "${1:-}" == "--with-vm" ]]; then
   pkgs+=(qemu-system-x86 busybox-static linux-image-amd64 can-utils cpio kmod)
 fi

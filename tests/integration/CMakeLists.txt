@@ -4,5 +4,8 @@ add_executable(test-integration ${_srcs})
 target_link_libraries(test-integration PRIVATE teleop::runner teleop::emulator GTest::gtest GTest::gmock GTest::gtest_main teleop_warnings)
 target_compile_definitions(test-integration PRIVATE TELEOP_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
                                                     TELEOP_BIN_DIR="${CMAKE_BINARY_DIR}/bin")
+# view_test.cpp talks to the web view with cpp-httplib's client (flags: common/CMakeLists.txt).
+set_source_files_properties(${CMAKE_CURRENT_SOURCE_DIR}/view_test.cpp PROPERTIES COMPILE_OPTIONS "${HTTPLIB_CFLAGS}")
+target_link_libraries(test-integration PRIVATE ${HTTPLIB_LINK_LIBRARIES})
 add_dependencies(test-integration teleop teleop-master teleop-slave teleop-netem)
 gtest_discover_tests(test-integration DISCOVERY_MODE PRE_TEST PROPERTIES LABELS integration TIMEOUT 600 RUN_SERIAL TRUE)

@@ -1,0 +1,186 @@
+// The live view (`teleop run --view`), as a user's browser meets it: during a live run the JSON
+// endpoint the page uses delivers master, slave, delay and state samples that advance at >= 10 Hz
+// and equal the CSV rows of the same instants; headless Chromium (Debian `chromium`) renders the
+// page with data, and its screenshot is kept (build/test-artifacts/view.png). Then `teleop view
+// RUN_DIR` serves the recorded run (static).
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <map>
+#include <regex>
+
+#include "harness.hpp"
+#include "teleop/metrics/metrics.hpp"
+
+// Last: <httplib.h> pulls in <resolv.h>, whose `_res` macro breaks Eigen's headers.
+#include <httplib.h>
+
+using harness::bin;
+using harness::src;
+using nlohmann::json;
+using testing::HasSubstr;
+namespace fs = std::filesystem;
+
+namespace {
+
+int port_from_log(const std::string& log_path, double timeout_s) {
+  const std::regex re("(?:live view|teleop view): http://127\\.0\\.0\\.1:([0-9]+)/");
+  for (int i = 0; i < static_cast<int>(timeout_s * 20); ++i) {
+    std::smatch m;
+    const std::string log = harness::slurp(log_path);
+    if (std::regex_search(log, m, re)) return std::stoi(m[1]);
+    std::this_thread::sleep_for(std::chrono::milliseconds(50));
+  }
+  return -1;
+}
+
+json get_json(httplib::Client& c, const std::string& path) {
+  auto r = c.Get(path.c_str());
+  if (!r || r->status != 200) return json();
+  return json::parse(r->body, nullptr, false);
+}
+
+std::string artifacts_dir() {
+  const std::string d = std::string(TELEOP_BIN_DIR) + "/../test-artifacts";
+  fs::create_directories(d);
+  return d;
+}
+
+}  // namespace
+
+TEST(View, LiveRunServesSamplesAtTenHertzMatchingTheLogs) {
+  harness::TempDir tmp;
+  const auto out = tmp.str("run");
+  const pid_t pid = harness::start({bin("teleop"), "run", src("examples/scara_pid.yaml"), "--out", out, "--duration", "10",
+                                    "--view", "0", "--set", "dds.profile=localhost", "--set", "master.stale_timeout_ms=500",
+                                    "--set", "slave.stale_timeout_ms=500", "--set", "dds.deadline_ms=500", "--set",
+                                    "dds.lease_ms=500"},
+                                   tmp.str("log"));
+  ASSERT_GT(pid, 0);
+  const int port = port_from_log(tmp.str("log"), 30);
+  ASSERT_GT(port, 0) << harness::slurp(tmp.str("log"));
+  httplib::Client c("127.0.0.1", port);
+  c.set_read_timeout(5, 0);
+
+  // The page and its charting library are served.
+  auto page = c.Get("/");
+  ASSERT_TRUE(page && page->status == 200);
+  EXPECT_THAT(page->body, HasSubstr("/dygraphs/dygraph.min.js"));
+  auto lib = c.Get("/dygraphs/dygraph.min.js");
+  ASSERT_TRUE(lib && lib->status == 200);
+  EXPECT_GT(lib->body.size(), 10000u);
+
+  // Wait for the loop, then poll the page's endpoint every 20 ms for 3 s: count index advances.
+  for (int i = 0; i < 600; ++i) {
+    const json s = get_json(c, "/api/status");
+    if (s.is_object() && s["counts"]["master"].get<long>() > 500 && s["counts"]["slave"].get<long>() > 500) break;
+    std::this_thread::sleep_for(std::chrono::milliseconds(50));
+  }
+  long last_m = -1, last_s = -1;
+  int adv_m = 0, adv_s = 0;
+  std::vector<json> polled_rows;  // slave rows, to check against the CSV later
+  json columns;
+  const auto t0 = std::chrono::steady_clock::now();
+  while (std::chrono::steady_clock::now() - t0 < std::chrono::seconds(3)) {
+    const json d = get_json(c, "/api/samples?since_master=" + std::to_string(last_m) + "&since_slave=" + std::to_string(last_s));
+    ASSERT_TRUE(d.is_object());
+    columns = d["columns"];
+    if (d["master"]["last_index"].get<long>() > last_m) {
+      ++adv_m;
+      last_m = d["master"]["last_index"].get<long>();
+    }
+    if (d["slave"]["last_index"].get<long>() > last_s) {
+      ++adv_s;
+      last_s = d["slave"]["last_index"].get<long>();
+      for (const auto& r : d["slave"]["rows"]) polled_rows.push_back(r);
+    }
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  }
+  const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  EXPECT_GE(adv_m / secs, 10.0) << adv_m << " master updates in " << secs << " s";
+  EXPECT_GE(adv_s / secs, 10.0) << adv_s << " slave updates in " << secs << " s";
+  std::printf("[view] updates master %.1f Hz, slave %.1f Hz over %.2f s\n", adv_m / secs, adv_s / secs, secs);
+
+  // Headless Chromium renders the page with data; the screenshot is the test's artifact.
+  const std::string shot = artifacts_dir() + "/view.png";
+  fs::remove(shot);
+  const std::string url = "http://127.0.0.1:" + std::to_string(port) + "/";
+  const pid_t cr = harness::start({"/usr/bin/chromium", "--headless", "--no-sandbox", "--disable-gpu", "--hide-scrollbars",
+                                   "--window-size=1400,1500", "--virtual-time-budget=2500", "--screenshot=" + shot, url},
+                                  tmp.str("chromium.log"));
+  ASSERT_GT(cr, 0);
+  EXPECT_EQ(harness::wait_for(cr, 60), 0) << harness::slurp(tmp.str("chromium.log"));
+  EXPECT_TRUE(fs::exists(shot) && fs::file_size(shot) > 10000) << harness::slurp(tmp.str("chromium.log"));
+  const pid_t dom = harness::start({"/usr/bin/chromium", "--headless", "--no-sandbox", "--disable-gpu",
+                                    "--virtual-time-budget=2500", "--dump-dom", url},
+                                   tmp.str("dom.html"));
+  ASSERT_GT(dom, 0);
+  EXPECT_EQ(harness::wait_for(dom, 60), 0);
+  const std::string html = harness::slurp(tmp.str("dom.html"));
+  std::smatch mm;
+  ASSERT_TRUE(std::regex_search(html, mm, std::regex("id=\"count-master\">([0-9]+)<"))) << html.substr(0, 2000);
+  EXPECT_GT(std::stol(mm[1]), 100) << "the page shows master samples";
+  ASSERT_TRUE(std::regex_search(html, mm, std::regex("id=\"count-slave\">([0-9]+)<")));
+  EXPECT_GT(std::stol(mm[1]), 100) << "the page shows slave samples";
+  EXPECT_THAT(html, HasSubstr("dygraph")) << "the plots were drawn";
+
+  EXPECT_EQ(harness::wait_for(pid, 120), 0) << harness::slurp(tmp.str("log"));
+
+  // Every polled slave row equals the CSV row of the same instant (delay, state, position).
+  const auto csv = teleop::metrics::read_csv(out + "/slave.csv");
+  std::map<double, const std::vector<double>*> by_t;
+  const int ct = csv.col("t_mono_s");
+  for (const auto& r : csv.rows) by_t[r[ct]] = &r;
+  auto col = [&](const std::string& n) {
+    for (std::size_t i = 0; i < columns.size(); ++i) if (columns[i] == n) return static_cast<int>(i);
+    return -1;
+  };
+  ASSERT_GT(polled_rows.size(), 1000u);
+  std::size_t matched = 0, with_delay = 0;
+  const double cycle_s = 1e-3;
+  for (const auto& r : polled_rows) {
+    const double t = r[col("t_mono_s")].get<double>();
+    auto it = by_t.lower_bound(t - 0.5 * cycle_s);
+    ASSERT_NE(it, by_t.end());
+    ASSERT_LE(std::abs(it->first - t), cycle_s) << "a row within one cycle";
+    const auto& row = *it->second;
+    EXPECT_DOUBLE_EQ(r[col("x0")].get<double>(), row[csv.col("x0")]);
+    EXPECT_DOUBLE_EQ(r[col("state")].get<double>(), row[csv.col("state")]);
+    if (r[col("one_way_ms")].is_number()) {
+      ++with_delay;
+      EXPECT_DOUBLE_EQ(r[col("one_way_ms")].get<double>(), row[csv.col("one_way_ms")]);
+    }
+    ++matched;
+  }
+  EXPECT_GT(with_delay, matched / 2) << "delay samples present";
+}
+
+TEST(View, RecordedRunIsServedStatically) {
+  harness::TempDir tmp;
+  const auto out = tmp.str("run");
+  ASSERT_EQ(harness::run({bin("teleop"), "run", src("examples/scara_pid.yaml"), "--out", out, "--virtual", "--duration", "1",
+                          "--quiet"},
+                         60)
+                .exit_code,
+            0);
+  const pid_t pid = harness::start({bin("teleop"), "view", out, "--port", "0"}, tmp.str("log"));
+  ASSERT_GT(pid, 0);
+  const int port = port_from_log(tmp.str("log"), 20);
+  ASSERT_GT(port, 0) << harness::slurp(tmp.str("log"));
+  httplib::Client c("127.0.0.1", port);
+  json s;
+  for (int i = 0; i < 100; ++i) {
+    s = get_json(c, "/api/status");
+    if (s.is_object() && s["counts"]["slave"].get<long>() >= 999) break;
+    std::this_thread::sleep_for(std::chrono::milliseconds(50));
+  }
+  EXPECT_EQ(s["counts"]["master"], 1000);
+  EXPECT_GE(s["counts"]["slave"].get<long>(), 999);
+  EXPECT_EQ(s["finished"], true);
+  EXPECT_EQ(s["traits"]["scheme"], "pid_coupling");
+  const json d = get_json(c, "/api/samples?step=100");
+  EXPECT_EQ(d["master"]["rows"].size(), 10u);
+  kill(pid, SIGINT);
+  EXPECT_EQ(harness::wait_for(pid, 10), 0);
+}
