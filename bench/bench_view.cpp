@@ -5,6 +5,7 @@
 // writer and no view (the baseline, measured in the same run). Target (issue 15): the view changes
 // the loop's p99 lateness by less than 10 %.
 #include <CLI/CLI.hpp>
+#include <nlohmann/json.hpp>
 
 #include <atomic>
 #include <cmath>

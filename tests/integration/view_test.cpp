@@ -107,13 +107,13 @@ TEST(View, LiveRunServesSamplesAtTenHertzMatchingTheLogs) {
   fs::remove(shot);
   const std::string url = "http://127.0.0.1:" + std::to_string(port) + "/";
   const pid_t cr = harness::start({"/usr/bin/chromium", "--headless", "--no-sandbox", "--disable-gpu", "--hide-scrollbars",
-                                   "--window-size=1400,1500", "--virtual-time-budget=2500", "--screenshot=" + shot, url},
+                                   "--window-size=1400,1500", "--virtual-time-budget=5000", "--screenshot=" + shot, url + "?frames=10"},
                                   tmp.str("chromium.log"));
   ASSERT_GT(cr, 0);
   EXPECT_EQ(harness::wait_for(cr, 60), 0) << harness::slurp(tmp.str("chromium.log"));
   EXPECT_TRUE(fs::exists(shot) && fs::file_size(shot) > 10000) << harness::slurp(tmp.str("chromium.log"));
   const pid_t dom = harness::start({"/usr/bin/chromium", "--headless", "--no-sandbox", "--disable-gpu",
-                                    "--virtual-time-budget=2500", "--dump-dom", url},
+                                    "--virtual-time-budget=5000", "--dump-dom", url + "?frames=10"},
                                    tmp.str("dom.html"));
   ASSERT_GT(dom, 0);
   EXPECT_EQ(harness::wait_for(dom, 60), 0);
@@ -124,6 +124,8 @@ TEST(View, LiveRunServesSamplesAtTenHertzMatchingTheLogs) {
   ASSERT_TRUE(std::regex_search(html, mm, std::regex("id=\"count-slave\">([0-9]+)<")));
   EXPECT_GT(std::stol(mm[1]), 100) << "the page shows slave samples";
   EXPECT_THAT(html, HasSubstr("dygraph")) << "the plots were drawn";
+  EXPECT_THAT(html, HasSubstr("id=\"events\">10<")) << "the page followed 10 server-sent events";
+  EXPECT_THAT(html, HasSubstr("id=\"errors\" style=\"color:#b00\"></pre>")) << "no script error";
 
   EXPECT_EQ(harness::wait_for(pid, 120), 0) << harness::slurp(tmp.str("log"));
 

@@ -88,9 +88,9 @@ std::string format_summary(const nlohmann::json& m, const std::string& out_dir) 
       const auto& a = m["arrivals"][d];
       if (!a.is_object() || !a["rejected_share"].is_number() || a["rejected"].get<double>() <= 0) continue;
       os << "  rejected  " << d << " " << fmt(100.0 * a["rejected_share"].get<double>(), 3) << " % of "
-         << fmt(a["arrivals"]) << " arrivals:";
+         << fmt(a["arrivals"], 10) << " arrivals:";
       for (const auto& [k, v] : a["rejected_by_cause"].items()) {
-        os << " " << k << " " << fmt(v);
+        os << " " << k << " " << fmt(v, 10);
         const char* why = reject_meaning(k);
         if (*why) os << " (" << why << ")";
       }

@@ -59,7 +59,9 @@ struct ViewServer::Impl {
   void load_traits() {
     if (have_traits || !fs::exists(dir + "/config.yaml")) return;
     try {
-      traits = setup::setup_traits(setup::load_experiment(dir + "/config.yaml", {}));
+      const setup::ExperimentConfig cfg = setup::load_experiment(dir + "/config.yaml", {});
+      traits = setup::setup_traits(cfg);
+      line = StatusLine(dir, cfg.duration_s, false, nullptr);
       have_traits = true;
     } catch (const core::ConfigError& e) {
       spdlog::warn("view: {}/config.yaml: {} (positions shown unscaled)", dir, e.what());

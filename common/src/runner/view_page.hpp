@@ -17,7 +17,7 @@ inline constexpr const char* kViewPage = R"HTML(<!DOCTYPE html>
 <h2 id="title">teleop view</h2>
 <div id="status">connecting...</div>
 <div>master rows <span id="count-master">0</span>, slave rows <span id="count-slave">0</span>,
- updates <span id="updates">0</span>, mode <span id="mode">?</span></div>
+ updates <span id="updates">0</span> (events <span id="events">0</span>), mode <span id="mode">?</span></div>
 <div class="box"><div class="t">positions</div><div id="g-pos" class="g" style="width:100%"></div></div>
 <div class="box"><div class="t">tracking error |e| (slave - scaled master, same instant)</div><div id="g-err" class="g" style="width:100%"></div></div>
 <div class="box"><div class="t">one-way delay [ms] (accepted samples)</div><div id="g-delay" class="g" style="width:100%"></div></div>
@@ -27,8 +27,11 @@ inline constexpr const char* kViewPage = R"HTML(<!DOCTYPE html>
 <div class="box"><div class="t">faults and state changes</div><ul id="faults"></ul></div>
 <div class="box"><div class="t">emulator</div><pre id="netem">none yet</pre></div>
 <pre id="last" style="display:none"></pre>
+<pre id="errors" style="color:#b00"></pre>
 <script>
 "use strict";
+window.onerror = (msg, src, line) => { document.getElementById("errors").textContent += msg + " (line " + line + ")\n"; };
+window.onunhandledrejection = (e) => { document.getElementById("errors").textContent += "unhandled: " + e.reason + "\n"; };
 const STEP = 10;           // every 10th row: 100 Hz per node at 1 kHz
 const WINDOW_S = 30;       // seconds shown
 let cols = null, traits = {slave_per_master: 1, has_force: false, position_unit: ""};
@@ -115,8 +118,15 @@ async function init() {
   showStatus(await (await fetch("/api/status")).json());
   append(await (await fetch("/api/samples?since_master=-1&since_slave=-1&step=" + STEP)).json());
   redraw();
+  // ?frames=N: stop following after N events (a headless browser then sees the network idle).
+  const frames = parseInt(new URLSearchParams(location.search).get("frames") || "0");
+  let got = 0;
   const es = new EventSource("/events?since_master=" + since.master + "&since_slave=" + since.slave + "&step=" + STEP);
-  es.onmessage = (e) => { const d = JSON.parse(e.data); append(d.samples); showStatus(d.status); redraw(); };
+  es.onmessage = (e) => {
+    const d = JSON.parse(e.data); append(d.samples); showStatus(d.status); redraw();
+    document.getElementById("events").textContent = ++got;
+    if (frames && got >= frames) es.close();
+  };
 }
 init();
 </script></body></html>
