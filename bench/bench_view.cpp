@@ -138,6 +138,9 @@ int main(int argc, char** argv) {
           }
           sse.join();
         });
+        // Measure the view following a run, not its start (reading the log so far, binding): in
+        // use it starts once, before the nodes.
+        std::this_thread::sleep_for(std::chrono::milliseconds(300));
         run_block(lat_view, n);
         stop_client.store(true);
         view.stop();

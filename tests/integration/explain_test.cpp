@@ -213,3 +213,39 @@ TEST(Frictions, ReadmeSynopsisListsEveryRunOption) {
     EXPECT_THAT(synopsis, HasSubstr(o)) << "README synopsis lacks " << o;
   }
 }
+
+// Friction 8: a by-hand pair of nodes (the two-machine case) got no metrics.json; `teleop report
+// MASTER_DIR SLAVE_DIR` now merges the two directories into a run with the same keys as `teleop run`.
+TEST(Frictions, ByHandPairReportedFromTwoDirectories) {
+  harness::TempDir tmp;
+  const std::vector<std::string> common = cat({"--config", src("examples/scara_pid.yaml"), "--set",
+                                               "experiment.session_id=9191", "--set", "experiment.duration_s=3"},
+                                              lenient());
+  const pid_t slave = harness::start(cat({bin("teleop-slave")}, cat(common, {"--out", tmp.str("b/slave")})), tmp.str("s.log"));
+  const pid_t master = harness::start(cat({bin("teleop-master")}, cat(common, {"--out", tmp.str("a/master")})), tmp.str("m.log"));
+  ASSERT_GT(slave, 0);
+  ASSERT_GT(master, 0);
+  EXPECT_EQ(harness::wait_for(master, 90), 0) << harness::slurp(tmp.str("m.log"));
+  EXPECT_EQ(harness::wait_for(slave, 90), 0) << harness::slurp(tmp.str("s.log"));
+  EXPECT_FALSE(fs::exists(tmp.str("a/master/metrics.json")));
+  const auto r = harness::run({bin("teleop"), "report", tmp.str("a/master"), tmp.str("b/slave"), "--out", tmp.str("run")}, 300);
+  EXPECT_EQ(r.exit_code, 0) << r.output;
+  const auto m = harness::read_json(tmp.str("run/metrics.json"));
+  ASSERT_TRUE(m.is_object()) << r.output;
+  // The same keys as teleop run writes (a virtual run of the same file: every key, nested too).
+  ASSERT_EQ(harness::run({bin("teleop"), "run", src("examples/scara_pid.yaml"), "--out", tmp.str("ref"), "--virtual",
+                          "--duration", "1", "--quiet"},
+                         60)
+                .exit_code,
+            0);
+  const auto ref = harness::read_json(tmp.str("ref/metrics.json"));
+  for (const auto& [k, v] : ref.items()) {
+    EXPECT_TRUE(m.contains(k)) << "merged metrics.json lacks " << k;
+    if (v.is_object() && m.contains(k) && k != "rejected") {
+      for (const auto& [k2, v2] : v.items()) EXPECT_TRUE(m[k].contains(k2)) << k << "." << k2;
+    }
+  }
+  EXPECT_TRUE(m["rtt_ms"]["p50"].is_number()) << "report.md showed RTT n/a before";
+  EXPECT_EQ(m["completed"], true);
+  EXPECT_TRUE(fs::exists(tmp.str("run/report.md")));
+}

@@ -41,6 +41,22 @@ json get_json(httplib::Client& c, const std::string& path) {
   return json::parse(r->body, nullptr, false);
 }
 
+// Kills (by PID) and reaps a process the test started if an assertion ends the test early.
+struct Reaper {
+  pid_t pid;
+  ~Reaper() {
+    if (pid > 0) {
+      kill(pid, SIGKILL);
+      waitpid(pid, nullptr, 0);
+    }
+  }
+  int wait(double timeout_s) {
+    const int rc = harness::wait_for(pid, timeout_s);
+    pid = -1;
+    return rc;
+  }
+};
+
 std::string artifacts_dir() {
   const std::string d = std::string(TELEOP_BIN_DIR) + "/../test-artifacts";
   fs::create_directories(d);
@@ -58,6 +74,7 @@ TEST(View, LiveRunServesSamplesAtTenHertzMatchingTheLogs) {
                                     "dds.lease_ms=500"},
                                    tmp.str("log"));
   ASSERT_GT(pid, 0);
+  Reaper run_guard{pid};
   const int port = port_from_log(tmp.str("log"), 30);
   ASSERT_GT(port, 0) << harness::slurp(tmp.str("log"));
   httplib::Client c("127.0.0.1", port);
@@ -77,6 +94,20 @@ TEST(View, LiveRunServesSamplesAtTenHertzMatchingTheLogs) {
     if (s.is_object() && s["counts"]["master"].get<long>() > 500 && s["counts"]["slave"].get<long>() > 500) break;
     std::this_thread::sleep_for(std::chrono::milliseconds(50));
   }
+  // Headless Chromium opens the page while the run goes on (both started now, read after the polling).
+  const std::string shot = artifacts_dir() + "/view.png";
+  fs::remove(shot);
+  const std::string url = "http://127.0.0.1:" + std::to_string(port) + "/";
+  // Own profile directories: a second chromium on the default one hands its URL to the first and exits.
+  const pid_t cr = harness::start({"/usr/bin/chromium", "--headless", "--no-sandbox", "--disable-gpu", "--hide-scrollbars",
+                                   "--user-data-dir=" + tmp.str("chromium-1"),
+                                   "--window-size=1400,1500", "--virtual-time-budget=5000", "--screenshot=" + shot, url + "?frames=10"},
+                                  tmp.str("chromium.log"));
+  const pid_t dom = harness::start({"/usr/bin/chromium", "--headless", "--no-sandbox", "--disable-gpu",
+                                    "--user-data-dir=" + tmp.str("chromium-2"),
+                                    "--virtual-time-budget=5000", "--dump-dom", url + "?frames=10"},
+                                   tmp.str("dom.html"));
+  Reaper cr_guard{cr}, dom_guard{dom};
   long last_m = -1, last_s = -1;
   int adv_m = 0, adv_s = 0;
   std::vector<json> polled_rows;  // slave rows, to check against the CSV later
@@ -102,21 +133,11 @@ TEST(View, LiveRunServesSamplesAtTenHertzMatchingTheLogs) {
   EXPECT_GE(adv_s / secs, 10.0) << adv_s << " slave updates in " << secs << " s";
   std::printf("[view] updates master %.1f Hz, slave %.1f Hz over %.2f s\n", adv_m / secs, adv_s / secs, secs);
 
-  // Headless Chromium renders the page with data; the screenshot is the test's artifact.
-  const std::string shot = artifacts_dir() + "/view.png";
-  fs::remove(shot);
-  const std::string url = "http://127.0.0.1:" + std::to_string(port) + "/";
-  const pid_t cr = harness::start({"/usr/bin/chromium", "--headless", "--no-sandbox", "--disable-gpu", "--hide-scrollbars",
-                                   "--window-size=1400,1500", "--virtual-time-budget=5000", "--screenshot=" + shot, url + "?frames=10"},
-                                  tmp.str("chromium.log"));
   ASSERT_GT(cr, 0);
-  EXPECT_EQ(harness::wait_for(cr, 60), 0) << harness::slurp(tmp.str("chromium.log"));
+  EXPECT_EQ(cr_guard.wait(90), 0) << harness::slurp(tmp.str("chromium.log"));
   EXPECT_TRUE(fs::exists(shot) && fs::file_size(shot) > 10000) << harness::slurp(tmp.str("chromium.log"));
-  const pid_t dom = harness::start({"/usr/bin/chromium", "--headless", "--no-sandbox", "--disable-gpu",
-                                    "--virtual-time-budget=5000", "--dump-dom", url + "?frames=10"},
-                                   tmp.str("dom.html"));
   ASSERT_GT(dom, 0);
-  EXPECT_EQ(harness::wait_for(dom, 60), 0);
+  EXPECT_EQ(dom_guard.wait(90), 0);
   const std::string html = harness::slurp(tmp.str("dom.html"));
   std::smatch mm;
   ASSERT_TRUE(std::regex_search(html, mm, std::regex("id=\"count-master\">([0-9]+)<"))) << html.substr(0, 2000);
@@ -127,7 +148,7 @@ TEST(View, LiveRunServesSamplesAtTenHertzMatchingTheLogs) {
   EXPECT_THAT(html, HasSubstr("id=\"events\">10<")) << "the page followed 10 server-sent events";
   EXPECT_THAT(html, HasSubstr("id=\"errors\" style=\"color:#b00\"></pre>")) << "no script error";
 
-  EXPECT_EQ(harness::wait_for(pid, 120), 0) << harness::slurp(tmp.str("log"));
+  EXPECT_EQ(run_guard.wait(120), 0) << harness::slurp(tmp.str("log"));
 
   // Every polled slave row equals the CSV row of the same instant (delay, state, position).
   const auto csv = teleop::metrics::read_csv(out + "/slave.csv");
@@ -168,6 +189,7 @@ TEST(View, RecordedRunIsServedStatically) {
             0);
   const pid_t pid = harness::start({bin("teleop"), "view", out, "--port", "0"}, tmp.str("log"));
   ASSERT_GT(pid, 0);
+  Reaper guard{pid};
   const int port = port_from_log(tmp.str("log"), 20);
   ASSERT_GT(port, 0) << harness::slurp(tmp.str("log"));
   httplib::Client c("127.0.0.1", port);
@@ -184,5 +206,5 @@ TEST(View, RecordedRunIsServedStatically) {
   const json d = get_json(c, "/api/samples?step=100");
   EXPECT_EQ(d["master"]["rows"].size(), 10u);
   kill(pid, SIGINT);
-  EXPECT_EQ(harness::wait_for(pid, 10), 0);
+  EXPECT_EQ(guard.wait(10), 0);
 }

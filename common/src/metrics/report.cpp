@@ -116,6 +116,7 @@ std::string merge_node_pair(const std::string& a, const std::string& b, const st
   m["merged_from"] = {{"master", fs::absolute(mdir).string()}, {"slave", fs::absolute(sdir).string()}};
   core::write_file_atomic(out + "/metrics.json", m.dump(2) + "\n");
   if (!quiet) std::fputs(format_summary(m, out).c_str(), stdout);
+  std::fflush(stdout);  // before the plotting script writes to the same stream
   return out;
 }
 
