@@ -213,7 +213,7 @@ void ViewServer::start() {
     res.set_header("Cache-Control", "no-cache");
     res.set_chunked_content_provider("text/event-stream", [&m, cur](std::size_t, httplib::DataSink& sink) {
       if (m.stopping.load()) return false;
-      std::this_thread::sleep_for(std::chrono::milliseconds(100));
+      std::this_thread::sleep_for(std::chrono::milliseconds(50));  // 20 events a second
       json s = m.samples(cur->m, cur->s, cur->step);
       cur->m = s["master"]["last_index"].get<long>();
       cur->s = s["slave"]["last_index"].get<long>();

@@ -11,7 +11,7 @@
 //
 // Endpoints: GET /  (the page), /api/samples?since_master=I&since_slave=J&step=K (rows with index
 // > I / J, every K-th, columns named in "columns"), /api/status (states, faults, counts,
-// setup traits, netem.json when present), /events (SSE, every 100 ms: new rows every `step`-th).
+// setup traits, netem.json when present), /events (SSE, every 50 ms: new rows every `step`-th).
 #include <atomic>
 #include <memory>
 #include <string>
