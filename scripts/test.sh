@@ -44,7 +44,11 @@ fi
 status=0
 if [[ "${TELEOP_SKIP_ASAN:-0}" != 1 ]]; then
   begin "asan unit tests"
-  (cd build-asan && ctest -L unit -LE python -j "$jobs" --output-on-failure --timeout 300) 2>&1 | tee "$logs/asan.log" ||
+  # Three long closed-loop simulations (seconds of plant time at 0.1 ms steps, 10^4 random TDPA
+  # cases) need > 120 s in the Debug+ASan build; they allocate nothing new per step, and the release
+  # suite below runs them. Everything else runs under ASan/UBSan.
+  asan_skip='PidCouplingLoop\.PrintedGainsSensitivity|PidCouplingLoop\.ZeroDelayFollower|Tdpa\.ObservedEnergyNeverNegativeUnderDelayJitterAndLoss'
+  (cd build-asan && ctest -L unit -LE python -E "$asan_skip" -j "$jobs" --output-on-failure --timeout 300) 2>&1 | tee "$logs/asan.log" ||
     status=1
   end
   slowest "asan unit tests" "$logs/asan.log"
