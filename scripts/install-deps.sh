@@ -7,8 +7,8 @@
 #   --runtime  only the shared libraries the executables load, setcap and ip (the image's runtime stage)
 set -euo pipefail
 if [[ "${1:-}" == "--runtime" ]]; then
-  pkgs=(libddsc0debian libyaml-cpp0.7 libspdlog1.10 libfmt9 libssl3 libcap2-bin iproute2 libcomedi0
-        libslicot0 liblapack3 libblas3 libgfortran5 libcpp-httplib0.11 libjs-dygraphs)
+  # One line: tests/cluster/container_test.sh reads this list for the image's base.
+  pkgs=(libddsc0debian libyaml-cpp0.7 libspdlog1.10 libfmt9 libssl3 libcap2-bin iproute2 libcomedi0 libslicot0 liblapack3 libblas3 libgfortran5 libcpp-httplib0.11 libjs-dygraphs)
 else
 pkgs=(build-essential cmake ninja-build pkg-config git
       cyclonedds-dev cyclonedds-tools libeigen3-dev libyaml-cpp-dev libcli11-dev
