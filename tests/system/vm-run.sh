@@ -17,7 +17,8 @@
 #   - insmods virtio/9p/overlay, can-dev, can, can-raw, vcan, comedi, comedi_test (dependencies and
 #     order from `modinfo -F depends`); comedi_test attaches itself as /dev/comedi0;
 #   - shares the host's / read-only over 9p with an in-memory overlay (tmpfs) on top, so writes in the
-#     VM succeed and vanish at power-off; /dev, /proc, /sys, /tmp, /run, /dev/shm are the VM's own;
+#     VM succeed and vanish at power-off (/tmp included: it shows the host's); /dev, /proc, /sys,
+#     /run, /dev/shm are the VM's own;
 #   - creates vcan0 (up; --vcan NAMES for others, comma-separated, "" for none) and brings lo up
 #     with the host's iproute2 `ip` (busybox ip cannot add a vcan link);
 #   - runs CMD ARGS in the caller's working directory with the caller's environment, stdin /dev/null,
@@ -133,7 +134,8 @@ mount -t devtmpfs dev /root/dev
 mkdir -p /root/dev/pts /root/dev/shm
 mount -t devpts devpts /root/dev/pts
 mount -t tmpfs tmpfs /root/dev/shm
-mount -t tmpfs -o mode=1777 tmpfs /root/tmp
+# /tmp stays the overlay's (the host's /tmp, writes in memory): a checkout or build under /tmp —
+# as a CI clone may be — must stay visible to the command.
 mount -t tmpfs tmpfs /root/run
 # The run directory lives in the host's /tmp: make it visible again under the fresh /tmp.
 rundir=${run%/*}
