@@ -18,6 +18,7 @@
 #include <random>
 
 #include "harness.hpp"
+#include "teleop/node/node.hpp"
 #include "teleop/setup/dds.hpp"
 #include "teleop/core/periodic_loop.hpp"
 #include "teleop/core/time.hpp"
@@ -460,7 +461,8 @@ TEST(Safety, FuzzedSamplesIntoALiveSlaveAreAllRejectedAndCounted) {
   ASSERT_EQ(kill(run.pid, SIGINT), 0);
   const int rc = run.wait(60);
   EXPECT_TRUE(rc == 0 || rc == 1) << harness::slurp(tmp.str("run.log"));
-  EXPECT_FALSE(std::filesystem::exists(out + "/FAILED")) << harness::slurp(out + "/FAILED");
+  // An interrupted run is not a completed one (FAILED says so), but it still explains itself.
+  EXPECT_TRUE(std::filesystem::exists(out + "/metrics.json")) << harness::slurp(out + "/FAILED");
   // Faults: the interrupt's (stop signal, and the master's e-stop to the slave) and only those
   // host stalls explain: a rejected sample is counted, never a fault.
   const auto audit = harness::audit_faults(out, {"stop signal", "e-stop message"});
@@ -516,7 +518,7 @@ TEST(Safety, SigkillMidRunLeavesReadableLogsUpToTheLastFlush) {
   EXPECT_EQ(slave.wait(5), 128 + SIGKILL);
   for (const char* n : {"master", "slave"}) {
     const Csv c = read_csv(dir + "/" + n + ".csv");
-    ASSERT_EQ(c.header.size(), 31u) << n;
+    ASSERT_EQ(c.header.size(), teleop::node::Node::columns().size()) << n;
     EXPECT_EQ(c.bad_lines, 0u) << n;
     ASSERT_FALSE(c.rows.empty()) << n;
     const double missing_ms = (t_kill - c.rows.back()[1]) * 1e3;
@@ -638,7 +640,7 @@ TEST(Safety, SecondSigintExitsAtOnceWithoutCorruptingLogs) {
   EXPECT_TRUE(group_gone) << "a node outlived the second SIGINT by 10 s";
   for (const char* n : {"master", "slave"}) {
     const Csv c = read_csv(out + "/" + n + ".csv");
-    EXPECT_EQ(c.header.size(), 31u) << n;
+    EXPECT_EQ(c.header.size(), teleop::node::Node::columns().size()) << n;
     EXPECT_EQ(c.bad_lines, 0u) << n;
     EXPECT_TRUE(c.ends_with_newline) << n;
     EXPECT_GT(c.rows.size(), 500u) << n;
