@@ -14,12 +14,9 @@
 # Usage: tests/cluster/container_test.sh SOURCE_DIR BIN_DIR. Root. Exit 77 = skipped (not under CI=true).
 set -euo pipefail
 src=$(realpath "$1") bin=$(realpath "$2")
-t_start=$(date +%s.%N)
-since() { awk -v a="$1" -v b="$(date +%s.%N)" 'BEGIN { printf "%.1f", b - a }'; }
-skip() {
-  if [[ ${CI:-} == true ]]; then echo "container_test: FAIL (CI=true, cannot skip): $*" >&2; exit 1; fi
-  echo "container_test: SKIPPED: $*"; exit 77
-}
+test_name=container_test
+# shellcheck source=tests/cluster/common.sh
+source "$(dirname "${BASH_SOURCE[0]}")/common.sh"
 [[ $(id -u) -eq 0 ]] || skip "needs root (image mount, network namespaces, chroot)"
 for c in podman mmdebstrap ip chroot unshare python3; do
   command -v "$c" >/dev/null || skip "'$c' not found: install podman and mmdebstrap (scripts/install-deps.sh)"

@@ -14,12 +14,9 @@
 set -euo pipefail
 src=$(realpath "$1") bin=$(realpath "$2")
 doc=$src/docs/multi-host.md
-t_start=$(date +%s.%N)
-since() { awk -v a="$1" -v b="$(date +%s.%N)" 'BEGIN { printf "%.1f", b - a }'; }
-skip() {
-  if [[ ${CI:-} == true ]]; then echo "multihost_doc_test: FAIL (CI=true, cannot skip): $*" >&2; exit 1; fi
-  echo "multihost_doc_test: SKIPPED: $*"; exit 77
-}
+test_name=multihost_doc_test
+# shellcheck source=tests/cluster/common.sh
+source "$(dirname "${BASH_SOURCE[0]}")/common.sh"
 [[ $(id -u) -eq 0 ]] || skip "needs root (network namespaces)"
 command -v ip >/dev/null || skip "iproute2 missing"
 fail() { echo "multihost_doc_test: FAIL: $*" >&2; exit 1; }

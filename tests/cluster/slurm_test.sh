@@ -13,12 +13,9 @@
 # Usage: tests/cluster/slurm_test.sh SOURCE_DIR BIN_DIR. Root. Exit 77 = skipped (not under CI=true).
 set -euo pipefail
 src=$(realpath "$1") bin=$(realpath "$2")
-t_start=$(date +%s.%N)
-since() { awk -v a="$1" -v b="$(date +%s.%N)" 'BEGIN { printf "%.1f", b - a }'; }
-skip() {
-  if [[ ${CI:-} == true ]]; then echo "slurm_test: FAIL (CI=true, cannot skip): $*" >&2; exit 1; fi
-  echo "slurm_test: SKIPPED: $*"; exit 77
-}
+test_name=slurm_test
+# shellcheck source=tests/cluster/common.sh
+source "$(dirname "${BASH_SOURCE[0]}")/common.sh"
 [[ $(id -u) -eq 0 ]] || skip "needs root (slurmd runs jobs as root here)"
 for c in munged slurmctld slurmd sbatch squeue scontrol scancel sinfo; do
   command -v "$c" >/dev/null || skip "'$c' not found: install slurm-wlm and munge (scripts/install-deps.sh)"
