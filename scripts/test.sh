@@ -44,10 +44,9 @@ fi
 status=0
 if [[ "${TELEOP_SKIP_ASAN:-0}" != 1 ]]; then
   begin "asan unit tests"
-  # Three long closed-loop simulations (seconds of plant time at 0.1 ms steps, 10^4 random TDPA
-  # cases) need > 120 s in the Debug+ASan build; they allocate nothing new per step, and the release
-  # suite below runs them. Everything else runs under ASan/UBSan.
-  asan_skip='PidCouplingLoop\.PrintedGainsSensitivity|PidCouplingLoop\.ZeroDelayFollower|Tdpa\.ObservedEnergyNeverNegativeUnderDelayJitterAndLoss'
+  # The 10^4 random TDPA cases take 100 s under ASan even at -O1 (6 s in release, where the suite
+  # below runs them); everything else runs under ASan/UBSan.
+  asan_skip='Tdpa\.ObservedEnergyNeverNegativeUnderDelayJitterAndLoss'
   (cd build-asan && ctest -L unit -LE python -E "$asan_skip" -j "$jobs" --output-on-failure --timeout 300) 2>&1 | tee "$logs/asan.log" ||
     status=1
   end

@@ -26,8 +26,13 @@ void* operator new(std::size_t n) {
   if (void* p = std::malloc(n == 0 ? 1 : n)) return p;
   throw std::bad_alloc();
 }
+// GCC 12 at -O1 and above inlines these into gtest's `new TestClass` and then reports malloc'd memory
+// freed by free() as a new/delete mismatch; both sides are the replacements above, so it is not one.
+#pragma GCC diagnostic push
+#pragma GCC diagnostic ignored "-Wmismatched-new-delete"
 void operator delete(void* p) noexcept { std::free(p); }
 void operator delete(void* p, std::size_t) noexcept { std::free(p); }
+#pragma GCC diagnostic pop
 namespace teleop::safety::probe {
 std::uint64_t allocations() noexcept { return g_allocations.load(std::memory_order_relaxed); }
 }  // namespace teleop::safety::probe
