@@ -25,6 +25,19 @@ safety::ValidatorParams validator_params(const NodeParams& p) {
   v.check_age = p.same_host_clock;
   return v;
 }
+
+// The remote-state fields a sample carries, axis by axis (a message into a view, a controller's
+// outgoing state into a message).
+template <class To, class From>
+void copy_state(To& to, const From& from) {
+  for (int i = 0; i < 3; ++i) {
+    to.position[i] = from.position[i];
+    to.velocity[i] = from.velocity[i];
+    to.force[i] = from.force[i];
+    to.wave[i] = from.wave[i];
+  }
+  to.energy_J = from.energy_J;
+}
 }  // namespace
 
 Node::Node(NodeParams p, std::unique_ptr<hw::Device> device, std::unique_ptr<control::Controller> controller)
@@ -88,7 +101,29 @@ core::StateMsg Node::cycle(std::int64_t now_ns, std::int64_t wall_ns, std::span<
   if (start_ns_ < 0) start_ns_ = now_ns;
   ++cycles_;
   const double t = rel_s(now_ns);
-  double rtt = NAN, one_way = NAN;
+  const ArrivalStats a = accept_arrivals(arrivals, recv_ns);
+
+  // Link health: staleness of valid samples, DDS deadline and liveliness.
+  watchdog_.step(now_ns, have_remote_ ? remote_recv_ns_ : safety::Watchdog::kNoSample, counters_);
+  const bool link_ok = have_remote_ && watchdog_.link_ok();
+  const core::RemoteView view = remote_view(now_ns, link_ok);
+
+  const hw::Status rs = read_device();
+  const bool aligned = align(link_ok, view);
+  const NodeState st = step_safety(t, rs, link_ok, aligned);
+  record_device_fault(t, rs);
+
+  const core::Command cmd = write_command(command(t, st, view));
+
+  const control::Outgoing o = controller_->outgoing(meas_);
+  const core::StateMsg out = published_ ? published_out_ : make_out(now_ns, wall_ns, st, o);
+  published_ = false;
+  log_row(now_ns, t, st, cmd, view, a, o, out);
+  return out;
+}
+
+Node::ArrivalStats Node::accept_arrivals(std::span<const core::StateMsg> arrivals, std::int64_t recv_ns) {
+  ArrivalStats a;
   for (const auto& m : arrivals) {
     // A restarted peer numbers its samples from 1 again. While the link is down, a sample that is
     // behind in sequence but ahead on the sender's own clock of the last accepted one comes from a
@@ -108,51 +143,49 @@ core::StateMsg Node::cycle(std::int64_t now_ns, std::int64_t wall_ns, std::span<
     remote_recv_ns_ = recv_ns;
     have_remote_ = true;
     if (m.hdr.echo_seq > 0 && m.hdr.echo_t_mono_ns > 0) {
-      rtt = static_cast<double>(recv_ns - m.hdr.echo_t_mono_ns - m.hdr.echo_hold_ns) * 1e-6;
-      if (rtt_ms_.size() < rtt_ms_.capacity() || rtt_ms_.capacity() == 0) rtt_ms_.push_back(rtt);
+      a.rtt_ms = static_cast<double>(recv_ns - m.hdr.echo_t_mono_ns - m.hdr.echo_hold_ns) * 1e-6;
+      if (rtt_ms_.size() < rtt_ms_.capacity() || rtt_ms_.capacity() == 0) rtt_ms_.push_back(a.rtt_ms);
     }
     if (p_.same_host_clock) {
-      one_way = static_cast<double>(recv_ns - m.hdr.t_mono_ns) * 1e-6;
-      if (one_way_ms_.size() < one_way_ms_.capacity() || one_way_ms_.capacity() == 0) one_way_ms_.push_back(one_way);
+      a.one_way_ms = static_cast<double>(recv_ns - m.hdr.t_mono_ns) * 1e-6;
+      if (one_way_ms_.size() < one_way_ms_.capacity() || one_way_ms_.capacity() == 0) one_way_ms_.push_back(a.one_way_ms);
     }
   }
+  return a;
+}
 
-  // Link health: staleness of valid samples, DDS deadline and liveliness.
-  watchdog_.step(now_ns, have_remote_ ? remote_recv_ns_ : safety::Watchdog::kNoSample, counters_);
-  const bool link_ok = have_remote_ && watchdog_.link_ok();
-
+core::RemoteView Node::remote_view(std::int64_t now_ns, bool link_ok) const {
   core::RemoteView view;
-  if (have_remote_) {
-    view.valid = link_ok;
-    view.age_s = p_.same_host_clock ? static_cast<double>(now_ns - remote_.hdr.t_mono_ns) * 1e-9
-                                    : static_cast<double>(now_ns - remote_recv_ns_) * 1e-9;
-    for (int i = 0; i < 3; ++i) {
-      view.position[i] = remote_.position[i];
-      view.velocity[i] = remote_.velocity[i];
-      view.force[i] = remote_.force[i];
-      view.wave[i] = remote_.wave[i];
-    }
-    view.energy_J = remote_.energy_J;
-    view.seq = remote_.hdr.seq;
-  }
+  if (!have_remote_) return view;
+  view.valid = link_ok;
+  view.age_s = p_.same_host_clock ? static_cast<double>(now_ns - remote_.hdr.t_mono_ns) * 1e-9
+                                  : static_cast<double>(now_ns - remote_recv_ns_) * 1e-9;
+  copy_state(view, remote_);
+  view.seq = remote_.hdr.seq;
+  return view;
+}
 
+hw::Status Node::read_device() {
   const hw::Status read_status = pre_read_ ? pre_read_status_ : device_->read(meas_);
   pre_read_ = false;
   // A failed write() (sent after the state machine ran) counts on the next cycle, like a failed read.
   const hw::Status rs = read_status != hw::Status::Ok ? read_status : write_status_;
   if (rs != hw::Status::Ok) ++device_errors_;
+  return rs;
+}
 
+bool Node::align(bool link_ok, const core::RemoteView& view) {
   // Slave alignment: a reference in the master's units that starts at the slave's own pose and
   // moves to the master's at a bounded speed; aligned when it got there and the slave followed.
-  const bool is_slave = p_.role == Role::Slave;
-  bool aligned = !is_slave;
-  if (is_slave && sm_.state() == NodeState::Aligning && link_ok) {
-    const core::Vec3 slave_in_master = meas_.position / p_.slave_per_master;
-    if (!aligner_.started()) aligner_.start(slave_in_master);
-    aligner_.step(slave_in_master, view.position, dt_s_);
-    aligned = aligner_.aligned();
-  }
+  if (p_.role != Role::Slave) return true;
+  if (sm_.state() != NodeState::Aligning || !link_ok) return false;
+  const core::Vec3 slave_in_master = meas_.position / p_.slave_per_master;
+  if (!aligner_.started()) aligner_.start(slave_in_master);
+  aligner_.step(slave_in_master, view.position, dt_s_);
+  return aligner_.aligned();
+}
 
+NodeState Node::step_safety(double t, hw::Status rs, bool link_ok, bool aligned) {
   safety::CycleInputs in;
   in.t_s = t;
   in.device_ok = rs == hw::Status::Ok;
@@ -169,6 +202,10 @@ core::StateMsg Node::cycle(std::int64_t now_ns, std::int64_t wall_ns, std::span<
     if (prev_state_ == NodeState::Safe || prev_state_ == NodeState::Fault || prev_state_ == NodeState::Idle) hold_.release();
     prev_state_ = st;
   }
+  return st;
+}
+
+void Node::record_device_fault(double t, hw::Status rs) {
   if (rs != hw::Status::Ok) {
     // The device's own words (heartbeat lost, EMCY code, ...) once per episode or new cause; the
     // transition log keeps only the static status name.
@@ -179,28 +216,34 @@ core::StateMsg Node::cycle(std::int64_t now_ns, std::int64_t wall_ns, std::span<
     }
   }
   device_was_ok_ = rs == hw::Status::Ok;
+}
 
-  core::Command cmd;
+core::Command Node::command(double t, NodeState st, const core::RemoteView& view) {
+  const bool is_slave = p_.role == Role::Slave;
   if (st == NodeState::Engaged) {
-    cmd = controller_->step(meas_, view, dt_s_);
+    const core::Command cmd = controller_->step(meas_, view, dt_s_);
     if (const char* ev = controller_->fault_event()) faults_.push_back({t, std::string("scheme: ") + ev});
-  } else if (st == NodeState::Aligning && is_slave && aligner_.started()) {
+    return cmd;
+  }
+  if (st == NodeState::Aligning && is_slave && aligner_.started()) {
     core::RemoteView av = view;
-    const core::Vec3 prev = av.position;
     av.position = aligner_.reference();
     av.velocity = core::Vec3::Zero();
-    (void)prev;
-    cmd = controller_->step(meas_, av, dt_s_);
-  } else if (is_slave) {
+    return controller_->step(meas_, av, dt_s_);
+  }
+  if (is_slave) {
     // Safe states, and the first aligning cycle (the aligner starts on the next one): hold. Never
     // a bare zero effort on the slave: for a biased piezo drive 0 V is the end of its stroke (a
     // 100 um kick that also saturates the stage's hysteresis state).
-    cmd = hold_.step(meas_);
+    core::Command cmd = hold_.step(meas_);
     cmd.effort += p_.neutral_effort;
-  } else {
-    cmd = safety::zero_force();
+    return cmd;
   }
-  cmd = limiter_.apply(cmd, meas_, dt_s_);
+  return safety::zero_force();
+}
+
+core::Command Node::write_command(const core::Command& wanted) {
+  const core::Command cmd = limiter_.apply(wanted, meas_, dt_s_);
   if (have_cmd_) {
     for (int i = 0; i < 3; ++i) max_cmd_step_ = std::max(max_cmd_step_, std::abs(cmd.effort[i] - last_cmd_.effort[i]));
   }
@@ -208,11 +251,11 @@ core::StateMsg Node::cycle(std::int64_t now_ns, std::int64_t wall_ns, std::span<
   have_cmd_ = true;
   write_status_ = device_->write(cmd);
   device_->advance(dt_s_);
+  return cmd;
+}
 
-  const control::Outgoing o = controller_->outgoing(meas_);
-  const core::StateMsg out = published_ ? published_out_ : make_out(now_ns, wall_ns, st, o);
-  published_ = false;
-
+void Node::log_row(std::int64_t now_ns, double t, NodeState st, const core::Command& cmd, const core::RemoteView& view,
+                   const ArrivalStats& a, const control::Outgoing& o, const core::StateMsg& out) {
   const core::Vec3 ref = reference_ ? reference_(t) : core::Vec3::Constant(NAN);
   double* r = row_.data();
   std::size_t k = 0;
@@ -228,15 +271,14 @@ core::StateMsg Node::cycle(std::int64_t now_ns, std::int64_t wall_ns, std::span<
   r[k++] = view.valid ? 1.0 : 0.0;
   r[k++] = have_remote_ ? view.age_s * 1e3 : NAN;
   r[k++] = static_cast<double>(view.seq);
-  r[k++] = rtt;
-  r[k++] = one_way;
+  r[k++] = a.rtt_ms;
+  r[k++] = a.one_way_ms;
   for (int i = 0; i < 3; ++i) r[k++] = ref[i];
   r[k++] = o.energy_J;
   r[k++] = static_cast<double>(out.flags);
   for (int i = 0; i < 3; ++i) r[k++] = o.force[i];
   for (int i = 0; i < 3; ++i) r[k++] = meas_.force_aux[i];
   r[k++] = o.energy_out_J;
-  return out;
 }
 
 core::StateMsg Node::make_out(std::int64_t now_ns, std::int64_t wall_ns, NodeState st, const control::Outgoing& o) {
@@ -250,13 +292,7 @@ core::StateMsg Node::make_out(std::int64_t now_ns, std::int64_t wall_ns, NodeSta
     out.hdr.echo_t_mono_ns = remote_.hdr.t_mono_ns;
     out.hdr.echo_hold_ns = now_ns - remote_recv_ns_;
   }
-  for (int i = 0; i < 3; ++i) {
-    out.position[i] = o.position[i];
-    out.velocity[i] = o.velocity[i];
-    out.force[i] = o.force[i];
-    out.wave[i] = o.wave[i];
-  }
-  out.energy_J = o.energy_J;
+  copy_state(out, o);
   out.node_state = static_cast<std::uint32_t>(st);
   out.flags = (st == NodeState::Engaged ? core::kFlagEngaged : 0u) | (st == NodeState::Fault ? core::kFlagFault : 0u) |
               (sm_.estop_latched() ? core::kFlagEstop : 0u);

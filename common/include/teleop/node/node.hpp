@@ -14,6 +14,7 @@
 // -> outgoing sample with the echo fields.
 // RTT without clock sync: a sample echoes the newest remote (seq, sender stamp) and how long it was
 // held, so RTT = t_receive - echo_t_mono_ns - echo_hold_ns on the originator's own clock.
+#include <cmath>
 #include <functional>
 #include <memory>
 #include <span>
@@ -122,6 +123,21 @@ class Node {
  private:
   double rel_s(std::int64_t ns) const { return static_cast<double>(ns - start_ns_) * 1e-9; }
   void collect_faults();
+  // The steps of cycle(), in the order it runs them (the header's comment above describes each).
+  struct ArrivalStats {
+    double rtt_ms = NAN;      // of the last accepted arrival that echoes one of ours
+    double one_way_ms = NAN;  // of the last accepted arrival (same-host clock only)
+  };
+  ArrivalStats accept_arrivals(std::span<const core::StateMsg> arrivals, std::int64_t recv_ns);
+  core::RemoteView remote_view(std::int64_t now_ns, bool link_ok) const;
+  hw::Status read_device();
+  bool align(bool link_ok, const core::RemoteView& view);
+  NodeState step_safety(double t, hw::Status rs, bool link_ok, bool aligned);
+  void record_device_fault(double t, hw::Status rs);
+  core::Command command(double t, NodeState st, const core::RemoteView& view);
+  core::Command write_command(const core::Command& wanted);
+  void log_row(std::int64_t now_ns, double t, NodeState st, const core::Command& cmd, const core::RemoteView& view,
+               const ArrivalStats& a, const control::Outgoing& o, const core::StateMsg& out);
   core::StateMsg make_out(std::int64_t now_ns, std::int64_t wall_ns, NodeState st, const control::Outgoing& o);
 
   NodeParams p_;
