@@ -223,6 +223,103 @@ struct Lane {
   }
 };
 
+// One direction's lane options from the config: the partitions it reads and writes, its schedule,
+// seed and trace file.
+Lane::Options lane_options(const setup::ExperimentConfig& cfg, const RelayOptions& opt, const setup::Partitions& parts,
+                           bool m2s, std::int64_t epoch_ns) {
+  Lane::Options o;
+  o.name = m2s ? "m2s" : "s2m";
+  o.index = m2s ? 0 : 1;
+  o.anchor_sender_stamp = opt.anchor_sender_stamp;
+  o.hop_compensation = opt.hop_compensation;
+  o.schedule = m2s ? cfg.network.m2s : cfg.network.s2m;
+  o.seed = setup::channel_seed(cfg, m2s);
+  o.epoch_ns = epoch_ns;
+  o.rx_partition = m2s ? parts.m2s_tx : parts.s2m_tx;
+  o.tx_partition = m2s ? parts.m2s_rx : parts.s2m_rx;
+  o.trace_path = opt.out_dir + "/netem_" + o.name + ".csv";
+  o.flush_ms = static_cast<int>(cfg.log_flush_ms);
+  // Enough for the run at 2 kHz (duplicates) so that the listener does not allocate; capped.
+  o.expected_samples = static_cast<std::size_t>(std::min(cfg.duration_s * 2200.0 + 4096.0, 4.0e6));
+  return o;
+}
+
+// The relay's side of the control topic: NetemStats out at stats_hz, the nodes' stop in.
+class ControlLink {
+ public:
+  ControlLink(const setup::ExperimentConfig& cfg, const dds::Participant& pp, const setup::Partitions& parts)
+      : session_id_(cfg.session_id),
+        ctl_topic_(pp, "teleop_control"),
+        stats_topic_(pp, "teleop_netem_stats"),
+        qos_(dds::make_qos_profile("reliable", 1e6, 1e6, 16)),
+        ctl_reader_(pp, ctl_topic_, qos_, parts.control),
+        stats_writer_(pp, stats_topic_, qos_, parts.control) {
+    ctl_.reserve(16);
+  }
+
+  void publish_stats(Lane& lane) {
+    core::NetemStatsMsg st;
+    st.seq = ++stats_seq_;
+    st.session_id = session_id_;
+    st.t_mono_ns = core::mono_ns();
+    st.direction = lane.index;
+    {
+      std::lock_guard<std::mutex> lk(lane.mu);
+      const auto& cs = lane.channel.stats();
+      st.received = cs.sent;
+      st.dropped = cs.dropped;
+      st.duplicated = cs.duplicated;
+      st.reordered = cs.reordered;
+      st.released = lane.released;
+      st.delay_mean_ms = lane.delay_ms.empty() ? 0.0 : lane.delay_sum_ms / static_cast<double>(lane.delay_ms.size());
+      st.delay_max_ms = lane.delay_max_ms;
+    }
+    stats_writer_.write(dds::to_dds(st));
+  }
+
+  /// Waits up to `timeout` for control messages; true when this session's STOP or ESTOP came.
+  bool wait_for_stop(std::chrono::milliseconds timeout) {
+    ctl_reader_.wait(timeout);
+    ctl_.clear();
+    ctl_reader_.take_all(ctl_);
+    bool stop = false;
+    for (const auto& c : ctl_) {
+      stop = stop || (c.session_id == session_id_ &&
+                      (c.command == teleop_msg_CMD_STOP || c.command == teleop_msg_CMD_ESTOP));
+    }
+    return stop;
+  }
+
+ private:
+  std::uint64_t session_id_;
+  dds::Topic<teleop_msg_Control> ctl_topic_;
+  dds::Topic<teleop_msg_NetemStats> stats_topic_;
+  dds::QosProfile qos_;
+  dds::Reader<teleop_msg_Control> ctl_reader_;
+  dds::Writer<teleop_msg_NetemStats> stats_writer_;
+  std::vector<teleop_msg_Control> ctl_;
+  std::uint64_t stats_seq_ = 0;
+};
+
+// Serves the control topic until this session's stop (plus a short drain), `stop`, or `hard_end`.
+void serve(ControlLink& ctl, Lane& m2s, Lane& s2m, double stats_hz, std::int64_t epoch, std::int64_t hard_end,
+           std::atomic<bool>& stop) {
+  std::int64_t drain_until = -1;
+  std::int64_t next_stats = epoch;
+  const std::int64_t stats_period = core::s_to_ns(1.0 / stats_hz);
+  while (!stop.load()) {
+    const bool stop_msg = ctl.wait_for_stop(std::chrono::milliseconds(10));
+    const std::int64_t now = core::mono_ns();
+    if (now >= next_stats) {
+      ctl.publish_stats(m2s);
+      ctl.publish_stats(s2m);
+      next_stats = std::max(next_stats + stats_period, now);
+    }
+    if (stop_msg && drain_until < 0) drain_until = now + core::s_to_ns(0.2);  // the nodes are stopping: a short drain, then exit
+    if ((drain_until >= 0 && now >= drain_until) || now >= hard_end) break;
+  }
+}
+
 }  // namespace
 
 int run_relay(const setup::ExperimentConfig& cfg, const RelayOptions& opt, std::atomic<bool>& stop) {
@@ -241,23 +338,12 @@ int run_relay(const setup::ExperimentConfig& cfg, const RelayOptions& opt, std::
   const setup::Partitions parts = setup::partitions_for(cfg);
   dds::Participant pp(setup::effective_domain(cfg), setup::cyclone_xml_for(cfg, setup::Participant::Netem));
   dds::Topic<teleop_msg_State> topic(pp, "teleop_state");
-  dds::Topic<teleop_msg_Control> ctl_topic(pp, "teleop_control");
-  dds::Topic<teleop_msg_NetemStats> stats_topic(pp, "teleop_netem_stats");
+  ControlLink ctl(cfg, pp, parts);
   const dds::QosProfile qos = dds::make_qos_profile(cfg.dds.qos, cfg.dds.deadline_ms, cfg.dds.lease_ms, cfg.dds.depth);
-  const dds::QosProfile ctl_qos = dds::make_qos_profile("reliable", 1e6, 1e6, 16);
-  dds::Reader<teleop_msg_Control> ctl_reader(pp, ctl_topic, ctl_qos, parts.control);
-  dds::Writer<teleop_msg_NetemStats> stats_writer(pp, stats_topic, ctl_qos, parts.control);
 
   const std::int64_t epoch = core::mono_ns();
-  const int flush_ms = static_cast<int>(cfg.log_flush_ms);
-  // Enough for the run at 2 kHz (duplicates) so that the listener does not allocate; capped.
-  const auto expected = static_cast<std::size_t>(std::min(cfg.duration_s * 2200.0 + 4096.0, 4.0e6));
-  Lane m2s({"m2s", 0, opt.anchor_sender_stamp, opt.hop_compensation, cfg.network.m2s, setup::channel_seed(cfg, true),
-            epoch, parts.m2s_tx, parts.m2s_rx, opt.out_dir + "/netem_m2s.csv", flush_ms, expected},
-           pp, topic, qos);
-  Lane s2m({"s2m", 1, opt.anchor_sender_stamp, opt.hop_compensation, cfg.network.s2m, setup::channel_seed(cfg, false),
-            epoch, parts.s2m_tx, parts.s2m_rx, opt.out_dir + "/netem_s2m.csv", flush_ms, expected},
-           pp, topic, qos);
+  Lane m2s(lane_options(cfg, opt, parts, true, epoch), pp, topic, qos);
+  Lane s2m(lane_options(cfg, opt, parts, false, epoch), pp, topic, qos);
 
   const auto spin_ns = static_cast<std::int64_t>(opt.spin_us * 1e3);
   std::thread rel_m2s([&] { m2s.release_loop(spin_ns); });
@@ -268,51 +354,7 @@ int run_relay(const setup::ExperimentConfig& cfg, const RelayOptions& opt, std::
   m2s.on_arrival();
   s2m.on_arrival();
 
-  std::vector<teleop_msg_Control> ctl;
-  ctl.reserve(16);
-  const std::int64_t hard_end = epoch + core::s_to_ns(cfg.duration_s + cfg.dds.match_timeout_s + 10.0);
-  std::int64_t drain_until = -1;
-  std::int64_t next_stats = epoch;
-  std::uint64_t stats_seq = 0;
-  const std::int64_t stats_period = core::s_to_ns(1.0 / opt.stats_hz);
-  auto publish_stats = [&](Lane& lane) {
-    core::NetemStatsMsg st;
-    st.seq = ++stats_seq;
-    st.session_id = cfg.session_id;
-    st.t_mono_ns = core::mono_ns();
-    st.direction = lane.index;
-    {
-      std::lock_guard<std::mutex> lk(lane.mu);
-      const auto& cs = lane.channel.stats();
-      st.received = cs.sent;
-      st.dropped = cs.dropped;
-      st.duplicated = cs.duplicated;
-      st.reordered = cs.reordered;
-      st.released = lane.released;
-      st.delay_mean_ms = lane.delay_ms.empty() ? 0.0 : lane.delay_sum_ms / static_cast<double>(lane.delay_ms.size());
-      st.delay_max_ms = lane.delay_max_ms;
-    }
-    stats_writer.write(dds::to_dds(st));
-  };
-
-  while (!stop.load()) {
-    ctl_reader.wait(std::chrono::milliseconds(10));
-    const std::int64_t now = core::mono_ns();
-    if (now >= next_stats) {
-      publish_stats(m2s);
-      publish_stats(s2m);
-      next_stats = std::max(next_stats + stats_period, now);
-    }
-    ctl.clear();
-    ctl_reader.take_all(ctl);
-    for (const auto& c : ctl) {
-      if (c.session_id == cfg.session_id && (c.command == teleop_msg_CMD_STOP || c.command == teleop_msg_CMD_ESTOP) &&
-          drain_until < 0) {
-        drain_until = now + core::s_to_ns(0.2);  // the nodes are stopping: a short drain, then exit
-      }
-    }
-    if ((drain_until >= 0 && now >= drain_until) || now >= hard_end) break;
-  }
+  serve(ctl, m2s, s2m, opt.stats_hz, epoch, epoch + core::s_to_ns(cfg.duration_s + cfg.dds.match_timeout_s + 10.0), stop);
   for (Lane* l : {&m2s, &s2m}) {
     std::lock_guard<std::mutex> lk(l->mu);
     l->closed = true;
