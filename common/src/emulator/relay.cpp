@@ -22,13 +22,15 @@
 #include "teleop/dds/endpoint.hpp"
 #include "teleop/net/channel.hpp"
 #include "teleop/net/delay_line.hpp"
+#include "teleop/net/inline_link.hpp"
 #include "teleop/setup/dds.hpp"
 
 namespace teleop::emulator {
 namespace {
 
-// What one sample costs on the wire for `rate`: payload + RTPS DATA submessage + UDP/IP headers.
-constexpr std::size_t kWireBytes = sizeof(teleop_msg_State) + 28 + 20 + 8;
+// What one sample costs on the wire for `rate`: the inline link's and the virtual runner's figure.
+constexpr std::size_t kWireBytes = net::kStateWireBytes;
+static_assert(sizeof(teleop_msg_State) == sizeof(core::StateMsg), "the DDS sample and core::StateMsg differ in size");
 constexpr std::int64_t kNever = std::numeric_limits<std::int64_t>::max();
 
 struct Held {

@@ -14,6 +14,7 @@
 #include "teleop/core/error.hpp"
 #include "teleop/net/channel.hpp"
 #include "teleop/net/delay_line.hpp"
+#include "teleop/net/inline_link.hpp"
 #include "teleop/setup/factory.hpp"
 #include "teleop/metrics/metrics.hpp"
 #include "teleop/runner/run.hpp"
@@ -108,14 +109,13 @@ bool run_virtual(const setup::ExperimentConfig& cfg, const std::string& out_dir,
   std::int64_t mk = 0, sk = 0;
   std::vector<core::StateMsg> arrivals;
   arrivals.reserve(256);
-  constexpr std::size_t kSampleBytes = sizeof(core::StateMsg) + 28 + 20 + 8;  // payload + UDP/IP + RTPS, approx.
 
   auto send = [&](Direction& d, const core::StateMsg& msg, std::int64_t t) {
     if (!d.channel) {
       d.line.push(t + base_ns, msg);
       return;
     }
-    const net::Decision dec = d.channel->on_send(t, kSampleBytes);
+    const net::Decision dec = d.channel->on_send(t, net::kStateWireBytes);
     if (dec.lost()) {
       const double row[] = {static_cast<double>(msg.hdr.seq), core::ns_to_s(t - epoch), NAN, 0.0};
       d.trace->row(row);
