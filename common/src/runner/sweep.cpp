@@ -68,23 +68,110 @@ std::string override_for(const std::string& key, const std::string& tmpl, const 
   return key + "=" + fill(tmpl, scalar_text(value));
 }
 
+// `base:` (a file, relative to the sweep file) or `base_config:` (inline) into plan.base.
+void load_base(core::ConfigNode& top, const std::string& sweep_path, SweepPlan& plan) {
+  if (auto inl = top.get_node("base_config")) {
+    plan.base = *inl;
+    return;
+  }
+  const std::string base = top.get_string("base", "");
+  if (base.empty()) throw core::ConfigError(sweep_path + ": needs `base:` (an experiment file) or `base_config:`");
+  const fs::path dir = fs::path(sweep_path).parent_path();
+  plan.base_path = fs::path(base).is_absolute() ? base : (dir / base).string();
+  plan.base = core::load_yaml_file(plan.base_path);
+  // A trace (or credentials) named in the base file is relative to that file, as in `teleop run`.
+  setup::absolutize_paths(plan.base, fs::path(plan.base_path).parent_path());
+}
+
+// mode grid: every combination of the axes' values, the last axis varying fastest.
+void grid_points(SweepPlan& plan) {
+  std::size_t total = 1;
+  for (const auto& a : plan.axes) total *= a.values.size();
+  if (total > 100000) throw core::ConfigError("axes: the grid has " + std::to_string(total) + " points (limit 100000)");
+  for (std::size_t p = 0; p < total; ++p) {
+    SweepPoint pt;
+    pt.index = p;
+    std::size_t rem = p;
+    for (std::size_t ai = plan.axes.size(); ai-- > 0;) {
+      const auto& ax = plan.axes[ai];
+      const std::size_t vi = rem % ax.values.size();
+      rem /= ax.values.size();
+      pt.values.insert(pt.values.begin(), scalar_text(ax.values[vi]));
+      // Axes are visited last to first, so each axis's block goes in front, its keys in order.
+      std::vector<std::string> block;
+      for (const auto& [k, t] : ax.templated) block.push_back(override_for(k, t, ax.values[vi]));
+      pt.overrides.insert(pt.overrides.begin(), block.begin(), block.end());
+    }
+    plan.points.push_back(pt);
+  }
+}
+
+// mode list: `points:`, each a map axis -> value.
+void list_points(core::ConfigNode& top, SweepPlan& plan) {
+  auto pts = top.get_node("points");
+  if (!pts || !pts->IsSequence() || pts->size() == 0) throw core::ConfigError("points: mode list needs a non-empty list");
+  for (std::size_t p = 0; p < pts->size(); ++p) {
+    SweepPoint pt;
+    pt.index = p;
+    const YAML::Node& m = (*pts)[p];
+    if (!m.IsMap()) throw core::ConfigError("points[" + std::to_string(p) + "]: expected a map axis -> value");
+    for (const auto& ax : plan.axes) {
+      if (!m[ax.name]) throw core::ConfigError("points[" + std::to_string(p) + "]: no value for axis '" + ax.name + "'");
+      pt.values.push_back(scalar_text(m[ax.name]));
+      for (const auto& [k, t] : ax.templated) pt.overrides.push_back(override_for(k, t, m[ax.name]));
+    }
+    plan.points.push_back(pt);
+  }
+}
+
+// The axis whose key a config error mentions, if any: the key itself or, for an unknown key below
+// a known map ("unknown key 'scheme.gains.link9'" for scheme.gains.link9.kp), its longest parent
+// path of two or more parts that the message mentions. "" when none does.
+std::string axis_named_in(const SweepPlan& plan, const std::string& what) {
+  std::string axis;
+  std::size_t best = 0;
+  for (const auto& ax : plan.axes) {
+    for (const auto& [k, t] : ax.templated) {
+      for (std::string p = k; p.find('.') != std::string::npos; p = p.substr(0, p.rfind('.'))) {
+        if (p.size() > best && what.find(p) != std::string::npos) {
+          best = p.size();
+          axis = ax.name;
+        }
+      }
+    }
+  }
+  return axis;
+}
+
+// Parses one point's config, so a bad axis fails before any run starts; the error names the axis.
+void validate_point(const SweepPlan& plan, const SweepPoint& pt) {
+  YAML::Node cfg = YAML::Clone(plan.base);
+  for (const auto& o : plan.common_overrides) core::apply_override(cfg, o);
+  for (std::size_t ai = 0, oi = 0; ai < plan.axes.size(); ++ai) {
+    for (std::size_t k = 0; k < plan.axes[ai].templated.size(); ++k, ++oi) {
+      try {
+        core::apply_override(cfg, pt.overrides[oi]);
+      } catch (const core::ConfigError& e) {
+        throw core::ConfigError("axis '" + plan.axes[ai].name + "': " + e.what());
+      }
+    }
+  }
+  try {
+    (void)setup::parse_experiment(cfg);
+  } catch (const core::ConfigError& e) {
+    const std::string axis = axis_named_in(plan, e.what());
+    throw core::ConfigError((axis.empty() ? std::string("sweep point ") + pt.id : "axis '" + axis + "' (point " + pt.id + ")") +
+                            ": " + e.what());
+  }
+}
+
 }  // namespace
 
 SweepPlan plan_sweep(const std::string& sweep_path) {
   SweepPlan plan;
   YAML::Node root = core::load_yaml_file(sweep_path);
   core::ConfigNode top(root, "");
-  const fs::path dir = fs::path(sweep_path).parent_path();
-  if (auto inl = top.get_node("base_config")) {
-    plan.base = *inl;
-  } else {
-    const std::string base = top.get_string("base", "");
-    if (base.empty()) throw core::ConfigError(sweep_path + ": needs `base:` (an experiment file) or `base_config:`");
-    plan.base_path = fs::path(base).is_absolute() ? base : (dir / base).string();
-    plan.base = core::load_yaml_file(plan.base_path);
-    // A trace (or credentials) named in the base file is relative to that file, as in `teleop run`.
-    setup::absolutize_paths(plan.base, fs::path(plan.base_path).parent_path());
-  }
+  load_base(top, sweep_path, plan);
   if (auto set = top.get_node("set")) {
     if (!set->IsMap()) throw core::ConfigError("set: expected a map key -> value");
     for (auto it = set->begin(); it != set->end(); ++it) {
@@ -95,44 +182,12 @@ SweepPlan plan_sweep(const std::string& sweep_path) {
   auto axes = top.get_node("axes");
   if (!axes || !axes->IsSequence() || axes->size() == 0) throw core::ConfigError("axes: need a non-empty list of axes");
   for (std::size_t i = 0; i < axes->size(); ++i) plan.axes.push_back(parse_axis((*axes)[i], i));
-
   if (mode == "grid") {
-    std::size_t total = 1;
-    for (const auto& a : plan.axes) total *= a.values.size();
-    if (total > 100000) throw core::ConfigError("axes: the grid has " + std::to_string(total) + " points (limit 100000)");
-    for (std::size_t p = 0; p < total; ++p) {
-      SweepPoint pt;
-      pt.index = p;
-      std::size_t rem = p;
-      for (std::size_t ai = plan.axes.size(); ai-- > 0;) {
-        const auto& ax = plan.axes[ai];
-        const std::size_t vi = rem % ax.values.size();
-        rem /= ax.values.size();
-        pt.values.insert(pt.values.begin(), scalar_text(ax.values[vi]));
-        // Axes are visited last to first, so each axis's block goes in front, its keys in order.
-        std::vector<std::string> block;
-        for (const auto& [k, t] : ax.templated) block.push_back(override_for(k, t, ax.values[vi]));
-        pt.overrides.insert(pt.overrides.begin(), block.begin(), block.end());
-      }
-      plan.points.push_back(pt);
-    }
+    grid_points(plan);
+    top.accept("points");
   } else {
-    auto pts = top.get_node("points");
-    if (!pts || !pts->IsSequence() || pts->size() == 0) throw core::ConfigError("points: mode list needs a non-empty list");
-    for (std::size_t p = 0; p < pts->size(); ++p) {
-      SweepPoint pt;
-      pt.index = p;
-      const YAML::Node& m = (*pts)[p];
-      if (!m.IsMap()) throw core::ConfigError("points[" + std::to_string(p) + "]: expected a map axis -> value");
-      for (const auto& ax : plan.axes) {
-        if (!m[ax.name]) throw core::ConfigError("points[" + std::to_string(p) + "]: no value for axis '" + ax.name + "'");
-        pt.values.push_back(scalar_text(m[ax.name]));
-        for (const auto& [k, t] : ax.templated) pt.overrides.push_back(override_for(k, t, m[ax.name]));
-      }
-      plan.points.push_back(pt);
-    }
+    list_points(top, plan);
   }
-  if (mode == "grid") top.accept("points");
   top.finish();
 
   char id[16];
@@ -140,42 +195,7 @@ SweepPlan plan_sweep(const std::string& sweep_path) {
     std::snprintf(id, sizeof id, "p%04zu", pt.index);
     pt.id = id;
   }
-  // Validate every point now, so a bad axis fails before any run starts.
-  for (const auto& pt : plan.points) {
-    YAML::Node cfg = YAML::Clone(plan.base);
-    for (const auto& o : plan.common_overrides) core::apply_override(cfg, o);
-    for (std::size_t ai = 0, oi = 0; ai < plan.axes.size(); ++ai) {
-      for (std::size_t k = 0; k < plan.axes[ai].templated.size(); ++k, ++oi) {
-        try {
-          core::apply_override(cfg, pt.overrides[oi]);
-        } catch (const core::ConfigError& e) {
-          throw core::ConfigError("axis '" + plan.axes[ai].name + "': " + e.what());
-        }
-      }
-    }
-    try {
-      (void)setup::parse_experiment(cfg);
-    } catch (const core::ConfigError& e) {
-      // Name the axis whose key the message mentions, if any: the key itself or, for an unknown
-      // key below a known map ("unknown key 'scheme.gains.link9'" for scheme.gains.link9.kp), its
-      // longest parent path of two or more parts that the message mentions.
-      std::string axis;
-      std::size_t best = 0;
-      const std::string what = e.what();
-      for (const auto& ax : plan.axes) {
-        for (const auto& [k, t] : ax.templated) {
-          for (std::string p = k; p.find('.') != std::string::npos; p = p.substr(0, p.rfind('.'))) {
-            if (p.size() > best && what.find(p) != std::string::npos) {
-              best = p.size();
-              axis = ax.name;
-            }
-          }
-        }
-      }
-      throw core::ConfigError((axis.empty() ? std::string("sweep point ") + pt.id : "axis '" + axis + "' (point " + pt.id + ")") +
-                              ": " + e.what());
-    }
-  }
+  for (const auto& pt : plan.points) validate_point(plan, pt);
   return plan;
 }
 
@@ -357,6 +377,168 @@ MergeResult merge_sweep(const SweepRequest& req) {
   return r;
 }
 
+namespace {
+
+// This process's points: all of them, or this shard's.
+std::set<std::string> own_points(const SweepPlan& plan, const SweepRequest& req) {
+  std::set<std::string> mine;
+  for (const auto& pt : plan.points) {
+    if (!req.shard || pt.index % req.shard->count == req.shard->index) mine.insert(pt.id);
+  }
+  return mine;
+}
+
+// Working directories left by a killed run of these points (this shard's only: other shards may
+// be writing theirs right now).
+void remove_stale_work_dirs(const std::string& out_dir, const std::set<std::string>& mine) {
+  std::error_code ec;
+  std::vector<fs::path> stale;
+  for (const auto& e : fs::directory_iterator(out_dir, ec)) {
+    const std::string n = e.path().filename().string();
+    const auto infix = n.find(kTmpInfix);
+    if (n.size() > 1 && n[0] == '.' && infix != std::string::npos && mine.count(n.substr(1, infix - 1))) {
+      stale.push_back(e.path());
+    }
+  }
+  for (const auto& p : stale) fs::remove_all(p, ec);  // not while iterating the directory
+}
+
+// Finished points are kept (counted in `already`); partial or failed ones (no metrics.json) are
+// cleared and returned, to be redone.
+std::vector<const SweepPoint*> points_to_run(const SweepPlan& plan, const std::string& out_dir,
+                                             const std::set<std::string>& mine, std::size_t& already) {
+  std::error_code ec;
+  std::vector<const SweepPoint*> todo;
+  for (const auto& pt : plan.points) {
+    if (!mine.count(pt.id)) continue;
+    const std::string pdir = out_dir + "/" + pt.id;
+    if (is_done(pdir)) {
+      ++already;
+    } else {
+      fs::remove_all(pdir, ec);
+      todo.push_back(&pt);
+    }
+  }
+  return todo;
+}
+
+// Runs one point in its working directory; the exit code and, when it threw, the cause.
+int run_point(const SweepRequest& req, const SweepPlan& plan, const SweepPoint& pt, const std::string& work_dir,
+              std::atomic<bool>& stop, std::string& cause) {
+  RunRequest rr;
+  rr.out_dir = work_dir;
+  rr.is_virtual = !req.live;
+  rr.quiet = true;
+  rr.bin_dir = req.bin_dir;
+  int rc = core::kExitFailed;
+  try {
+    YAML::Node cfgn = YAML::Clone(plan.base);
+    for (const auto& o : plan.common_overrides) core::apply_override(cfgn, o);
+    for (const auto& o : pt.overrides) core::apply_override(cfgn, o);
+    core::apply_override(cfgn, "experiment.session_id=" + std::to_string(((core::mono_ns() * 2654435761ull) ^ pt.index) % (1ull << 60) + 1));
+    const setup::ExperimentConfig cfg = setup::parse_experiment(cfgn);
+    rc = run_experiment(rr, cfg, nullptr, &stop);
+    if (rc == core::kExitFailed && fs::exists(rr.out_dir + "/metrics.json")) rc = core::kExitOk;  // ran; unstable is a result
+  } catch (const std::exception& e) {
+    cause = e.what();
+  }
+  return rc;
+}
+
+// The points of one sweep process, run by a pool of workers, and its progress line.
+class SweepRun {
+ public:
+  SweepRun(const SweepRequest& req, const SweepPlan& plan, std::vector<const SweepPoint*> todo, std::size_t already,
+           std::size_t planned, std::atomic<bool>& stop)
+      : req_(req), plan_(plan), todo_(std::move(todo)), already_(already), planned_(planned), stop_(stop),
+        tty_(isatty(STDOUT_FILENO) && !req.quiet), t0_(core::mono_ns()) {}
+
+  void run(int workers) {
+    std::vector<std::thread> pool;
+    for (int i = 0; i < workers; ++i) pool.emplace_back([this] { work(); });
+    for (auto& t : pool) t.join();
+    if (tty_) std::printf("\n");
+  }
+  std::size_t done() const { return done_; }
+  std::size_t failed() const { return failed_; }
+
+ private:
+  void work() {
+    for (;;) {
+      const SweepPoint* pt = nullptr;
+      {
+        std::lock_guard<std::mutex> lk(mu_);
+        if (stop_.load() || next_ >= todo_.size()) return;
+        pt = todo_[next_++];
+      }
+      const std::string work_dir = req_.out_dir + "/." + pt->id + kTmpInfix + process_tag();
+      std::string cause;
+      const int rc = run_point(req_, plan_, *pt, work_dir, stop_, cause);
+      std::lock_guard<std::mutex> lk(mu_);
+      if (!finish_point(*pt, work_dir, rc, cause)) continue;
+      ++done_;
+      if (!req_.shard) write_summary(plan_, req_.out_dir);
+      if (!req_.quiet) progress(*pt);
+    }
+  }
+
+  // Records a failure and publishes the point's directory; false when the point was interrupted
+  // (its partial directory is removed, to be redone next time). Called with mu_ held.
+  bool finish_point(const SweepPoint& pt, const std::string& work_dir, int rc, const std::string& cause) {
+    std::error_code ec;
+    const std::string final_dir = req_.out_dir + "/" + pt.id;
+    if (rc != core::kExitOk) {
+      if (stop_.load() && !fs::exists(work_dir + "/metrics.json")) {
+        fs::remove_all(work_dir, ec);  // interrupted: partial, redo next time
+        return false;
+      }
+      ++failed_;
+      fs::create_directories(work_dir, ec);
+      if (!fs::exists(work_dir + "/FAILED")) core::write_file_atomic(work_dir + "/FAILED", (cause.empty() ? "run failed" : cause) + "\n");
+      spdlog::warn("sweep point {} failed: {}", pt.id, cause.empty() ? "see " + final_dir + "/FAILED" : cause);
+    }
+    // Publish the whole point at once. A finished copy already there (a duplicate run of the
+    // same shard) wins and ours goes; anything else there is a leftover and is replaced.
+    if (is_done(final_dir)) {
+      fs::remove_all(work_dir, ec);
+    } else {
+      fs::remove_all(final_dir, ec);
+      fs::rename(work_dir, final_dir, ec);
+      if (ec) {
+        spdlog::error("sweep point {}: cannot rename {} to {}: {}", pt.id, work_dir, final_dir, ec.message());
+        ++failed_;
+      }
+    }
+    return true;
+  }
+
+  void progress(const SweepPoint& pt) {
+    const double el = core::ns_to_s(core::mono_ns() - t0_);
+    const double eta = el / static_cast<double>(done_) * static_cast<double>(todo_.size() - done_);
+    if (tty_) {
+      std::printf("\r[%zu/%zu] %3.0f%%  elapsed %s  ETA %s  failed %zu   ", done_ + already_, planned_,
+                  100.0 * static_cast<double>(done_ + already_) / static_cast<double>(planned_), hms(el).c_str(),
+                  hms(eta).c_str(), failed_);
+    } else {
+      std::printf("point %s done (%zu/%zu), elapsed %.1f s, ETA %.1f s\n", pt.id.c_str(), done_ + already_, planned_,
+                  el, eta);
+    }
+    std::fflush(stdout);
+  }
+
+  const SweepRequest& req_;
+  const SweepPlan& plan_;
+  const std::vector<const SweepPoint*> todo_;
+  const std::size_t already_, planned_;
+  std::atomic<bool>& stop_;
+  const bool tty_;
+  const std::int64_t t0_;
+  std::mutex mu_;
+  std::size_t next_ = 0, done_ = 0, failed_ = 0;
+};
+
+}  // namespace
+
 int run_sweep(const SweepRequest& req, std::atomic<bool>* stop_in) {
   if (req.merge && req.shard) throw core::ConfigError("--merge and --shard: a merge reads every shard's points; give one of them");
   if (req.merge) {
@@ -371,39 +553,14 @@ int run_sweep(const SweepRequest& req, std::atomic<bool>* stop_in) {
   record_sweep_file(req, sharded);
   std::atomic<bool>& stop = stop_in ? *stop_in : core::install_stop_signals();
 
-  std::set<std::string> mine;
-  for (const auto& pt : plan.points) {
-    if (!sharded || pt.index % req.shard->count == req.shard->index) mine.insert(pt.id);
-  }
-  // Working directories left by a killed run of these points (this shard's only: other shards may
-  // be writing theirs right now).
-  std::vector<fs::path> stale;
-  for (const auto& e : fs::directory_iterator(req.out_dir, ec)) {
-    const std::string n = e.path().filename().string();
-    const auto infix = n.find(kTmpInfix);
-    if (n.size() > 1 && n[0] == '.' && infix != std::string::npos && mine.count(n.substr(1, infix - 1))) {
-      stale.push_back(e.path());
-    }
-  }
-  for (const auto& p : stale) fs::remove_all(p, ec);  // not while iterating the directory
-  // Finished points are kept; partial or failed ones (no metrics.json) are cleared and redone.
-  std::vector<const SweepPoint*> todo;
+  const std::set<std::string> mine = own_points(plan, req);
+  remove_stale_work_dirs(req.out_dir, mine);
   std::size_t already = 0;
-  for (const auto& pt : plan.points) {
-    if (!mine.count(pt.id)) continue;
-    const std::string pdir = req.out_dir + "/" + pt.id;
-    if (is_done(pdir)) {
-      ++already;
-    } else {
-      fs::remove_all(pdir, ec);
-      todo.push_back(&pt);
-    }
-  }
+  std::vector<const SweepPoint*> todo = points_to_run(plan, req.out_dir, mine, already);
   const std::size_t planned = mine.size();
   if (!sharded) write_summary(plan, req.out_dir);
   const int jobs = req.jobs > 0 ? req.jobs : std::max(1, static_cast<int>(std::thread::hardware_concurrency()));
   const int workers = req.live ? 1 : jobs;  // live points share the machine's clock: one at a time
-  const bool tty = isatty(STDOUT_FILENO) && !req.quiet;
   if (!req.quiet) {
     if (sharded) {
       std::printf("sweep shard %zu/%zu: %zu of %zu points (%zu already done, %zu to run), %d job(s), %s\n",
@@ -416,95 +573,24 @@ int run_sweep(const SweepRequest& req, std::atomic<bool>* stop_in) {
     std::fflush(stdout);
   }
 
-  std::mutex mu;
-  std::size_t next = 0, done = 0, failed = 0;
-  const std::int64_t t0 = core::mono_ns();
-  auto worker = [&] {
-    for (;;) {
-      const SweepPoint* pt = nullptr;
-      {
-        std::lock_guard<std::mutex> lk(mu);
-        if (stop.load() || next >= todo.size()) return;
-        pt = todo[next++];
-      }
-      RunRequest rr;
-      const std::string final_dir = req.out_dir + "/" + pt->id;
-      rr.out_dir = req.out_dir + "/." + pt->id + kTmpInfix + process_tag();
-      rr.is_virtual = !req.live;
-      rr.quiet = true;
-      rr.bin_dir = req.bin_dir;
-      int rc = core::kExitFailed;
-      std::string cause;
-      try {
-        YAML::Node cfgn = YAML::Clone(plan.base);
-        for (const auto& o : plan.common_overrides) core::apply_override(cfgn, o);
-        for (const auto& o : pt->overrides) core::apply_override(cfgn, o);
-        core::apply_override(cfgn, "experiment.session_id=" + std::to_string(((core::mono_ns() * 2654435761ull) ^ pt->index) % (1ull << 60) + 1));
-        const setup::ExperimentConfig cfg = setup::parse_experiment(cfgn);
-        rc = run_experiment(rr, cfg, nullptr, &stop);
-        if (rc == core::kExitFailed && fs::exists(rr.out_dir + "/metrics.json")) rc = core::kExitOk;  // ran; unstable is a result
-      } catch (const std::exception& e) {
-        cause = e.what();
-      }
-      std::lock_guard<std::mutex> lk(mu);
-      if (rc != core::kExitOk) {
-        if (stop.load() && !fs::exists(rr.out_dir + "/metrics.json")) {
-          fs::remove_all(rr.out_dir, ec);  // interrupted: partial, redo next time
-          continue;
-        }
-        ++failed;
-        fs::create_directories(rr.out_dir, ec);
-        if (!fs::exists(rr.out_dir + "/FAILED")) core::write_file_atomic(rr.out_dir + "/FAILED", (cause.empty() ? "run failed" : cause) + "\n");
-        spdlog::warn("sweep point {} failed: {}", pt->id, cause.empty() ? "see " + final_dir + "/FAILED" : cause);
-      }
-      // Publish the whole point at once. A finished copy already there (a duplicate run of the
-      // same shard) wins and ours goes; anything else there is a leftover and is replaced.
-      if (is_done(final_dir)) {
-        fs::remove_all(rr.out_dir, ec);
-      } else {
-        fs::remove_all(final_dir, ec);
-        fs::rename(rr.out_dir, final_dir, ec);
-        if (ec) {
-          spdlog::error("sweep point {}: cannot rename {} to {}: {}", pt->id, rr.out_dir, final_dir, ec.message());
-          ++failed;
-        }
-      }
-      ++done;
-      if (!sharded) write_summary(plan, req.out_dir);
-      if (!req.quiet) {
-        const double el = core::ns_to_s(core::mono_ns() - t0);
-        const double eta = el / static_cast<double>(done) * static_cast<double>(todo.size() - done);
-        if (tty) {
-          std::printf("\r[%zu/%zu] %3.0f%%  elapsed %s  ETA %s  failed %zu   ", done + already, planned,
-                      100.0 * static_cast<double>(done + already) / static_cast<double>(planned), hms(el).c_str(),
-                      hms(eta).c_str(), failed);
-        } else {
-          std::printf("point %s done (%zu/%zu), elapsed %.1f s, ETA %.1f s\n", pt->id.c_str(), done + already,
-                      planned, el, eta);
-        }
-        std::fflush(stdout);
-      }
-    }
-  };
-  std::vector<std::thread> pool;
-  for (int i = 0; i < workers; ++i) pool.emplace_back(worker);
-  for (auto& t : pool) t.join();
+  SweepRun sweep(req, plan, std::move(todo), already, planned, stop);
+  sweep.run(workers);
   if (!sharded) write_summary(plan, req.out_dir);
-  if (tty) std::printf("\n");
   if (stop.load()) {
-    std::printf("sweep interrupted: %zu of %zu points finished; rerun the same command to resume\n", done + already,
-                planned);
+    std::printf("sweep interrupted: %zu of %zu points finished; rerun the same command to resume\n",
+                sweep.done() + already, planned);
     return core::kExitFailed;
   }
   if (!req.quiet) {
     if (sharded) {
       std::printf("sweep shard %zu/%zu done: %zu points, %zu failed; `--merge` writes %s/summary.csv\n",
-                  req.shard->index, req.shard->count, planned, failed, req.out_dir.c_str());
+                  req.shard->index, req.shard->count, planned, sweep.failed(), req.out_dir.c_str());
     } else {
-      std::printf("sweep done: %zu points, %zu failed; %s/summary.csv\n", plan.points.size(), failed, req.out_dir.c_str());
+      std::printf("sweep done: %zu points, %zu failed; %s/summary.csv\n", plan.points.size(), sweep.failed(),
+                  req.out_dir.c_str());
     }
   }
-  return failed ? core::kExitFailed : core::kExitOk;
+  return sweep.failed() ? core::kExitFailed : core::kExitOk;
 }
 
 }  // namespace teleop::runner
