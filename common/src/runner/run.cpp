@@ -116,7 +116,10 @@ std::string tail_of(const std::string& path, std::size_t max_lines) {
   return out;
 }
 
-int run_live(const RunRequest& req, const setup::ExperimentConfig& cfg, metrics::RunEnd& end) {
+// Slave first, then the emulator, then the master: the master's clock starts the experiment.
+// On a testbed the emulator always runs (it is the only path between the namespaces): a perfect
+// wire when the config has no `network:` section. It is stopped once both nodes are done.
+std::vector<Child> start_processes(const RunRequest& req, const setup::ExperimentConfig& cfg) {
   const std::string bin = req.bin_dir.empty() ? fs::read_symlink("/proc/self/exe").parent_path().string() : req.bin_dir;
   std::vector<Child> kids;
   const std::vector<std::string> args = {"--config", req.out_dir + "/config.yaml", "--out", req.out_dir};
@@ -131,16 +134,6 @@ int run_live(const RunRequest& req, const setup::ExperimentConfig& cfg, metrics:
     c.pid = spawn_process(exe, a, log, netns);
     kids.push_back(c);
   };
-  // The view reads the logs the nodes write; started first so its URL is printed before the run.
-  std::unique_ptr<ViewServer> view;
-  if (req.view_port >= 0) {
-    view = std::make_unique<ViewServer>(req.out_dir, req.view_port);
-    view->start();
-    std::fprintf(stderr, "live view: %s\n", view->url().c_str());
-  }
-  // Slave first, then the emulator, then the master: the master's clock starts the experiment.
-  // On a testbed the emulator always runs (it is the only path between the namespaces): a perfect
-  // wire when the config has no `network:` section. It is stopped once both nodes are done.
   start("slave", tb.slave);
   if (testbed) {
     const double bound_s = cfg.duration_s + cfg.dds.match_timeout_s + 20.0;
@@ -149,13 +142,28 @@ int run_live(const RunRequest& req, const setup::ExperimentConfig& cfg, metrics:
     start("netem", "");
   }
   start("master", tb.master);
+  return kids;
+}
 
+// How supervise() ended the run, when it had to.
+struct Supervision {
+  std::int64_t t0_ns = 0;     ///< the run's start
+  double limit_s = 0;         ///< duration + match timeout + 15 s
+  bool terminated = false;    ///< SIGTERM sent to the processes still running
+  bool interrupted = false;   ///< ... because of a stop signal (else the time limit)
+  double t_stop_s = NAN;
+};
+
+// Reaps the processes until all have ended; on a stop signal or past the time limit sends them
+// SIGTERM, 5 s later SIGKILL. On a testbed the emulator is stopped once both nodes are done.
+Supervision supervise(const RunRequest& req, const setup::ExperimentConfig& cfg, std::vector<Child>& kids) {
+  const bool testbed = !req.testbed.empty();
   std::atomic<bool>& stop = core::install_stop_signals();
   StatusLine status(req.out_dir, cfg.duration_s, isatty(STDERR_FILENO) == 1);
-  const double limit_s = cfg.duration_s + cfg.dds.match_timeout_s + 15.0;
-  const std::int64_t t0 = core::mono_ns();
-  bool terminated = false, killed = false, interrupted = false;
-  double t_stop_s = NAN;
+  Supervision sv;
+  sv.limit_s = cfg.duration_s + cfg.dds.match_timeout_s + 15.0;
+  sv.t0_ns = core::mono_ns();
+  bool killed = false;
   for (;;) {
     bool all = true;
     for (auto& k : kids) {
@@ -165,7 +173,7 @@ int run_live(const RunRequest& req, const setup::ExperimentConfig& cfg, metrics:
       if (r == k.pid) {
         k.done = true;
         k.status = st;
-        k.t_end_s = core::ns_to_s(core::mono_ns() - t0);
+        k.t_end_s = core::ns_to_s(core::mono_ns() - sv.t0_ns);
       } else {
         all = false;
       }
@@ -181,25 +189,28 @@ int run_live(const RunRequest& req, const setup::ExperimentConfig& cfg, metrics:
         }
       }
     }
-    const double el = core::ns_to_s(core::mono_ns() - t0);
+    const double el = core::ns_to_s(core::mono_ns() - sv.t0_ns);
     if (!req.quiet) status.update(el);
-    if ((stop.load() || el > limit_s) && !terminated) {
+    if ((stop.load() || el > sv.limit_s) && !sv.terminated) {
       for (auto& k : kids) if (!k.done) kill(k.pid, SIGTERM);
-      terminated = true;
-      interrupted = stop.load();
-      t_stop_s = el;
+      sv.terminated = true;
+      sv.interrupted = stop.load();
+      sv.t_stop_s = el;
     }
-    if (terminated && el > limit_s + 5.0 && !killed) {
+    if (sv.terminated && el > sv.limit_s + 5.0 && !killed) {
       for (auto& k : kids) if (!k.done) kill(k.pid, SIGKILL);
       killed = true;
     }
     std::this_thread::sleep_for(std::chrono::milliseconds(20));
   }
   if (!req.quiet) status.finish();
+  return sv;
+}
+
+// Each process's end into `end`; a process that failed makes the run fail, with its log's last
+// lines in `why`. Returns the exit code.
+int account_ends(const RunRequest& req, const std::vector<Child>& kids, metrics::RunEnd& end, std::string& why) {
   int rc = core::kExitOk;
-  std::string why;
-  end = {};
-  end.t_s = core::ns_to_s(core::mono_ns() - t0);
   for (const auto& k : kids) {
     metrics::ProcessEnd pe;
     pe.name = k.name;
@@ -208,30 +219,48 @@ int run_live(const RunRequest& req, const setup::ExperimentConfig& cfg, metrics:
     if (WIFSIGNALED(k.status)) pe.signal = WTERMSIG(k.status);
     end.processes.push_back(pe);
     const bool ok = WIFEXITED(k.status) && WEXITSTATUS(k.status) == 0;
-    if (!ok) {
-      rc = core::kExitFailed;
-      char at[48];
-      std::snprintf(at, sizeof at, " at %.2f s", k.t_end_s);
-      const std::string what = "teleop-" + k.name + " " +
-                               (WIFEXITED(k.status) ? "exited with code " + std::to_string(WEXITSTATUS(k.status))
-                                                    : "killed by signal " + std::to_string(WTERMSIG(k.status)) + " (" +
-                                                          metrics::signal_name(WTERMSIG(k.status)) + ")") +
-                               at;
-      // The first process that ended badly (not one we stopped afterwards) explains the run.
-      if (end.how == metrics::EndHow::Completed) {
-        end.how = WIFSIGNALED(k.status) ? metrics::EndHow::ProcessDied : metrics::EndHow::ProcessFailed;
-        end.detail = what;
-      }
-      why += what + "; last lines of " + k.name + ".log:\n" + tail_of(req.out_dir + "/" + k.name + ".log", 5);
+    if (ok) continue;
+    rc = core::kExitFailed;
+    char at[48];
+    std::snprintf(at, sizeof at, " at %.2f s", k.t_end_s);
+    const std::string what = "teleop-" + k.name + " " +
+                             (WIFEXITED(k.status) ? "exited with code " + std::to_string(WEXITSTATUS(k.status))
+                                                  : "killed by signal " + std::to_string(WTERMSIG(k.status)) + " (" +
+                                                        metrics::signal_name(WTERMSIG(k.status)) + ")") +
+                             at;
+    // The first process that ended badly (not one we stopped afterwards) explains the run.
+    if (end.how == metrics::EndHow::Completed) {
+      end.how = WIFSIGNALED(k.status) ? metrics::EndHow::ProcessDied : metrics::EndHow::ProcessFailed;
+      end.detail = what;
     }
+    why += what + "; last lines of " + k.name + ".log:\n" + tail_of(req.out_dir + "/" + k.name + ".log", 5);
   }
-  if (terminated) {
+  return rc;
+}
+
+int run_live(const RunRequest& req, const setup::ExperimentConfig& cfg, metrics::RunEnd& end) {
+  // The view reads the logs the nodes write; started first so its URL is printed before the run.
+  std::unique_ptr<ViewServer> view;
+  if (req.view_port >= 0) {
+    view = std::make_unique<ViewServer>(req.out_dir, req.view_port);
+    view->start();
+    std::fprintf(stderr, "live view: %s\n", view->url().c_str());
+  }
+  std::vector<Child> kids = start_processes(req, cfg);
+  const Supervision sv = supervise(req, cfg, kids);
+  std::string why;
+  end = {};
+  end.t_s = core::ns_to_s(core::mono_ns() - sv.t0_ns);
+  int rc = account_ends(req, kids, end, why);
+  if (sv.terminated) {
     char line[160];
-    if (interrupted) {
-      std::snprintf(line, sizeof line, "run interrupted by the user (signal) at %.2f s of %.3g s", t_stop_s, cfg.duration_s);
+    if (sv.interrupted) {
+      std::snprintf(line, sizeof line, "run interrupted by the user (signal) at %.2f s of %.3g s", sv.t_stop_s,
+                    cfg.duration_s);
       end.how = metrics::EndHow::Interrupted;
     } else {
-      std::snprintf(line, sizeof line, "run exceeded its time limit of %.3g s (duration + match timeout + 15 s)", limit_s);
+      std::snprintf(line, sizeof line, "run exceeded its time limit of %.3g s (duration + match timeout + 15 s)",
+                    sv.limit_s);
       end.how = metrics::EndHow::TimeLimit;
     }
     end.detail = line;
