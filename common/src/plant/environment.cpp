@@ -19,6 +19,21 @@ void validate_axes(const std::array<WallAxis, 3>& axes) {
   if (!any) throw core::ParamError("axes", "no axis enabled: use FreeSpace for no contact");
 }
 double push_sign(const WallAxis& a) { return a.side == WallSide::Above ? -1.0 : 1.0; }
+
+// Per enabled axis in contact: the push (>= 0) that `law(penetration, penetration rate)` gives,
+// away from the wall. The one loop of every wall model below.
+template <class Law>
+core::Vec3 wall_effort(const std::array<WallAxis, 3>& axes, const core::Vec3& x, const core::Vec3& v, Law law) {
+  core::Vec3 f = core::Vec3::Zero();
+  for (int i = 0; i < 3; ++i) {
+    const auto& a = axes[static_cast<std::size_t>(i)];
+    if (!a.enabled) continue;
+    const double d = wall_penetration(a, x(i));
+    if (d <= 0.0) continue;
+    f(i) = push_sign(a) * std::max(0.0, law(d, wall_penetration_rate(a, v(i))));
+  }
+  return f;
+}
 }  // namespace
 
 double wall_penetration(const WallAxis& a, double x) {
@@ -35,16 +50,7 @@ SpringDamperWall::SpringDamperWall(const SpringDamperWallParams& p) : p_(p) {
 }
 
 core::Vec3 SpringDamperWall::effort(double, const core::Vec3& x, const core::Vec3& v) {
-  core::Vec3 f = core::Vec3::Zero();
-  for (int i = 0; i < 3; ++i) {
-    const auto& a = p_.axes[static_cast<std::size_t>(i)];
-    if (!a.enabled) continue;
-    const double d = wall_penetration(a, x(i));
-    if (d <= 0.0) continue;
-    const double push = std::max(0.0, p_.stiffness * d + p_.damping * wall_penetration_rate(a, v(i)));
-    f(i) = push_sign(a) * push;
-  }
-  return f;
+  return wall_effort(p_.axes, x, v, [&](double d, double rate) { return p_.stiffness * d + p_.damping * rate; });
 }
 
 StiffContact::StiffContact(const StiffContactParams& p) : p_(p) {
@@ -55,17 +61,10 @@ StiffContact::StiffContact(const StiffContactParams& p) : p_(p) {
 }
 
 core::Vec3 StiffContact::effort(double, const core::Vec3& x, const core::Vec3& v) {
-  core::Vec3 f = core::Vec3::Zero();
-  for (int i = 0; i < 3; ++i) {
-    const auto& a = p_.axes[static_cast<std::size_t>(i)];
-    if (!a.enabled) continue;
-    const double d = wall_penetration(a, x(i));
-    if (d <= 0.0) continue;
+  return wall_effort(p_.axes, x, v, [&](double d, double rate) {
     const double elastic = p_.stiffness * std::pow(d, p_.exponent);
-    const double push = std::max(0.0, elastic * (1.0 + p_.dissipation * wall_penetration_rate(a, v(i))));
-    f(i) = push_sign(a) * push;
-  }
-  return f;
+    return elastic * (1.0 + p_.dissipation * rate);
+  });
 }
 
 }  // namespace teleop::plant
