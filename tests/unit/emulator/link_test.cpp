@@ -16,6 +16,8 @@
 #include <filesystem>
 #include <fstream>
 #include <nlohmann/json.hpp>
+#include <optional>
+#include <span>
 #include <thread>
 #include <vector>
 
@@ -51,6 +53,14 @@ struct Got {
 // Probe frames carry ids with this bit; collect() leaves them out.
 constexpr std::uint32_t kProbe = 0x80000000u;
 
+// The id of a test frame (ethertype kType) as received by a PacketSocket; none for other frames.
+std::optional<std::uint32_t> test_frame_id(std::span<const std::uint8_t> f) {
+  if (teleop::net::ethertype_of(f.subspan(PacketSocket::kHeaderBytes)) != kType) return std::nullopt;
+  std::uint32_t id = 0;
+  std::memcpy(&id, f.data() + PacketSocket::kHeaderBytes + 14, sizeof id);
+  return id;
+}
+
 // Collects test frames from `s` until `want` have come or `until_ns` passes.
 Got collect(PacketSocket& s, std::int64_t until_ns, std::size_t want = SIZE_MAX) {
   Got g;
@@ -61,12 +71,9 @@ Got collect(PacketSocket& s, std::int64_t until_ns, std::size_t want = SIZE_MAX)
     for (;;) {
       const auto r = s.recv(buf);
       if (r.status != IoStatus::Ok) break;
-      const std::span<const std::uint8_t> f(buf.data(), r.length);
-      if (teleop::net::ethertype_of(f.subspan(PacketSocket::kHeaderBytes)) != kType) continue;
-      std::uint32_t id = 0;
-      std::memcpy(&id, f.data() + PacketSocket::kHeaderBytes + 14, sizeof id);
-      if (id & kProbe) continue;
-      g.ids.push_back(id);
+      const auto id = test_frame_id({buf.data(), r.length});
+      if (!id || (*id & kProbe)) continue;
+      g.ids.push_back(*id);
       g.t_ns.push_back(teleop::core::mono_ns());
     }
   }
@@ -87,11 +94,8 @@ bool wait_forwarding(PacketSocket& from, PacketSocket& to) {
       ::poll(&p, 1, 5);
       const auto r = to.recv(buf);
       if (r.status != IoStatus::Ok) continue;
-      const std::span<const std::uint8_t> f(buf.data(), r.length);
-      if (teleop::net::ethertype_of(f.subspan(PacketSocket::kHeaderBytes)) != kType) continue;
-      std::uint32_t id = 0;
-      std::memcpy(&id, f.data() + PacketSocket::kHeaderBytes + 14, sizeof id);
-      if (id & kProbe) return true;
+      const auto id = test_frame_id({buf.data(), r.length});
+      if (id && (*id & kProbe)) return true;
     }
   }
   return false;
@@ -109,19 +113,36 @@ teleop::emulator::LinkOptions options(const std::string& out, const std::string&
   return o;
 }
 
-// Stops and joins the emulator's thread however the test ends (an ASSERT returning early too).
-struct Joiner {
-  std::atomic<bool>& stop;
-  std::thread& t;
-  ~Joiner() {
-    stop = true;
-    if (t.joinable()) t.join();
-  }
-};
+// Both veth pairs of the bed: tx0 ─ lm0 (the emulator's master side), ls0 ─ rx0.
+bool make_veths() {
+  return teleop::test_support::make_veth("tx0", "lm0") && teleop::test_support::make_veth("ls0", "rx0");
+}
 
 struct Bed : teleop::test_support::TempDir {
   Bed() : TempDir("link") {}
   const std::string out = str();
+  nlohmann::json netem_json() const {
+    std::ifstream in(out + "/netem.json");
+    return nlohmann::json::parse(in);
+  }
+};
+
+// The test's sockets at both ends of the bed and the emulator (options `o`) in a thread of its own
+// until stopped, however the test ends (an ASSERT returning early too).
+struct RunningLink {
+  explicit RunningLink(teleop::emulator::LinkOptions o)
+      : emu([this, o = std::move(o)] { rc = teleop::emulator::run_link(o, stop); }) {}
+  ~RunningLink() { (void)finish(); }
+  /// Stops and joins the emulator; its return code.
+  int finish() {
+    stop = true;
+    if (emu.joinable()) emu.join();
+    return rc;
+  }
+  PacketSocket tx{"tx0"}, rx{"rx0"};  // opened first: a throw here leaves no thread running
+  std::atomic<bool> stop{false};
+  int rc = -1;
+  std::thread emu;
 };
 
 }  // namespace
@@ -141,15 +162,12 @@ TEST(RunLink, RefusesTheSameInterfaceTwiceAndMissingInterfaces) {
 
 TEST(RunLink, ForwardsEveryFrameAfterTheDelayBothWays) {
   TELEOP_REQUIRE_PRIVATE_NETNS();
-  ASSERT_TRUE(teleop::test_support::make_veth("tx0", "lm0"));
-  ASSERT_TRUE(teleop::test_support::make_veth("ls0", "rx0"));
+  ASSERT_TRUE(make_veths());
   Bed bed;
-  std::atomic<bool> stop{false};
-  int rc = -1;
   // Until stopped: how long the host takes to start it must not cut the frames short.
-  std::thread emu([&] { rc = teleop::emulator::run_link(options(bed.out, "delay 20ms", "delay 5ms", 0.0), stop); });
-  Joiner joiner{stop, emu};
-  PacketSocket tx("tx0"), rx("rx0");
+  RunningLink link(options(bed.out, "delay 20ms", "delay 5ms", 0.0));
+  PacketSocket& tx = link.tx;
+  PacketSocket& rx = link.rx;
   const bool forwarding = wait_forwarding(rx, tx);  // s2m, 5 ms
   ASSERT_TRUE(forwarding) << "the emulator forwarded no probe within 10 s";
   std::vector<std::int64_t> sent;
@@ -165,9 +183,7 @@ TEST(RunLink, ForwardsEveryFrameAfterTheDelayBothWays) {
   // in, bounded by 10 s (the frames are due 20 ms after their send).
   const Got fwd = collect(rx, teleop::core::mono_ns() + 10'000'000'000, 50);
   const Got back = collect(tx, teleop::core::mono_ns() + 10'000'000'000, 1);
-  stop = true;
-  emu.join();
-  EXPECT_EQ(rc, 0);
+  EXPECT_EQ(link.finish(), 0);
   ASSERT_EQ(fwd.ids.size(), 50u);
   for (std::size_t k = 0; k < fwd.ids.size(); ++k) {
     EXPECT_EQ(fwd.ids[k], k) << "out of order";  // constant delay never reorders
@@ -177,8 +193,7 @@ TEST(RunLink, ForwardsEveryFrameAfterTheDelayBothWays) {
   ASSERT_EQ(back.ids.size(), 1u);
   EXPECT_EQ(back.ids[0], 1000u);
   // netem.json counts what it did; the trace has one row per frame it saw.
-  std::ifstream in(bed.out + "/netem.json");
-  const auto j = nlohmann::json::parse(in);
+  const auto j = bed.netem_json();
   EXPECT_EQ(j["mode"], "link");
   EXPECT_GE(j["m2s"]["released"].get<int>(), 50);
   EXPECT_EQ(j["m2s"]["dropped"].get<int>(), 0);
@@ -188,14 +203,11 @@ TEST(RunLink, ForwardsEveryFrameAfterTheDelayBothWays) {
 
 TEST(RunLink, FullLossForwardsNothingAndCountsEveryFrame) {
   TELEOP_REQUIRE_PRIVATE_NETNS();
-  ASSERT_TRUE(teleop::test_support::make_veth("tx0", "lm0"));
-  ASSERT_TRUE(teleop::test_support::make_veth("ls0", "rx0"));
+  ASSERT_TRUE(make_veths());
   Bed bed;
-  std::atomic<bool> stop{false};
-  int rc = -1;
-  std::thread emu([&] { rc = teleop::emulator::run_link(options(bed.out, "loss 100%", "", 0.0), stop); });
-  Joiner joiner{stop, emu};
-  PacketSocket tx("tx0"), rx("rx0");
+  RunningLink link(options(bed.out, "loss 100%", "", 0.0));
+  PacketSocket& tx = link.tx;
+  PacketSocket& rx = link.rx;
   // Forwarding (probed through s2m, which has no condition) before the frames that must be lost.
   const bool forwarding = wait_forwarding(rx, tx);
   ASSERT_TRUE(forwarding) << "the emulator forwarded no probe within 10 s";
@@ -203,12 +215,9 @@ TEST(RunLink, FullLossForwardsNothingAndCountsEveryFrame) {
   // None may come out; 300 ms is 300x what forwarding takes here (no delay condition), the window
   // in which a wrongly forwarded frame would show.
   const Got fwd = collect(rx, teleop::core::mono_ns() + 300'000'000);
-  stop = true;
-  emu.join();
-  EXPECT_EQ(rc, 0);
+  EXPECT_EQ(link.finish(), 0);
   EXPECT_TRUE(fwd.ids.empty());
-  std::ifstream in(bed.out + "/netem.json");
-  const auto j = nlohmann::json::parse(in);
+  const auto j = bed.netem_json();
   EXPECT_GE(j["m2s"]["dropped"].get<int>(), 20);
   EXPECT_EQ(j["m2s"]["released"].get<int>(), 0);
 }
