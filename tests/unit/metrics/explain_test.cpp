@@ -8,7 +8,9 @@
 
 #include <csignal>
 #include <fstream>
+#include <string>
 
+#include "node_log.hpp"
 #include "temp_dir.hpp"
 #include "teleop/node/node.hpp"
 #include "teleop/setup/experiment.hpp"
@@ -21,19 +23,11 @@ using testing::HasSubstr;
 
 // A log of `rows` cycles at 1 kHz, engaged from row 10, safe from row `safe_from` on.
 void write_log(const std::string& path, int rows, int safe_from) {
-  std::ofstream f(path);
-  const auto& cols = node::Node::columns();
-  for (std::size_t i = 0; i < cols.size(); ++i) f << (i ? "," : "") << cols[i];
-  f << "\n";
-  for (int r = 0; r < rows; ++r) {
-    for (std::size_t i = 0; i < cols.size(); ++i) {
-      double v = 0;
-      if (cols[i] == "t_s" || cols[i] == "t_mono_s") v = r * 1e-3;
-      if (cols[i] == "state") v = r < 10 ? 1 : (r < safe_from ? 2 : 4);
-      f << (i ? "," : "") << v;
-    }
-    f << "\n";
-  }
+  test_support::write_node_log(path, rows, [&](int r, const test_support::CellSetter& set) {
+    set("t_s", r * 1e-3);
+    set("t_mono_s", r * 1e-3);
+    set("state", r < 10 ? 1 : (r < safe_from ? 2 : 4));
+  });
 }
 
 setup::ExperimentConfig config(const std::vector<std::string>& sets) {

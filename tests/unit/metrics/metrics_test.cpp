@@ -6,6 +6,7 @@
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
+#include "node_log.hpp"
 #include "temp_dir.hpp"
 
 #include <cmath>
@@ -176,23 +177,17 @@ TEST(ReadCsv, MissingOrEmptyFileNamesIt) {
 
 /// Writes a run directory with a master moving x0 = 0.5 sin(2 pi t) and a slave at `slave(t)`.
 void write_run(const TmpDir& d, const std::function<double(double)>& slave, double engage_at_s) {
-  const auto& cols = node::Node::columns();
   for (const char* role : {"master", "slave"}) {
-    std::ofstream f(d.path / (std::string(role) + ".csv"));
-    f.precision(17);  // round-trip exact, like the runners' logs
-    for (std::size_t i = 0; i < cols.size(); ++i) f << (i ? "," : "") << cols[i];
-    f << "\n";
     const bool is_master = std::string(role) == "master";
-    for (int k = 0; k < 2000; ++k) {
-      const double t = k * 1e-3;
-      std::vector<double> r(cols.size(), 0.0);
-      r[0] = t;
-      r[1] = 1.0 + t;  // t_mono_s
-      r[2] = t >= engage_at_s ? static_cast<double>(node::NodeState::Engaged) : static_cast<double>(node::NodeState::Idle);
-      r[3] = is_master ? 0.5 * std::sin(2 * std::numbers::pi * t) : slave(t);
-      for (std::size_t i = 0; i < r.size(); ++i) f << (i ? "," : "") << r[i];
-      f << "\n";
-    }
+    test_support::write_node_log((d.path / (std::string(role) + ".csv")).string(), 2000,
+                                 [&](int k, const test_support::CellSetter& set) {
+                                   const double t = k * 1e-3;
+                                   set("t_s", t);
+                                   set("t_mono_s", 1.0 + t);
+                                   set("state", t >= engage_at_s ? static_cast<double>(node::NodeState::Engaged)
+                                                                 : static_cast<double>(node::NodeState::Idle));
+                                   set("x0", is_master ? 0.5 * std::sin(2 * std::numbers::pi * t) : slave(t));
+                                 });
   }
 }
 
@@ -260,32 +255,19 @@ namespace teleop::metrics {
 namespace {
 
 // A run directory whose rows are filled by name: fill(role, t, set) with set(column, value).
-using Setter = std::function<void(const std::string&, double)>;
+using Setter = test_support::CellSetter;
 void write_named_run(const TmpDir& d, double duration_s,
                      const std::function<void(const std::string& role, double t, const Setter&)>& fill) {
-  const auto& cols = node::Node::columns();
   for (const char* role : {"master", "slave"}) {
-    std::ofstream f(d.path / (std::string(role) + ".csv"));
-    f.precision(17);
-    for (std::size_t i = 0; i < cols.size(); ++i) f << (i ? "," : "") << cols[i];
-    f << "\n";
     const int n = static_cast<int>(std::lround(duration_s / 1e-3));
-    for (int k = 0; k < n; ++k) {
+    test_support::write_node_log((d.path / (std::string(role) + ".csv")).string(), n, [&](int k, const Setter& set) {
       const double t = k * 1e-3;
-      std::vector<double> r(cols.size(), 0.0);
-      auto set = [&](const std::string& c, double v) {
-        for (std::size_t i = 0; i < cols.size(); ++i) {
-          if (cols[i] == c) r[i] = v;
-        }
-      };
       set("t_s", t);
       set("t_mono_s", 1.0 + t);
       set("state", static_cast<double>(node::NodeState::Engaged));
       set("ref0", 0.0);
       fill(role, t, set);
-      for (std::size_t i = 0; i < r.size(); ++i) f << (i ? "," : "") << r[i];
-      f << "\n";
-    }
+    });
   }
 }
 
