@@ -342,23 +342,37 @@ struct DelayResult {
   std::size_t sent = 0;
 };
 
+// What both delay passes (relay, inline) send in a phase: warm-up samples, then the measured ones,
+// 1 kHz, at a constant delay.
+struct DelayPlan {
+  std::string words;  // "delay Dms"
+  double warm_s = 0.2;
+  std::uint64_t n_warm = 0, n_meas = 0;
+  std::int64_t d_ns = 0;
+  DelayPlan(const Bench& B, double delay_ms)
+      : n_warm(static_cast<std::uint64_t>(warm_s * 1000.0)),
+        n_meas(static_cast<std::uint64_t>(B.seconds * 1000.0)),
+        d_ns(static_cast<std::int64_t>(delay_ms * 1e6)) {
+    std::ostringstream w;
+    w << "delay " << delay_ms << "ms";
+    words = w.str();
+  }
+};
+
 DelayResult run_delay_phase(Bench& B, tdds::Participant& pp, tdds::Topic<teleop_msg_State>& topic,
                             const tdds::QosProfile& qos, double delay_ms, std::uint64_t seq_base) {
   const auto parts = teleop::setup::partitions_for(B.cfg);
-  std::ostringstream w;
-  w << "delay " << delay_ms << "ms";
+  const DelayPlan plan(B, delay_ms);
   const std::string name = "delay_" + std::to_string(static_cast<long>(delay_ms)) + "ms";
-  const double warm_s = 0.2;
-  Child relay = B.start_relay(name, w.str(), warm_s + B.seconds + delay_ms * 1e-3 + 2.0);
+  Child relay = B.start_relay(name, plan.words, plan.warm_s + B.seconds + delay_ms * 1e-3 + 2.0);
   Recv rec;  // before the reader: its listener writes here until the reader is gone
   tdds::Writer<teleop_msg_State> wr(pp, topic, qos, parts.m2s_tx);
   tdds::Reader<teleop_msg_State> rd(pp, topic, qos, parts.m2s_rx);
-  const auto n_meas = static_cast<std::uint64_t>(B.seconds * 1000.0);
-  const auto n_warm = static_cast<std::uint64_t>(warm_s * 1000.0);
+  const std::uint64_t n_meas = plan.n_meas, n_warm = plan.n_warm;
+  const std::int64_t d_ns = plan.d_ns;
   rec.seq_lo = seq_base + n_warm;
   rec.seq_hi = rec.seq_lo + n_meas;
   rec.a.reserve(n_meas);
-  const auto d_ns = static_cast<std::int64_t>(delay_ms * 1e6);
   rd.on_data([&] {
     const std::int64_t t = mono_ns();
     std::vector<teleop_msg_State> b;
@@ -371,7 +385,7 @@ DelayResult run_delay_phase(Bench& B, tdds::Participant& pp, tdds::Topic<teleop_
     }
   });
   if (!wait_until([&] { return wr.matched_count() >= 1 && rd.matched_count() >= 1; }, 10.0)) {
-    throw std::runtime_error("relay for '" + w.str() + "' did not match within 10 s (log: " + B.tmp + "/" + name + ".log)");
+    throw std::runtime_error("relay for '" + plan.words + "' did not match within 10 s (log: " + B.tmp + "/" + name + ".log)");
   }
   teleop_msg_State s{};
   s.hdr.session_id = B.session;
@@ -409,13 +423,10 @@ DelayResult run_delay_phase(Bench& B, tdds::Participant& pp, tdds::Topic<teleop_
 DelayResult run_inline_delay_phase(Bench& B, tdds::Participant& pp, tdds::Topic<teleop_msg_State>& topic,
                                    const tdds::QosProfile& qos, double delay_ms, std::uint64_t seq_base,
                                    const std::string& self) {
-  std::ostringstream w;
-  w << "delay " << delay_ms << "ms";
-  const double warm_s = 0.2;
-  const auto n_meas = static_cast<std::uint64_t>(B.seconds * 1000.0);
-  const auto n_warm = static_cast<std::uint64_t>(warm_s * 1000.0);
-  const auto d_ns = static_cast<std::int64_t>(delay_ms * 1e6);
-  teleop::net::InlineLink il = make_inline(w.str(), 4);
+  const DelayPlan plan(B, delay_ms);
+  const std::uint64_t n_meas = plan.n_meas, n_warm = plan.n_warm;
+  const std::int64_t d_ns = plan.d_ns;
+  teleop::net::InlineLink il = make_inline(plan.words, 4);
   std::vector<teleop_msg_State> ib;
   ib.reserve(8);
   std::vector<double> err_us;
@@ -457,7 +468,7 @@ DelayResult run_inline_delay_phase(Bench& B, tdds::Participant& pp, tdds::Topic<
                           "--count", std::to_string(n_warm + n_meas)},
                          B.tmp + "/sender.log");
     // Bounded: matching (<= 10 s), the samples, the delay and the sender's exit.
-    const std::int64_t end = mono_ns() + teleop::core::s_to_ns(12.0 + warm_s + B.seconds) + d_ns;
+    const std::int64_t end = mono_ns() + teleop::core::s_to_ns(12.0 + plan.warm_s + B.seconds) + d_ns;
     int st = 0;
     while (mono_ns() < end && waitpid(sender.pid, &st, WNOHANG) == 0) std::this_thread::sleep_for(10ms);
     if (sender.pid > 0 && waitpid(sender.pid, &st, WNOHANG) != 0) sender.pid = -1;
@@ -923,26 +934,42 @@ struct Targets {
 
 std::string ms_key(double delay_ms) { return std::to_string(static_cast<long>(delay_ms)) + "ms"; }
 
+// One table of delay errors, a row per delay, and its keys `<err_key>Dms_{min,p50,p99,max}_us` and
+// `_received`; with `late_key` the emulator's release lateness p99 too (a column and
+// `<late_key>Dms_p99_us`); with `target` each p99 against the error target.
+struct DelayTable {
+  std::string err_key;
+  std::string late_key;  // "" = no lateness column
+  bool target = true;
+};
+
+void report_delays(const std::vector<DelayResult>& res, const DelayTable& t, const Targets& tg, tb::Verdict& v) {
+  const bool late = !t.late_key.empty();
+  std::printf("%10s %8s %10s %10s %10s %10s%s\n", "delay_ms", "n", "err_min_us", "err_p50_us", "err_p99_us",
+              "err_max_us", late ? "  late_p99_us" : "");
+  for (const auto& r : res) {
+    std::printf("%10g %8zu %10.1f %10.1f %10.1f %10.1f", r.delay_ms, r.err_us.n, r.err_us.min, r.err_us.p50,
+                r.err_us.p99, r.err_us.max);
+    if (late) std::printf(" %12.1f", r.late_us.p99);
+    std::printf("\n");
+    const std::string k = t.err_key + ms_key(r.delay_ms) + "_";
+    v.project[k + "min_us"] = r.err_us.min;
+    v.project[k + "p50_us"] = r.err_us.p50;
+    v.project[k + "p99_us"] = r.err_us.p99;
+    v.project[k + "max_us"] = r.err_us.max;
+    v.project[k + "received"] = r.err_us.n;
+    if (late) v.project[t.late_key + ms_key(r.delay_ms) + "_p99_us"] = r.late_us.p99;
+    if (t.target) v.target(k + "p99_us", r.err_us.p99, tb::Cmp::AtMost, tg.err_p99_us);
+  }
+}
+
 // The relay passes: delay error per delay (absolute target) and the zero-delay round trip against
 // the direct one (ratio target).
 void report_relay(const std::vector<DelayResult>& res, const RttResult& rr, const Bench& B, const Targets& tg,
                   tb::Verdict& v) {
   std::printf("error = arrival - sender stamp - delay (release lateness + the hop out of the relay%s)\n",
               B.hop_comp ? ", less its estimate" : "");
-  std::printf("%10s %8s %10s %10s %10s %10s %12s\n", "delay_ms", "n", "err_min_us", "err_p50_us", "err_p99_us",
-              "err_max_us", "late_p99_us");
-  for (const auto& r : res) {
-    std::printf("%10g %8zu %10.1f %10.1f %10.1f %10.1f %12.1f\n", r.delay_ms, r.err_us.n, r.err_us.min, r.err_us.p50,
-                r.err_us.p99, r.err_us.max, r.late_us.p99);
-    const std::string k = "err_" + ms_key(r.delay_ms) + "_";
-    v.project[k + "min_us"] = r.err_us.min;
-    v.project[k + "p50_us"] = r.err_us.p50;
-    v.project[k + "p99_us"] = r.err_us.p99;
-    v.project[k + "max_us"] = r.err_us.max;
-    v.project[k + "received"] = r.err_us.n;
-    v.project["release_late_" + ms_key(r.delay_ms) + "_p99_us"] = r.late_us.p99;
-    v.target(k + "p99_us", r.err_us.p99, tb::Cmp::AtMost, tg.err_p99_us);
-  }
+  report_delays(res, {"err_", "release_late_", true}, tg, v);
   std::printf("zero delay, interleaved pings (one per ms, the paths relay / direct / inline in turn):\n");
   std::printf("%-22s %8s %10s %10s %10s %14s %14s\n", "path", "n", "rtt_p50_us", "rtt_p99_us", "rtt_max_us",
               "there_p50_us", "there_p99_us");
@@ -989,18 +1016,8 @@ void report_relay(const std::vector<DelayResult>& res, const RttResult& rr, cons
 void report_inline(const std::vector<DelayResult>& res, const RttResult& rr, const Bench& B, const Targets& tg,
                    tb::Verdict& v) {
   std::printf("inline (network.mode: inline): error = release seen by the receiver's wait - sender stamp - delay\n");
-  std::printf("%10s %8s %10s %10s %10s %10s\n", "delay_ms", "n", "err_min_us", "err_p50_us", "err_p99_us",
-              "err_max_us");
+  report_delays(res, {"err_inline_", "", true}, tg, v);
   for (const auto& r : res) {
-    std::printf("%10g %8zu %10.1f %10.1f %10.1f %10.1f\n", r.delay_ms, r.err_us.n, r.err_us.min, r.err_us.p50,
-                r.err_us.p99, r.err_us.max);
-    const std::string k = "err_inline_" + ms_key(r.delay_ms) + "_";
-    v.project[k + "min_us"] = r.err_us.min;
-    v.project[k + "p50_us"] = r.err_us.p50;
-    v.project[k + "p99_us"] = r.err_us.p99;
-    v.project[k + "max_us"] = r.err_us.max;
-    v.project[k + "received"] = r.err_us.n;
-    v.target(k + "p99_us", r.err_us.p99, tb::Cmp::AtMost, tg.err_p99_us);
     if (r.err_us.n == 0) v.project_failed("inline " + ms_key(r.delay_ms) + ": no sample came through (see --keep, sender.log)");
   }
   std::printf("%-22s %8zu %10.1f %10.1f %10.1f %14.1f %14.1f\n", "inline (delay 0ms)", rr.rtt_inline.n,
@@ -1076,24 +1093,15 @@ void report_link(const LinkResult& lr, const std::string& testbed_script, double
   // less the bridge's one-way p50 (the DDS hop without an emulator) and the configured delay.
   std::printf("link delay error = (echo arrival - sender stamp) - delay - bridge one-way p50 (%.1f us):\n",
               lr.fwd_bridge.p50);
-  std::printf("%10s %8s %10s %10s %10s %10s %12s\n", "delay_ms", "n", "err_min_us", "err_p50_us", "err_p99_us",
-              "err_max_us", "late_p99_us");
+  std::vector<DelayResult> errs;
   for (const auto& p : lr.phases) {
     if (p.delay_ms == 0) continue;
     std::vector<double> e;
     e.reserve(p.fwd_us.size());
     for (double f : p.fwd_us) e.push_back(f - p.delay_ms * 1e3 - lr.fwd_bridge.p50);
-    const Pct ep = pct(e);
-    std::printf("%10g %8zu %10.1f %10.1f %10.1f %10.1f %12.1f\n", p.delay_ms, ep.n, ep.min, ep.p50, ep.p99, ep.max,
-                p.late_us.p99);
-    const std::string k = "err_link_" + ms_key(p.delay_ms) + "_";
-    v.project[k + "min_us"] = ep.min;
-    v.project[k + "p50_us"] = ep.p50;
-    v.project[k + "p99_us"] = ep.p99;
-    v.project[k + "max_us"] = ep.max;
-    v.project[k + "received"] = ep.n;
-    v.project["link_release_late_" + ms_key(p.delay_ms) + "_p99_us"] = p.late_us.p99;
+    errs.push_back({p.delay_ms, pct(e), p.late_us, p.sent});
   }
+  report_delays(errs, {"err_link_", "link_release_late_", false}, tg, v);
 }
 
 }  // namespace
@@ -1174,16 +1182,19 @@ int main(int argc, char** argv) {
                 "hop compensation %s\n",
                 seconds, spin_us, policy.c_str(), B.hop_comp ? "on" : "off");
     {
-      std::vector<DelayResult> res;
-      for (double d : ds) {
-        res.push_back(run_delay_phase(B, pp, topic, qos, d, base));
-        base += 1'000'000;
-      }
-      std::vector<DelayResult> inl;
-      for (double d : ds) {
-        inl.push_back(run_inline_delay_phase(B, pp, topic, qos, d, base, self));
-        base += 1'000'000;
-      }
+      // One phase a delay, each with its own range of sequence numbers.
+      auto per_delay = [&](const auto& phase) {
+        std::vector<DelayResult> out;
+        for (double d : ds) {
+          out.push_back(phase(d, base));
+          base += 1'000'000;
+        }
+        return out;
+      };
+      const std::vector<DelayResult> res =
+          per_delay([&](double d, std::uint64_t b) { return run_delay_phase(B, pp, topic, qos, d, b); });
+      const std::vector<DelayResult> inl =
+          per_delay([&](double d, std::uint64_t b) { return run_inline_delay_phase(B, pp, topic, qos, d, b, self); });
       const RttResult rr = run_rtt_phase(B, pp, topic, qos, base, self);
       base += 1'000'000;
       report_relay(res, rr, B, tg, v);
