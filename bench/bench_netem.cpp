@@ -175,6 +175,31 @@ teleop::net::InlineLink make_inline(const std::string& words, std::uint64_t seed
                                  teleop::net::kStateWireBytes, 1 << 16);
 }
 
+// A receiving end in network.mode: inline: the reader's samples go through an InlineLink, stamped
+// on arrival in the listener, as a node takes them.
+struct InlineEnd {
+  teleop::net::InlineLink link;
+  std::vector<teleop_msg_State> raw;
+  std::vector<teleop::core::StateMsg> due;
+  InlineEnd(const std::string& words, std::uint64_t seed) : link(make_inline(words, seed)) {
+    raw.reserve(8);
+    due.reserve(8);
+  }
+  /// The reader's samples into the link, arrived at `t`.
+  void arrive(tdds::Reader<teleop_msg_State>& r, std::int64_t t) {
+    raw.clear();
+    r.take_all(raw);
+    for (const auto& x : raw) link.arrive(teleop::dds::from_dds(x), t);
+  }
+  /// arrive(), then the copies due now (in `due`).
+  std::vector<teleop::core::StateMsg>& pass(tdds::Reader<teleop_msg_State>& r, std::int64_t t) {
+    arrive(r, t);
+    due.clear();
+    link.take_due(mono_ns(), due);
+    return due;
+  }
+};
+
 std::string apply_rt(bool rt) {
   if (!rt) return "SCHED_OTHER (--no-rt)";
   teleop::core::RealtimeOptions o;
@@ -183,19 +208,41 @@ std::string apply_rt(bool rt) {
   return r.policy_string() + (r.warning.empty() ? "" : " (" + r.warning + ")");
 }
 
+// The run's participant, State topic and QoS, as every process of the bench makes them.
+struct StateBus {
+  tdds::Participant pp;
+  tdds::Topic<teleop_msg_State> topic;
+  tdds::QosProfile qos;
+  explicit StateBus(const teleop::setup::ExperimentConfig& cfg)
+      : pp(teleop::setup::effective_domain(cfg), teleop::setup::cyclone_xml_for(cfg)),
+        topic(pp, "teleop_state"),
+        qos(tdds::make_qos_profile(cfg.dds.qos, cfg.dds.deadline_ms, cfg.dds.lease_ms, cfg.dds.depth)) {}
+};
+
+// Every child role (echo, sender, pinger) dies with its parent and does not start under another
+// one, ends on SIGTERM / SIGINT (the flag returned), and applies SCHED_FIFO when asked, before its
+// participant exists (Cyclone's threads inherit it). Null: the parent is already gone.
+std::atomic<bool>* start_role(pid_t parent, bool rt) {
+  prctl(PR_SET_PDEATHSIG, SIGTERM);
+  if (getppid() != parent) return nullptr;
+  std::atomic<bool>* stop = &teleop::core::install_stop_signals();
+  apply_rt(rt);
+  return stop;
+}
+
 // ---------------------------------------------------------------------------------------------
 // --role echo: returns every sample on the matching path, its own arrival stamp in echo_t_mono_ns.
 
 int run_echo(const std::string& config_path, pid_t parent, bool rt) {
-  prctl(PR_SET_PDEATHSIG, SIGTERM);
-  if (getppid() != parent) return 1;
-  auto& stop = teleop::core::install_stop_signals();
-  apply_rt(rt);
+  std::atomic<bool>* stop_flag = start_role(parent, rt);
+  if (!stop_flag) return 1;
+  std::atomic<bool>& stop = *stop_flag;
   const auto cfg = teleop::setup::load_experiment(config_path, {});
   const auto parts = teleop::setup::partitions_for(cfg);
-  tdds::Participant pp(teleop::setup::effective_domain(cfg), teleop::setup::cyclone_xml_for(cfg));
-  tdds::Topic<teleop_msg_State> topic(pp, "teleop_state");
-  const auto qos = tdds::make_qos_profile(cfg.dds.qos, cfg.dds.deadline_ms, cfg.dds.lease_ms, cfg.dds.depth);
+  StateBus bus(cfg);
+  auto& pp = bus.pp;
+  auto& topic = bus.topic;
+  const auto& qos = bus.qos;
   tdds::Writer<teleop_msg_State> w_relay(pp, topic, qos, parts.s2m_tx), w_direct(pp, topic, qos, direct_s2m(cfg));
   tdds::Reader<teleop_msg_State> r_relay(pp, topic, qos, parts.m2s_rx), r_direct(pp, topic, qos, direct_m2s(cfg));
   auto echo = [](tdds::Reader<teleop_msg_State>& r, tdds::Writer<teleop_msg_State>& w) {
@@ -210,21 +257,12 @@ int run_echo(const std::string& config_path, pid_t parent, bool rt) {
   };
   // The inline path at 0 ms: arrivals through an InlineLink (as a node in network.mode: inline
   // takes them), due at once, echoed from the listener.
-  teleop::net::InlineLink il = make_inline("delay 0ms", 2);
-  std::vector<teleop_msg_State> ib;
-  ib.reserve(8);
-  std::vector<teleop::core::StateMsg> idue;
-  idue.reserve(8);
+  InlineEnd ie("delay 0ms", 2);
   tdds::Writer<teleop_msg_State> w_inline(pp, topic, qos, inline_s2m(cfg));
   tdds::Reader<teleop_msg_State> r_inline(pp, topic, qos, inline_m2s(cfg));
   r_inline.on_data([&] {
     const std::int64_t t = mono_ns();
-    ib.clear();
-    r_inline.take_all(ib);
-    for (const auto& s : ib) il.arrive(teleop::dds::from_dds(s), t);
-    idue.clear();
-    il.take_due(mono_ns(), idue);
-    for (auto& m : idue) {
+    for (auto& m : ie.pass(r_inline, t)) {
       m.hdr.echo_t_mono_ns = t;
       w_inline.write(teleop::dds::to_dds(m));
     }
@@ -241,14 +279,14 @@ int run_echo(const std::string& config_path, pid_t parent, bool rt) {
 // --role sender: `count` States at 1 kHz on the inline partition, seq from `seq_base`, each stamped
 // right before its write (the sending node of an inline run); starts once the reader matched.
 int run_sender(const std::string& config_path, pid_t parent, bool rt, std::uint64_t seq_base, std::uint64_t count) {
-  prctl(PR_SET_PDEATHSIG, SIGTERM);
-  if (getppid() != parent) return 1;
-  auto& stop = teleop::core::install_stop_signals();
-  apply_rt(rt);
+  std::atomic<bool>* stop_flag = start_role(parent, rt);
+  if (!stop_flag) return 1;
+  std::atomic<bool>& stop = *stop_flag;
   const auto cfg = teleop::setup::load_experiment(config_path, {});
-  tdds::Participant pp(teleop::setup::effective_domain(cfg), teleop::setup::cyclone_xml_for(cfg));
-  tdds::Topic<teleop_msg_State> topic(pp, "teleop_state");
-  const auto qos = tdds::make_qos_profile(cfg.dds.qos, cfg.dds.deadline_ms, cfg.dds.lease_ms, cfg.dds.depth);
+  StateBus bus(cfg);
+  auto& pp = bus.pp;
+  auto& topic = bus.topic;
+  const auto& qos = bus.qos;
   tdds::Writer<teleop_msg_State> w(pp, topic, qos, inline_m2s(cfg));
   if (!w.wait_matched(1, 10s)) return 1;
   std::this_thread::sleep_for(50ms);  // the reader's side matched too
@@ -426,9 +464,8 @@ DelayResult run_inline_delay_phase(Bench& B, tdds::Participant& pp, tdds::Topic<
   const DelayPlan plan(B, delay_ms);
   const std::uint64_t n_meas = plan.n_meas, n_warm = plan.n_warm;
   const std::int64_t d_ns = plan.d_ns;
-  teleop::net::InlineLink il = make_inline(plan.words, 4);
-  std::vector<teleop_msg_State> ib;
-  ib.reserve(8);
+  InlineEnd ie(plan.words, 4);
+  teleop::net::InlineLink& il = ie.link;
   std::vector<double> err_us;
   err_us.reserve(n_meas);
   std::atomic<bool> done{false};
@@ -457,12 +494,7 @@ DelayResult run_inline_delay_phase(Bench& B, tdds::Participant& pp, tdds::Topic<
   } join{done, consumer};
   {
     tdds::Reader<teleop_msg_State> rd(pp, topic, qos, inline_m2s(B.cfg));
-    rd.on_data([&] {
-      const std::int64_t t = mono_ns();
-      ib.clear();
-      rd.take_all(ib);
-      for (const auto& x : ib) il.arrive(teleop::dds::from_dds(x), t);
-    });
+    rd.on_data([&] { ie.arrive(rd, mono_ns()); });
     Child sender = spawn({self, "--role", "sender", "--config", B.tmp + "/session.yaml", "--parent",
                           std::to_string(getpid()), B.rt ? "--rt" : "--no-rt", "--seq-base", std::to_string(seq_base),
                           "--count", std::to_string(n_warm + n_meas)},
@@ -499,11 +531,7 @@ RttResult run_rtt_phase(Bench& B, tdds::Participant& pp, tdds::Topic<teleop_msg_
                       B.rt ? "--rt" : "--no-rt"},
                      B.tmp + "/echo.log");
   Recv rel, dir, inl;  // before the readers (their listeners write here)
-  teleop::net::InlineLink il = make_inline("delay 0ms", 3);
-  std::vector<teleop_msg_State> ib;
-  ib.reserve(8);
-  std::vector<teleop::core::StateMsg> idue;
-  idue.reserve(8);
+  InlineEnd ie("delay 0ms", 3);
   tdds::Writer<teleop_msg_State> w_relay(pp, topic, qos, parts.m2s_tx), w_direct(pp, topic, qos, direct_m2s(B.cfg));
   tdds::Writer<teleop_msg_State> w_inline(pp, topic, qos, inline_m2s(B.cfg));
   tdds::Reader<teleop_msg_State> r_relay(pp, topic, qos, parts.s2m_rx), r_direct(pp, topic, qos, direct_s2m(B.cfg));
@@ -525,15 +553,10 @@ RttResult run_rtt_phase(Bench& B, tdds::Participant& pp, tdds::Topic<teleop_msg_
   r_direct.on_data([&] { handler(r_direct, dir); });
   // Inline: through this side's InlineLink (0 ms: due at once), then recorded as the others.
   r_inline.on_data([&] {
-    const std::int64_t t = mono_ns();
-    ib.clear();
-    r_inline.take_all(ib);
-    for (const auto& x : ib) il.arrive(teleop::dds::from_dds(x), t);
-    idue.clear();
-    il.take_due(mono_ns(), idue);
+    const auto& due = ie.pass(r_inline, mono_ns());
     const std::int64_t t_use = mono_ns();
     std::lock_guard<std::mutex> lk(inl.mu);
-    for (const auto& m : idue) {
+    for (const auto& m : due) {
       ++inl.got;
       if (m.hdr.seq < inl.seq_lo || m.hdr.seq >= inl.seq_hi) continue;
       inl.a.push_back(static_cast<double>(t_use - m.hdr.t_mono_ns) * 1e-3);
@@ -609,10 +632,9 @@ RttResult run_rtt_phase(Bench& B, tdds::Participant& pp, tdds::Topic<teleop_msg_
 // writes every ping (send stamp, the echo's arrival stamp, back; 0 = no answer) to --out.
 // Ready (out + ".ready") once 20 pings came back.
 int run_pinger(const std::string& config_path, pid_t parent, bool rt, const std::string& out, double duration_s) {
-  prctl(PR_SET_PDEATHSIG, SIGTERM);
-  if (getppid() != parent) return 1;
-  auto& stop = teleop::core::install_stop_signals();
-  apply_rt(rt);
+  std::atomic<bool>* stop_flag = start_role(parent, rt);
+  if (!stop_flag) return 1;
+  std::atomic<bool>& stop = *stop_flag;
   const auto cfg = teleop::setup::load_experiment(config_path, {});
   const auto parts = teleop::setup::partitions_for(cfg);
   struct Ping {
@@ -622,9 +644,10 @@ int run_pinger(const std::string& config_path, pid_t parent, bool rt, const std:
   std::vector<Ping> pings(n);
   std::mutex mu;
   std::size_t answered = 0;
-  tdds::Participant pp(teleop::setup::effective_domain(cfg), teleop::setup::cyclone_xml_for(cfg));
-  tdds::Topic<teleop_msg_State> topic(pp, "teleop_state");
-  const auto qos = tdds::make_qos_profile(cfg.dds.qos, cfg.dds.deadline_ms, cfg.dds.lease_ms, cfg.dds.depth);
+  StateBus bus(cfg);
+  auto& pp = bus.pp;
+  auto& topic = bus.topic;
+  const auto& qos = bus.qos;
   tdds::Writer<teleop_msg_State> w(pp, topic, qos, parts.m2s_tx);
   tdds::Reader<teleop_msg_State> r(pp, topic, qos, parts.s2m_rx);
   r.on_data([&] {
@@ -963,6 +986,24 @@ void report_delays(const std::vector<DelayResult>& res, const DelayTable& t, con
   }
 }
 
+// A path's zero-delay round trip against its baseline (`base`: direct, bridge): the ratio line, the
+// target on the p50 ratio, and the path's keys rtt_<path>_0ms_{p50,p99,max}_us, rtt_<path>_0ms_n,
+// one_way_<path>_0ms_{p50,p99}_us.
+void report_rtt(const std::string& path, const std::string& base, const Pct& rtt, const Pct& fwd, double base_p50,
+                double base_p99, double target, tb::Verdict& v) {
+  const std::string k = "rtt_" + path + "_0ms_";
+  const double r50 = v.ratio(k + "p50_project_over_" + base, rtt.p50, base_p50);
+  const double r99 = v.ratio(k + "p99_project_over_" + base, rtt.p99, base_p99);
+  std::printf("ratio %s/%s: rtt p50 %.2f, p99 %.2f (p99 for information)\n", path.c_str(), base.c_str(), r50, r99);
+  v.target(k + "p50_project_over_" + base, r50, tb::Cmp::AtMost, target);
+  v.project[k + "p50_us"] = rtt.p50;
+  v.project[k + "p99_us"] = rtt.p99;
+  v.project[k + "max_us"] = rtt.max;
+  v.project[k + "n"] = rtt.n;
+  v.project["one_way_" + path + "_0ms_p50_us"] = fwd.p50;
+  v.project["one_way_" + path + "_0ms_p99_us"] = fwd.p99;
+}
+
 // The relay passes: delay error per delay (absolute target) and the zero-delay round trip against
 // the direct one (ratio target).
 void report_relay(const std::vector<DelayResult>& res, const RttResult& rr, const Bench& B, const Targets& tg,
@@ -984,16 +1025,7 @@ void report_relay(const std::vector<DelayResult>& res, const RttResult& rr, cons
   // What one direct DDS hop jitters in the same run: the floor under any relay's delay error.
   const double hop_spread = rr.fwd_direct.p99 - rr.fwd_direct.min;
   if (!B.skip_baseline) std::printf("direct one-way hop spread (p99 - min) in this run: %.1f us\n", hop_spread);
-  const double r50 = v.ratio("rtt_relay_0ms_p50_project_over_direct", rr.rtt_relay.p50, rr.rtt_direct.p50);
-  const double r99 = v.ratio("rtt_relay_0ms_p99_project_over_direct", rr.rtt_relay.p99, rr.rtt_direct.p99);
-  std::printf("ratio relay/direct: rtt p50 %.2f, p99 %.2f (p99 for information)\n", r50, r99);
-  v.target("rtt_relay_0ms_p50_project_over_direct", r50, tb::Cmp::AtMost, tg.relay_rtt_ratio);
-  v.project["rtt_relay_0ms_p50_us"] = rr.rtt_relay.p50;
-  v.project["rtt_relay_0ms_p99_us"] = rr.rtt_relay.p99;
-  v.project["rtt_relay_0ms_max_us"] = rr.rtt_relay.max;
-  v.project["one_way_relay_0ms_p50_us"] = rr.fwd_relay.p50;
-  v.project["one_way_relay_0ms_p99_us"] = rr.fwd_relay.p99;
-  v.project["rtt_relay_0ms_n"] = rr.rtt_relay.n;
+  report_rtt("relay", "direct", rr.rtt_relay, rr.fwd_relay, rr.rtt_direct.p50, rr.rtt_direct.p99, tg.relay_rtt_ratio, v);
   v.project["relay_inside_0ms_p50_us"] = rr.relay_inside_p50_us;
   v.project["relay_inside_0ms_p99_us"] = rr.relay_inside_p99_us;
   if (B.skip_baseline) {
@@ -1022,18 +1054,8 @@ void report_inline(const std::vector<DelayResult>& res, const RttResult& rr, con
   }
   std::printf("%-22s %8zu %10.1f %10.1f %10.1f %14.1f %14.1f\n", "inline (delay 0ms)", rr.rtt_inline.n,
               rr.rtt_inline.p50, rr.rtt_inline.p99, rr.rtt_inline.max, rr.fwd_inline.p50, rr.fwd_inline.p99);
-  const double r50 = v.ratio("rtt_inline_0ms_p50_project_over_direct", rr.rtt_inline.p50,
-                             B.skip_baseline ? tb::kNotMeasured : rr.rtt_direct.p50);
-  const double r99 = v.ratio("rtt_inline_0ms_p99_project_over_direct", rr.rtt_inline.p99,
-                             B.skip_baseline ? tb::kNotMeasured : rr.rtt_direct.p99);
-  std::printf("ratio inline/direct: rtt p50 %.2f, p99 %.2f (p99 for information)\n", r50, r99);
-  v.target("rtt_inline_0ms_p50_project_over_direct", r50, tb::Cmp::AtMost, tg.inline_rtt_ratio);
-  v.project["rtt_inline_0ms_p50_us"] = rr.rtt_inline.p50;
-  v.project["rtt_inline_0ms_p99_us"] = rr.rtt_inline.p99;
-  v.project["rtt_inline_0ms_max_us"] = rr.rtt_inline.max;
-  v.project["rtt_inline_0ms_n"] = rr.rtt_inline.n;
-  v.project["one_way_inline_0ms_p50_us"] = rr.fwd_inline.p50;
-  v.project["one_way_inline_0ms_p99_us"] = rr.fwd_inline.p99;
+  report_rtt("inline", "direct", rr.rtt_inline, rr.fwd_inline, B.skip_baseline ? tb::kNotMeasured : rr.rtt_direct.p50,
+             B.skip_baseline ? tb::kNotMeasured : rr.rtt_direct.p99, tg.inline_rtt_ratio, v);
 }
 
 // The link pass: round trip at 0 ms against the kernel bridge (ratio target), delay error at 10
@@ -1063,22 +1085,13 @@ void report_link(const LinkResult& lr, const std::string& testbed_script, double
               lr.late_link.p50, lr.late_link.p99, lr.late_link.max);
   const double bridge50 = B.skip_baseline ? tb::kNotMeasured : lr.rtt_bridge.p50;
   const double bridge99 = B.skip_baseline ? tb::kNotMeasured : lr.rtt_bridge.p99;
-  const double r50 = v.ratio("rtt_link_0ms_p50_project_over_bridge", lr.rtt_link.p50, bridge50);
-  const double r99 = v.ratio("rtt_link_0ms_p99_project_over_bridge", lr.rtt_link.p99, bridge99);
-  std::printf("ratio link/bridge: rtt p50 %.2f, p99 %.2f (p99 for information)\n", r50, r99);
-  v.target("rtt_link_0ms_p50_project_over_bridge", r50, tb::Cmp::AtMost, tg.link_rtt_ratio);
+  report_rtt("link", "bridge", lr.rtt_link, lr.fwd_link, bridge50, bridge99, tg.link_rtt_ratio, v);
   if (B.skip_baseline) {
     v.baseline_missing("kernel bridge round trip", "skipped (--skip-baseline)");
   } else if (lr.rtt_bridge.n == 0) {
     v.baseline_missing("kernel bridge round trip", "no ping came back over the bridge");
   }
-  v.project["rtt_link_0ms_p50_us"] = lr.rtt_link.p50;
-  v.project["rtt_link_0ms_p99_us"] = lr.rtt_link.p99;
-  v.project["rtt_link_0ms_max_us"] = lr.rtt_link.max;
-  v.project["rtt_link_0ms_n"] = lr.rtt_link.n;
   v.project["rtt_link_0ms_sent"] = lr.sent_link;
-  v.project["one_way_link_0ms_p50_us"] = lr.fwd_link.p50;
-  v.project["one_way_link_0ms_p99_us"] = lr.fwd_link.p99;
   v.project["link_release_late_0ms_p50_us"] = lr.late_link.p50;
   v.project["link_release_late_0ms_p99_us"] = lr.late_link.p99;
   v.project["link_release_late_0ms_max_us"] = lr.late_link.max;
@@ -1172,9 +1185,10 @@ int main(int argc, char** argv) {
     }
 
     const std::string policy = apply_rt(rt);
-    tdds::Participant pp(teleop::setup::effective_domain(B.cfg), teleop::setup::cyclone_xml_for(B.cfg));
-    tdds::Topic<teleop_msg_State> topic(pp, "teleop_state");
-    const auto qos = tdds::make_qos_profile(B.cfg.dds.qos, B.cfg.dds.deadline_ms, B.cfg.dds.lease_ms, B.cfg.dds.depth);
+    StateBus bus(B.cfg);
+    auto& pp = bus.pp;
+    auto& topic = bus.topic;
+    const auto& qos = bus.qos;
 
     tb::Verdict v("netem", flags);
     std::uint64_t base = 1'000'000;
