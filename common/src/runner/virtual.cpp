@@ -76,6 +76,64 @@ struct Direction {
   std::unique_ptr<SyncCsv> trace;
 };
 
+// With a `network:` section each direction gets its channel (its seed, the run's epoch) and its
+// trace; without one, both are direct.
+void open_channels(const setup::ExperimentConfig& cfg, const std::string& out_dir, std::int64_t epoch, Direction& m2s,
+                   Direction& s2m) {
+  if (cfg.network.enabled) {
+    m2s.channel = std::make_unique<net::Channel>(cfg.network.m2s, setup::channel_seed(cfg, true), epoch);
+    s2m.channel = std::make_unique<net::Channel>(cfg.network.s2m, setup::channel_seed(cfg, false), epoch);
+    const std::vector<std::string> tcols = {"seq", "t_recv_s", "t_release_s", "fate"};
+    m2s.trace = std::make_unique<SyncCsv>(out_dir + "/netem_m2s.csv", tcols);
+    s2m.trace = std::make_unique<SyncCsv>(out_dir + "/netem_s2m.csv", tcols);
+  }
+  for (Direction* d : {&m2s, &s2m}) d->line.reserve(1 << 14);
+}
+
+// A sample sent at `t` into direction `d`: straight to its line (after the relay's base latency)
+// when direct, else through the channel (lost, or one or more copies at their release times), each
+// fate in the trace.
+void send(Direction& d, const core::StateMsg& msg, std::int64_t t, std::int64_t base_ns, std::int64_t epoch) {
+  if (!d.channel) {
+    d.line.push(t + base_ns, msg);
+    return;
+  }
+  const net::Decision dec = d.channel->on_send(t, net::kStateWireBytes);
+  if (dec.lost()) {
+    const double row[] = {static_cast<double>(msg.hdr.seq), core::ns_to_s(t - epoch), NAN, 0.0};
+    d.trace->row(row);
+    return;
+  }
+  for (std::int64_t r : dec.releases()) {
+    d.line.push(r + base_ns, msg);
+    d.delay_ms.push_back(static_cast<double>(r - t) * 1e-6);
+    const double row[] = {static_cast<double>(msg.hdr.seq), core::ns_to_s(t - epoch), core::ns_to_s(r + base_ns - epoch),
+                          dec.duplicated() ? 2.0 : (dec.reordered ? 3.0 : 1.0)};
+    d.trace->row(row);
+  }
+}
+
+// The nodes' summaries and, with a network, the channels' account (netem.json), as a live run
+// writes them.
+void write_records(const setup::ExperimentConfig& cfg, const std::string& out_dir, const node::Node& master,
+                   const node::Node& slave, Direction& m2s, Direction& s2m) {
+  const core::LoopStats none{};
+  node::SummaryBuilder ms(node::Role::Master), ss(node::Role::Slave);
+  ms.finish(master, none, "virtual", 0, false, false);
+  ss.finish(slave, none, "virtual", 0, false, false);
+  ms.write(out_dir + "/master.json");
+  ss.write(out_dir + "/slave.json");
+  if (!cfg.network.enabled) return;
+  nlohmann::json nj;
+  for (Direction* d : {&m2s, &s2m}) {
+    const auto& st = d->channel->stats();
+    nj[d->name] = {{"received", st.sent},     {"dropped", st.dropped},     {"duplicated", st.duplicated},
+                   {"reordered", st.reordered}, {"released", st.delivered}, {"delay_ms", core::to_json(core::percentile_summary(d->delay_ms))},
+                   {"netem", d->channel->active_spec().to_string()}};
+  }
+  core::write_file_atomic(out_dir + "/netem.json", nj.dump(2) + "\n");
+}
+
 }  // namespace
 
 bool run_virtual(const setup::ExperimentConfig& cfg, const std::string& out_dir, const std::atomic<bool>* stop) {
@@ -90,14 +148,7 @@ bool run_virtual(const setup::ExperimentConfig& cfg, const std::string& out_dir,
   const std::int64_t epoch = core::kNsPerS;  // stamps > 0, as on a real monotonic clock
   const std::int64_t base_ns = core::s_to_ns(cfg.network.relay_base_latency_us * 1e-6);
   Direction m2s{"m2s", nullptr, {}, {}, nullptr}, s2m{"s2m", nullptr, {}, {}, nullptr};
-  if (cfg.network.enabled) {
-    m2s.channel = std::make_unique<net::Channel>(cfg.network.m2s, setup::channel_seed(cfg, true), epoch);
-    s2m.channel = std::make_unique<net::Channel>(cfg.network.s2m, setup::channel_seed(cfg, false), epoch);
-    const std::vector<std::string> tcols = {"seq", "t_recv_s", "t_release_s", "fate"};
-    m2s.trace = std::make_unique<SyncCsv>(out_dir + "/netem_m2s.csv", tcols);
-    s2m.trace = std::make_unique<SyncCsv>(out_dir + "/netem_s2m.csv", tcols);
-  }
-  for (Direction* d : {&m2s, &s2m}) d->line.reserve(1 << 14);
+  open_channels(cfg, out_dir, epoch, m2s, s2m);
 
   SyncCsv mlog(out_dir + "/master.csv", node::Node::columns());
   SyncCsv slog(out_dir + "/slave.csv", node::Node::columns());
@@ -110,32 +161,13 @@ bool run_virtual(const setup::ExperimentConfig& cfg, const std::string& out_dir,
   std::vector<core::StateMsg> arrivals;
   arrivals.reserve(256);
 
-  auto send = [&](Direction& d, const core::StateMsg& msg, std::int64_t t) {
-    if (!d.channel) {
-      d.line.push(t + base_ns, msg);
-      return;
-    }
-    const net::Decision dec = d.channel->on_send(t, net::kStateWireBytes);
-    if (dec.lost()) {
-      const double row[] = {static_cast<double>(msg.hdr.seq), core::ns_to_s(t - epoch), NAN, 0.0};
-      d.trace->row(row);
-      return;
-    }
-    for (std::int64_t r : dec.releases()) {
-      d.line.push(r + base_ns, msg);
-      d.delay_ms.push_back(static_cast<double>(r - t) * 1e-6);
-      const double row[] = {static_cast<double>(msg.hdr.seq), core::ns_to_s(t - epoch), core::ns_to_s(r + base_ns - epoch),
-                            dec.duplicated() ? 2.0 : (dec.reordered ? 3.0 : 1.0)};
-      d.trace->row(row);
-    }
-  };
   auto cycle = [&](node::Node& n, Direction& in, Direction& out, std::int64_t t, SyncCsv& log) {
     arrivals.clear();
     core::StateMsg m;
     while (in.line.pop_due(t, m)) arrivals.push_back(m);
     const core::StateMsg o = n.cycle(t, t, arrivals, t);
     log.row(n.last_row());
-    send(out, o, t);
+    send(out, o, t, base_ns, epoch);
   };
 
   std::uint64_t events = 0;
@@ -152,22 +184,7 @@ bool run_virtual(const setup::ExperimentConfig& cfg, const std::string& out_dir,
     }
   }
 
-  const core::LoopStats none{};
-  node::SummaryBuilder ms(node::Role::Master), ss(node::Role::Slave);
-  ms.finish(master, none, "virtual", 0, false, false);
-  ss.finish(slave, none, "virtual", 0, false, false);
-  ms.write(out_dir + "/master.json");
-  ss.write(out_dir + "/slave.json");
-  if (cfg.network.enabled) {
-    nlohmann::json nj;
-    for (Direction* d : {&m2s, &s2m}) {
-      const auto& st = d->channel->stats();
-      nj[d->name] = {{"received", st.sent},     {"dropped", st.dropped},     {"duplicated", st.duplicated},
-                     {"reordered", st.reordered}, {"released", st.delivered}, {"delay_ms", core::to_json(core::percentile_summary(d->delay_ms))},
-                     {"netem", d->channel->active_spec().to_string()}};
-    }
-    core::write_file_atomic(out_dir + "/netem.json", nj.dump(2) + "\n");
-  }
+  write_records(cfg, out_dir, master, slave, m2s, s2m);
   return true;
 }
 
