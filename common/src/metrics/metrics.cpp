@@ -23,9 +23,45 @@ int CsvTable::col(const std::string& name) const {
   return -1;
 }
 
-CsvTable read_csv(const std::string& path) {
-  // The whole file at once, parsed in place (a 30 s run is 30000 rows a node; line-by-line
-  // streams cost more than the number parsing).
+namespace {
+
+// The comma-separated names of a header line (a trailing '\r' dropped).
+std::vector<std::string> split_header(std::string_view hdr) {
+  std::vector<std::string> cols;
+  if (!hdr.empty() && hdr.back() == '\r') hdr.remove_suffix(1);
+  for (std::size_t s0 = 0;;) {
+    const std::size_t c = hdr.find(',', s0);
+    cols.emplace_back(hdr.substr(s0, c == std::string_view::npos ? std::string_view::npos : c - s0));
+    if (c == std::string_view::npos) break;
+    s0 = c + 1;
+  }
+  return cols;
+}
+
+// One data line [p, le) into `row`; false when a cell is not a number (nan, inf and their signed
+// forms are).
+bool parse_row(const char* p, const char* le, std::vector<double>& row) {
+  bool ok = true;
+  for (const char* q = p;;) {
+    const char* comma = std::find(q, le, ',');
+    const std::string_view cell(q, static_cast<std::size_t>(comma - q));
+    double v = NAN;
+    if (cell == "nan" || cell == "-nan" || cell == "NaN") {
+      v = NAN;
+    } else if (cell == "inf" || cell == "-inf") {
+      v = cell[0] == '-' ? -INFINITY : INFINITY;
+    } else {
+      auto r = std::from_chars(cell.data(), cell.data() + cell.size(), v);
+      if (r.ec != std::errc() || r.ptr != cell.data() + cell.size()) ok = false;
+    }
+    row.push_back(v);
+    if (comma == le) break;
+    q = comma + 1;
+  }
+  return ok;
+}
+
+std::string slurp_file(const std::string& path) {
   std::ifstream in(path, std::ios::binary);
   if (!in) throw core::ConfigError("log file '" + path + "': cannot be opened");
   in.seekg(0, std::ios::end);
@@ -33,6 +69,15 @@ CsvTable read_csv(const std::string& path) {
   in.seekg(0, std::ios::beg);
   in.read(text.data(), static_cast<std::streamsize>(text.size()));
   text.resize(static_cast<std::size_t>(in.gcount()));
+  return text;
+}
+
+}  // namespace
+
+CsvTable read_csv(const std::string& path) {
+  // The whole file at once, parsed in place (a 30 s run is 30000 rows a node; line-by-line
+  // streams cost more than the number parsing).
+  const std::string text = slurp_file(path);
   CsvTable t;
   const char* p = text.data();
   const char* const eof = p + text.size();
@@ -43,14 +88,7 @@ CsvTable read_csv(const std::string& path) {
   if (p == eof) throw core::ConfigError("log file '" + path + "': empty (no header line)");
   {
     const char* e = line_end(p);
-    std::string_view hdr(p, static_cast<std::size_t>(e - p));
-    if (!hdr.empty() && hdr.back() == '\r') hdr.remove_suffix(1);
-    for (std::size_t s0 = 0;;) {
-      const std::size_t c = hdr.find(',', s0);
-      t.columns.emplace_back(hdr.substr(s0, c == std::string_view::npos ? std::string_view::npos : c - s0));
-      if (c == std::string_view::npos) break;
-      s0 = c + 1;
-    }
+    t.columns = split_header(std::string_view(p, static_cast<std::size_t>(e - p)));
     p = e == eof ? eof : e + 1;
   }
   const std::size_t ncol = t.columns.size();
@@ -63,23 +101,7 @@ CsvTable read_csv(const std::string& path) {
     const char* le = (e > p && e[-1] == '\r') ? e - 1 : e;
     std::vector<double> row;
     row.reserve(ncol);
-    bool ok = true;
-    for (const char* q = p;;) {
-      const char* comma = std::find(q, le, ',');
-      const std::string_view cell(q, static_cast<std::size_t>(comma - q));
-      double v = NAN;
-      if (cell == "nan" || cell == "-nan" || cell == "NaN") {
-        v = NAN;
-      } else if (cell == "inf" || cell == "-inf") {
-        v = cell[0] == '-' ? -INFINITY : INFINITY;
-      } else {
-        auto r = std::from_chars(cell.data(), cell.data() + cell.size(), v);
-        if (r.ec != std::errc() || r.ptr != cell.data() + cell.size()) ok = false;
-      }
-      row.push_back(v);
-      if (comma == le) break;
-      q = comma + 1;
-    }
+    const bool ok = parse_row(p, le, row);
     if (!ok || row.size() != ncol) {
       // The last line of a log cut by a crash may be partial; anything else is corruption.
       if (!last) {
