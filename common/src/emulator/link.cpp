@@ -234,6 +234,36 @@ class Forwarder {
   bool failed_ = false;
 };
 
+// The netem words of a schedule, for the start-up line.
+std::string schedule_words(const net::Schedule& sc) {
+  std::string w;
+  for (const auto& e : sc.entries) w += (w.empty() ? "" : " | ") + fmt::format("t={}s: {}", e.t_s, e.spec.to_string());
+  return w;
+}
+
+// Forwards both directions until `stop` or `end`: one thread each, or (busy_poll) one thread for
+// both, never sleeping, at SCHED_OTHER: the nodes' SCHED_FIFO threads preempt it the moment they
+// wake, so it only takes otherwise idle CPU time.
+void forward(Forwarder& m2s, Forwarder& s2m, bool busy_poll, std::int64_t end, std::atomic<bool>& stop) {
+  std::atomic<bool> halt{false};
+  if (busy_poll) {
+    std::thread t([&] {
+      sched_param sp{};
+      (void)pthread_setschedparam(pthread_self(), SCHED_OTHER, &sp);
+      while (!stop.load(std::memory_order_relaxed) && core::mono_ns() < end) {
+        if (!m2s.poll_once() || !s2m.poll_once()) break;
+        core::cpu_relax();
+      }
+    });
+    t.join();
+    return;
+  }
+  std::thread t1([&] { m2s.run(stop, halt, end); });
+  std::thread t2([&] { s2m.run(stop, halt, end); });
+  t1.join();
+  t2.join();
+}
+
 }  // namespace
 
 int run_link(const LinkOptions& opt, std::atomic<bool>& stop) {
@@ -261,33 +291,10 @@ int run_link(const LinkOptions& opt, std::atomic<bool>& stop) {
   const std::int64_t end = opt.duration_s > 0 ? epoch + core::s_to_ns(opt.duration_s) : kNever;
   Forwarder m2s("m2s", a, b, opt.m2s, opt.seed_m2s, epoch, opt);
   Forwarder s2m("s2m", b, a, opt.s2m, opt.seed_s2m, epoch, opt);
-  auto words = [](const net::Schedule& sc) {
-    std::string w;
-    for (const auto& e : sc.entries) w += (w.empty() ? "" : " | ") + fmt::format("t={}s: {}", e.t_s, e.spec.to_string());
-    return w;
-  };
-  spdlog::info("netem link: {} -> {} [{}], {} -> {} [{}]{}", a.name(), b.name(), words(opt.m2s), b.name(), a.name(),
-               words(opt.s2m),
+  spdlog::info("netem link: {} -> {} [{}], {} -> {} [{}]{}", a.name(), b.name(), schedule_words(opt.m2s), b.name(),
+               a.name(), schedule_words(opt.s2m),
                opt.duration_s > 0 ? fmt::format(", for {} s", opt.duration_s) : std::string(", until SIGINT/SIGTERM"));
-  std::atomic<bool> halt{false};
-  if (opt.busy_poll) {
-    // One thread for both directions, never sleeping, at SCHED_OTHER: the nodes' SCHED_FIFO
-    // threads preempt it the moment they wake, so it only takes otherwise idle CPU time.
-    std::thread t([&] {
-      sched_param sp{};
-      (void)pthread_setschedparam(pthread_self(), SCHED_OTHER, &sp);
-      while (!stop.load(std::memory_order_relaxed) && core::mono_ns() < end) {
-        if (!m2s.poll_once() || !s2m.poll_once()) break;
-        core::cpu_relax();
-      }
-    });
-    t.join();
-  } else {
-    std::thread t1([&] { m2s.run(stop, halt, end); });
-    std::thread t2([&] { s2m.run(stop, halt, end); });
-    t1.join();
-    t2.join();
-  }
+  forward(m2s, s2m, opt.busy_poll, end, stop);
   m2s.close_trace();
   s2m.close_trace();
   nlohmann::json nj;
