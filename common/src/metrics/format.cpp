@@ -38,6 +38,38 @@ std::string ended_words(const nlohmann::json& e) {
   return "NOT COMPLETED: " + d;
 }
 
+// The round trip, one-way delays and rejected arrivals lines (those the run has).
+void format_link(std::ostringstream& os, const nlohmann::json& m) {
+  if (m["rtt_ms"].is_object()) {
+    os << "  rtt       p50 " << fmt(m["rtt_ms"]["p50"]) << " ms, p99 " << fmt(m["rtt_ms"]["p99"]) << " ms, max "
+       << fmt(m["rtt_ms"]["max"]) << " ms\n";
+  }
+  const auto& ow = m["one_way_ms"];
+  if (ow["m2s"].is_object()) {
+    os << "  one-way   m2s p50 " << fmt(ow["m2s"]["p50"]) << " ms, s2m p50 " << fmt(ow["s2m"]["p50"])
+       << " ms (accepted samples)\n";
+    if (m.contains("one_way_ms_all") && m["one_way_ms_all"]["m2s"].is_object()) {
+      const auto& a = m["one_way_ms_all"];
+      os << "            m2s p50 " << fmt(a["m2s"]["p50"]) << " ms, s2m p50 "
+         << (a["s2m"].is_object() ? fmt(a["s2m"]["p50"]) : std::string("n/a")) << " ms (all arrivals)\n";
+    }
+  }
+  if (m.contains("arrivals")) {
+    for (const char* d : {"m2s", "s2m"}) {
+      const auto& a = m["arrivals"][d];
+      if (!a.is_object() || !a["rejected_share"].is_number() || a["rejected"].get<double>() <= 0) continue;
+      os << "  rejected  " << d << " " << fmt(100.0 * a["rejected_share"].get<double>(), 3) << " % of "
+         << fmt(a["arrivals"], 10) << " arrivals:";
+      for (const auto& [k, v] : a["rejected_by_cause"].items()) {
+        os << " " << k << " " << fmt(v, 10);
+        const char* why = reject_meaning(k);
+        if (*why) os << " (" << why << ")";
+      }
+      os << "\n";
+    }
+  }
+}
+
 }  // namespace
 
 std::string format_summary(const nlohmann::json& m, const std::string& out_dir) {
@@ -69,34 +101,7 @@ std::string format_summary(const nlohmann::json& m, const std::string& out_dir) 
     os << "  force     rms " << fmt(m["force"]["rms"]) << " " << m["force"].value("unit", "") << ", max "
        << fmt(m["force"]["max"]) << "\n";
   }
-  if (m["rtt_ms"].is_object()) {
-    os << "  rtt       p50 " << fmt(m["rtt_ms"]["p50"]) << " ms, p99 " << fmt(m["rtt_ms"]["p99"]) << " ms, max "
-       << fmt(m["rtt_ms"]["max"]) << " ms\n";
-  }
-  const auto& ow = m["one_way_ms"];
-  if (ow["m2s"].is_object()) {
-    os << "  one-way   m2s p50 " << fmt(ow["m2s"]["p50"]) << " ms, s2m p50 " << fmt(ow["s2m"]["p50"])
-       << " ms (accepted samples)\n";
-    if (m.contains("one_way_ms_all") && m["one_way_ms_all"]["m2s"].is_object()) {
-      const auto& a = m["one_way_ms_all"];
-      os << "            m2s p50 " << fmt(a["m2s"]["p50"]) << " ms, s2m p50 "
-         << (a["s2m"].is_object() ? fmt(a["s2m"]["p50"]) : std::string("n/a")) << " ms (all arrivals)\n";
-    }
-  }
-  if (m.contains("arrivals")) {
-    for (const char* d : {"m2s", "s2m"}) {
-      const auto& a = m["arrivals"][d];
-      if (!a.is_object() || !a["rejected_share"].is_number() || a["rejected"].get<double>() <= 0) continue;
-      os << "  rejected  " << d << " " << fmt(100.0 * a["rejected_share"].get<double>(), 3) << " % of "
-         << fmt(a["arrivals"], 10) << " arrivals:";
-      for (const auto& [k, v] : a["rejected_by_cause"].items()) {
-        os << " " << k << " " << fmt(v, 10);
-        const char* why = reject_meaning(k);
-        if (*why) os << " (" << why << ")";
-      }
-      os << "\n";
-    }
-  }
+  format_link(os, m);
   os << "  loss      m2s " << fmt(m["loss"]["m2s"]) << ", s2m " << fmt(m["loss"]["s2m"]) << "\n";
   os << "  overruns  master " << fmt(m["overruns"]["master"]) << ", slave " << fmt(m["overruns"]["slave"]) << "\n";
   os << "  faults    " << m["faults"].size() << "\n";
