@@ -244,7 +244,7 @@ std::string schedule_words(const net::Schedule& sc) {
 // Forwards both directions until `stop` or `end`: one thread each, or (busy_poll) one thread for
 // both, never sleeping, at SCHED_OTHER: the nodes' SCHED_FIFO threads preempt it the moment they
 // wake, so it only takes otherwise idle CPU time.
-void forward(Forwarder& m2s, Forwarder& s2m, bool busy_poll, std::int64_t end, std::atomic<bool>& stop) {
+void forward_frames(Forwarder& m2s, Forwarder& s2m, bool busy_poll, std::int64_t end, std::atomic<bool>& stop) {
   std::atomic<bool> halt{false};
   if (busy_poll) {
     std::thread t([&] {
@@ -294,7 +294,7 @@ int run_link(const LinkOptions& opt, std::atomic<bool>& stop) {
   spdlog::info("netem link: {} -> {} [{}], {} -> {} [{}]{}", a.name(), b.name(), schedule_words(opt.m2s), b.name(),
                a.name(), schedule_words(opt.s2m),
                opt.duration_s > 0 ? fmt::format(", for {} s", opt.duration_s) : std::string(", until SIGINT/SIGTERM"));
-  forward(m2s, s2m, opt.busy_poll, end, stop);
+  forward_frames(m2s, s2m, opt.busy_poll, end, stop);
   m2s.close_trace();
   s2m.close_trace();
   nlohmann::json nj;

@@ -194,8 +194,8 @@ class LiveNode {
       ls.period_s = 1.0 / ns_.rate_hz;
       return ls;
     }
-    core::PeriodicLoop loop(ns_.rate_hz, &stop_);
-    return loop.run([&](const core::Tick& t) {
+    core::PeriodicLoop periodic(ns_.rate_hz, &stop_);
+    return periodic.run([&](const core::Tick& t) {
       const auto k = static_cast<std::int64_t>(t.cycle);
       return cfg_.dds.phase_lock ? locked_master_cycle(t.woke_ns, k) : plain_cycle(t.woke_ns, k);
     });
