@@ -536,11 +536,14 @@ RttResult run_rtt_phase(Bench& B, tdds::Participant& pp, tdds::Topic<teleop_msg_
   tdds::Writer<teleop_msg_State> w_inline(pp, topic, qos, inline_m2s(B.cfg));
   tdds::Reader<teleop_msg_State> r_relay(pp, topic, qos, parts.s2m_rx), r_direct(pp, topic, qos, direct_s2m(B.cfg));
   tdds::Reader<teleop_msg_State> r_inline(pp, topic, qos, inline_s2m(B.cfg));
+  // Every path stamps its round trip when the sample is in this side's hands: after take_all here,
+  // after the inline link's take_due below (stamping the direct path before its take_all would
+  // leave that cost out of the baseline only).
   auto handler = [](tdds::Reader<teleop_msg_State>& r, Recv& rec) {
-    const std::int64_t t = mono_ns();
     std::vector<teleop_msg_State> b;
     b.reserve(8);
     r.take_all(b);
+    const std::int64_t t = mono_ns();
     std::lock_guard<std::mutex> lk(rec.mu);
     for (const auto& s : b) {
       ++rec.got;
