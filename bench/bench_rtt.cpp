@@ -56,6 +56,7 @@
 #include <regex>
 #include <sstream>
 #include <string>
+#include <system_error>
 #include <thread>
 #include <utility>
 #include <vector>
@@ -209,7 +210,9 @@ struct Child {
   ~Child() { stop(); }
 };
 
-Child spawn(const std::vector<std::string>& args, const std::string& env_extra, const std::string& out_path) {
+// fifo_priority > 0: the child starts SCHED_FIFO at that priority (EPERM when not permitted).
+Child spawn(const std::vector<std::string>& args, const std::string& env_extra, const std::string& out_path,
+            int fifo_priority = 0) {
   std::vector<char*> argv;
   for (const auto& a : args) argv.push_back(const_cast<char*>(a.c_str()));
   argv.push_back(nullptr);
@@ -223,9 +226,20 @@ Child spawn(const std::vector<std::string>& args, const std::string& env_extra, 
   posix_spawn_file_actions_init(&fa);
   posix_spawn_file_actions_addopen(&fa, 1, out_path.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
   posix_spawn_file_actions_adddup2(&fa, 1, 2);
+  posix_spawnattr_t attr;
+  posix_spawnattr_init(&attr);
+  if (fifo_priority > 0) {
+    sched_param sp{};
+    sp.sched_priority = fifo_priority;
+    posix_spawnattr_setschedpolicy(&attr, SCHED_FIFO);
+    posix_spawnattr_setschedparam(&attr, &sp);
+    posix_spawnattr_setflags(&attr, POSIX_SPAWN_SETSCHEDULER);
+  }
   Child c;
-  const int rc = posix_spawn(&c.pid, args[0].c_str(), &fa, nullptr, argv.data(), envp.data());
+  const int rc = posix_spawn(&c.pid, args[0].c_str(), &fa, &attr, argv.data(), envp.data());
+  posix_spawnattr_destroy(&attr);
   posix_spawn_file_actions_destroy(&fa);
+  if (rc == EPERM && fifo_priority > 0) throw std::system_error(rc, std::generic_category(), "SCHED_FIFO for " + args[0]);
   if (rc != 0) {
     c.pid = -1;
     throw std::runtime_error("cannot start " + args[0] + ": " + std::strerror(rc));
@@ -238,11 +252,14 @@ Child spawn(const std::vector<std::string>& args, const std::string& env_extra, 
 
 struct Baseline {
   Stats rtt;
-  std::string error;  // empty when it ran
+  std::string error;   // empty when it ran
+  std::string policy = "SCHED_OTHER";  // what ddsperf's processes ran at
 };
 
+// fifo_priority > 0: both ddsperf processes SCHED_FIFO at that priority, as the project side they
+// are compared with (falls back to SCHED_OTHER, said in `policy`, where this process may not).
 Baseline run_ddsperf(std::uint32_t domain, const std::string& uri_file, bool best_effort, std::size_t size,
-                     int seconds, double rate_hz, const std::string& tmp_prefix) {
+                     int seconds, double rate_hz, const std::string& tmp_prefix, int fifo_priority = 0) {
   Baseline b;
   const std::string ddsperf = find_in_path("ddsperf");
   if (ddsperf.empty()) {
@@ -263,8 +280,21 @@ Baseline run_ddsperf(std::uint32_t domain, const std::string& uri_file, bool bes
   ping.insert(ping.end(), {"-D", std::to_string(seconds + 2), "-Qminmatch:1", "-Qinitwait:5", "ping"});
   if (rate_hz > 0) ping.push_back(std::to_string(static_cast<long>(rate_hz)) + "Hz");
   ping.insert(ping.end(), {"size", std::to_string(size)});
-  Child pong_p = spawn(pong, env, tmp_prefix + "-pong.log");
-  Child ping_p = spawn(ping, env, tmp_prefix + "-ping.log");
+  int prio = fifo_priority;
+  auto start = [&](const std::vector<std::string>& args, const std::string& log) {
+    if (prio > 0) {
+      try {
+        return spawn(args, env, log, prio);
+      } catch (const std::system_error&) {
+        prio = 0;
+        b.policy = "SCHED_OTHER (SCHED_FIFO refused)";
+      }
+    }
+    return spawn(args, env, log);
+  };
+  Child pong_p = start(pong, tmp_prefix + "-pong.log");
+  Child ping_p = start(ping, tmp_prefix + "-ping.log");
+  if (prio > 0) b.policy = "SCHED_FIFO/" + std::to_string(prio);
   const bool ok = ping_p.wait_exit(std::chrono::seconds(seconds + 8));
   pong_p.stop();
   std::ifstream in(tmp_prefix + "-ping.log");
@@ -676,9 +706,16 @@ std::vector<Sample> csv_column(const std::string& path, const std::string& col) 
 constexpr double kLockSpinUs = 150.0;
 constexpr int kLockDdsPriority = 90;
 
+// The nodes' loop priority (examples/scara_pid.yaml leaves <role>.realtime at its default): the
+// phase-lock pass's ddsperf runs SCHED_FIFO at it too, so that both sides of the ratio are
+// scheduled alike (on a loaded host a SCHED_OTHER ddsperf's median moves with the load, which a
+// SCHED_FIFO node's does not in the same way).
+constexpr int kNodeLoopPriority = 80;
+
 struct NodesResult {
   Stats rtt_at_use, master_age, slave_age;
   std::string error;
+  std::string policy;  // the master's, from its summary
 };
 
 NodesResult run_nodes(bool phase_lock, int seconds, const std::string& tmp_prefix, double spin_us = 0.0,
@@ -712,6 +749,9 @@ NodesResult run_nodes(bool phase_lock, int seconds, const std::string& tmp_prefi
     r.master_age = combine_rows(rows_per_second(csv_column(out + "/master.csv", "r_age_ms"), 0));
     r.slave_age = combine_rows(rows_per_second(csv_column(out + "/slave.csv", "r_age_ms"), 0));
     if (r.rtt_at_use.samples == 0) r.error = "the master logged no round trip after its first second";
+    std::ifstream mj(out + "/master.json");
+    const auto j = nlohmann::json::parse(mj, nullptr, false);
+    if (j.is_object() && j.contains("policy") && j["policy"].is_string()) r.policy = j["policy"].get<std::string>();
   }
   fs::remove_all(out, ec);
   std::remove((out + ".log").c_str());
@@ -729,7 +769,7 @@ void phase_lock_pass(std::uint32_t domain, const tdds::QosProfile& qos, int seco
     base.error = "skipped (--skip-baseline)";
   } else {
     base = run_ddsperf(domain, uri_file, qos.kind == tdds::QosKind::Udp, sizeof(teleop_msg_State), seconds, rate_hz,
-                       prefix);
+                       prefix, kNodeLoopPriority);
   }
   // A paced round trip longer than the ping period means ddsperf's pings queued behind each other
   // (seen once here: p50 22 ms): not a round trip of one sample in flight, so no baseline.
@@ -739,6 +779,13 @@ void phase_lock_pass(std::uint32_t domain, const tdds::QosProfile& qos, int seco
                   base.rtt.p50_us, 1e6 / rate_hz);
     base.error = why;
     base.rtt = Stats{};  // no ratio from it
+  }
+  // For information: the same ddsperf at SCHED_OTHER (what this pass compared with before; on a
+  // loaded host its median follows the load).
+  Baseline other;
+  if (!flags.skip_baseline) {
+    other = run_ddsperf(domain, uri_file, qos.kind == tdds::QosKind::Udp, sizeof(teleop_msg_State), seconds, rate_hz,
+                        prefix);
   }
   const NodesResult locked = run_nodes(true, seconds, prefix);
   const NodesResult periodic = run_nodes(false, seconds, prefix);
@@ -756,6 +803,8 @@ void phase_lock_pass(std::uint32_t domain, const tdds::QosProfile& qos, int seco
   print_row("age at use, slave, defaults", locked.slave_age);
   print_row("age at use, master, periodic", periodic.master_age);
   print_row("age at use, slave, periodic", periodic.slave_age);
+  std::printf("scheduling: nodes %s, ddsperf %s\n", spun.policy.empty() ? "?" : spun.policy.c_str(), base.policy.c_str());
+  if (other.error.empty() && other.rtt.samples > 0) print_row("ddsperf 1 kHz SCHED_OTHER (info)", other.rtt);
   if (base.error.empty()) {
     print_row("ddsperf ping-pong 1 kHz", base.rtt);
   } else {
@@ -775,6 +824,7 @@ void phase_lock_pass(std::uint32_t domain, const tdds::QosProfile& qos, int seco
               "ratio tuned/ddsperf 1 kHz", r50, r99, rd, rp);
   v.target("rtt_at_use_p50_project_over_ddsperf_1khz", r50, teleop::bench::Cmp::AtMost, target);
   v.project["phase_lock"] = {{"rate_hz", rate_hz},
+                             {"policy", spun.policy},
                              {"settings", {{"dds.phase_lock", true},
                                            {"dds.phase_lock_spin_us", kLockSpinUs},
                                            {"dds.thread_priority", kLockDdsPriority}}},
@@ -791,8 +841,14 @@ void phase_lock_pass(std::uint32_t domain, const tdds::QosProfile& qos, int seco
   nlohmann::json b = stats_json(base.rtt);
   b["tool"] = "ddsperf";
   b["rate_hz"] = rate_hz;
+  b["policy"] = base.policy;
   if (!base.error.empty()) b["error"] = base.error;
   v.baseline["ddsperf_1khz"] = b;
+  if (other.error.empty() && other.rtt.samples > 0) {
+    nlohmann::json o = stats_json(other.rtt);
+    o["policy"] = other.policy;
+    v.baseline["ddsperf_1khz_sched_other"] = o;  // information, no ratio
+  }
 }
 
 // --security: secured against unsecured project round trips, both measured here the same way.
