@@ -93,7 +93,7 @@ void open_channels(const setup::ExperimentConfig& cfg, const std::string& out_di
 // A sample sent at `t` into direction `d`: straight to its line (after the relay's base latency)
 // when direct, else through the channel (lost, or one or more copies at their release times), each
 // fate in the trace.
-void send(Direction& d, const core::StateMsg& msg, std::int64_t t, std::int64_t base_ns, std::int64_t epoch) {
+void send_into(Direction& d, const core::StateMsg& msg, std::int64_t t, std::int64_t base_ns, std::int64_t epoch) {
   if (!d.channel) {
     d.line.push(t + base_ns, msg);
     return;
@@ -167,7 +167,7 @@ bool run_virtual(const setup::ExperimentConfig& cfg, const std::string& out_dir,
     while (in.line.pop_due(t, m)) arrivals.push_back(m);
     const core::StateMsg o = n.cycle(t, t, arrivals, t);
     log.row(n.last_row());
-    send(out, o, t, base_ns, epoch);
+    send_into(out, o, t, base_ns, epoch);
   };
 
   std::uint64_t events = 0;
