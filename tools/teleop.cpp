@@ -148,8 +148,8 @@ int main(int argc, char** argv) {
     if (*view) return runner::run_view(view_dir, view_port, core::install_stop_signals());
     if (*hinf) {
       const auto cfg = setup::load_experiment(design_config, design_overrides);
-      if (core::ConfigNode(YAML::Clone(cfg.slave.device), "slave.device").get_string("plant", "") != "cantilever") {
-        throw core::ConfigError("slave.device.plant: `design hinf` needs the cantilever setup");
+      if (cfg.setup != setup::SetupKind::Cantilever) {
+        throw core::ConfigError::at("slave.device.plant", "`design hinf` needs the cantilever setup");
       }
       const auto pp = setup::cantilever_plant_params(cfg, cfg.seed * 1000003u + 2u);
       const auto hp = setup::cantilever_hinf_params(cfg);

@@ -40,7 +40,7 @@ void require_xml_path(const std::string& key, const std::string& path) {
     return c < 0x20 || c == '<' || c == '>' || c == '&' || c == '"' || c == '\'';
   });
   if (path.empty() || path[0] != '/' || bad) {
-    throw core::ConfigError(key + ": '" + path + "' must be an absolute path without XML markup characters");
+    throw core::ConfigError::at(key, "'" + path + "' must be an absolute path without XML markup characters");
   }
 }
 
@@ -51,8 +51,9 @@ void write_security(std::ostringstream& x, const SecurityConfig& s) {
   }
   std::string dir = s.plugin_dir.empty() ? find_security_plugin_dir() : s.plugin_dir;
   if (dir.empty()) {
-    throw core::ConfigError(
-        "dds.security.plugin_dir: Cyclone's security plugins (libdds_security_auth.so, _ac, _crypto) were not found "
+    throw core::ConfigError::at(
+        "dds.security.plugin_dir",
+        "Cyclone's security plugins (libdds_security_auth.so, _ac, _crypto) were not found "
         "next to libddsc (Debian: package libddsc0debian); name their directory");
   }
   require_xml_path("dds.security.plugin_dir", dir);
@@ -94,7 +95,7 @@ NetConfig parse_net_profile(std::string_view name) {
   } else if (name == "default") {
     // nothing pinned
   } else {
-    throw core::ConfigError("dds.profile: unknown network profile '" + std::string(name) +
+    throw core::ConfigError::at("dds.profile", "unknown network profile '" + std::string(name) +
                             "' (allowed: localhost, lan, lan-multicast, peers, unicast-peers, default)");
   }
   return c;
@@ -106,23 +107,23 @@ std::string cyclone_config_xml(const NetConfig& cfg) {
   std::string iface = cfg.interface;
   std::string bind_device = cfg.bind_device;
   if (!bind_device.empty() && !plain_token(bind_device)) {
-    throw core::ConfigError("dds.interface: '" + bind_device + "' is not an interface name or address");
+    throw core::ConfigError::at("dds.interface", "'" + bind_device + "' is not an interface name or address");
   }
   std::vector<std::string> peers = cfg.peers;
   bool multicast = cfg.allow_multicast;
 
   if (!iface.empty() && !plain_token(iface)) {
-    throw core::ConfigError("dds.interface: '" + iface + "' is not an interface name or address");
+    throw core::ConfigError::at("dds.interface", "'" + iface + "' is not an interface name or address");
   }
   for (const auto& p : peers) {
-    if (!plain_token(p)) throw core::ConfigError("dds.peers: '" + p + "' is not a host, address or host:port");
+    if (!plain_token(p)) throw core::ConfigError::at("dds.peers", "'" + p + "' is not a host, address or host:port");
   }
   if (cfg.localhost_only) {
     if (!iface.empty() && iface != "lo" && iface != "127.0.0.1") {
-      throw core::ConfigError("dds.interface: '" + iface + "' contradicts the localhost profile (use lo)");
+      throw core::ConfigError::at("dds.interface", "'" + iface + "' contradicts the localhost profile (use lo)");
     }
     for (const auto& p : peers) {
-      if (!is_loopback(p)) throw core::ConfigError("dds.peers: '" + p + "' is not a loopback address (localhost profile)");
+      if (!is_loopback(p)) throw core::ConfigError::at("dds.peers", "'" + p + "' is not a loopback address (localhost profile)");
     }
     iface = "lo";
     bind_device = "lo";
@@ -132,7 +133,7 @@ std::string cyclone_config_xml(const NetConfig& cfg) {
     if (std::find(peers.begin(), peers.end(), "127.0.0.1") == peers.end()) peers.insert(peers.begin(), "127.0.0.1");
   }
   if (!multicast && peers.empty()) {
-    throw core::ConfigError("dds.peers: multicast is off, so at least one unicast peer is needed for discovery");
+    throw core::ConfigError::at("dds.peers", "multicast is off, so at least one unicast peer is needed for discovery");
   }
 
   std::ostringstream x;

@@ -18,7 +18,7 @@ std::string_view to_string(QosKind kind) noexcept {
 QosProfile parse_qos_profile(std::string_view name) {
   if (name == "udp") return QosProfile{QosKind::Udp, 1, 20.0, 50.0};
   if (name == "reliable") return QosProfile{QosKind::Reliable, 8, 20.0, 50.0};
-  throw core::ConfigError("dds.qos: unknown QoS profile '" + std::string(name) +
+  throw core::ConfigError::at("dds.qos", "unknown QoS profile '" + std::string(name) +
                           "' (allowed: udp, reliable)");
 }
 

@@ -12,18 +12,18 @@ namespace teleop::dds {
 namespace fs = std::filesystem;
 
 SecurityConfig security_from_dir(const std::string& dir, const std::string& identity, const std::string& key) {
-  if (dir.empty()) throw core::ConfigError(key + ": no credentials directory given");
+  if (dir.empty()) throw core::ConfigError::at(key, "no credentials directory given");
   std::error_code ec;
   const fs::path root = fs::absolute(dir, ec);
   if (ec || !fs::is_directory(root, ec)) {
-    throw core::ConfigError(key + ": '" + dir + "' is not a directory (make one with deploy/security/make-credentials.sh)");
+    throw core::ConfigError::at(key, "'" + dir + "' is not a directory (make one with deploy/security/make-credentials.sh)");
   }
   if (identity.empty() || identity.find('/') != std::string::npos || identity == "." || identity == "..") {
-    throw core::ConfigError(key + ": '" + identity + "' is not an identity name");
+    throw core::ConfigError::at(key, "'" + identity + "' is not an identity name");
   }
   auto need = [&](const fs::path& p) {
     if (!fs::is_regular_file(p, ec)) {
-      throw core::ConfigError(key + ": missing file " + p.string() + " (identity '" + identity +
+      throw core::ConfigError::at(key, "missing file " + p.string() + " (identity '" + identity +
                               "'; make it with deploy/security/make-credentials.sh " + dir + " " + identity + ")");
     }
     return p.lexically_normal().string();

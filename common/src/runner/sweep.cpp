@@ -42,12 +42,12 @@ std::string fill(const std::string& tmpl, const std::string& value) {
 
 SweepAxis parse_axis(const YAML::Node& a, std::size_t i) {
   const std::string where = "axes[" + std::to_string(i) + "]";
-  if (!a.IsMap()) throw core::ConfigError(where + ": expected a map with key/name and values");
+  if (!a.IsMap()) throw core::ConfigError::at(where, "expected a map with key/name and values");
   SweepAxis ax;
   core::ConfigNode n(a, where);
   const std::string key = n.get_string("key", "");
   ax.name = n.get_string("name", key);
-  if (ax.name.empty()) throw core::ConfigError(where + ": needs `key:` (a config key) or `name:` with `set:`");
+  if (ax.name.empty()) throw core::ConfigError::at(where, "needs `key:` (a config key) or `name:` with `set:`");
   auto vals = n.get_node("values");
   if (!vals || !vals->IsSequence()) throw core::ConfigError("axis '" + ax.name + "': `values` must be a list");
   if (vals->size() == 0) throw core::ConfigError("axis '" + ax.name + "': empty axis (no values)");
@@ -87,7 +87,7 @@ void load_base(core::ConfigNode& top, const std::string& sweep_path, SweepPlan& 
 void grid_points(SweepPlan& plan) {
   std::size_t total = 1;
   for (const auto& a : plan.axes) total *= a.values.size();
-  if (total > 100000) throw core::ConfigError("axes: the grid has " + std::to_string(total) + " points (limit 100000)");
+  if (total > 100000) throw core::ConfigError::at("axes", "the grid has " + std::to_string(total) + " points (limit 100000)");
   for (std::size_t p = 0; p < total; ++p) {
     SweepPoint pt;
     pt.index = p;
@@ -109,14 +109,14 @@ void grid_points(SweepPlan& plan) {
 // mode list: `points:`, each a map axis -> value.
 void list_points(core::ConfigNode& top, SweepPlan& plan) {
   auto pts = top.get_node("points");
-  if (!pts || !pts->IsSequence() || pts->size() == 0) throw core::ConfigError("points: mode list needs a non-empty list");
+  if (!pts || !pts->IsSequence() || pts->size() == 0) throw core::ConfigError::at("points", "mode list needs a non-empty list");
   for (std::size_t p = 0; p < pts->size(); ++p) {
     SweepPoint pt;
     pt.index = p;
     const YAML::Node& m = (*pts)[p];
-    if (!m.IsMap()) throw core::ConfigError("points[" + std::to_string(p) + "]: expected a map axis -> value");
+    if (!m.IsMap()) throw core::ConfigError::at("points[" + std::to_string(p) + "]", "expected a map axis -> value");
     for (const auto& ax : plan.axes) {
-      if (!m[ax.name]) throw core::ConfigError("points[" + std::to_string(p) + "]: no value for axis '" + ax.name + "'");
+      if (!m[ax.name]) throw core::ConfigError::at("points[" + std::to_string(p) + "]", "no value for axis '" + ax.name + "'");
       pt.values.push_back(scalar_text(m[ax.name]));
       for (const auto& [k, t] : ax.templated) pt.overrides.push_back(override_for(k, t, m[ax.name]));
     }
@@ -173,14 +173,14 @@ SweepPlan plan_sweep(const std::string& sweep_path) {
   core::ConfigNode top(root, "");
   load_base(top, sweep_path, plan);
   if (auto set = top.get_node("set")) {
-    if (!set->IsMap()) throw core::ConfigError("set: expected a map key -> value");
+    if (!set->IsMap()) throw core::ConfigError::at("set", "expected a map key -> value");
     for (auto it = set->begin(); it != set->end(); ++it) {
       plan.common_overrides.push_back(it->first.Scalar() + "=" + scalar_text(it->second));
     }
   }
   const std::string mode = top.get_enum("mode", "grid", {"grid", "list"});
   auto axes = top.get_node("axes");
-  if (!axes || !axes->IsSequence() || axes->size() == 0) throw core::ConfigError("axes: need a non-empty list of axes");
+  if (!axes || !axes->IsSequence() || axes->size() == 0) throw core::ConfigError::at("axes", "need a non-empty list of axes");
   for (std::size_t i = 0; i < axes->size(); ++i) plan.axes.push_back(parse_axis((*axes)[i], i));
   if (mode == "grid") {
     grid_points(plan);

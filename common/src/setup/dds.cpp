@@ -29,7 +29,7 @@ std::string cyclone_xml_for(const ExperimentConfig& cfg, Participant who) {
   const std::string_view role = who == Participant::Tool ? std::string_view{} : to_string(who);
   if (cfg.dds.profile == DdsProfile::File) {
     std::ifstream in(cfg.dds.config_file);
-    if (!in) throw core::ConfigError("dds.config_file: cannot open '" + cfg.dds.config_file + "'");
+    if (!in) throw core::ConfigError::at("dds.config_file", "cannot open '" + cfg.dds.config_file + "'");
     return std::string(std::istreambuf_iterator<char>(in), {});
   }
   dds::NetConfig n;
@@ -53,7 +53,7 @@ std::string cyclone_xml_for(const ExperimentConfig& cfg, Participant who) {
   if (cfg.dds.security.enabled()) {
     std::string id = cfg.dds.security.identity;
     if (id == "auto") {
-      if (role.empty()) throw core::ConfigError("dds.security.identity: auto needs the node's role; name an identity");
+      if (role.empty()) throw core::ConfigError::at("dds.security.identity", "auto needs the node's role; name an identity");
       id = std::string(role);
     }
     n.security = dds::security_from_dir(cfg.dds.security.dir, id);

@@ -7,11 +7,18 @@
 #include "teleop/net/netem_spec.hpp"
 #include "teleop/net/rng.hpp"
 #include "teleop/setup/factory.hpp"
+#include "teleop/setup/parse.hpp"
 
 namespace teleop::setup {
 namespace {
 
-void parse_node(core::ConfigNode n, NodeSettings& s, const char* world_key) {
+/// A node's sections parsed once the plants of both nodes are known (parse_sections). Clones:
+/// reading a section must not add its defaults' empty maps to the resolved config.
+struct NodeSections {
+  core::ConfigNode device, world, safety;
+};
+
+NodeSections parse_node(core::ConfigNode n, NodeSettings& s, const char* world_key) {
   s.rate_hz = n.get_double("rate_hz", 1000.0, node::kMinRate_hz, node::kMaxRate_hz);
   s.stale_timeout_ms = n.get_double_gt("stale_timeout_ms", 50.0, 0.0, 60000.0);
   auto rt = n.child("realtime");
@@ -19,10 +26,71 @@ void parse_node(core::ConfigNode n, NodeSettings& s, const char* world_key) {
   s.rt.priority = static_cast<int>(rt.get_int("priority", 80, 1, 99));
   s.rt.lock_memory = rt.get_bool("lock_memory", true);
   rt.finish();
-  s.device = YAML::Clone(n.child("device").raw());
-  s.world = YAML::Clone(n.child(world_key).raw());
-  s.safety = YAML::Clone(n.child("safety").raw());
+  auto section = [&n](const char* key) {
+    return core::ConfigNode(YAML::Clone(n.child(key).raw()), n.key_path(key));
+  };
+  NodeSections out{section("device"), section(world_key), section("safety")};
   n.finish();
+  return out;
+}
+
+PlantKind plant_of(const core::ConfigNode& device) {
+  core::ConfigNode probe = device;  // marks nothing in the section parse_device reads later
+  return parse_plant_kind(probe);
+}
+
+/// Which master drives which slave; the rest of the sections are parsed for this pair.
+SetupKind check_pair(PlantKind mk, PlantKind sk) {
+  const std::string m(to_string(mk)), s(to_string(sk));
+  if ((mk == PlantKind::Scara) != (sk == PlantKind::Scara)) {
+    throw core::ConfigError::at("master.device.plant", "'" + m + "' cannot be paired with slave.device.plant '" + s +
+                                                           "' (scara pairs with scara; phantom with mms, cantilever or parallel_stage)");
+  }
+  if (sk == PlantKind::Scara) return SetupKind::Scara;
+  if (sk == PlantKind::Cantilever || sk == PlantKind::ParallelStage) {
+    if (mk != PlantKind::Phantom) throw core::ConfigError::at("master.device.plant", "'" + m + "' cannot drive the " + s + " (use phantom)");
+    return sk == PlantKind::Cantilever ? SetupKind::Cantilever : SetupKind::ParallelStage;
+  }
+  if (mk != PlantKind::Phantom) {
+    throw core::ConfigError::at("master.device.plant",
+                                "'" + m + "' cannot be a master here (the micromanipulation master is phantom)");
+  }
+  if (sk != PlantKind::Mms) {
+    throw core::ConfigError::at("slave.device.plant", "'" + s + "' cannot be a slave here (the micromanipulation slave is mms)");
+  }
+  return SetupKind::Mms;
+}
+
+/// A node's timing against its rate, then its safety section.
+void parse_node_safety(const std::string& role, NodeSettings& ns, core::ConfigNode& sec, bool network_enabled) {
+  if (ns.stale_timeout_ms * 1e-3 <= 1.0 / ns.rate_hz) {
+    // Samples come at most once a cycle: a shorter timeout would call every healthy link stale.
+    throw core::ConfigError::at(role + ".stale_timeout_ms", core::fmt_value(ns.stale_timeout_ms) +
+                                                                " ms is not longer than one cycle (" + core::fmt_value(1e3 / ns.rate_hz) +
+                                                                " ms at rate_hz " + core::fmt_value(ns.rate_hz) + ")");
+  }
+  ns.safety = parse_safety(sec, network_enabled);
+}
+
+/// The plant-dependent sections: devices, operator, environment, scheme, safety.
+void parse_sections(ExperimentConfig& cfg, NodeSections& m, NodeSections& s, const core::ConfigNode& scheme) {
+  cfg.setup = check_pair(plant_of(m.device), plant_of(s.device));
+  cfg.master.device = parse_device(m.device, plant_of(m.device), cfg.master.rate_hz);
+  // A DAQ-card master is the real arm under the real hand: no simulated operator.
+  if (cfg.master.device.kind() != DeviceKind::Comedi) cfg.master.operator_hand = parse_operator(m.world, cfg.master.device.plant);
+  cfg.slave.device = parse_device(s.device, plant_of(s.device), cfg.slave.rate_hz);
+  // Only simulated SCARA and MMS slaves have a simulated world (the piezo slaves work in free space).
+  if (cfg.slave.device.kind() == DeviceKind::Sim) cfg.slave.environment = parse_environment(s.world, cfg.slave.device.plant);
+  SchemeContext ctx;
+  ctx.setup = cfg.setup;
+  ctx.master_rate_hz = cfg.master.rate_hz;
+  ctx.slave_rate_hz = cfg.slave.rate_hz;
+  if (const auto* sim = std::get_if<SimDevice>(&cfg.slave.device.device)) {
+    if (const auto* c = std::get_if<CantileverModel>(&sim->model)) ctx.slave_form = c->params.form;
+  }
+  cfg.scheme = parse_scheme(scheme, ctx);
+  parse_node_safety("master", cfg.master, m.safety, cfg.network.enabled);
+  parse_node_safety("slave", cfg.slave, s.safety, cfg.network.enabled);
 }
 
 /// One direction's schedule: the user's words (kept for logs) and the parsed, Channel-checked form.
@@ -42,7 +110,7 @@ void parse_direction(core::ConfigNode& net, const std::string& key, std::vector<
       e.finish();
     }
   } else {
-    throw core::ConfigError(net.key_path(key) + ": expected netem words (a string) or a list of {t_s, netem}");
+    net.fail(key, "expected netem words (a string) or a list of {t_s, netem}");
   }
   try {
     // Build-check every entry as the Channel will, so what it would refuse at run time (exit 1)
@@ -136,10 +204,10 @@ DdsSettings parse_dds(core::ConfigNode& top, YAML::Node& root) {
   out.config_file = d.get_string("config_file", "");
   out.match_timeout_s = d.get_double_gt("match_timeout_s", 10.0, 0.0, 3600.0);
   if (out.profile == DdsProfile::Peers && out.peers.empty()) {
-    throw core::ConfigError("dds.peers: profile 'peers' needs at least one peer address");
+    throw core::ConfigError::at("dds.peers", "profile 'peers' needs at least one peer address");
   }
   if (out.profile == DdsProfile::File && out.config_file.empty()) {
-    throw core::ConfigError("dds.config_file: profile 'file' needs a Cyclone XML file");
+    throw core::ConfigError::at("dds.config_file", "profile 'file' needs a Cyclone XML file");
   }
   out.realtime_threads = d.get_bool("realtime_threads", true);
   out.thread_priority = static_cast<int>(d.get_int("thread_priority", 70, 1, 99));
@@ -147,7 +215,7 @@ DdsSettings parse_dds(core::ConfigNode& top, YAML::Node& root) {
   out.phase_lock = d.get_bool("phase_lock", false);
   out.phase_lock_spin_us = d.get_double("phase_lock_spin_us", 0.0, 0.0, 1000.0);
   if (out.bind_interface && out.profile != DdsProfile::Localhost && out.profile != DdsProfile::File && out.interface.empty()) {
-    throw core::ConfigError("dds.bind_interface: needs dds.interface (the interface to bind to)");
+    throw core::ConfigError::at("dds.bind_interface", "needs dds.interface (the interface to bind to)");
   }
   if (d.has("security")) {
     auto sec = d.child("security");
@@ -158,12 +226,12 @@ DdsSettings parse_dds(core::ConfigNode& top, YAML::Node& root) {
   }
   if (out.security.enabled()) {
     if (out.profile == DdsProfile::File) {
-      throw core::ConfigError("dds.security: not generated for profile 'file'; put a <Security> block in " +
-                              out.config_file + " instead");
+      throw core::ConfigError::at("dds.security", "not generated for profile 'file'; put a <Security> block in " +
+                                                      out.config_file + " instead");
     }
     if (out.domain_id > 230) {
-      throw core::ConfigError("dds.domain_id: " + std::to_string(out.domain_id) +
-                              " is above 230, the largest DDS Security allows");
+      throw core::ConfigError::at("dds.domain_id", std::to_string(out.domain_id) +
+                                                       " is above 230, the largest DDS Security allows");
     }
     // Every identity the run will use must be there now (exit 2 before anything starts).
     std::vector<std::string> ids;
@@ -224,9 +292,9 @@ ExperimentConfig parse_experiment(const YAML::Node& root_in) {
   ex.finish();
 
   cfg.dds = parse_dds(top, root);
-  parse_node(top.child("master"), cfg.master, "operator");
-  parse_node(top.child("slave"), cfg.slave, "environment");
-  cfg.scheme = YAML::Clone(top.child("scheme").raw());
+  NodeSections master = parse_node(top.child("master"), cfg.master, "operator");
+  NodeSections slave = parse_node(top.child("slave"), cfg.slave, "environment");
+  const core::ConfigNode scheme(YAML::Clone(top.child("scheme").raw()), "scheme");
   cfg.network = parse_network(top);
 
   auto log = top.child("log");
@@ -239,6 +307,7 @@ ExperimentConfig parse_experiment(const YAML::Node& root_in) {
     root["experiment"]["session_id"] = cfg.session_id;
   }
   cfg.resolved = root;
+  parse_sections(cfg, master, slave, scheme);
   validate_parts(cfg);  // dry-run: builds both nodes' parts, throws ConfigError naming the key
   return cfg;
 }
@@ -262,8 +331,10 @@ ExperimentConfig load_experiment(const std::string& path, const std::vector<std:
   // directory, as on any command line. Both are made absolute so that the resolved copy a run
   // writes into its output directory still finds them.
   const auto absolutize = [](YAML::Node& root, const std::filesystem::path& base) { absolutize_paths(root, base); };
-  YAML::Node root = core::load_yaml_file(path);  // names file, line and column itself
-  const YAML::Node as_loaded = core::load_yaml_file(path);  // a second parse: Clone() drops the line marks
+  // One parse: `as_loaded` keeps yaml-cpp's line marks for the messages; the overrides and paths
+  // are applied to a copy (Clone() drops the marks, so the copy cannot name lines itself).
+  const YAML::Node as_loaded = core::load_yaml_file(path);  // names file, line and column itself
+  YAML::Node root = YAML::Clone(as_loaded);
   absolutize(root, std::filesystem::path(path).parent_path());
   for (const auto& o : overrides) core::apply_override(root, o);
   absolutize(root, std::filesystem::current_path());

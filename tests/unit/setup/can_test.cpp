@@ -1,6 +1,7 @@
 // `device: {kind: can}`: keys parsed and validated with the YAML path in the message (exit code 2
 // upstream); no socket is opened here (parse only), the interface is checked in the VM tests.
 #include "teleop/setup/can.hpp"
+#include "teleop/setup/parse.hpp"
 
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>

@@ -1,4 +1,4 @@
-#include "teleop/setup/comedi.hpp"
+#include "teleop/setup/parse.hpp"
 
 #include "teleop/hw/daq/fake_board.hpp"
 #include "teleop/setup/experiment.hpp"

@@ -62,25 +62,16 @@ class ConfigNode {
   void accept(const std::string& key) { used_.insert(key); }
   /// Throws ConfigError if the map has keys that were never read (lists the allowed ones).
   void finish() const;
+  /// Throws ConfigError "path.key: what" naming the key.
+  [[noreturn]] void fail(const std::string& key, const std::string& what) const;
 
  private:
   YAML::Node scalar_at(const std::string& key);
   double to_double(const YAML::Node& n, const std::string& key) const;
-  [[noreturn]] void fail(const std::string& key, const std::string& what) const;
 
   YAML::Node node_;
   std::string path_;
   std::set<std::string> used_;
 };
-
-/// Rethrows a constructor's ParamError as ConfigError with the YAML path prefixed.
-template <class F>
-auto with_prefix(const std::string& prefix, F&& f) -> decltype(f()) {
-  try {
-    return f();
-  } catch (const ParamError& e) {
-    throw ConfigError(prefix + "." + e.key(), prefix + "." + e.key() + ": " + e.detail());
-  }
-}
 
 }  // namespace teleop::core

@@ -21,28 +21,29 @@ class ParamError : public std::invalid_argument {
 };
 
 /// Bad configuration or missing input (exit code 2). The message names the key or file.
-/// `key()` is the dotted config key when known (empty otherwise): the loader uses it to add the
-/// file's line to the message.
+/// `key()` is the dotted config key when the error is about one (empty otherwise): the loader uses
+/// it to add the file's line to the message.
 class ConfigError : public std::runtime_error {
  public:
-  /// A message of the form "a.b[2].c: what" names its key; that key is taken as key().
-  explicit ConfigError(const std::string& what) : std::runtime_error(what), key_(leading_key(what)) {}
+  /// An error about no config key (a file, a flag, a tool): key() is empty.
+  explicit ConfigError(const std::string& what) : std::runtime_error(what) {}
   ConfigError(std::string key, const std::string& what) : std::runtime_error(what), key_(std::move(key)) {}
+  /// "key: what", with key() = key.
+  static ConfigError at(const std::string& key, const std::string& what) { return ConfigError(key, key + ": " + what); }
   const std::string& key() const noexcept { return key_; }
  private:
-  static std::string leading_key(const std::string& what) {
-    const auto colon = what.find(": ");
-    if (colon == std::string::npos || colon == 0) return {};
-    for (std::size_t i = 0; i < colon; ++i) {
-      const char c = what[i];
-      const bool ok = (c >= 'a' && c <= 'z') || (c >= 'A' && c <= 'Z') || (c >= '0' && c <= '9') || c == '_' || c == '.' ||
-                      c == '[' || c == ']';
-      if (!ok) return {};
-    }
-    return what.substr(0, colon);
-  }
   std::string key_;
 };
+
+/// Rethrows a constructor's ParamError as ConfigError with the YAML path prefixed.
+template <class F>
+auto with_prefix(const std::string& prefix, F&& f) -> decltype(f()) {
+  try {
+    return f();
+  } catch (const ParamError& e) {
+    throw ConfigError(prefix + "." + e.key(), prefix + "." + e.key() + ": " + e.detail());
+  }
+}
 
 /// Exit codes of every executable: 0 success; 1 the experiment ran but faulted or failed its own
 /// checks; 2 bad usage, bad config or missing input.

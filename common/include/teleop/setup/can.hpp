@@ -9,13 +9,11 @@
 #include <memory>
 #include <string>
 
-#include "teleop/core/config.hpp"
 #include "teleop/hw/can/can_device.hpp"
 
 namespace teleop::setup {
 
-/// Parses and validates the keys (ConfigError naming e.g. `slave.device.nodes[1].id`).
-hw::can::CanDeviceParams parse_can_device(core::ConfigNode d, double default_effort_to_Nm);
+// The keys are parsed by parse_can_device (setup/parse.hpp).
 /// Opens the device (ConfigError naming `<path>.interface` for a missing or non-CAN interface).
 std::unique_ptr<hw::Device> make_can_device(const hw::can::CanDeviceParams& p, const std::string& path);
 

@@ -15,6 +15,7 @@
 #include "teleop/dds/qos.hpp"
 #include "teleop/net/netem_spec.hpp"
 #include "teleop/node/node.hpp"
+#include "teleop/setup/sections.hpp"
 
 namespace teleop::setup {
 
@@ -64,9 +65,11 @@ struct NodeSettings {
   double rate_hz = 1000.0;
   double stale_timeout_ms = 50.0;
   core::RealtimeOptions rt;         ///< <role>.realtime: fifo, priority, lock_memory
-  YAML::Node device;                ///< parsed by the factory (kind-specific keys)
-  YAML::Node world;                 ///< master: `operator`, slave: `environment`
-  YAML::Node safety;                ///< limits, alignment and hold settings (factory: node_params)
+  DeviceConfig device;              ///< <role>.device (kind- and plant-specific keys)
+  /// master.operator: the simulated hand (none for a comedi master: the real hand moves the arm).
+  std::optional<plant::OperatorHandParams> operator_hand;
+  EnvironmentConfig environment;    ///< slave.environment (free for the master)
+  SafetyConfig safety;              ///< limits, alignment and hold settings (factory: node_params)
 };
 
 /// Where the emulator sits: a DDS relay between partitions (one host), a link-mode wire
@@ -94,7 +97,8 @@ struct ExperimentConfig {
   std::uint64_t session_id = 0;     ///< 0 = draw one at start (written back to the resolved config)
   DdsSettings dds;
   NodeSettings master, slave;
-  YAML::Node scheme;
+  SetupKind setup = SetupKind::Scara;  ///< the pair of plants (named by the slave's)
+  SchemeConfig scheme;
   NetworkSettings network;
   double log_flush_ms = 100.0;
   YAML::Node resolved;              ///< the whole config as run (with defaults and overrides)

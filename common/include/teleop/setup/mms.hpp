@@ -11,7 +11,7 @@ namespace teleop::setup {
 /// The PHANToM master's device (plant + operator hand from master.device / master.operator) and its
 /// reference; no controller (the scheme sets it). Shared with the piezo setups (setup/piezo.hpp).
 NodeParts phantom_master_parts(const ExperimentConfig& cfg);
-NodeParts build_mms_parts(node::Role role, const ExperimentConfig& cfg, const std::string& plant_kind, std::uint64_t seed);
-SetupTraits mms_traits(const ExperimentConfig& cfg, const std::string& plant_kind);
+NodeParts build_mms_parts(node::Role role, const ExperimentConfig& cfg, std::uint64_t seed);
+SetupTraits mms_traits(const ExperimentConfig& cfg);
 
 }  // namespace teleop::setup

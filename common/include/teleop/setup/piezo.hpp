@@ -16,15 +16,13 @@
 
 namespace teleop::setup {
 
-bool is_piezo_plant(const std::string& plant_kind);
-
-NodeParts build_piezo_parts(node::Role role, const ExperimentConfig& cfg, const std::string& slave_kind, std::uint64_t seed);
-SetupTraits piezo_traits(const ExperimentConfig& cfg, const std::string& slave_kind);
+NodeParts build_piezo_parts(node::Role role, const ExperimentConfig& cfg, std::uint64_t seed);
+SetupTraits piezo_traits(const ExperimentConfig& cfg);
 
 /// slave.device (plant: cantilever) with the Hall estimator calibrated at start-up (the pattern of
-/// slave.device.calibration, seeded from the experiment seed). Throws core::ConfigError naming the key.
+/// slave.device.calibration, seeded from `seed`). Throws core::ConfigError naming the key.
 plant::CantileverParams cantilever_plant_params(const ExperimentConfig& cfg, std::uint64_t seed);
-/// The cantilever's H∞ scheme (scheme.kind: hinf) at slave.rate_hz.
+/// The cantilever's H∞ scheme (scheme.kind: hinf) at slave.rate_hz (cfg.setup must be Cantilever).
 control::CantileverHinfParams cantilever_hinf_params(const ExperimentConfig& cfg);
 /// The design cache directory: scheme.design_cache, else $XDG_CACHE_HOME/teleop, else
 /// $HOME/.cache/teleop ("" = no cache).
