@@ -67,6 +67,9 @@ const std::string kYamlScheduleOrder =
     with("network:\n  m2s: [{t_s: 2, netem: \"\"}, {t_s: 1, netem: \"loss 100%\"}]\n");
 const std::string kYamlScheduleKey = with("network:\n  s2m: [{t_s: 0, netm: \"delay 5ms\"}]\n");
 const std::string kYamlTopLevel = with("safety: {effort_limit: 1}\n");
+// The plant-dependent sections (parsed once the pair of plants is known), broken in the file.
+const std::string kYamlWallNoPosition = std::string(kBase).replace(std::string(kBase).find("{kind: free}"), 12, "{kind: wall}");
+const std::string kYamlSchemeGain = with("scheme: {kind: wave, kp: [1, 2, 3]}\n");
 
 INSTANTIATE_TEST_SUITE_P(
     Table, BadConfigs,
@@ -111,7 +114,16 @@ INSTANTIATE_TEST_SUITE_P(
         BadConfig{"stale_timeout_within_one_cycle", {"slave.stale_timeout_ms=0.5"}, nullptr, "slave.stale_timeout_ms"},
         BadConfig{"stale_timeout_vs_slow_rate", {"master.rate_hz=10", "master.stale_timeout_ms=50"}, nullptr,
                   "master.stale_timeout_ms"},
-        BadConfig{"schedule_not_increasing", {}, kYamlScheduleOrder.c_str(), "network.m2s"}),
+        BadConfig{"schedule_not_increasing", {}, kYamlScheduleOrder.c_str(), "network.m2s"},
+        // the typed sections: pairing, scheme per setup, environment, device adapters
+        BadConfig{"plants_not_a_pair", {"slave.device.plant=mms"}, nullptr, "master.device.plant"},
+        BadConfig{"scheme_not_for_scara", {"scheme.kind=passivity"}, nullptr, "scheme.kind"},
+        BadConfig{"wave_needs_one_rate", {"scheme.kind=wave", "slave.rate_hz=500"}, nullptr, "slave.rate_hz"},
+        BadConfig{"wall_without_position", {}, kYamlWallNoPosition.c_str(), "slave.environment.position_rad"},
+        BadConfig{"scara_gain_three_joints", {}, kYamlSchemeGain.c_str(), "scheme.kp"},
+        BadConfig{"can_csp_on_scara", {"slave.device.kind=can", "slave.device.mode=csp",
+                                       "slave.device.nodes=[{id: 1, joint: 0}, {id: 2, joint: 1}]"},
+                  nullptr, "slave.device.mode"}),
     [](const testing::TestParamInfo<BadConfig>& i) { return std::string(i.param.name); });
 
 // The other side of the table: per-axis keys with fewer values than axes are not an error (a

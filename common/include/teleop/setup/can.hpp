@@ -9,6 +9,7 @@
 #include <memory>
 #include <string>
 
+#include "teleop/core/error.hpp"
 #include "teleop/hw/can/can_device.hpp"
 
 namespace teleop::setup {
