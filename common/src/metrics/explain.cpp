@@ -1,7 +1,5 @@
 #include "teleop/metrics/explain.hpp"
 
-#include <yaml-cpp/yaml.h>
-
 #include <csignal>
 #include <cstring>
 #include <filesystem>
@@ -89,21 +87,7 @@ json arrivals_of(const json& rx) {
 }  // namespace
 
 std::string netem_words(const setup::ExperimentConfig& cfg, bool m2s) {
-  const YAML::Node net = cfg.resolved["network"];
-  if (!net || !net.IsMap()) return "";
-  const YAML::Node d = net[m2s ? "m2s" : "s2m"];
-  if (!d) return "";
-  if (d.IsScalar()) return d.as<std::string>();
-  std::string out;
-  if (d.IsSequence()) {
-    for (const auto& e : d) {
-      if (!e.IsMap()) continue;
-      if (!out.empty()) out += "; ";
-      out += "t=" + (e["t_s"] ? e["t_s"].as<std::string>() : std::string("?")) + "s: " +
-             (e["netem"] ? e["netem"].as<std::string>() : std::string());
-    }
-  }
-  return out;
+  return m2s ? cfg.network.m2s_text : cfg.network.s2m_text;
 }
 
 void explain(json& m, const std::string& dir, const setup::ExperimentConfig& cfg, const RunEnd& end) {

@@ -68,9 +68,7 @@ void write_resolved_config(const setup::ExperimentConfig& cfg, const std::string
   std::error_code ec;
   fs::create_directories(out_dir, ec);
   if (ec) throw core::ConfigError("--out " + out_dir + ": cannot create directory: " + ec.message());
-  YAML::Emitter em;
-  em << cfg.resolved;
-  core::write_file_atomic(out_dir + "/config.yaml", std::string(em.c_str()) + "\n");
+  core::write_file_atomic(out_dir + "/config.yaml", cfg.resolved + "\n");
 }
 
 void prepare_out_dir(const std::string& out_dir, bool force) {

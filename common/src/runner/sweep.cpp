@@ -16,6 +16,7 @@
 #include "teleop/core/signals.hpp"
 #include "teleop/core/file.hpp"
 #include "teleop/core/config.hpp"
+#include "teleop/setup/parse.hpp"
 #include "teleop/core/time.hpp"
 #include "teleop/runner/live.hpp"
 #include "teleop/runner/run.hpp"

@@ -95,19 +95,23 @@ void parse_sections(ExperimentConfig& cfg, NodeSections& m, NodeSections& s, con
 
 /// One direction's schedule: the user's words (kept for logs) and the parsed, Channel-checked form.
 void parse_direction(core::ConfigNode& net, const std::string& key, std::vector<std::pair<double, std::string>>& words,
-                     net::Schedule& schedule) {
+                     net::Schedule& schedule, std::string& text) {
   std::vector<std::pair<double, std::string>> out;
   auto n = net.get_node(key);
+  text.clear();
   if (!n) {
     out.emplace_back(0.0, "");
   } else if (n->IsScalar()) {
     out.emplace_back(0.0, n->Scalar());
+    text = n->Scalar();
   } else if (n->IsSequence()) {
     for (std::size_t i = 0; i < n->size(); ++i) {
       core::ConfigNode e((*n)[i], net.key_path(key) + "[" + std::to_string(i) + "]");
       const double t = e.require_double("t_s", 0.0, 1e9);
       out.emplace_back(t, e.get_string("netem", ""));
       e.finish();
+      // t_s as written (10, not 10.000000), for the run's explanation.
+      text += (text.empty() ? "" : "; ") + ("t=" + e.raw()["t_s"].Scalar() + "s: " + out.back().second);
     }
   } else {
     net.fail(key, "expected netem words (a string) or a list of {t_s, netem}");
@@ -256,8 +260,8 @@ NetworkSettings parse_network(core::ConfigNode& top) {
   if (top.has("network")) {
     auto net = top.child("network");
     out.enabled = true;
-    parse_direction(net, "m2s", out.m2s_words, out.m2s);
-    parse_direction(net, "s2m", out.s2m_words, out.s2m);
+    parse_direction(net, "m2s", out.m2s_words, out.m2s, out.m2s_text);
+    parse_direction(net, "s2m", out.s2m_words, out.s2m, out.s2m_text);
     out.relay_base_latency_us = net.get_double("base_latency_us", 100.0, 0.0, 1e6);
     const std::string mode = net.get_enum("mode", "relay", {"relay", "link", "inline"});
     out.mode = mode == "link" ? NetworkMode::Link : mode == "inline" ? NetworkMode::Inline : NetworkMode::Relay;
@@ -306,7 +310,9 @@ ExperimentConfig parse_experiment(const YAML::Node& root_in) {
     cfg.session_id = default_session_id(cfg.name, cfg.seed);
     root["experiment"]["session_id"] = cfg.session_id;
   }
-  cfg.resolved = root;
+  YAML::Emitter em;
+  em << root;
+  cfg.resolved = em.c_str();
   parse_sections(cfg, master, slave, scheme);
   validate_parts(cfg);  // dry-run: builds both nodes' parts, throws ConfigError naming the key
   return cfg;

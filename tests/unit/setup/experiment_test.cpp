@@ -4,6 +4,7 @@
 
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
+#include <yaml-cpp/yaml.h>
 
 #include "temp_dir.hpp"
 #include <unistd.h>
@@ -45,7 +46,7 @@ TEST(Experiment, OverridesApplyInOrder) {
   const auto cfg = load_experiment(kScara, {"experiment.duration_s=3", "experiment.duration_s=4", "slave.stale_timeout_ms=1000"});
   EXPECT_DOUBLE_EQ(cfg.duration_s, 4.0);
   EXPECT_DOUBLE_EQ(cfg.slave.stale_timeout_ms, 1000.0);
-  EXPECT_DOUBLE_EQ(cfg.resolved["experiment"]["duration_s"].as<double>(), 4.0) << "resolved config records overrides";
+  EXPECT_DOUBLE_EQ(YAML::Load(cfg.resolved)["experiment"]["duration_s"].as<double>(), 4.0) << "resolved config records overrides";
 }
 
 TEST(Experiment, NetworkAsStringOrSchedule) {
@@ -135,9 +136,9 @@ TEST(Experiment, PathsInTheFileAreRelativeToItAndOverridesToTheWorkingDirectory)
   std::string from_file, from_set, err;
   try {
     const auto a = load_experiment("cfg/exp.yaml", {});
-    from_file = a.resolved["master"]["operator"]["trace"].as<std::string>();
+    from_file = YAML::Load(a.resolved)["master"]["operator"]["trace"].as<std::string>();
     const auto b = load_experiment("cfg/exp.yaml", {"master.operator.trace=other.csv"});
-    from_set = b.resolved["master"]["operator"]["trace"].as<std::string>();
+    from_set = YAML::Load(b.resolved)["master"]["operator"]["trace"].as<std::string>();
   } catch (const std::exception& e) {
     err = e.what();
   }

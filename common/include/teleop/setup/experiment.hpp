@@ -1,16 +1,14 @@
 #pragma once
 // The experiment file (one YAML per experiment; every CLI flag can override a key with --set).
-// parse_experiment() validates everything, including a dry-run construction of both nodes' devices
+// parse_experiment() (setup/parse.hpp) validates everything, including a dry-run construction of both nodes' devices
 // and controllers, so a bad file fails with exit code 2 before any process starts.
-#include <yaml-cpp/yaml.h>
-
 #include <cstdint>
 #include <optional>
 #include <filesystem>
 #include <string>
 #include <vector>
 
-#include "teleop/core/config.hpp"
+#include "teleop/core/error.hpp"
 #include "teleop/core/realtime.hpp"
 #include "teleop/dds/qos.hpp"
 #include "teleop/net/netem_spec.hpp"
@@ -86,6 +84,8 @@ struct NetworkSettings {
   net::Schedule m2s, s2m;
   /// The same schedules in the user's own words, (t_s, netem words), for logs and summaries.
   std::vector<std::pair<double, std::string>> m2s_words, s2m_words;
+  /// Each schedule on one line as written ("delay 10ms", or "t=0s: delay 0ms; t=10s: ..."; "" = none).
+  std::string m2s_text, s2m_text;
   double relay_base_latency_us = 100.0;  ///< virtual time: what a direct DDS hop costs
   NetworkMode mode = NetworkMode::Relay;  ///< `network.mode: relay | link | inline`
 };
@@ -101,14 +101,10 @@ struct ExperimentConfig {
   SchemeConfig scheme;
   NetworkSettings network;
   double log_flush_ms = 100.0;
-  YAML::Node resolved;              ///< the whole config as run (with defaults and overrides)
+  std::string resolved;             ///< the whole config as run (with defaults and overrides), YAML text
 };
 
-/// Parses and validates; throws core::ConfigError (exit 2) naming the key, the value and the range.
-ExperimentConfig parse_experiment(const YAML::Node& root);
-/// Makes the file paths of a config (master.operator.trace, dds.security.dir, dds.config_file, the
-/// devices' calibration_file) absolute against `base` (the directory of the file they were written in).
-void absolutize_paths(YAML::Node& root, const std::filesystem::path& base);
+// parse_experiment (from a YAML tree) and absolutize_paths: setup/parse.hpp (the parser side).
 /// load + overrides + parse, the way every executable does it. Every error names the file, the
 /// key and, where the key is in the file (not from an override), its line: "FILE:LINE: key: ...".
 ExperimentConfig load_experiment(const std::string& path, const std::vector<std::string>& overrides);

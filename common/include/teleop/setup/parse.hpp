@@ -3,14 +3,22 @@
 // environment, safety or scheme section is read and range-checked here, in one place, and errors
 // name the key path (core::ConfigError; setup::load_experiment adds FILE:LINE). Used by
 // parse_experiment (setup/experiment.cpp); the factories never see YAML.
+#include <filesystem>
 #include <string>
 #include <vector>
 
 #include "teleop/core/config.hpp"
 #include "teleop/node/node.hpp"
+#include "teleop/setup/experiment.hpp"
 #include "teleop/setup/sections.hpp"
 
 namespace teleop::setup {
+
+/// Parses and validates; throws core::ConfigError (exit 2) naming the key, the value and the range.
+ExperimentConfig parse_experiment(const YAML::Node& root);
+/// Makes the file paths of a config (master.operator.trace, dds.security.dir, dds.config_file, the
+/// devices' calibration_file) absolute against `base` (the directory of the file they were written in).
+void absolutize_paths(YAML::Node& root, const std::filesystem::path& base);
 
 /// `device.plant` and `device.kind` only (the pairing of the two nodes is checked before the rest).
 PlantKind parse_plant_kind(core::ConfigNode& device);
