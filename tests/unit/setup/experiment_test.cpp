@@ -42,6 +42,32 @@ TEST(Experiment, LoadsTheScaraExampleWithDefaults) {
   EXPECT_EQ(cfg.dds.domain_id, -1) << "auto";
 }
 
+// The plant-dependent sections come out typed: the factories never see YAML.
+TEST(Experiment, SectionsAreTyped) {
+  const auto cfg = load_experiment(kScara, {"slave.environment={kind: wall, position_rad: [0.3]}"});
+  EXPECT_EQ(cfg.setup, SetupKind::Scara);
+  EXPECT_EQ(cfg.master.device.plant, PlantKind::Scara);
+  EXPECT_EQ(cfg.slave.device.kind(), DeviceKind::Sim);
+  ASSERT_TRUE(cfg.master.operator_hand.has_value());
+  EXPECT_DOUBLE_EQ(cfg.master.operator_hand->reference.amplitude[1], 0.3);
+  EXPECT_EQ(cfg.slave.environment.kind, EnvironmentKind::Wall);
+  EXPECT_DOUBLE_EQ(std::get<plant::SpringDamperWallParams>(cfg.slave.environment.params).axes[0].position, 0.3);
+  EXPECT_EQ(cfg.scheme.kind, SchemeKind::PidCoupling);
+  const auto& pid = std::get<ScaraPidScheme>(cfg.scheme.params);
+  EXPECT_TRUE(pid.feedforward);
+  EXPECT_DOUBLE_EQ(pid.params.gains.link2.kd, 0.3);
+  EXPECT_FALSE(cfg.slave.safety.effort_limit.has_value()) << "absent: the plant's default, set by node_params";
+  const auto lim = load_experiment(kScara, {"slave.safety.effort_limit=[4, 5]"}).slave.safety.effort_limit;
+  ASSERT_TRUE(lim.has_value());
+  EXPECT_EQ(*lim, core::Vec3(4, 5, 5)) << "a shorter list repeats its last value";
+
+  const auto mms = load_experiment(std::string(TELEOP_SOURCE_DIR) + "/examples/mms_sensor_fault.yaml", {});
+  EXPECT_EQ(mms.setup, SetupKind::Mms);
+  EXPECT_EQ(mms.master.device.plant, PlantKind::Phantom);
+  const auto& model = std::get<MmsModel>(std::get<SimDevice>(mms.slave.device.device).model);
+  EXPECT_FALSE(model.primary_faults.empty() && model.secondary_faults.empty());
+}
+
 TEST(Experiment, OverridesApplyInOrder) {
   const auto cfg = load_experiment(kScara, {"experiment.duration_s=3", "experiment.duration_s=4", "slave.stale_timeout_ms=1000"});
   EXPECT_DOUBLE_EQ(cfg.duration_s, 4.0);
