@@ -12,7 +12,6 @@
 #include <thread>
 
 #include "teleop/control/hinf_cache.hpp"
-#include "teleop/core/config.hpp"
 #include "teleop/core/error.hpp"
 #include "teleop/core/main.hpp"
 #include "teleop/metrics/report.hpp"
