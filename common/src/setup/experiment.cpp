@@ -80,7 +80,10 @@ void parse_sections(ExperimentConfig& cfg, NodeSections& m, NodeSections& s, con
   if (cfg.master.device.kind() != DeviceKind::Comedi) cfg.master.operator_hand = parse_operator(m.world, cfg.master.device.plant);
   cfg.slave.device = parse_device(s.device, plant_of(s.device), cfg.slave.rate_hz);
   // Only simulated SCARA and MMS slaves have a simulated world (the piezo slaves work in free space).
-  if (cfg.slave.device.kind() == DeviceKind::Sim) cfg.slave.environment = parse_environment(s.world, cfg.slave.device.plant);
+  const PlantKind sp = cfg.slave.device.plant;
+  if (cfg.slave.device.kind() == DeviceKind::Sim && (sp == PlantKind::Scara || sp == PlantKind::Mms)) {
+    cfg.slave.environment = parse_environment(s.world, sp);
+  }
   SchemeContext ctx;
   ctx.setup = cfg.setup;
   ctx.master_rate_hz = cfg.master.rate_hz;
