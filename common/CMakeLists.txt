@@ -20,9 +20,9 @@ endfunction()
 # the same module also uses, so they compile on their own.
 set_source_files_properties(src/plant/scara.cpp src/hw/can/master.cpp src/metrics/report.cpp src/emulator/relay.cpp
                             PROPERTIES SKIP_UNITY_BUILD_INCLUSION ON)
-# GCC 12 at -O3 reports a false -Wdangling-pointer on ScaraParams when parse_experiment inlines the
-# device parser of the same batch (setup unity build): the device parser compiles on its own.
-set_source_files_properties(src/setup/parse_device.cpp PROPERTIES SKIP_UNITY_BUILD_INCLUSION ON)
+# experiment.cpp silences a GCC 12 -O3 false -Wdangling-pointer before its includes (see there),
+# which works only when it is its own translation unit.
+set_source_files_properties(src/setup/experiment.cpp PROPERTIES SKIP_UNITY_BUILD_INCLUSION ON)
 teleop_module(core    DEPS Eigen3::Eigen yaml-cpp spdlog::spdlog nlohmann_json::nlohmann_json Threads::Threads)
 teleop_module(net     DEPS teleop::core)
 teleop_module(plant   DEPS teleop::core)
