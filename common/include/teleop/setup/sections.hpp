@@ -55,8 +55,12 @@ struct CantileverModel {
   plant::CalibrationPattern calibration;
 };
 /// A simulated device: one plant model (seeds, and the stage's rate, set by the factory).
+/// monostate: not parsed (a default-constructed config; it also keeps GCC 12 from a false
+/// -Wdangling-pointer on ScaraParams' default member initialisers in every ExperimentConfig{}).
 struct SimDevice {
-  std::variant<plant::ScaraParams, plant::PhantomParams, MmsModel, CantileverModel, plant::ParallelStageParams> model;
+  std::variant<std::monostate, plant::ScaraParams, plant::PhantomParams, MmsModel, CantileverModel,
+               plant::ParallelStageParams>
+      model;
 };
 
 struct DeviceConfig {
