@@ -38,9 +38,10 @@ int main(int argc, char** argv) {
   CLI::App app{"teleop: bilateral teleoperation over DDS with delay emulation.\n"
                "  teleop run CONFIG --out DIR [--set key=value]... [--virtual] [--duration S] [--testbed NAME]\n"
                "             [--view [PORT]] [--force] [--quiet]\n"
-               "  teleop sweep SWEEP.yaml --out DIR [--jobs N] [--live] [--shard I/N] [--merge]\n"
+               "  teleop sweep SWEEP.yaml --out DIR [--jobs N] [--live] [--shard I/N] [--merge] [--quiet] [--status-every S]\n"
                "  teleop report DIR... [--out DIR]   (a run, a sweep, runs to compare, or MASTER_DIR SLAVE_DIR)\n"
-               "  teleop view RUN_DIR [--port PORT]\n"
+               "  teleop view RUN_DIR [--port PORT]   (a run's logs, live or finished)\n"
+               "  teleop view --domain N [--profile P] [--session ID] [RUN_DIR] [--port PORT]   (a live run over DDS)\n"
                "  teleop design hinf CONFIG [--set key=value]...\n"
                "Exit codes: 0 success, 1 the experiment ran but faulted or failed its checks, 2 bad usage/config."};
   app.require_subcommand(1);
@@ -87,6 +88,11 @@ int main(int argc, char** argv) {
   sweep->add_option("--jobs", sr.jobs, "points run in parallel, 1.." + std::to_string(4 * cores) + " (default: number of cores)")
       ->check(CLI::Range(1, 4 * cores));
   sweep->add_flag("--live", sr.live, "run real processes with the emulator instead of virtual time");
+  sweep->add_flag("--quiet", sr.quiet, "no status line and no progress lines (failures still go to stderr)");
+  sweep->add_option("--status-every", sr.status_every_s,
+                    "when stdout is not a TTY: a plain status line every SECONDS (default 10; a TTY gets one line\n"
+                    "rewritten in place)")
+      ->check(CLI::Range(0.05, 86400.0));
   std::string shard_text;
   sweep->add_option("--shard", shard_text,
                     "run only shard I of N (points with index % N == I, 0 <= I < N), e.g. from a Slurm array:\n"
@@ -103,11 +109,21 @@ int main(int argc, char** argv) {
   report->add_option("dir", report_dirs, "run or sweep directories (or MASTER_DIR SLAVE_DIR)")->required();
   report->add_option("--out", report_out, "where to write (default: the directory; required to compare runs)");
 
-  std::string view_dir;
-  int view_port = 8080;
-  auto* view = app.add_subcommand("view", "web view of a run directory on http://127.0.0.1:PORT/ (live while it runs)");
-  view->add_option("dir", view_dir, "a run directory (teleop run --out, or a node's --out)")->required();
+  std::string view_dir, view_profile = "localhost", view_interface;
+  int view_port = 8080, view_domain = -1;
+  std::uint64_t view_session = 0;
+  auto* view = app.add_subcommand("view", "web view of a run on http://127.0.0.1:PORT/: from its directory's logs, or\n"
+                                          "live over DDS (--domain / --session) as a separate, best-effort participant");
+  view->add_option("dir", view_dir, "a run directory (teleop run --out, or a node's --out); with --domain/--session\n"
+                                    "only its config.yaml is read (units, scaling)");
   view->add_option("--port", view_port, "TCP port on 127.0.0.1 (0 = any free port)")->check(CLI::Range(0, 65535));
+  view->add_option("--domain", view_domain, "DDS domain of the running experiment (default: the --session's own)")
+      ->check(CLI::Range(0, 229));
+  view->add_option("--profile", view_profile, "DDS network profile: localhost (default), lan, default");
+  view->add_option("--interface", view_interface, "network interface for --profile lan");
+  view->add_option("--session", view_session,
+                   "the run's experiment.session_id (its config.yaml; `teleop run` prints it); default: the newest\n"
+                   "session seen on the domain");
 
   std::string design_config;
   std::vector<std::string> design_overrides;
@@ -145,7 +161,13 @@ int main(int argc, char** argv) {
       return runner::run_sweep(sr);
     }
     if (*report) return metrics::make_report(report_dirs, report_out);
-    if (*view) return runner::run_view(view_dir, view_port, core::install_stop_signals());
+    if (*view) {
+      const bool dds = view->count("--domain") > 0 || view->count("--session") > 0;
+      if (!dds && view_dir.empty()) throw core::ConfigError("teleop view: give RUN_DIR, --domain N or --session ID");
+      std::optional<runner::FeedOptions> feed;
+      if (dds) feed = runner::feed_options(view_domain, view_profile, view_session, view_interface);
+      return runner::run_view(view_dir, view_port, core::install_stop_signals(), feed);
+    }
     if (*hinf) {
       const auto cfg = setup::load_experiment(design_config, design_overrides);
       if (core::ConfigNode(YAML::Clone(cfg.slave.device), "slave.device").get_string("plant", "") != "cantilever") {

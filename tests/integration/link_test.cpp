@@ -281,3 +281,63 @@ TEST(Link, BadTestbedExitsTwo) {
   EXPECT_EQ(r.exit_code, 2) << r.output;
   EXPECT_THAT(r.output, HasSubstr("'Bad_Name'"));
 }
+
+// The two-machine case on one host: a by-hand pair of nodes in two namespaces of the testbed (the
+// emulator, by hand too, between them), each node writing its own --out as it would on its own
+// machine; `teleop report MASTER_DIR SLAVE_DIR` computes a metrics.json with the same keys as
+// `teleop run --testbed` gives for the same config.
+TEST(Link, ByHandPairInTwoNamespacesReportedFromTwoDirectories) {
+  TELEOP_REQUIRE_CAPABILITY(teleop::test_support::need_named_netns());
+  Testbed tb;
+  ASSERT_TRUE(tb.up()) << tb.output();
+  harness::TempDir tmp;
+  std::vector<std::string> run_args = {"--duration", "3", "--netem-m2s", "delay 5ms"};
+  run_args.insert(run_args.end(), kLongStale.begin(), kLongStale.end());
+  const LiveRun ref = testbed_run(tmp, "ref", tb, run_args);
+  ASSERT_TRUE(finished(ref));
+
+  // By hand: the config as that run resolved it (lan profile on eth0, link mode), a new session.
+  const std::vector<std::string> args = {"--config", ref.out + "/config.yaml", "--set", "experiment.session_id=777001"};
+  auto argv_for = [&](const std::string& exe, const std::string& out, std::vector<std::string> extra = {}) {
+    std::vector<std::string> a = {bin(exe)};
+    a.insert(a.end(), args.begin(), args.end());
+    a.insert(a.end(), {"--out", out});
+    a.insert(a.end(), extra.begin(), extra.end());
+    return a;
+  };
+  Proc netem(harness::start(argv_for("teleop-netem", tmp.str("emu"), {"--link", "m0,s0", "--duration", "60"}),
+                            tmp.str("netem.out"), tb.ns('e')));
+  Proc slave(harness::start(argv_for("teleop-slave", tmp.str("machine-b/slave")), tmp.str("slave.out"), tb.ns('s')));
+  Proc master(harness::start(argv_for("teleop-master", tmp.str("machine-a/master")), tmp.str("master.out"), tb.ns('m')));
+  ASSERT_GT(netem.pid, 0);
+  ASSERT_GT(slave.pid, 0);
+  ASSERT_GT(master.pid, 0);
+  EXPECT_EQ(master.wait(60), 0) << harness::slurp(tmp.str("master.out"));
+  EXPECT_EQ(slave.wait(60), 0) << harness::slurp(tmp.str("slave.out"));
+  kill(netem.pid, SIGTERM);
+  EXPECT_EQ(netem.wait(30), 0) << harness::slurp(tmp.str("netem.out"));
+
+  const auto r = harness::run({bin("teleop"), "report", tmp.str("machine-a/master"), tmp.str("machine-b/slave"), "--out",
+                               tmp.str("merged")},
+                              300);
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  const auto m = harness::read_json(tmp.str("merged/metrics.json"));
+  ASSERT_TRUE(m.is_object()) << r.output;
+  std::vector<std::string> missing;
+  for (const auto& [k, v] : ref.m.items()) {
+    if (!m.contains(k)) {
+      missing.push_back(k);
+      continue;
+    }
+    if (v.is_object() && k != "rejected" && m[k].is_object()) {
+      for (const auto& [k2, v2] : v.items()) {
+        if (!m[k].contains(k2)) missing.push_back(k + "." + k2);
+      }
+    }
+  }
+  EXPECT_TRUE(missing.empty()) << "keys of teleop run's metrics.json missing in the by-hand pair's: "
+                               << testing::PrintToString(missing) << "\n" << m.dump(2);
+  ASSERT_TRUE(m["rtt_ms"]["p50"].is_number());
+  EXPECT_GT(m["rtt_ms"]["p50"].get<double>(), 5.0) << "the emulator's 5 ms m2s lie between the namespaces";
+  EXPECT_EQ(m["completed"], true);
+}

@@ -274,3 +274,102 @@ INSTANTIATE_TEST_SUITE_P(
                     BadSweep{"non_numeric", "  - {key: scheme.gains.link1.kp, values: [5, high]}\n",
                              "axis 'scheme.gains.link1.kp'"}),
     [](const testing::TestParamInfo<BadSweep>& i) { return std::string(i.param.name); });
+
+// The status line: plain "[sweep]" lines every --status-every when stdout is not a TTY, one line
+// rewritten in place on a TTY (util-linux `script` gives the sweep a pseudo-terminal), nothing
+// with --quiet.
+TEST(Sweep, StatusLinePlainOnAPipeRewrittenOnATtyNoneWhenQuiet) {
+  harness::TempDir tmp;
+  const std::string sweep = many_points(tmp, 4, 0.5);
+  const auto plain = harness::run({bin("teleop"), "sweep", sweep, "--out", tmp.str("a"), "--jobs", "1", "--status-every",
+                                   "0.05"},
+                                  300);
+  ASSERT_EQ(plain.exit_code, 0) << plain.output;
+  EXPECT_THAT(plain.output, HasSubstr("[sweep] [0/4]   0%  running 1  failed 0"));
+  EXPECT_THAT(plain.output, HasSubstr("[sweep] [4/4] 100%  running 0  failed 0"));
+  EXPECT_THAT(plain.output, HasSubstr("point p0003 done (4/4)"));
+  EXPECT_EQ(plain.output.find('\r'), std::string::npos) << "no carriage returns on a pipe";
+
+  const auto quiet = harness::run({bin("teleop"), "sweep", sweep, "--out", tmp.str("b"), "--jobs", "1", "--quiet"}, 300);
+  ASSERT_EQ(quiet.exit_code, 0) << quiet.output;
+  EXPECT_EQ(quiet.output.find("[sweep]"), std::string::npos) << quiet.output;
+  EXPECT_EQ(quiet.output.find("point p"), std::string::npos) << quiet.output;
+  EXPECT_EQ(quiet.output.find("sweep:"), std::string::npos) << quiet.output;
+
+  TELEOP_REQUIRE_CAPABILITY(teleop::test_support::need_tool("script", "bsdutils"));
+  const std::string cmd = bin("teleop") + " sweep " + sweep + " --out " + tmp.str("c") + " --jobs 1";
+  const auto tty = harness::run({"/usr/bin/script", "-qfec", cmd, "/dev/null"}, 300);
+  ASSERT_EQ(tty.exit_code, 0) << tty.output;
+  EXPECT_THAT(tty.output, HasSubstr("\r\033[K[0/4]   0%  running 1"));
+  EXPECT_THAT(tty.output, HasSubstr("\r\033[K[4/4] 100%  running 0  failed 0"));
+  EXPECT_EQ(tty.output.find("[sweep]"), std::string::npos) << "no plain lines on a TTY";
+  EXPECT_EQ(tty.output.find("point p0003 done"), std::string::npos);
+}
+
+// A point whose run did not complete (an interrupted or crashed live run leaves metrics.json with
+// `completed: false` beside FAILED) is not finished: --merge lists it as failed and a resume redoes
+// it, keeping the finished one.
+TEST(Sweep, ResumeRedoesAPointWhoseRunDidNotComplete) {
+  harness::TempDir tmp;
+  const std::string sweep = many_points(tmp, 2, 0.5);
+  const std::string out = tmp.str("out");
+  ASSERT_EQ(harness::run({bin("teleop"), "sweep", sweep, "--out", out, "--quiet"}, 300).exit_code, 0);
+  {
+    nlohmann::json m = nlohmann::json::parse(harness::slurp(out + "/p0000/metrics.json"));
+    m["completed"] = false;
+    std::ofstream(out + "/p0000/metrics.json") << m.dump(2) << "\n";
+    std::ofstream(out + "/p0000/FAILED") << "run interrupted by the user (signal) at 0.20 s of 0.5 s\n";
+  }
+  const auto kept = fs::last_write_time(out + "/p0001/metrics.json");
+  const auto merge = harness::run({bin("teleop"), "sweep", sweep, "--out", out, "--merge"}, 60);
+  EXPECT_EQ(merge.exit_code, 1) << merge.output;
+  EXPECT_THAT(merge.output, HasSubstr("1 done, 1 failed"));
+  const auto r = harness::run({bin("teleop"), "sweep", sweep, "--out", out}, 300);
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  EXPECT_THAT(r.output, HasSubstr("1 already done, 1 to run"));
+  const auto m = nlohmann::json::parse(harness::slurp(out + "/p0000/metrics.json"));
+  EXPECT_TRUE(m.value("completed", true)) << "p0000 was redone";
+  EXPECT_FALSE(fs::exists(out + "/p0000/FAILED"));
+  EXPECT_EQ(fs::last_write_time(out + "/p0001/metrics.json"), kept) << "p0001 was not redone";
+  const auto rows = read_csv(out + "/summary.csv");
+  for (std::size_t i = 1; i < rows.size(); ++i) EXPECT_EQ(rows[i][1], "done") << rows[i][0];
+}
+
+// The real path: SIGINT during a live point. The run leaves its explained metrics.json
+// (completed: false); the sweep does not publish that point as done, and the rerun runs it.
+TEST(Sweep, LiveSweepInterruptedMidPointRedoesThatPoint) {
+  harness::TempDir tmp;
+  const std::string path = tmp.str("live.yaml");
+  std::ofstream(path) << "base: " << src("examples/scara_pid.yaml")
+                      << "\nset: {experiment.duration_s: 3, dds.profile: localhost, master.stale_timeout_ms: 500, "
+                         "slave.stale_timeout_ms: 500, dds.deadline_ms: 500, dds.lease_ms: 500}\n"
+                         "axes:\n  - name: delay_ms\n    values: [1]\n    set: {network.m2s: \"delay {}ms\"}\n";
+  const std::string out = tmp.str("out");
+  const pid_t pid = harness::start({bin("teleop"), "sweep", path, "--out", out, "--live"}, tmp.str("log"));
+  ASSERT_GT(pid, 0);
+  // Wait until the point's nodes are logging (its hidden working directory has a master.csv).
+  const bool running = harness::wait_until(
+      [&] {
+        std::error_code ec;
+        for (const auto& e : fs::directory_iterator(out, ec)) {
+          if (e.path().filename().string().rfind(".p0000", 0) == 0 && fs::exists(e.path() / "master.csv") &&
+              fs::file_size(e.path() / "master.csv") > 20000) {
+            return true;
+          }
+        }
+        return false;
+      },
+      60);
+  ASSERT_TRUE(running) << harness::slurp(tmp.str("log"));
+  ASSERT_EQ(kill(pid, SIGINT), 0);
+  EXPECT_EQ(harness::wait_for(pid, 60), 1) << harness::slurp(tmp.str("log"));
+  EXPECT_FALSE(fs::exists(out + "/p0000/metrics.json")) << "an interrupted point is not published\n"
+                                                        << harness::slurp(tmp.str("log"));
+  const auto rows = read_csv(out + "/summary.csv");
+  ASSERT_EQ(rows.size(), 2u);
+  EXPECT_EQ(rows[1][1], "pending");
+  const auto r = harness::run({bin("teleop"), "sweep", path, "--out", out, "--live"}, 120);
+  EXPECT_THAT(r.output, HasSubstr("0 already done, 1 to run"));
+  ASSERT_TRUE(fs::exists(out + "/p0000/metrics.json")) << r.output;
+  EXPECT_TRUE(nlohmann::json::parse(harness::slurp(out + "/p0000/metrics.json")).value("completed", true));
+}

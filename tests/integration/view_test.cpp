@@ -235,3 +235,127 @@ TEST(View, RecordedRunIsServedStatically) {
   kill(pid, SIGINT);
   EXPECT_EQ(guard.wait(10), 0);
 }
+
+// `teleop view --domain N` joins a running pair as a separate DDS participant (here through the
+// relay, with loss): its JSON endpoint delivers master, slave, delay and state samples updating at
+// >= 10 Hz whose values are the CSV rows of the same cycles (the delays reconstructed from the
+// echo fields as the nodes compute them), and the emulator's live statistics.
+TEST(View, DdsViewJoinsARunningPairAndMatchesItsLogs) {
+  harness::TempDir tmp;
+  const auto out = tmp.str("run");
+  const pid_t pid = harness::start({bin("teleop"), "run", src("examples/scara_pid.yaml"), "--out", out, "--duration", "10",
+                                    "--netem-m2s", "delay 3ms loss 2%", "--netem-s2m", "delay 2ms", "--set",
+                                    "dds.profile=localhost", "--set", "master.stale_timeout_ms=500", "--set",
+                                    "slave.stale_timeout_ms=500", "--set", "dds.deadline_ms=500", "--set", "dds.lease_ms=500"},
+                                   tmp.str("log"));
+  ASSERT_GT(pid, 0);
+  Reaper run_guard{pid};
+  // What `teleop run` tells the user: the session and its domain.
+  std::smatch sm;
+  std::string log;
+  for (int i = 0; i < 400 && !std::regex_search(log, sm, std::regex("session ([0-9]+) on DDS domain ([0-9]+)")); ++i) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(50));
+    log = harness::slurp(tmp.str("log"));
+  }
+  ASSERT_FALSE(sm.empty()) << log;
+  const std::string session = sm[1], domain = sm[2];
+  // No --session: the view follows the newest session it sees on the domain (wildcard partitions).
+  const pid_t vp = harness::start({bin("teleop"), "view", "--domain", domain, "--port", "0"}, tmp.str("view.log"));
+  ASSERT_GT(vp, 0);
+  Reaper view_guard{vp};
+  const int port = port_from_log(tmp.str("view.log"), 30);
+  ASSERT_GT(port, 0) << harness::slurp(tmp.str("view.log"));
+  httplib::Client c("127.0.0.1", port);
+  c.set_read_timeout(5, 0);
+  json st;
+  for (int i = 0; i < 600; ++i) {
+    st = get_json(c, "/api/status");
+    if (st.is_object() && st["counts"]["master"].get<long>() > 500 && st["counts"]["slave"].get<long>() > 500) break;
+    std::this_thread::sleep_for(std::chrono::milliseconds(50));
+  }
+  ASSERT_TRUE(st.is_object());
+  EXPECT_EQ(st["mode"], "dds");
+  EXPECT_EQ(st["dds"]["followed"], session);
+
+  long last_m = -1, last_s = -1;
+  int adv_m = 0, adv_s = 0;
+  std::vector<json> mrows, srows;
+  json columns;
+  const auto t0 = std::chrono::steady_clock::now();
+  while (std::chrono::steady_clock::now() - t0 < std::chrono::seconds(3)) {
+    const json d = get_json(c, "/api/samples?since_master=" + std::to_string(last_m) + "&since_slave=" + std::to_string(last_s));
+    ASSERT_TRUE(d.is_object());
+    columns = d["columns"];
+    if (d["master"]["last_index"].get<long>() > last_m) {
+      ++adv_m;
+      last_m = d["master"]["last_index"].get<long>();
+      for (const auto& r : d["master"]["rows"]) mrows.push_back(r);
+    }
+    if (d["slave"]["last_index"].get<long>() > last_s) {
+      ++adv_s;
+      last_s = d["slave"]["last_index"].get<long>();
+      for (const auto& r : d["slave"]["rows"]) srows.push_back(r);
+    }
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  }
+  const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  EXPECT_GE(adv_m / secs, 10.0) << adv_m << " master updates in " << secs << " s";
+  EXPECT_GE(adv_s / secs, 10.0) << adv_s << " slave updates in " << secs << " s";
+  std::printf("[view dds] updates master %.1f Hz, slave %.1f Hz over %.2f s (%zu / %zu rows)\n", adv_m / secs,
+              adv_s / secs, secs, mrows.size(), srows.size());
+  // The relay's live statistics (teleop_netem_stats, 10 Hz) reach the view.
+  st = get_json(c, "/api/status");
+  ASSERT_TRUE(st["netem_live"].contains("m2s")) << st.dump();
+  EXPECT_GT(st["netem_live"]["m2s"]["received"].get<long>(), 1000);
+  EXPECT_GT(st["netem_live"]["m2s"]["dropped"].get<long>(), 0) << "2 % loss m2s";
+  EXPECT_NEAR(st["netem_live"]["s2m"]["delay_mean_ms"].get<double>(), 2.0, 0.5);
+  EXPECT_THAT(st["line"].get<std::string>(), HasSubstr("master engaged"));
+
+  EXPECT_EQ(run_guard.wait(120), 0) << harness::slurp(tmp.str("log"));
+  kill(vp, SIGINT);
+  EXPECT_EQ(view_guard.wait(10), 0);
+
+  auto col = [&](const std::string& n) {
+    for (std::size_t i = 0; i < columns.size(); ++i) if (columns[i] == n) return static_cast<int>(i);
+    return -1;
+  };
+  // Each row a sample of one cycle: the CSV row with the same t_mono_s (within one cycle), same
+  // state, position, delays.
+  for (const char* node : {"master", "slave"}) {
+    SCOPED_TRACE(node);
+    const auto& rows = std::string(node) == "master" ? mrows : srows;
+    const auto csv = teleop::metrics::read_csv(out + "/" + node + ".csv");
+    std::map<double, const std::vector<double>*> by_t;
+    const int ct = csv.col("t_mono_s");
+    for (const auto& r : csv.rows) by_t[r[ct]] = &r;
+    ASSERT_GT(rows.size(), 1000u);
+    std::size_t with_delay = 0, with_rtt = 0, far = 0;
+    double worst_dt = 0;
+    for (const auto& r : rows) {
+      const double t = r[col("t_mono_s")].get<double>();
+      auto it = by_t.lower_bound(t);
+      if (it == by_t.end() || (it != by_t.begin() && std::abs(std::prev(it)->first - t) < std::abs(it->first - t))) --it;
+      worst_dt = std::max(worst_dt, std::abs(it->first - t));
+      if (std::abs(it->first - t) > 1e-3) {
+        ++far;
+        continue;
+      }
+      const auto& row = *it->second;
+      EXPECT_EQ(r[col("state")].get<double>(), row[csv.col("state")]);
+      EXPECT_NEAR(r[col("x0")].get<double>(), row[csv.col("x0")], 1e-9);
+      if (r[col("one_way_ms")].is_number()) {
+        ++with_delay;
+        EXPECT_NEAR(r[col("one_way_ms")].get<double>(), row[csv.col("one_way_ms")], 1e-6);
+      }
+      if (r[col("rtt_ms")].is_number()) {
+        ++with_rtt;
+        EXPECT_NEAR(r[col("rtt_ms")].get<double>(), row[csv.col("rtt_ms")], 1e-6);
+      }
+    }
+    std::printf("[view dds] %s: %zu rows, %zu with one-way delay, %zu with RTT, worst |dt| to the CSV row %.3g s\n", node,
+                rows.size(), with_delay, with_rtt, worst_dt);
+    EXPECT_EQ(far, 0u) << "every view row is a logged cycle";
+    EXPECT_GT(with_delay, rows.size() / 2) << "delay samples present";
+    EXPECT_GT(with_rtt, rows.size() / 2) << "RTT samples present";
+  }
+}

@@ -1,5 +1,6 @@
 #include "teleop/dds/endpoint.hpp"
 
+#include <algorithm>
 #include <string>
 #include <thread>
 
@@ -31,6 +32,22 @@ EndpointHandles create_reader(const Participant& pp, dds_entity_t topic, const Q
   h.group = Entity(check_entity(dds_create_subscriber(pp.handle(), pq.get(), nullptr), "dds_create_subscriber"));
   h.endpoint = check_entity(dds_create_reader(h.group.get(), topic, eq.get(), nullptr),
                             "dds_create_reader(partition '" + std::string(partition) + "')");
+  return h;
+}
+
+EndpointHandles create_monitor_reader(const Participant& pp, dds_entity_t topic, std::int32_t depth,
+                                      const std::vector<std::string>& partitions) {
+  QosPtr eq(dds_create_qos());
+  dds_qset_reliability(eq.get(), DDS_RELIABILITY_BEST_EFFORT, 0);
+  dds_qset_durability(eq.get(), DDS_DURABILITY_VOLATILE);
+  dds_qset_history(eq.get(), DDS_HISTORY_KEEP_LAST, std::max<std::int32_t>(1, depth));
+  QosPtr pq(dds_create_qos());
+  std::vector<const char*> names;
+  for (const auto& p : partitions) names.push_back(p.c_str());
+  if (!names.empty()) dds_qset_partition(pq.get(), static_cast<uint32_t>(names.size()), names.data());
+  EndpointHandles h;
+  h.group = Entity(check_entity(dds_create_subscriber(pp.handle(), pq.get(), nullptr), "dds_create_subscriber"));
+  h.endpoint = check_entity(dds_create_reader(h.group.get(), topic, eq.get(), nullptr), "dds_create_reader(monitor)");
   return h;
 }
 

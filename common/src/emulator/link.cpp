@@ -5,6 +5,9 @@
 #include <sched.h>
 #include <spdlog/spdlog.h>
 
+#include <array>
+#include <atomic>
+#include <chrono>
 #include <algorithm>
 #include <cstring>
 #include <filesystem>
@@ -86,13 +89,33 @@ class Forwarder {
       }
       if (!read_burst()) break;
       release_due(core::mono_ns());
+      publish_live();
     }
+  }
+
+  // The counters for netem_live.json, copied where the main thread can read them (relaxed stores:
+  // a few per pass, nothing waits).
+  void publish_live() noexcept {
+    const auto& st = channel_.stats();
+    live_[0].store(st.sent, std::memory_order_relaxed);
+    live_[1].store(st.dropped, std::memory_order_relaxed);
+    live_[2].store(st.duplicated, std::memory_order_relaxed);
+    live_[3].store(st.reordered, std::memory_order_relaxed);
+    live_[4].store(released_, std::memory_order_relaxed);
+    live_[5].store(overflow_ + too_big_ + send_busy_ + send_errors_, std::memory_order_relaxed);
+  }
+  nlohmann::json live() const {
+    auto v = [&](int i) { return live_[i].load(std::memory_order_relaxed); };
+    return {{"received", v(0)}, {"dropped", v(1)}, {"duplicated", v(2)}, {"reordered", v(3)},
+            {"released", v(4)}, {"emulator_drops", v(5)},
+            {"loss", v(0) ? static_cast<double>(v(1)) / static_cast<double>(v(0)) : 0.0}};
   }
 
   // Busy-poll mode: one pass without sleeping. false: stop (failure).
   bool poll_once() {
     if (!read_burst()) return false;
     release_due(core::mono_ns());
+    publish_live();
     return true;
   }
 
@@ -232,6 +255,7 @@ class Forwarder {
   std::uint64_t frames_ = 0, released_ = 0, overflow_ = 0, too_big_ = 0, send_busy_ = 0, send_errors_ = 0,
                 bytes_in_ = 0;
   bool failed_ = false;
+  std::array<std::atomic<std::uint64_t>, 6> live_{};
 };
 
 }  // namespace
@@ -270,23 +294,46 @@ int run_link(const LinkOptions& opt, std::atomic<bool>& stop) {
                words(opt.s2m),
                opt.duration_s > 0 ? fmt::format(", for {} s", opt.duration_s) : std::string(", until SIGINT/SIGTERM"));
   std::atomic<bool> halt{false};
+  std::atomic<int> forwarding{opt.busy_poll ? 1 : 2};
+  // While forwarding: netem_live.json every 0.5 s (the web view shows it; link mode has no DDS
+  // participant for the relay's teleop_netem_stats topic).
+  auto write_live = [&] {
+    nlohmann::json lj{{"mode", "link"}, {"t_s", core::ns_to_s(core::mono_ns() - epoch)}, {"m2s", m2s.live()}, {"s2m", s2m.live()}};
+    core::write_file_atomic(opt.out_dir + "/netem_live.json", lj.dump() + "\n");
+  };
+  auto follow = [&](std::vector<std::thread>& threads) {
+    for (int k = 0; forwarding.load() > 0; ++k) {
+      std::this_thread::sleep_for(std::chrono::milliseconds(50));
+      if (k % 10 == 9) write_live();
+    }
+    for (auto& t : threads) t.join();
+    write_live();
+  };
   if (opt.busy_poll) {
     // One thread for both directions, never sleeping, at SCHED_OTHER: the nodes' SCHED_FIFO
     // threads preempt it the moment they wake, so it only takes otherwise idle CPU time.
-    std::thread t([&] {
+    std::vector<std::thread> ts;
+    ts.emplace_back([&] {
       sched_param sp{};
       (void)pthread_setschedparam(pthread_self(), SCHED_OTHER, &sp);
       while (!stop.load(std::memory_order_relaxed) && core::mono_ns() < end) {
         if (!m2s.poll_once() || !s2m.poll_once()) break;
         core::cpu_relax();
       }
+      --forwarding;
     });
-    t.join();
+    follow(ts);
   } else {
-    std::thread t1([&] { m2s.run(stop, halt, end); });
-    std::thread t2([&] { s2m.run(stop, halt, end); });
-    t1.join();
-    t2.join();
+    std::vector<std::thread> ts;
+    ts.emplace_back([&] {
+      m2s.run(stop, halt, end);
+      --forwarding;
+    });
+    ts.emplace_back([&] {
+      s2m.run(stop, halt, end);
+      --forwarding;
+    });
+    follow(ts);
   }
   m2s.close_trace();
   s2m.close_trace();

@@ -31,6 +31,7 @@
 #include "teleop/runner/status.hpp"
 #include "teleop/runner/view.hpp"
 #include "teleop/node/summary.hpp"
+#include "teleop/setup/dds.hpp"
 
 extern char** environ;
 
@@ -131,12 +132,25 @@ int run_live(const RunRequest& req, const setup::ExperimentConfig& cfg, metrics:
     c.pid = spawn_process(exe, a, log, netns);
     kids.push_back(c);
   };
-  // The view reads the logs the nodes write; started first so its URL is printed before the run.
+  // The view joins the run over DDS as its own participant (best-effort monitoring readers); on a
+  // testbed (the nodes' DDS is inside namespaces) and with DDS Security (the view has no identity)
+  // it follows the logs the nodes write instead. Started first so its URL is printed before the run.
   std::unique_ptr<ViewServer> view;
   if (req.view_port >= 0) {
-    view = std::make_unique<ViewServer>(req.out_dir, req.view_port);
+    std::optional<FeedOptions> feed;
+    if (!testbed && !cfg.dds.security.enabled()) {
+      feed = FeedOptions{setup::effective_domain(cfg), setup::cyclone_xml_for(cfg), cfg.session_id};
+    }
+    view = std::make_unique<ViewServer>(req.out_dir, req.view_port, feed);
     view->start();
-    std::fprintf(stderr, "live view: %s\n", view->url().c_str());
+    std::fprintf(stderr, "live view: %s (%s)\n", view->url().c_str(),
+                 feed ? "DDS" : testbed ? "from the logs: the testbed's DDS is inside its namespaces"
+                                        : "from the logs: DDS Security is on and the view has no identity");
+  }
+  if (!req.quiet) {
+    std::fprintf(stderr, "session %llu on DDS domain %u (another terminal: teleop view --session %llu)\n",
+                 static_cast<unsigned long long>(cfg.session_id), setup::effective_domain(cfg),
+                 static_cast<unsigned long long>(cfg.session_id));
   }
   // Slave first, then the emulator, then the master: the master's clock starts the experiment.
   // On a testbed the emulator always runs (it is the only path between the namespaces): a perfect

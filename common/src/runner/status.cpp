@@ -24,7 +24,15 @@ StatusLine::StatusLine(const std::string& run_dir, double duration_s, bool tty, 
 void StatusLine::absorb(metrics::CsvTail& tail, NodeStatus& st) {
   std::vector<std::vector<double>> rows;
   if (!tail.poll(rows) || rows.empty()) return;
-  const int ct = tail.col("t_s"), cs = tail.col("state"), cr = tail.col("rtt_ms"), cq = tail.col("r_seq");
+  add_rows(st, rows, {tail.col("t_s"), tail.col("state"), tail.col("rtt_ms"), tail.col("r_seq")});
+}
+
+void StatusLine::add_rows(bool master, const std::vector<std::vector<double>>& rows, const RowColumns& c) {
+  add_rows(master ? m_ : s_, rows, c);
+}
+
+void StatusLine::add_rows(NodeStatus& st, const std::vector<std::vector<double>>& rows, const RowColumns& c) {
+  const int ct = c.t_s, cs = c.state, cr = c.rtt_ms, cq = c.r_seq;
   for (const auto& r : rows) {
     if (ct >= 0) st.t_s = r[ct];
     if (cs >= 0) {
@@ -65,9 +73,12 @@ std::string StatusLine::text() const {
     std::snprintf(b, sizeof b, "%.3g ms", core::percentile(last, 0.5));
     rtt = b;
   }
+  char t[48];
+  if (duration_s_ > 0) std::snprintf(t, sizeof t, "%5.1f/%g", std::max(m_.t_s, s_.t_s), duration_s_);
+  else std::snprintf(t, sizeof t, "%5.1f", std::max(m_.t_s, s_.t_s));  // the DDS view without a config
   char line[256];
-  std::snprintf(line, sizeof line, "t %5.1f/%g s | master %-8s | slave %-8s | rtt p50 %s | seq gaps m2s %s s2m %s | faults %llu",
-                std::max(m_.t_s, s_.t_s), duration_s_, state_name(m_.state), state_name(s_.state), rtt.c_str(),
+  std::snprintf(line, sizeof line, "t %s s | master %-8s | slave %-8s | rtt p50 %s | seq gaps m2s %s s2m %s | faults %llu",
+                t, state_name(m_.state), state_name(s_.state), rtt.c_str(),
                 gaps(s_).c_str(), gaps(m_).c_str(), static_cast<unsigned long long>(m_.faults + s_.faults));
   return line;
 }
@@ -93,6 +104,50 @@ void StatusLine::poll() {
 }
 
 void StatusLine::finish() {
+  if (tty_ && printed_) {
+    std::fputc('\n', out_);
+    std::fflush(out_);
+  }
+}
+
+std::string hms(double s) {
+  if (!std::isfinite(s) || s < 0) return "--:--";
+  char b[32];
+  const int t = static_cast<int>(s + 0.5);
+  if (t >= 3600) std::snprintf(b, sizeof b, "%d:%02d:%02d", t / 3600, (t / 60) % 60, t % 60);
+  else std::snprintf(b, sizeof b, "%02d:%02d", t / 60, t % 60);
+  return b;
+}
+
+SweepStatus::SweepStatus(std::size_t planned, std::size_t already, std::size_t to_run, bool tty, std::FILE* out,
+                         double plain_period_s)
+    : planned_(planned), already_(already), to_run_(to_run), tty_(tty), out_(out), period_s_(plain_period_s) {}
+
+std::string SweepStatus::text(double elapsed_s, const SweepCounts& c) const {
+  const std::size_t finished = already_ + c.done;
+  const double eta = c.done > 0 ? elapsed_s / static_cast<double>(c.done) * static_cast<double>(to_run_ - std::min(c.done, to_run_))
+                                : NAN;
+  char line[200];
+  std::snprintf(line, sizeof line, "[%zu/%zu] %3.0f%%  running %zu  failed %zu  elapsed %s  ETA %s", finished, planned_,
+                planned_ ? 100.0 * static_cast<double>(finished) / static_cast<double>(planned_) : 100.0, c.running,
+                c.failed, hms(elapsed_s).c_str(), c.done < to_run_ ? hms(eta).c_str() : "00:00");
+  return line;
+}
+
+void SweepStatus::update(double elapsed_s, const SweepCounts& c, bool force) {
+  const double period = tty_ ? 0.25 : period_s_;
+  if (!force && elapsed_s - last_print_s_ < period) return;
+  last_print_s_ = elapsed_s;
+  if (tty_) {
+    std::fprintf(out_, "\r\033[K%s", text(elapsed_s, c).c_str());
+  } else {
+    std::fprintf(out_, "[sweep] %s\n", text(elapsed_s, c).c_str());
+  }
+  std::fflush(out_);
+  printed_ = true;
+}
+
+void SweepStatus::finish() {
   if (tty_ && printed_) {
     std::fputc('\n', out_);
     std::fflush(out_);

@@ -19,6 +19,7 @@
 #include "teleop/core/time.hpp"
 #include "teleop/runner/live.hpp"
 #include "teleop/runner/run.hpp"
+#include "teleop/runner/status.hpp"
 #include "teleop/node/summary.hpp"
 
 namespace teleop::runner {
@@ -208,6 +209,8 @@ json at(const json& j, std::initializer_list<const char*> path) {
   return *cur;
 }
 
+bool is_done(const std::string& pdir);
+
 void write_summary(const SweepPlan& plan, const std::string& out_dir) {
   std::ostringstream os;
   os << "point,status";
@@ -220,8 +223,8 @@ void write_summary(const SweepPlan& plan, const std::string& out_dir) {
     std::ifstream mj(pdir + "/metrics.json");
     json m;
     std::string status = "pending", cause;
-    if (mj) {
-      m = json::parse(mj, nullptr, false);
+    if (mj) m = json::parse(mj, nullptr, false);  // also a failed run's partial figures
+    if (is_done(pdir)) {
       status = "done";
     } else if (fs::exists(pdir + "/FAILED")) {
       status = "failed";
@@ -242,15 +245,6 @@ void write_summary(const SweepPlan& plan, const std::string& out_dir) {
        << csv_cell(at(m, {"stability_reason"})) << "," << pt.id << "," << csv_cell(json(cause)) << "\n";
   }
   core::write_file_atomic(out_dir + "/summary.csv", os.str());
-}
-
-std::string hms(double s) {
-  if (!std::isfinite(s) || s < 0) return "--:--";
-  char b[32];
-  const int t = static_cast<int>(s + 0.5);
-  if (t >= 3600) std::snprintf(b, sizeof b, "%d:%02d:%02d", t / 3600, (t / 60) % 60, t % 60);
-  else std::snprintf(b, sizeof b, "%02d:%02d", t / 60, t % 60);
-  return b;
 }
 
 // "host.pid": names this process's temporary files in a directory that other machines share.
@@ -290,7 +284,14 @@ void record_sweep_file(const SweepRequest& req, bool shared) {
   write_file_atomic_shared(copy, text);
 }
 
-bool is_done(const std::string& pdir) { return fs::exists(pdir + "/metrics.json"); }
+// Finished = a metrics.json of a completed run. An interrupted or crashed live run also leaves
+// one (explained, `completed: false`): that point is not finished; a resume redoes it.
+bool is_done(const std::string& pdir) {
+  std::ifstream in(pdir + "/metrics.json");
+  if (!in) return false;
+  const json m = json::parse(in, nullptr, false);
+  return m.is_object() && m.value("completed", true);
+}
 
 // A point's hidden working directory, ".p0003.tmp-HOST.PID", renamed to p0003 when the point ends.
 const std::string kTmpInfix = ".tmp-";
@@ -404,6 +405,7 @@ int run_sweep(const SweepRequest& req, std::atomic<bool>* stop_in) {
   const int jobs = req.jobs > 0 ? req.jobs : std::max(1, static_cast<int>(std::thread::hardware_concurrency()));
   const int workers = req.live ? 1 : jobs;  // live points share the machine's clock: one at a time
   const bool tty = isatty(STDOUT_FILENO) && !req.quiet;
+  SweepStatus status(planned, already, todo.size(), tty, stdout, req.status_every_s);
   if (!req.quiet) {
     if (sharded) {
       std::printf("sweep shard %zu/%zu: %zu of %zu points (%zu already done, %zu to run), %d job(s), %s\n",
@@ -417,7 +419,7 @@ int run_sweep(const SweepRequest& req, std::atomic<bool>* stop_in) {
   }
 
   std::mutex mu;
-  std::size_t next = 0, done = 0, failed = 0;
+  std::size_t next = 0, done = 0, failed = 0, running = 0;
   const std::int64_t t0 = core::mono_ns();
   auto worker = [&] {
     for (;;) {
@@ -426,6 +428,7 @@ int run_sweep(const SweepRequest& req, std::atomic<bool>* stop_in) {
         std::lock_guard<std::mutex> lk(mu);
         if (stop.load() || next >= todo.size()) return;
         pt = todo[next++];
+        ++running;
       }
       RunRequest rr;
       const std::string final_dir = req.out_dir + "/" + pt->id;
@@ -442,14 +445,15 @@ int run_sweep(const SweepRequest& req, std::atomic<bool>* stop_in) {
         core::apply_override(cfgn, "experiment.session_id=" + std::to_string(((core::mono_ns() * 2654435761ull) ^ pt->index) % (1ull << 60) + 1));
         const setup::ExperimentConfig cfg = setup::parse_experiment(cfgn);
         rc = run_experiment(rr, cfg, nullptr, &stop);
-        if (rc == core::kExitFailed && fs::exists(rr.out_dir + "/metrics.json")) rc = core::kExitOk;  // ran; unstable is a result
+        if (rc == core::kExitFailed && is_done(rr.out_dir)) rc = core::kExitOk;  // ran to the end; unstable is a result
       } catch (const std::exception& e) {
         cause = e.what();
       }
       std::lock_guard<std::mutex> lk(mu);
+      --running;
       if (rc != core::kExitOk) {
-        if (stop.load() && !fs::exists(rr.out_dir + "/metrics.json")) {
-          fs::remove_all(rr.out_dir, ec);  // interrupted: partial, redo next time
+        if (stop.load() && !is_done(rr.out_dir)) {
+          fs::remove_all(rr.out_dir, ec);  // interrupted (a live run's metrics say completed: false): redo next time
           continue;
         }
         ++failed;
@@ -471,26 +475,41 @@ int run_sweep(const SweepRequest& req, std::atomic<bool>* stop_in) {
       }
       ++done;
       if (!sharded) write_summary(plan, req.out_dir);
-      if (!req.quiet) {
+      if (!req.quiet && !tty) {
         const double el = core::ns_to_s(core::mono_ns() - t0);
         const double eta = el / static_cast<double>(done) * static_cast<double>(todo.size() - done);
-        if (tty) {
-          std::printf("\r[%zu/%zu] %3.0f%%  elapsed %s  ETA %s  failed %zu   ", done + already, planned,
-                      100.0 * static_cast<double>(done + already) / static_cast<double>(planned), hms(el).c_str(),
-                      hms(eta).c_str(), failed);
-        } else {
-          std::printf("point %s done (%zu/%zu), elapsed %.1f s, ETA %.1f s\n", pt->id.c_str(), done + already,
-                      planned, el, eta);
-        }
+        std::printf("point %s %s (%zu/%zu), elapsed %.1f s, ETA %.1f s\n", pt->id.c_str(),
+                    rc == core::kExitOk ? "done" : "failed", done + already, planned, el, eta);
         std::fflush(stdout);
       }
     }
   };
   std::vector<std::thread> pool;
-  for (int i = 0; i < workers; ++i) pool.emplace_back(worker);
+  std::atomic<int> working{workers};
+  for (int i = 0; i < workers; ++i) {
+    pool.emplace_back([&] {
+      worker();
+      --working;
+    });
+  }
+  // This thread keeps the status line (a TTY's rewritten line, or plain lines every --status-every).
+  while (working.load() > 0) {
+    if (!req.quiet) {
+      SweepCounts c;
+      {
+        std::lock_guard<std::mutex> lk(mu);
+        c = {done, running, failed};
+      }
+      status.update(core::ns_to_s(core::mono_ns() - t0), c);
+    }
+    std::this_thread::sleep_for(std::chrono::milliseconds(50));
+  }
   for (auto& t : pool) t.join();
   if (!sharded) write_summary(plan, req.out_dir);
-  if (tty) std::printf("\n");
+  if (!req.quiet) {
+    status.update(core::ns_to_s(core::mono_ns() - t0), {done, running, failed}, /*force=*/true);  // the final count
+    status.finish();
+  }
   if (stop.load()) {
     std::printf("sweep interrupted: %zu of %zu points finished; rerun the same command to resume\n", done + already,
                 planned);

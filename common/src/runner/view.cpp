@@ -14,6 +14,7 @@
 #include "teleop/core/error.hpp"
 #include "teleop/metrics/csv_tail.hpp"
 #include "teleop/runner/status.hpp"
+#include "teleop/runner/view_feed.hpp"
 #include "teleop/safety/types.hpp"
 #include "teleop/setup/experiment.hpp"
 #include "teleop/setup/factory.hpp"
@@ -29,8 +30,7 @@ using nlohmann::json;
 namespace {
 constexpr const char* kDygraphsDir = "/usr/share/javascript/dygraphs";
 // The columns the page plots (slave rows get "err" appended).
-const std::vector<std::string> kCols = {"t_s", "t_mono_s", "state", "x0", "x1", "x2", "f0", "u0",
-                                        "one_way_ms", "rtt_ms", "r_seq"};
+const std::vector<std::string>& kCols = view_columns();
 
 json num(double v) { return std::isfinite(v) ? json(v) : json(nullptr); }
 }  // namespace
@@ -52,12 +52,15 @@ struct ViewServer::Impl {
   json events = json::array();
   int mstate = -1, sstate = -1;
   StatusLine line;
+  std::optional<FeedOptions> feed_opt;
+  std::unique_ptr<DdsFeed> feed;  // DDS mode (created in start(), polled by the poll thread)
 
-  Impl(std::string d, int p)
-      : dir(std::move(d)), want_port(p), mt(dir + "/master.csv"), st(dir + "/slave.csv"), line(dir, 0, false, nullptr) {}
+  Impl(std::string d, int p, std::optional<FeedOptions> f)
+      : dir(std::move(d)), want_port(p), mt(dir + "/master.csv"), st(dir + "/slave.csv"), line(dir, 0, false, nullptr),
+        feed_opt(std::move(f)) {}
 
   void load_traits() {
-    if (have_traits || !fs::exists(dir + "/config.yaml")) return;
+    if (have_traits || dir.empty() || !fs::exists(dir + "/config.yaml")) return;
     try {
       const setup::ExperimentConfig cfg = setup::load_experiment(dir + "/config.yaml", {});
       traits = setup::setup_traits(cfg);
@@ -77,13 +80,23 @@ struct ViewServer::Impl {
 
   void absorb(metrics::CsvTail& tail, std::vector<int>& sel, std::vector<std::vector<double>>& into, int& state,
               const char* node, bool add_err) {
-    std::vector<std::vector<double>> fresh;
+    std::vector<std::vector<double>> fresh, picked;
     if (!tail.poll(fresh)) return;
     if (sel.empty()) sel = select(tail);
+    picked.reserve(fresh.size());
     for (const auto& r : fresh) {
       std::vector<double> row;
       row.reserve(kCols.size() + 1);
       for (int c : sel) row.push_back(c >= 0 ? r[static_cast<std::size_t>(c)] : NAN);
+      picked.push_back(std::move(row));
+    }
+    absorb_rows(std::move(picked), into, state, node, add_err);
+  }
+
+  // Rows in kCols order (from the logs or the DDS feed): state changes become events.
+  void absorb_rows(std::vector<std::vector<double>> fresh, std::vector<std::vector<double>>& into, int& state,
+                   const char* node, bool add_err) {
+    for (auto& row : fresh) {
       if (add_err) row.push_back(NAN);
       const int s = static_cast<int>(row[2]);
       if (s != state) {
@@ -132,10 +145,20 @@ struct ViewServer::Impl {
   void poll_once() {
     std::lock_guard<std::mutex> lk(mu);
     load_traits();
-    absorb(mt, msel, mrows, mstate, "master", false);
-    absorb(st, ssel, srows, sstate, "slave", true);
+    if (feed) {
+      std::vector<std::vector<double>> fm, fs_;
+      feed->poll(fm, fs_);
+      const RowColumns rc{0, 2, 9, 10};  // t_s, state, rtt_ms, r_seq in kCols
+      line.add_rows(true, fm, rc);
+      line.add_rows(false, fs_, rc);
+      absorb_rows(std::move(fm), mrows, mstate, "master", false);
+      absorb_rows(std::move(fs_), srows, sstate, "slave", true);
+    } else {
+      absorb(mt, msel, mrows, mstate, "master", false);
+      absorb(st, ssel, srows, sstate, "slave", true);
+      line.poll();
+    }
     compute_err();
-    line.poll();
   }
 
   json part(const std::vector<std::vector<double>>& rows, std::size_t avail, long since, long step) const {
@@ -167,17 +190,28 @@ struct ViewServer::Impl {
     j["line"] = line.text();
     j["events"] = events;
     j["counts"] = {{"master", mrows.size()}, {"slave", err_done}};
-    j["finished"] = fs::exists(dir + "/metrics.json") || fs::exists(dir + "/FAILED");
+    j["finished"] = !dir.empty() && (fs::exists(dir + "/metrics.json") || fs::exists(dir + "/FAILED"));
+    j["mode"] = feed ? "dds" : "csv";
+    if (feed) {
+      j["dds"] = feed->sessions();
+      j["netem_live"] = feed->netem();
+    }
     j["traits"] = {{"scheme", traits.scheme}, {"position_unit", traits.position_unit},
                    {"slave_per_master", traits.slave_per_master}, {"has_force", traits.has_force},
                    {"master_force_column", traits.master_force_column}, {"dof", traits.dof}};
-    std::ifstream nj(dir + "/netem.json");
-    if (nj) j["netem"] = json::parse(nj, nullptr, false);
+    if (!dir.empty()) {
+      std::ifstream nj(dir + "/netem.json");
+      if (nj) j["netem"] = json::parse(nj, nullptr, false);
+      // The link-mode emulator's counters while it runs (emulator/link.cpp, every 0.5 s).
+      std::ifstream lj(dir + "/netem_live.json");
+      if (lj && !feed) j["netem_live"] = json::parse(lj, nullptr, false);
+    }
     return j;
   }
 };
 
-ViewServer::ViewServer(std::string run_dir, int port) : impl_(std::make_unique<Impl>(std::move(run_dir), port)) {}
+ViewServer::ViewServer(std::string run_dir, int port, std::optional<FeedOptions> feed)
+    : impl_(std::make_unique<Impl>(std::move(run_dir), port, std::move(feed))) {}
 ViewServer::~ViewServer() { stop(); }
 
 int ViewServer::port() const { return impl_->port; }
@@ -188,6 +222,7 @@ void ViewServer::start() {
   if (!fs::is_directory(kDygraphsDir)) {
     throw core::ConfigError(std::string("view: ") + kDygraphsDir + " missing (install libjs-dygraphs: scripts/install-deps.sh)");
   }
+  if (m.feed_opt) m.feed = std::make_unique<DdsFeed>(*m.feed_opt);
   m.svr.set_mount_point("/dygraphs", kDygraphsDir);
   m.svr.Get("/", [](const httplib::Request&, httplib::Response& res) { res.set_content(kViewPage, "text/html"); });
   auto arg = [](const httplib::Request& req, const char* k, long dflt) {
@@ -240,12 +275,23 @@ void ViewServer::stop() {
   m.svr.stop();
   if (m.http_thread.joinable()) m.http_thread.join();
   if (m.poll_thread.joinable()) m.poll_thread.join();
+  m.feed.reset();
 }
 
-int run_view(const std::string& run_dir, int port, const std::atomic<bool>& stop) {
-  if (!fs::is_directory(run_dir)) throw core::ConfigError("view: '" + run_dir + "' is not a directory (a run directory)");
-  ViewServer v(run_dir, port);
+int run_view(const std::string& run_dir, int port, const std::atomic<bool>& stop, std::optional<FeedOptions> feed) {
+  if (!feed && !fs::is_directory(run_dir)) throw core::ConfigError("view: '" + run_dir + "' is not a directory (a run directory)");
+  if (feed && !run_dir.empty() && !fs::is_directory(run_dir)) {
+    throw core::ConfigError("view: '" + run_dir + "' is not a directory (the run's --out, for its config.yaml)");
+  }
+  const bool dds = feed.has_value();
+  const std::uint32_t domain = dds ? feed->domain : 0;
+  const std::uint64_t session = dds ? feed->session : 0;
+  ViewServer v(run_dir, port, std::move(feed));
   v.start();
+  if (dds) {
+    std::printf("teleop view: DDS domain %u, session %s\n", domain,
+                session ? std::to_string(session).c_str() : "newest seen (wildcard partitions teleop/*/...)");
+  }
   std::printf("teleop view: %s (Ctrl-C to stop)\n", v.url().c_str());
   std::fflush(stdout);
   while (!stop.load()) std::this_thread::sleep_for(std::chrono::milliseconds(100));

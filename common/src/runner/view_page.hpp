@@ -103,7 +103,6 @@ function showStatus(st) {
   if (st.traits) { traits = st.traits; document.getElementById("box-force").style.display = traits.has_force ? "" : "none"; }
   document.getElementById("title").textContent = "teleop view: " + (st.name || "") + " (" + (traits.scheme || "") + ")";
   document.getElementById("status").textContent = st.line || "";
-  document.getElementById("mode").textContent = st.finished ? "recorded" : "live";
   const ul = document.getElementById("faults");
   ul.innerHTML = "";
   for (const f of (st.events || [])) {
@@ -112,7 +111,23 @@ function showStatus(st) {
     if (f.fault) li.style.color = "#b00";
     ul.appendChild(li);
   }
-  if (st.netem) document.getElementById("netem").textContent = JSON.stringify(st.netem, null, 1);
+  // Live statistics while the emulator runs (relay: DDS topic; link: netem_live.json), its
+  // netem.json once it has ended.
+  const live = st.netem_live && Object.keys(st.netem_live).length ? st.netem_live : null;
+  if (live && !st.netem) {
+    let t = "live:\n";
+    for (const d of ["m2s", "s2m"]) {
+      const x = live[d];
+      if (!x) continue;
+      t += d + ": received " + x.received + ", dropped " + x.dropped + " (" + (100 * x.loss).toFixed(1) + " %), dup " +
+           x.duplicated + ", reordered " + x.reordered + ", released " + x.released +
+           (x.delay_mean_ms !== undefined ? ", delay mean " + x.delay_mean_ms.toFixed(2) + " ms, max " + x.delay_max_ms.toFixed(2) + " ms" : "") + "\n";
+    }
+    document.getElementById("netem").textContent = t;
+  } else if (st.netem) {
+    document.getElementById("netem").textContent = JSON.stringify(st.netem, null, 1);
+  }
+  document.getElementById("mode").textContent = (st.finished ? "recorded" : "live") + (st.mode ? " (" + st.mode + ")" : "");
 }
 async function init() {
   showStatus(await (await fetch("/api/status")).json());

@@ -39,6 +39,12 @@ EndpointHandles create_writer(const Participant& pp, dds_entity_t topic, const Q
                               std::string_view partition);
 EndpointHandles create_reader(const Participant& pp, dds_entity_t topic, const QosProfile& qos,
                               std::string_view partition);
+/// A monitoring reader (the web view): best-effort, keep-last `depth`, volatile, no deadline, an
+/// infinite liveliness lease — compatible with every writer profile, and it asks nothing of the
+/// writers (no acknowledgements, no resends), so a monitor cannot hold up a node's writes. Each
+/// name in `partitions` may hold DDS partition wildcards (`*`, `?`).
+EndpointHandles create_monitor_reader(const Participant& pp, dds_entity_t topic, std::int32_t depth,
+                                      const std::vector<std::string>& partitions);
 
 std::uint32_t publication_matched(dds_entity_t writer) noexcept;
 std::uint32_t subscription_matched(dds_entity_t reader) noexcept;
@@ -93,9 +99,20 @@ class Writer {
   std::string partition_;
 };
 
+/// Selects Reader's monitoring constructor (detail::create_monitor_reader).
+struct MonitorQos {
+  std::int32_t depth = 256;
+};
+
 template <class T>
 class Reader {
  public:
+  /// A monitoring reader on several partitions (wildcards allowed); see detail::create_monitor_reader.
+  Reader(const Participant& pp, const Topic<T>& topic, MonitorQos mq, const std::vector<std::string>& partitions)
+      : h_(detail::create_monitor_reader(pp, topic.handle(), mq.depth, partitions)),
+        wait_(pp, h_.endpoint),
+        partition_(join(partitions)) {}
+
   /// Throws core::ParamError for a bad profile, std::runtime_error on a DDS failure.
   Reader(const Participant& pp, const Topic<T>& topic, const QosProfile& qos, std::string_view partition)
       : h_(detail::create_reader(pp, topic.handle(), qos, partition)),
@@ -174,6 +191,11 @@ class Reader {
  private:
   static constexpr std::size_t kBatch = 8;
   static constexpr int kMaxRounds = 128;
+  static std::string join(const std::vector<std::string>& v) {
+    std::string s;
+    for (const auto& p : v) s += (s.empty() ? "" : ",") + p;
+    return s;
+  }
   struct Batch {
     std::array<T, kBatch> buf;
     std::array<dds_sample_info_t, kBatch> info;

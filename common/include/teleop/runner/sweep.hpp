@@ -48,7 +48,8 @@ struct SweepRequest {
   std::string out_dir;
   int jobs = 0;        ///< 0 = number of cores
   bool live = false;
-  bool quiet = false;
+  bool quiet = false;  ///< --quiet: no status line, no progress lines (errors still go to stderr)
+  double status_every_s = 10.0;  ///< --status-every: the plain status line's period when stdout is not a TTY
   std::string bin_dir; ///< for live points
   std::optional<SweepShard> shard;  ///< run only this shard's points; no summary.csv
   bool merge = false;               ///< run nothing: check every point, write summary.csv

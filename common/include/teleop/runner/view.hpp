@@ -14,14 +14,19 @@
 // setup traits, netem.json when present), /events (SSE, every 50 ms: new rows every `step`-th).
 #include <atomic>
 #include <memory>
+#include <optional>
 #include <string>
+
+#include "teleop/runner/view_feed.hpp"
 
 namespace teleop::runner {
 
 class ViewServer {
  public:
   /// `port` 0 = any free port. Reads RUN_DIR/config.yaml when present (units, scale, force).
-  ViewServer(std::string run_dir, int port);
+  /// With `feed`, rows come from DDS (view_feed.hpp) instead of RUN_DIR's logs; RUN_DIR may then
+  /// be empty (no config: scale 1, three axes).
+  ViewServer(std::string run_dir, int port, std::optional<FeedOptions> feed = std::nullopt);
   ~ViewServer();
   ViewServer(const ViewServer&) = delete;
   ViewServer& operator=(const ViewServer&) = delete;
@@ -37,7 +42,9 @@ class ViewServer {
   std::unique_ptr<Impl> impl_;
 };
 
-/// `teleop view RUN_DIR [--port PORT]`: serves until `stop` (SIGINT/SIGTERM). Returns the exit code.
-int run_view(const std::string& run_dir, int port, const std::atomic<bool>& stop);
+/// `teleop view RUN_DIR [--port PORT]` (logs) or `teleop view --domain N ...` (`feed`: DDS; RUN_DIR
+/// optional, for its config.yaml): serves until `stop` (SIGINT/SIGTERM). Returns the exit code.
+int run_view(const std::string& run_dir, int port, const std::atomic<bool>& stop,
+             std::optional<FeedOptions> feed = std::nullopt);
 
 }  // namespace teleop::runner
