@@ -8,7 +8,8 @@
 // (with/without, without/with, ...) so that drift in the machine's load hits both alike; each pair
 // gives one ratio p99(with)/p99(without); the figure is the MEDIAN of the per-pair ratios, with
 // their spread (quartiles, min, max) and the pooled p99s beside it. The view is created before
-// and destroyed after each "with" block (its start-up, discovery, is not measured: --settle-ms).
+// and destroyed after each "with" block; every block, either kind, starts after the same idle
+// --settle-ms (the view's start-up and discovery, the previous view's teardown, are not measured).
 // --mode csv measures the log-following view instead (the testbed / DDS Security fallback): a
 // writer thread appends node rows to a run directory in both kinds of blocks.
 // Target (issue 15): |median ratio - 1| < 0.10. Exit 1 when missed or when the view saw no samples.
@@ -157,7 +158,7 @@ int main(int argc, char** argv) {
   teleop::bench::CommonFlags flags;
   app.add_option("--pairs", pairs, "pairs of blocks (with / without the view)")->check(CLI::Range(2, 10000));
   app.add_option("--block-ms", block_ms, "length of one measured block")->check(CLI::Range(100, 600000));
-  app.add_option("--settle-ms", settle_ms, "after the view starts, before its block is measured")->check(CLI::Range(0, 60000));
+  app.add_option("--settle-ms", settle_ms, "idle before each measured block (the view starts during its settle)")->check(CLI::Range(0, 60000));
   app.add_option("--mode", mode, "dds (the view's DDS feed, default) or csv (the log-following view)")
       ->check(CLI::IsMember({"dds", "csv"}));
   app.add_option("--target", target, "target: |median p99 ratio - 1| at most this");
@@ -243,11 +244,17 @@ int main(int argc, char** argv) {
         }
         served += client.served.load();
       };
+      // The same idle settle before either kind: the baseline block would otherwise start right
+      // after the previous view's teardown (its participant leaving, threads joined) and pay for it.
+      auto base_block = [&] {
+        std::this_thread::sleep_for(std::chrono::milliseconds(settle_ms));
+        run_block(lb);
+      };
       if (with_first) {
         with_block();
-        run_block(lb);
+        base_block();
       } else {
-        run_block(lb);
+        base_block();
         with_block();
       }
       view_rows_min = view_rows_min < 0 ? rows : std::min(view_rows_min, rows);

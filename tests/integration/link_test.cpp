@@ -316,6 +316,10 @@ TEST(Link, ByHandPairInTwoNamespacesReportedFromTwoDirectories) {
   EXPECT_EQ(slave.wait(60), 0) << harness::slurp(tmp.str("slave.out"));
   kill(netem.pid, SIGTERM);
   EXPECT_EQ(netem.wait(30), 0) << harness::slurp(tmp.str("netem.out"));
+  // The emulator's host: its account travels with one of the node directories, as a user copies it.
+  for (const char* f : {"netem.json", "link_m2s.csv", "link_s2m.csv"}) {
+    std::filesystem::copy_file(tmp.str(std::string("emu/") + f), tmp.str(std::string("machine-b/slave/") + f));
+  }
 
   const auto r = harness::run({bin("teleop"), "report", tmp.str("machine-a/master"), tmp.str("machine-b/slave"), "--out",
                                tmp.str("merged")},

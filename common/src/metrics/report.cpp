@@ -108,6 +108,11 @@ std::string merge_node_pair(const std::string& a, const std::string& b, const st
   copy(sdir, "slave.csv");
   copy(sdir, "slave.json");
   copy(sdir, "slave.log");
+  // The emulator's account, when its files were copied beside either node's (it ran on a third
+  // host, or on one of the two): metrics.json's `netem` and the traces.
+  for (const char* f : {"netem.json", "netem_m2s.csv", "netem_s2m.csv", "link_m2s.csv", "link_s2m.csv"}) {
+    copy(has(mdir, f) ? mdir : sdir, f);
+  }
   fs::copy_file(cfg_path, fs::path(out) / "config.yaml", fs::copy_options::overwrite_existing, ec);
   if (ec) throw core::ConfigError("report: cannot copy " + cfg_path + ": " + ec.message());
   const setup::ExperimentConfig cfg = setup::load_experiment(out + "/config.yaml", {});

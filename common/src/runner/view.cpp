@@ -223,6 +223,11 @@ void ViewServer::start() {
     throw core::ConfigError(std::string("view: ") + kDygraphsDir + " missing (install libjs-dygraphs: scripts/install-deps.sh)");
   }
   if (m.feed_opt) m.feed = std::make_unique<DdsFeed>(*m.feed_opt);
+  // Every open connection holds a pool thread (an /events stream for its whole life, a browser's
+  // idle keep-alive ones until the timeout): the default pool (8 on two cores) was used up by two
+  // headless browsers and a client, and requests queued behind it.
+  m.svr.new_task_queue = [] { return new httplib::ThreadPool(32); };
+  m.svr.set_keep_alive_timeout(2);
   m.svr.set_mount_point("/dygraphs", kDygraphsDir);
   m.svr.Get("/", [](const httplib::Request&, httplib::Response& res) { res.set_content(kViewPage, "text/html"); });
   auto arg = [](const httplib::Request& req, const char* k, long dflt) {
