@@ -43,7 +43,9 @@ FeedOptions feed_options(int domain, const std::string& profile, std::uint64_t s
   return o;
 }
 
-namespace {
+// A named namespace, not an anonymous one: DdsFeed::Impl holds these types, and in a unity build
+// (this file included into another) GCC rejects a member of an anonymous-namespace type.
+namespace feed_detail {
 enum Col { kT, kTMono, kState, kX0, kX1, kX2, kF0, kU0, kOneWay, kRtt, kRSeq, kNCols };
 constexpr std::int64_t kHoldBackNs = 50'000'000;  // a row waits this long for echoes that fill it
 constexpr std::size_t kRing = 4096;               // samples kept per node for the RTT look-up
@@ -79,7 +81,8 @@ struct NodeFeed {
     return nullptr;
   }
 };
-}  // namespace
+}  // namespace feed_detail
+using namespace feed_detail;
 
 struct DdsFeed::Impl {
   FeedOptions opt;
