@@ -280,12 +280,13 @@ INSTANTIATE_TEST_SUITE_P(
 // with --quiet.
 TEST(Sweep, StatusLinePlainOnAPipeRewrittenOnATtyNoneWhenQuiet) {
   harness::TempDir tmp;
-  const std::string sweep = many_points(tmp, 4, 0.5);
+  // 20 simulated seconds a point: long enough (tenths of a second each) for lines while one runs.
+  const std::string sweep = many_points(tmp, 4, 20);
   const auto plain = harness::run({bin("teleop"), "sweep", sweep, "--out", tmp.str("a"), "--jobs", "1", "--status-every",
                                    "0.05"},
                                   300);
   ASSERT_EQ(plain.exit_code, 0) << plain.output;
-  EXPECT_THAT(plain.output, HasSubstr("[sweep] [0/4]   0%  running 1  failed 0"));
+  EXPECT_THAT(plain.output, testing::ContainsRegex("\\[sweep\\] \\[[0-3]/4\\] +[0-9]+%  running 1  failed 0  elapsed"));
   EXPECT_THAT(plain.output, HasSubstr("[sweep] [4/4] 100%  running 0  failed 0"));
   EXPECT_THAT(plain.output, HasSubstr("point p0003 done (4/4)"));
   EXPECT_EQ(plain.output.find('\r'), std::string::npos) << "no carriage returns on a pipe";
@@ -300,7 +301,7 @@ TEST(Sweep, StatusLinePlainOnAPipeRewrittenOnATtyNoneWhenQuiet) {
   const std::string cmd = bin("teleop") + " sweep " + sweep + " --out " + tmp.str("c") + " --jobs 1";
   const auto tty = harness::run({"/usr/bin/script", "-qfec", cmd, "/dev/null"}, 300);
   ASSERT_EQ(tty.exit_code, 0) << tty.output;
-  EXPECT_THAT(tty.output, HasSubstr("\r\033[K[0/4]   0%  running 1"));
+  EXPECT_THAT(tty.output, testing::ContainsRegex("\r\033\\[K\\[[0-3]/4\\] +[0-9]+%  running 1  failed 0"));
   EXPECT_THAT(tty.output, HasSubstr("\r\033[K[4/4] 100%  running 0  failed 0"));
   EXPECT_EQ(tty.output.find("[sweep]"), std::string::npos) << "no plain lines on a TTY";
   EXPECT_EQ(tty.output.find("point p0003 done"), std::string::npos);
