@@ -56,6 +56,16 @@ TEST(Harness, PeerStallOfHalfTheBoundExplainsAStaleTrip) {
   EXPECT_THAT(a.text(), HasSubstr("slave loop stalled 60"));
 }
 
+// A deadline trip needs only deadline_ms (20) of silence: a 12 ms stall (over half of it) explains
+// it, though it is under half the largest bound (50 ms).
+TEST(Harness, StallOfHalfTheDeadlineExplainsADeadlineTrip) {
+  harness::TempDir d;
+  make_run(d, 12.0, {{2.005, "engaged->safe: deadline_missed (deadline_missed)"}});
+  const auto a = harness::audit_faults(d.str());
+  EXPECT_EQ(a.faults(), 1u);
+  EXPECT_TRUE(a.all_explained()) << a.text();
+}
+
 TEST(Harness, FaultsNoStallExplainsStayUnexplained) {
   struct Case {
     const char* name;
@@ -64,7 +74,8 @@ TEST(Harness, FaultsNoStallExplainsStayUnexplained) {
     const char* cause;
   };
   for (const Case& c : {Case{"no stall", 0.0, 2.005, "engaged->safe: stale_timeout"},
-                        Case{"stall below half the bound", 20.0, 2.005, "engaged->safe: deadline_missed"},
+                        Case{"stall below half the bound", 20.0, 2.005, "engaged->safe: stale_timeout"},
+                        Case{"stall below half the deadline", 8.0, 2.005, "engaged->safe: deadline_missed"},
                         Case{"stall long before the trip", 60.0, 2.5, "engaged->safe: liveliness_lost"},
                         Case{"not a timing trip", 60.0, 2.005, "engaged->fault: device_fault"},
                         Case{"e-stop", 60.0, 2.005, "engaged->safe: estop (e-stop message)"}}) {

@@ -3,6 +3,7 @@
 #include <unistd.h>
 #include <spdlog/spdlog.h>
 
+#include <atomic>
 #include <chrono>
 #include <cmath>
 #include <filesystem>
@@ -19,6 +20,7 @@
 #include "teleop/core/time.hpp"
 #include "teleop/runner/live.hpp"
 #include "teleop/runner/run.hpp"
+#include "teleop/runner/status.hpp"
 #include "teleop/node/summary.hpp"
 
 namespace teleop::runner {
@@ -228,6 +230,8 @@ json at(const json& j, std::initializer_list<const char*> path) {
   return *cur;
 }
 
+bool is_done(const std::string& pdir);
+
 void write_summary(const SweepPlan& plan, const std::string& out_dir) {
   std::ostringstream os;
   os << "point,status";
@@ -240,8 +244,8 @@ void write_summary(const SweepPlan& plan, const std::string& out_dir) {
     std::ifstream mj(pdir + "/metrics.json");
     json m;
     std::string status = "pending", cause;
-    if (mj) {
-      m = json::parse(mj, nullptr, false);
+    if (mj) m = json::parse(mj, nullptr, false);  // also a failed run's partial figures
+    if (is_done(pdir)) {
       status = "done";
     } else if (fs::exists(pdir + "/FAILED")) {
       status = "failed";
@@ -262,15 +266,6 @@ void write_summary(const SweepPlan& plan, const std::string& out_dir) {
        << csv_cell(at(m, {"stability_reason"})) << "," << pt.id << "," << csv_cell(json(cause)) << "\n";
   }
   core::write_file_atomic(out_dir + "/summary.csv", os.str());
-}
-
-std::string hms(double s) {
-  if (!std::isfinite(s) || s < 0) return "--:--";
-  char b[32];
-  const int t = static_cast<int>(s + 0.5);
-  if (t >= 3600) std::snprintf(b, sizeof b, "%d:%02d:%02d", t / 3600, (t / 60) % 60, t % 60);
-  else std::snprintf(b, sizeof b, "%02d:%02d", t / 60, t % 60);
-  return b;
 }
 
 // "host.pid": names this process's temporary files in a directory that other machines share.
@@ -310,7 +305,14 @@ void record_sweep_file(const SweepRequest& req, bool shared) {
   write_file_atomic_shared(copy, text);
 }
 
-bool is_done(const std::string& pdir) { return fs::exists(pdir + "/metrics.json"); }
+// Finished = a metrics.json of a completed run. An interrupted or crashed live run also leaves
+// one (explained, `completed: false`): that point is not finished; a resume redoes it.
+bool is_done(const std::string& pdir) {
+  std::ifstream in(pdir + "/metrics.json");
+  if (!in) return false;
+  const json m = json::parse(in, nullptr, false);
+  return m.is_object() && m.value("completed", true);
+}
 
 // A point's hidden working directory, ".p0003.tmp-HOST.PID", renamed to p0003 when the point ends.
 const std::string kTmpInfix = ".tmp-";
@@ -438,7 +440,7 @@ int run_point(const SweepRequest& req, const SweepPlan& plan, const SweepPoint& 
     core::apply_override(cfgn, "experiment.session_id=" + std::to_string(((core::mono_ns() * 2654435761ull) ^ pt.index) % (1ull << 60) + 1));
     const setup::ExperimentConfig cfg = setup::parse_experiment(cfgn);
     rc = run_experiment(rr, cfg, nullptr, &stop);
-    if (rc == core::kExitFailed && fs::exists(rr.out_dir + "/metrics.json")) rc = core::kExitOk;  // ran; unstable is a result
+    if (rc == core::kExitFailed && is_done(rr.out_dir)) rc = core::kExitOk;  // ran to the end; unstable is a result
   } catch (const std::exception& e) {
     cause = e.what();
   }
@@ -451,13 +453,29 @@ class SweepRun {
   SweepRun(const SweepRequest& req, const SweepPlan& plan, std::vector<const SweepPoint*> todo, std::size_t already,
            std::size_t planned, std::atomic<bool>& stop)
       : req_(req), plan_(plan), todo_(std::move(todo)), already_(already), planned_(planned), stop_(stop),
-        tty_(isatty(STDOUT_FILENO) && !req.quiet), t0_(core::mono_ns()) {}
+        tty_(isatty(STDOUT_FILENO) && !req.quiet), t0_(core::mono_ns()),
+        status_(planned, already, todo_.size(), tty_, stdout, req.status_every_s) {}
 
+  // This thread keeps the status line (a TTY's rewritten line, or plain lines every --status-every)
+  // while the workers run the points.
   void run(int workers) {
     std::vector<std::thread> pool;
-    for (int i = 0; i < workers; ++i) pool.emplace_back([this] { work(); });
+    std::atomic<int> working{workers};
+    for (int i = 0; i < workers; ++i) {
+      pool.emplace_back([this, &working] {
+        work();
+        --working;
+      });
+    }
+    while (working.load() > 0) {
+      if (!req_.quiet) status_.update(elapsed_s(), counts());
+      std::this_thread::sleep_for(std::chrono::milliseconds(50));
+    }
     for (auto& t : pool) t.join();
-    if (tty_) std::printf("\n");
+    if (!req_.quiet) {
+      status_.update(elapsed_s(), counts(), /*force=*/true);  // the final count
+      status_.finish();
+    }
   }
   std::size_t done() const { return done_; }
   std::size_t failed() const { return failed_; }
@@ -470,15 +488,17 @@ class SweepRun {
         std::lock_guard<std::mutex> lk(mu_);
         if (stop_.load() || next_ >= todo_.size()) return;
         pt = todo_[next_++];
+        ++running_;
       }
       const std::string work_dir = req_.out_dir + "/." + pt->id + kTmpInfix + process_tag();
       std::string cause;
       const int rc = run_point(req_, plan_, *pt, work_dir, stop_, cause);
       std::lock_guard<std::mutex> lk(mu_);
+      --running_;
       if (!finish_point(*pt, work_dir, rc, cause)) continue;
       ++done_;
       if (!req_.shard) write_summary(plan_, req_.out_dir);
-      if (!req_.quiet) progress(*pt);
+      if (!req_.quiet && !tty_) progress(*pt, rc);
     }
   }
 
@@ -488,8 +508,8 @@ class SweepRun {
     std::error_code ec;
     const std::string final_dir = req_.out_dir + "/" + pt.id;
     if (rc != core::kExitOk) {
-      if (stop_.load() && !fs::exists(work_dir + "/metrics.json")) {
-        fs::remove_all(work_dir, ec);  // interrupted: partial, redo next time
+      if (stop_.load() && !is_done(work_dir)) {
+        fs::remove_all(work_dir, ec);  // interrupted (a live run's metrics say completed: false): redo next time
         return false;
       }
       ++failed_;
@@ -512,18 +532,18 @@ class SweepRun {
     return true;
   }
 
-  void progress(const SweepPoint& pt) {
-    const double el = core::ns_to_s(core::mono_ns() - t0_);
+  // The plain per-point line (not on a TTY, where the status line shows the counts). Called with mu_ held.
+  void progress(const SweepPoint& pt, int rc) {
+    const double el = elapsed_s();
     const double eta = el / static_cast<double>(done_) * static_cast<double>(todo_.size() - done_);
-    if (tty_) {
-      std::printf("\r[%zu/%zu] %3.0f%%  elapsed %s  ETA %s  failed %zu   ", done_ + already_, planned_,
-                  100.0 * static_cast<double>(done_ + already_) / static_cast<double>(planned_), hms(el).c_str(),
-                  hms(eta).c_str(), failed_);
-    } else {
-      std::printf("point %s done (%zu/%zu), elapsed %.1f s, ETA %.1f s\n", pt.id.c_str(), done_ + already_, planned_,
-                  el, eta);
-    }
+    std::printf("point %s %s (%zu/%zu), elapsed %.1f s, ETA %.1f s\n", pt.id.c_str(),
+                rc == core::kExitOk ? "done" : "failed", done_ + already_, planned_, el, eta);
     std::fflush(stdout);
+  }
+  double elapsed_s() const { return core::ns_to_s(core::mono_ns() - t0_); }
+  SweepCounts counts() {
+    std::lock_guard<std::mutex> lk(mu_);
+    return {done_, running_, failed_};
   }
 
   const SweepRequest& req_;
@@ -533,8 +553,9 @@ class SweepRun {
   std::atomic<bool>& stop_;
   const bool tty_;
   const std::int64_t t0_;
+  SweepStatus status_;
   std::mutex mu_;
-  std::size_t next_ = 0, done_ = 0, failed_ = 0;
+  std::size_t next_ = 0, done_ = 0, failed_ = 0, running_ = 0;
 };
 
 }  // namespace
