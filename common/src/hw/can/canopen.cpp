@@ -162,6 +162,8 @@ std::string emcy_code_text(std::uint16_t code) {
     case 0x8130: return "life guard or heartbeat error";
     case 0x8140: return "recovered from bus off";
     case 0x8210: return "PDO not processed due to length error";
+    case 0x8220: return "PDO length exceeded";
+    case 0x8250: return "RPDO timeout";
     case 0x8611: return "following error";
     case 0x9000: return "external error";
     case 0xFF00: return "device specific";

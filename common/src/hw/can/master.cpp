@@ -2,6 +2,8 @@
 
 #include "teleop/core/error.hpp"
 
+#include <algorithm>
+#include <cmath>
 #include <cstdio>
 
 namespace teleop::hw::can {
@@ -16,9 +18,12 @@ std::string object(std::uint16_t index, std::uint8_t sub) { return hex(index, 4)
 std::int64_t ms_ns(double ms) { return static_cast<std::int64_t>(ms * 1e6); }
 
 void add_pdo(std::vector<SdoStep>& s, std::uint16_t comm, std::uint16_t map, std::uint32_t cob,
-             std::span<const std::uint32_t> entries) {
+             std::span<const std::uint32_t> entries, int event_timer_ms = 0) {
   s.push_back({false, comm, 1, cob | 0x80000000u, 4, 0});  // disable the PDO while it is remapped
   s.push_back({false, comm, 2, 1, 1, 0});                  // transmission type 1: every SYNC
+  if (event_timer_ms > 0) {  // RPDO: deadline monitoring by the drive
+    s.push_back({false, comm, 5, static_cast<std::uint32_t>(std::min(event_timer_ms, 65535)), 2, 0, true});
+  }
   s.push_back({false, map, 0, 0, 1, 0});                   // mapping count 0 before writing entries
   std::uint8_t sub = 1;
   for (std::uint32_t e : entries) s.push_back({false, map, sub++, e, 4, 0});
@@ -27,13 +32,13 @@ void add_pdo(std::vector<SdoStep>& s, std::uint16_t comm, std::uint16_t map, std
 }
 }  // namespace
 
-std::vector<SdoStep> setup_sequence(int node, DriveMode mode, int heartbeat_ms) {
+std::vector<SdoStep> setup_sequence(int node, DriveMode mode, int heartbeat_ms, int rpdo_timeout_ms) {
   const auto n = static_cast<std::uint32_t>(node);
   std::vector<SdoStep> s;
   s.push_back({true, 0x1000, 0, 0x0192, 4, 0xFFFF});  // device type: profile 402 in the low 16 bits
   s.push_back({false, 0x1017, 0, static_cast<std::uint32_t>(heartbeat_ms), 2, 0});
   s.push_back({false, 0x6060, 0, static_cast<std::uint8_t>(mode_of_operation(mode)), 1, 0});
-  add_pdo(s, 0x1400, 0x1600, kRpdo1Base + n, rpdo1_mapping(mode));
+  add_pdo(s, 0x1400, 0x1600, kRpdo1Base + n, rpdo1_mapping(mode), rpdo_timeout_ms);
   add_pdo(s, 0x1800, 0x1A00, kTpdo1Base + n, tpdo1_mapping());
   add_pdo(s, 0x1801, 0x1A01, kTpdo2Base + n, tpdo2_mapping());
   s.push_back({true, 0x6061, 0, static_cast<std::uint8_t>(mode_of_operation(mode)), 1, 0xFF});  // mode display
@@ -64,7 +69,7 @@ DriveClient::DriveClient(const DriveClientParams& p) : p_(p) {
   core::require_positive("start_timeout_ms", p.start_timeout_ms);
   core::require_positive("retry_ms", p.retry_ms);
   core::require_nonnegative("fault_reset_interval_ms", p.fault_reset_interval_ms);
-  steps_ = setup_sequence(p.node, p.mode, p.heartbeat_ms);
+  steps_ = setup_sequence(p.node, p.mode, p.heartbeat_ms, static_cast<int>(std::lround(p.heartbeat_timeout_ms)));
 }
 
 void DriveClient::enter(Phase ph, std::int64_t now_ns) {
@@ -75,6 +80,7 @@ void DriveClient::enter(Phase ph, std::int64_t now_ns) {
     sdo_in_flight_ = false;
     sdo_tries_ = 0;
   }
+  if (ph == Phase::Reset) reset_since_enabled_ = false;
   if (ph == Phase::Reset || ph == Phase::Lost || ph == Phase::Failed) {
     hb_armed_ = false;
     has_actual_ = false;
@@ -83,6 +89,8 @@ void DriveClient::enter(Phase ph, std::int64_t now_ns) {
   if (ph == Phase::Enabled) {
     faulted_ = false;
     ++c_.enabled_count;
+    if (reset_since_enabled_) ++c_.enabled_after_fault_reset;
+    reset_since_enabled_ = false;
   }
 }
 
@@ -122,6 +130,7 @@ std::uint16_t DriveClient::next_controlword(std::int64_t now_ns) {
     } else {
       last_reset_ns_ = now_ns;
       ++c_.fault_resets;
+      reset_since_enabled_ = true;
     }
   }
   last_cw_ = cw;
@@ -229,6 +238,13 @@ FrameError DriveClient::on_sdo(const Frame& f, std::int64_t now_ns) {
   if (s.index != st.index || s.sub != st.sub) return FrameError::BadValue;  // answer to something else
   const std::string node = std::to_string(p_.node);
   sdo_in_flight_ = false;
+  if (s.kind == SdoKind::Abort && st.optional) {  // a feature the drive lacks: go on without it
+    ++c_.sdo_skipped;
+    ++step_;
+    sdo_tries_ = 0;
+    if (step_ == steps_.size()) nmt_start_pending_ = true;
+    return FrameError::Ok;
+  }
   if (s.kind == SdoKind::Abort) {
     ++c_.sdo_aborts;
     fault("SDO abort node " + node + " " + object(st.index, st.sub) + " code " + hex(s.value, 8) + " (" +

@@ -60,9 +60,10 @@ void SimDrive::defaults_comm() {
       {0x1801, 0x1A01, kTpdo2Base + n, {map_entry(0x606C, 0, 32)}, false},
   };
   for (const Pdo& d : pdos) {
-    set(d.comm, 0, 2, 8, false);
+    set(d.comm, 0, d.rx ? 5 : 2, 8, false);
     set(d.comm, 1, d.cob, 32, true);
-    set(d.comm, 2, d.rx ? 0xFF : 0xFF, 8, true);  // asynchronous until configured
+    set(d.comm, 2, 0xFF, 8, true);  // asynchronous until configured
+    if (d.rx) set(d.comm, 5, 0, 16, true);  // event timer = RPDO deadline (ms), off until configured
     set(d.map, 0, static_cast<std::uint32_t>(d.entries.size()), 8, true);
     for (std::uint8_t s = 1; s <= 8; ++s) set(d.map, s, s <= d.entries.size() ? d.entries[s - 1u] : 0, 32, true);
   }
@@ -103,6 +104,7 @@ void SimDrive::send(const Frame& f, std::vector<Frame>& out) {
 void SimDrive::boot(std::int64_t now_ns, std::vector<Frame>& out) {
   send(encode_heartbeat(p_.node, NmtState::BootUp), out);
   nmt_ = NmtState::PreOperational;
+  last_rpdo_ns_ = -1;
   state_ = cia402::State::SwitchOnDisabled;  // self test passed (transition 1)
   update_statusword();
   const std::uint32_t hb = od(0x1017, 0);
@@ -112,6 +114,28 @@ void SimDrive::boot(std::int64_t now_ns, std::vector<Frame>& out) {
 void SimDrive::power_on(std::int64_t now_ns, std::vector<Frame>& out) {
   start_ns_ = now_ns;
   boot(now_ns, out);
+}
+
+void SimDrive::power_on(std::int64_t now_ns, const SimDriveSnapshot& before, std::int64_t away_ns,
+                        std::vector<Frame>& out) {
+  power_on(now_ns, out);
+  if (before.state == cia402::State::Fault && before.error_code != 0) {
+    fault(before.error_code, out);  // a latched fault stays until a fault reset
+  } else if (before.monitor_armed && before.rpdo_timeout_ms > 0 &&
+             (away_ns < 0 || away_ns > static_cast<std::int64_t>(before.rpdo_timeout_ms) * 1'000'000)) {
+    ++c_.rpdo_timeouts;
+    fault(kEmcyRpdoTimeout, out);  // what its deadline monitor did while the process was away
+  }
+}
+
+SimDriveSnapshot SimDrive::snapshot() const {
+  SimDriveSnapshot s;
+  s.node = p_.node;
+  s.state = state_;
+  s.error_code = static_cast<std::uint16_t>(od(0x603F, 0));
+  s.rpdo_timeout_ms = static_cast<std::uint16_t>(od(0x1400, 5));
+  s.monitor_armed = last_rpdo_ns_ >= 0;
+  return s;
 }
 
 void SimDrive::update_statusword() {
@@ -138,12 +162,17 @@ void SimDrive::apply_controlword(std::uint16_t cw) {
   update_statusword();
 }
 
-void SimDrive::inject_fault(std::vector<Frame>& out) {
+void SimDrive::inject_fault(std::vector<Frame>& out) { fault(p_.faults.emcy_code, out); }
+
+void SimDrive::fault(std::uint16_t code, std::vector<Frame>& out) {
   Emcy e;
   e.node = p_.node;
-  e.code = p_.faults.emcy_code;
-  e.error_register = static_cast<std::uint8_t>(0x01 | ((e.code >> 12) == 2 ? 0x02 : (e.code >> 12) == 3 ? 0x04
-                                                                              : (e.code >> 12) == 4 ? 0x08 : 0x00));
+  e.code = code;
+  // error register 0x1001 (CiA 301 §7.5.2.2): generic, plus current / voltage / temperature /
+  // communication by the code's class
+  const unsigned cls = e.code >> 12;
+  e.error_register = static_cast<std::uint8_t>(0x01 | (cls == 2 ? 0x02 : cls == 3 ? 0x04 : cls == 4 ? 0x08
+                                                       : cls == 8 ? 0x10 : 0x00));
   od_[key(0x603F, 0)].value = e.code;
   od_[key(0x1001, 0)].value = e.error_register;
   state_ = cia402::State::Fault;  // the fault reaction (motor off) is immediate here
@@ -168,12 +197,28 @@ void SimDrive::poll(std::int64_t now_ns, std::vector<Frame>& out) {
       update_statusword();
     }
   }
+  monitor_rpdo(now_ns, out);
   const std::uint32_t hb = od(0x1017, 0);
   if (hb > 0 && !hb_stopped_ && now_ns >= next_hb_ns_) {
     send(encode_heartbeat(p_.node, nmt_), out);
     next_hb_ns_ += static_cast<std::int64_t>(hb) * 1'000'000;
     if (next_hb_ns_ <= now_ns) next_hb_ns_ = now_ns + static_cast<std::int64_t>(hb) * 1'000'000;
   }
+}
+
+void SimDrive::monitor_rpdo(std::int64_t now_ns, std::vector<Frame>& out) {
+  const std::int64_t timer_ns = static_cast<std::int64_t>(od(0x1400, 5)) * 1'000'000;
+  // This process's own stall (not the master's silence) is not counted, as the adapter does.
+  if (last_poll_ns_ >= 0 && timer_ns > 0 && now_ns - last_poll_ns_ > timer_ns / 2 && last_rpdo_ns_ >= 0) {
+    last_rpdo_ns_ += now_ns - last_poll_ns_;
+    ++c_.own_stalls;
+  }
+  last_poll_ns_ = now_ns;
+  if (timer_ns <= 0 || last_rpdo_ns_ < 0 || nmt_ != NmtState::Operational || silent_) return;
+  if (now_ns - last_rpdo_ns_ <= timer_ns) return;
+  last_rpdo_ns_ = -1;  // re-armed by the next RPDO
+  ++c_.rpdo_timeouts;
+  if (state_ != cia402::State::Fault) fault(kEmcyRpdoTimeout, out);
 }
 
 void SimDrive::on_frame(const Frame& f, std::int64_t now_ns, std::vector<Frame>& out) {
@@ -204,7 +249,7 @@ void SimDrive::on_frame(const Frame& f, std::int64_t now_ns, std::vector<Frame>&
     return;
   }
   if (c.function == Function::Rpdo1 || c.function == Function::Rpdo2) {
-    if (nmt_ == NmtState::Operational) on_rpdo(f);
+    if (nmt_ == NmtState::Operational) on_rpdo(f, now_ns);
     return;
   }
   ++c_.ignored;
@@ -240,6 +285,7 @@ void SimDrive::on_nmt(const Frame& f, std::int64_t now_ns, std::vector<Frame>& o
       }
       return;
   }
+  if (nmt_ != NmtState::Operational) last_rpdo_ns_ = -1;  // monitoring only in operational
   if (before == NmtState::Operational && nmt_ != NmtState::Operational &&
       (state_ == cia402::State::OperationEnabled || state_ == cia402::State::QuickStopActive)) {
     state_ = cia402::State::SwitchOnDisabled;  // no more PDOs: take the power off the motor
@@ -326,7 +372,7 @@ void SimDrive::on_sdo(const Frame& f, std::vector<Frame>& out) {
   }
 }
 
-void SimDrive::on_rpdo(const Frame& f) {
+void SimDrive::on_rpdo(const Frame& f, std::int64_t now_ns) {
   const std::uint16_t comm = classify(f.id).function == Function::Rpdo1 ? 0x1400 : 0x1401;
   if (!od_.count(key(comm, 1))) return;
   const std::uint32_t cob = od(comm, 1);
@@ -340,6 +386,7 @@ void SimDrive::on_rpdo(const Frame& f) {
     return;
   }
   const std::uint32_t type = od(comm, 2);
+  if (comm == 0x1400) last_rpdo_ns_ = now_ns;  // the deadline monitor counts from here
   rpdo_ = f;
   rpdo_latched_ = true;
   if (type > 240) apply_rpdo();  // asynchronous (254/255): act on reception, not on SYNC
@@ -454,6 +501,33 @@ void SimDriveBus::power_on(std::int64_t now_ns, std::vector<Frame>& out) {
   t_ns_ = now_ns;
   advance(now_ns);
   for (auto& d : drives_) d->power_on(now_ns, out);
+}
+
+void SimDriveBus::power_on(std::int64_t now_ns, const SimBusSnapshot& before, std::vector<Frame>& out) {
+  plant_.reset(before.position_rad);  // the arm did not move while the process was away (motors off)
+  t_ns_ = now_ns;
+  const std::int64_t away_ns = now_ns >= before.t_ns ? now_ns - before.t_ns : -1;
+  for (auto& d : drives_) {
+    const SimDriveSnapshot* mine = nullptr;
+    for (const auto& s : before.drives) {
+      if (s.node == d->params().node) mine = &s;
+    }
+    if (mine) {
+      d->power_on(now_ns, *mine, away_ns, out);
+    } else {
+      d->power_on(now_ns, out);
+    }
+  }
+  advance(now_ns);
+}
+
+SimBusSnapshot SimDriveBus::snapshot() const {
+  SimBusSnapshot s;
+  s.t_ns = t_ns_;
+  const core::Vec3 q = plant_.true_position();
+  s.position_rad = {q(0), q(1)};
+  for (const auto& d : drives_) s.drives.push_back(d->snapshot());
+  return s;
 }
 
 void SimDriveBus::advance(std::int64_t now_ns) {

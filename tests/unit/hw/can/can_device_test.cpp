@@ -140,6 +140,62 @@ TEST(CanDevice, HeartbeatLossFaultsWithinThreeHeartbeatPeriodsAndRecoversAfterRe
   EXPECT_EQ(rig.dev->node(0).counters().enabled_count, 2u);
 }
 
+TEST(CanDevice, KilledDrivesComeBackThroughFaultReset) {
+  CanRig rig;
+  ASSERT_TRUE(rig.run_until_ok(500));
+  for (int i = 0; i < 20; ++i) rig.cycle();
+  const SimBusSnapshot before = rig.drives->snapshot();  // what the killed process leaves behind
+  ASSERT_TRUE(before.drives[0].monitor_armed);
+  EXPECT_EQ(before.drives[0].rpdo_timeout_ms, 40);  // the adapter's heartbeat timeout, 2 x 20 ms
+  rig.kill_drives();
+  const std::int64_t killed = rig.now_ns;
+  ASSERT_TRUE(rig.run_until([&] { return rig.last_read == hw::Status::Fault; }, 200));
+  EXPECT_LE(static_cast<double>(rig.now_ns - killed) * 1e-6, 3 * 20.0);
+  for (int i = 0; i < 200; ++i) rig.cycle();  // away 200 ms > the drives' 40 ms RPDO deadline
+  std::vector<Frame> seen;
+  rig.tap = &seen;
+  rig.restart_drives(CanRig::two_drives(), before);
+  EXPECT_EQ(rig.drives->drive(0).state(), cia402::State::Fault);
+  ASSERT_TRUE(rig.run_until_ok(1000)) << rig.dev->describe() << " cause: " << rig.dev->fault_cause();
+  rig.tap = nullptr;
+  for (std::size_t n = 0; n < 2; ++n) {
+    EXPECT_EQ(rig.dev->node(n).counters().enabled_after_fault_reset, 1u) << n;
+    EXPECT_GE(rig.dev->node(n).counters().fault_resets, 1u) << n;
+  }
+  bool emcy_cause = false;
+  for (const auto& e : rig.dev->faults()) emcy_cause |= contains(e.cause, "EMCY node 1 code 0x8250 (RPDO timeout)");
+  EXPECT_TRUE(emcy_cause);
+  // node 1's controlwords after the restart, without repeats: fault reset, then up to enabled
+  std::vector<std::uint16_t> cws;
+  for (const Frame& f : seen) {
+    if (f.id != kRpdo1Base + 1) continue;
+    const std::uint16_t cw = get_u16(f, 0);
+    if (cws.empty() || cws.back() != cw) cws.push_back(cw);
+  }
+  // (0x00 while the adapter waits for the first statusword after NMT start)
+  EXPECT_EQ(cws, (std::vector<std::uint16_t>{cia402::cw::kDisableVoltage, cia402::cw::kFaultReset, cia402::cw::kShutdown,
+                                             cia402::cw::kSwitchOn, cia402::cw::kEnableOperation}))
+      << ::testing::PrintToString(cws);
+  // and the arm is where the killed process left it (not back at zero)
+  EXPECT_NEAR(rig.m.position(0), before.position_rad[0], 0.01);
+}
+
+TEST(CanDevice, DrivesStopByThemselvesWhenTheAdapterDies) {
+  CanRig rig;
+  ASSERT_TRUE(rig.run_until_ok(500));
+  for (int i = 0; i < 60; ++i) {  // the adapter's process is gone: the drives run on, unfed (deadline 40 ms)
+    rig.pump_drives();
+    rig.now_ns += rig.period_ns;
+  }
+  EXPECT_EQ(rig.drives->drive(0).state(), cia402::State::Fault);
+  EXPECT_EQ(rig.drives->drive(1).state(), cia402::State::Fault);
+  EXPECT_EQ(rig.drives->drive(0).od(0x603F, 0), kEmcyRpdoTimeout);
+  // the adapter back: EMCY in the cause, then fault reset and enabled again
+  ASSERT_TRUE(rig.run_until([&] { return rig.last_read == hw::Status::Fault; }, 50));
+  ASSERT_TRUE(rig.run_until_ok(1000)) << rig.dev->describe();
+  EXPECT_EQ(rig.dev->node(0).counters().enabled_after_fault_reset, 1u);
+}
+
 TEST(CanDevice, OwnStallIsNotBlamedOnTheDrives) {
   CanRig rig;
   ASSERT_TRUE(rig.run_until_ok(500));

@@ -29,6 +29,7 @@ struct CanRig {
   hw::Status last_read = hw::Status::NotReady, last_write = hw::Status::NotReady;
   core::Measurement m;
   std::vector<hw::can::Frame> out;
+  std::vector<hw::can::Frame>* tap = nullptr;  ///< if set: every frame the drives receive
 
   static hw::can::CanDeviceParams two_joints(hw::can::DriveMode mode = hw::can::DriveMode::Csp) {
     hw::can::CanDeviceParams p;
@@ -63,6 +64,15 @@ struct CanRig {
     drives->power_on(now_ns, out);
     flush_drives();
   }
+  /// Restarts the drive process as teleop-candrive --state-file does: the drives and the arm
+  /// come back with what `before` (SimDriveBus::snapshot() of the killed one) kept.
+  void restart_drives(std::vector<hw::can::SimDriveParams> d, const hw::can::SimBusSnapshot& before) {
+    drives = std::make_unique<hw::can::SimDriveBus>(std::move(d), drive_plant());
+    drive_port = bus.endpoint();
+    out.clear();
+    drives->power_on(now_ns, before, out);
+    flush_drives();
+  }
   void kill_drives() {
     drives.reset();
     drive_port.reset();
@@ -74,7 +84,10 @@ struct CanRig {
   void pump_drives() {
     if (!drives) return;
     hw::can::Frame f;
-    while (drive_port->receive(f) == hw::can::IoStatus::Ok) drives->on_frame(f, now_ns, out);
+    while (drive_port->receive(f) == hw::can::IoStatus::Ok) {
+      if (tap) tap->push_back(f);
+      drives->on_frame(f, now_ns, out);
+    }
     drives->poll(now_ns, out);
     flush_drives();
   }

@@ -24,6 +24,20 @@ TEST(DriveClient, SetupSequenceWritesModeHeartbeatAndMapping) {
   EXPECT_TRUE(find(0x1A00, 0, 3));
   EXPECT_TRUE(find(0x1801, 1, 0x284u));
   EXPECT_TRUE(find(0x1800, 2, 1));  // on every SYNC
+  // without a timeout no RPDO event timer; with one, written (optional: a drive may lack it)
+  for (const auto& st : s) EXPECT_FALSE(st.index == 0x1400 && st.sub == 5);
+  const auto t = setup_sequence(4, DriveMode::Cst, 25, 60);
+  int timers = 0;
+  for (const auto& st : t) {
+    if (st.index == 0x1400 && st.sub == 5) {
+      ++timers;
+      EXPECT_EQ(st.value, 60u);
+      EXPECT_EQ(st.size, 2);
+      EXPECT_TRUE(st.optional);
+    }
+  }
+  EXPECT_EQ(timers, 1);
+  EXPECT_EQ(t.size(), s.size() + 1);
 }
 
 TEST(DriveClient, ValidatesParameters) {
@@ -57,6 +71,33 @@ TEST(DriveClient, ResetsWaitsForBootUpAndStartsSdoSetup) {
   c.service(2'000'000, out);
   ASSERT_EQ(out.size(), 1u);
   EXPECT_EQ(to_candump(out[0]), "603#2B17100032000000");  // heartbeat 50 ms
+}
+
+TEST(DriveClient, AnOptionalStepTheDriveAbortsIsSkipped) {
+  DriveClientParams p;
+  p.node = 2;
+  p.heartbeat_timeout_ms = 100;
+  p.boot_wait_ms = 0;
+  DriveClient c(p);
+  std::vector<Frame> out;
+  std::int64_t t = 0;
+  for (int i = 0; i < 200 && c.phase() != Phase::Starting && c.phase() != Phase::Failed; ++i, t += 1'000'000) {
+    out.clear();
+    c.service(t, out);
+    for (const Frame& f : out) {  // a drive without RPDO event timer: aborts 0x1400:05, accepts the rest
+      Sdo s;
+      if (decode_sdo_request(f, s) != FrameError::Ok) continue;
+      Frame answer = s.index == 0x1400 && s.sub == 5 ? encode_sdo_abort(2, s.index, s.sub, sdo_abort::kNoSubindex)
+                     : s.kind == SdoKind::UploadRequest
+                         ? encode_sdo_upload_response(2, s.index, s.sub, s.index == 0x1000 ? 0x00020192u : 8u, 4)
+                         : encode_sdo_download_response(2, s.index, s.sub);
+      c.on_frame(answer, Function::SdoTx, t);
+    }
+  }
+  EXPECT_EQ(c.phase(), Phase::Starting) << c.fault_cause();
+  EXPECT_FALSE(c.faulted());
+  EXPECT_EQ(c.counters().sdo_skipped, 1u);
+  EXPECT_EQ(c.counters().sdo_aborts, 0u);
 }
 
 TEST(DriveClient, SdoTimeoutRetriesThenFails) {

@@ -132,6 +132,130 @@ TEST(SimDrive, InjectedFaultSendsEmcyAndResetClearsIt) {
   EXPECT_EQ(x.d.od(0x603F, 0), 0u);
 }
 
+namespace {
+// Operational drive with RPDO1's deadline at `timer_ms`, enabled through RPDOs at t = 0..3 ms.
+Drive enabled_drive_with_deadline(std::uint32_t timer_ms) {
+  Drive x;
+  x.sdo(encode_sdo_download(1, 0x1400, 5, timer_ms, 2));
+  x.d.on_frame(encode_nmt(NmtCommand::Start, 1), 0, x.out);
+  std::int64_t t = 0;
+  for (std::uint16_t cw : {cia402::cw::kShutdown, cia402::cw::kSwitchOn, cia402::cw::kEnableOperation}) {
+    Rpdo1 r;
+    r.controlword = cw;
+    x.d.on_frame(encode_rpdo1(1, DriveMode::Csp, r), t, x.out);  // default type 255: on reception
+    x.d.poll(t, x.out);
+    t += 1'000'000;
+  }
+  EXPECT_EQ(x.d.state(), cia402::State::OperationEnabled);
+  x.out.clear();
+  return x;
+}
+std::vector<Emcy> emcys(const std::vector<Frame>& frames) {
+  std::vector<Emcy> v;
+  for (const Frame& f : frames) {
+    Emcy e;
+    if (classify(f.id).function == Function::Emcy && decode_emcy(f, e) == FrameError::Ok) v.push_back(e);
+  }
+  return v;
+}
+}  // namespace
+
+TEST(SimDrive, RpdoDeadlineFaultsWithEmcy8250) {
+  Drive x = enabled_drive_with_deadline(50);  // last RPDO at t = 2 ms
+  for (std::int64_t t = 3'000'000; t <= 52'000'000; t += 1'000'000) x.d.poll(t, x.out);
+  EXPECT_EQ(x.d.state(), cia402::State::OperationEnabled);  // 50 ms after the last RPDO: still in time
+  EXPECT_TRUE(emcys(x.out).empty());
+  x.d.poll(53'000'000, x.out);
+  EXPECT_EQ(x.d.state(), cia402::State::Fault);
+  const auto e = emcys(x.out);
+  ASSERT_EQ(e.size(), 1u);
+  EXPECT_EQ(e[0].code, kEmcyRpdoTimeout);
+  EXPECT_EQ(e[0].error_register, 0x11);  // generic + communication
+  EXPECT_EQ(x.d.od(0x603F, 0), 0x8250u);
+  EXPECT_EQ(describe(e[0]).find("RPDO timeout") != std::string::npos, true) << describe(e[0]);
+  for (std::int64_t t = 54'000'000; t <= 300'000'000; t += 1'000'000) x.d.poll(t, x.out);
+  EXPECT_EQ(emcys(x.out).size(), 1u);  // once, re-armed only by the next RPDO
+  // fault reset (rising edge of bit 7) then the usual sequence: running again
+  Rpdo1 r;
+  r.controlword = cia402::cw::kFaultReset;
+  x.d.on_frame(encode_rpdo1(1, DriveMode::Csp, r), 301'000'000, x.out);
+  EXPECT_EQ(x.d.state(), cia402::State::SwitchOnDisabled);
+  EXPECT_EQ(x.d.od(0x603F, 0), 0u);
+}
+
+TEST(SimDrive, RpdoDeadlineNeedsTheTimerAndAFirstRpdoAndIgnoresOwnStalls) {
+  Drive off = enabled_drive_with_deadline(0);  // timer 0: no monitoring
+  off.d.poll(5'000'000'000, off.out);
+  EXPECT_EQ(off.d.state(), cia402::State::OperationEnabled);
+  Drive x;  // timer set, operational, but no RPDO yet: not armed
+  x.sdo(encode_sdo_download(1, 0x1400, 5, 20, 2));
+  x.d.on_frame(encode_nmt(NmtCommand::Start, 1), 0, x.out);
+  for (std::int64_t t = 0; t <= 200'000'000; t += 1'000'000) x.d.poll(t, x.out);
+  EXPECT_EQ(x.d.state(), cia402::State::SwitchOnDisabled);
+  EXPECT_EQ(x.d.counters().rpdo_timeouts, 0u);
+  // the simulating process itself stalled 300 ms (poll gap > half the timer): not the master's fault
+  Drive y = enabled_drive_with_deadline(20);
+  y.d.poll(300'000'000, y.out);
+  EXPECT_EQ(y.d.state(), cia402::State::OperationEnabled);
+  EXPECT_EQ(y.d.counters().own_stalls, 1u);
+  y.d.poll(309'000'000, y.out);  // ... but silence after it counts (9 ms stepped polls)
+  for (std::int64_t t = 310'000'000; t <= 330'000'000; t += 1'000'000) y.d.poll(t, y.out);
+  EXPECT_EQ(y.d.state(), cia402::State::Fault);
+}
+
+TEST(SimDrive, RestartedDriveKeepsItsFaultAndTheDeadlineItMissed) {
+  Drive a = enabled_drive_with_deadline(50);
+  const SimDriveSnapshot was = a.d.snapshot();
+  EXPECT_EQ(was.state, cia402::State::OperationEnabled);
+  EXPECT_TRUE(was.monitor_armed);
+  EXPECT_EQ(was.rpdo_timeout_ms, 50);
+  {  // away 1.5 s > 50 ms: boots, then reports the RPDO timeout and sits in Fault
+    SimDrive d{SimDriveParams{}};
+    std::vector<Frame> out;
+    d.power_on(0, was, 1'500'000'000, out);
+    ASSERT_EQ(out.size(), 2u);
+    EXPECT_EQ(to_candump(out[0]), "701#00");  // boot-up first
+    const auto e = emcys(out);
+    ASSERT_EQ(e.size(), 1u);
+    EXPECT_EQ(e[0].code, kEmcyRpdoTimeout);
+    EXPECT_EQ(d.state(), cia402::State::Fault);
+    EXPECT_EQ(d.nmt_state(), NmtState::PreOperational);
+  }
+  {  // back within the deadline (a quick restart): no fault
+    SimDrive d{SimDriveParams{}};
+    std::vector<Frame> out;
+    d.power_on(0, was, 30'000'000, out);
+    EXPECT_EQ(out.size(), 1u);
+    EXPECT_EQ(d.state(), cia402::State::SwitchOnDisabled);
+  }
+  {  // a latched EMCY fault stays latched across the restart, with its code
+    SimDriveSnapshot f = was;
+    f.state = cia402::State::Fault;
+    f.error_code = 0x2310;
+    SimDrive d{SimDriveParams{}};
+    std::vector<Frame> out;
+    d.power_on(0, f, 10'000'000, out);
+    const auto e = emcys(out);
+    ASSERT_EQ(e.size(), 1u);
+    EXPECT_EQ(e[0].code, 0x2310);
+    EXPECT_EQ(d.state(), cia402::State::Fault);
+  }
+}
+
+TEST(SimDriveBus, RestartKeepsTheArmWhereItWas) {
+  SimDriveParams p;
+  SimDriveBus bus({p});
+  std::vector<Frame> out;
+  bus.power_on(0, out);
+  SimBusSnapshot s = bus.snapshot();
+  s.position_rad = {0.25, -0.5};
+  SimDriveBus again({p});
+  again.power_on(2'000'000'000, s, out);
+  EXPECT_NEAR(again.plant().true_position()(0), 0.25, 1e-12);
+  EXPECT_NEAR(again.plant().true_position()(1), -0.5, 1e-12);
+  EXPECT_EQ(again.snapshot().position_rad[0], 0.25);
+}
+
 TEST(SimDrive, SilentNodeIgnoresEverything) {
   SimDriveParams p;
   p.faults.silent_at_s = 0.1;

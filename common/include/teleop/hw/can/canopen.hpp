@@ -63,6 +63,9 @@ Frame encode_sync(int counter = 0);
 FrameError decode_sync(const Frame& f, int& counter);
 
 // ---- EMCY (§7.2.7) ----
+/// EMCY codes the adapter and the simulated drive act on by name (CiA 301 Table 21).
+constexpr std::uint16_t kEmcyHeartbeatError = 0x8130, kEmcyRpdoTimeout = 0x8250;
+
 struct Emcy {
   int node = 0;
   std::uint16_t code = 0;      ///< 0x0000 = error reset / no error

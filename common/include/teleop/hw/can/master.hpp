@@ -6,10 +6,13 @@
 //   Configure  expedited SDOs, one at a time, each with a timeout and retries (setup_sequence():
 //              device type 0x1000 must be a CiA 402 drive, heartbeat time 0x1017, mode of
 //              operation 0x6060, RPDO1/TPDO1/TPDO2 communication and mapping 0x1400/0x1600,
-//              0x1800/0x1A00, 0x1801/0x1A01 — transmission type 1: on every SYNC);
+//              0x1800/0x1A00, 0x1801/0x1A01 — transmission type 1: on every SYNC; RPDO1's event
+//              timer 0x1400:05 = the heartbeat timeout: the drive's own watch on this master);
 //   Starting   NMT start, wait for an operational heartbeat or a TPDO;
-//   Enabling   controlword from the statusword (cia402::controlword_towards_enabled); fault reset
-//              edges at most every fault_reset_interval_ms;
+//   Enabling   controlword from the statusword (cia402::controlword_towards_enabled): a drive in
+//              Fault — an EMCY, or a drive that came back after a heartbeat loss with its fault
+//              latched (RPDO timeout 0x8250) — gets fault reset 0x80 (a rising edge at most every
+//              fault_reset_interval_ms), then shutdown 0x06, switch on 0x07, enable 0x0F;
 //   Enabled    operation enabled; the adapter sends the loop's targets.
 // A fault event (heartbeat older than heartbeat_timeout_ms -> Lost — time during which this
 // process itself did not run, a gap between service() calls over half the timeout, is not counted; EMCY with a non-zero code; the
@@ -33,9 +36,13 @@ struct SdoStep {
   std::uint32_t value = 0;  ///< download: value written; upload: expected value under `expect_mask`
   int size = 4;
   std::uint32_t expect_mask = 0;  ///< upload: bits that must equal `value` (0 = read only)
+  bool optional = false;  ///< an abort skips this step (counted in DriveCounters::sdo_skipped) instead of failing
 };
-/// The SDO setup the master writes to a drive (see the header comment), in order.
-std::vector<SdoStep> setup_sequence(int node, DriveMode mode, int heartbeat_ms);
+/// The SDO setup the master writes to a drive (see the header comment), in order. With
+/// rpdo_timeout_ms > 0 it also writes RPDO1's event timer 0x1400:05 (the drive's deadline monitor:
+/// no RPDO for that long -> EMCY 0x8250 and Fault, so a drive whose master died stops by itself);
+/// optional: a drive without the sub-index still runs, unmonitored.
+std::vector<SdoStep> setup_sequence(int node, DriveMode mode, int heartbeat_ms, int rpdo_timeout_ms = 0);
 
 struct DriveClientParams {
   int node = 1;
@@ -60,6 +67,8 @@ struct DriveCounters {
   std::uint64_t pdo_late = 0;     ///< TPDO1s beyond the first in one SYNC window (an earlier one's late answer)
   std::uint64_t enabled_count = 0; ///< times the node reached operation enabled
   std::uint64_t own_stalls = 0;    ///< service() gaps > half the heartbeat timeout (not blamed on the drive)
+  std::uint64_t sdo_skipped = 0;   ///< optional setup steps the drive aborted (e.g. no RPDO event timer)
+  std::uint64_t enabled_after_fault_reset = 0;  ///< times it reached operation enabled through a fault reset
 };
 
 class DriveClient {
@@ -121,6 +130,7 @@ class DriveClient {
   std::optional<NmtState> nmt_;
   cia402::State drive_state_ = cia402::State::NotReadyToSwitchOn;
   std::uint16_t last_cw_ = 0;
+  bool reset_since_enabled_ = false;  ///< a fault reset was sent on the way to operation enabled
   std::int64_t last_reset_ns_ = 0;
   Tpdo1 tpdo1_;
   Tpdo2 tpdo2_;

@@ -17,8 +17,17 @@
 //    forward of the armature equation plus a proportional correction, bandwidth (Ra + Kc)/La),
 //    updated every plant sub-step (teleop-candrive: 0.5 ms) and clamped by the plant's supply. Quick stop: τ* = −kq ω until
 //    |ω| < 0.01 rad/s (or 1 s), then switch on disabled (quick stop option code 2).
+//  - RPDO deadline monitoring (CiA 301 RPDO event timer 0x1400:05, ms, 0 = off): once an RPDO
+//    has arrived in NMT operational, none for longer than the timer -> EMCY 0x8250 (RPDO timeout)
+//    and CiA 402 Fault (abort connection option 0x6007 = 1, "fault signal"): a drive whose master
+//    went away stops on its own and must be fault-reset before it runs again. Time during which
+//    this process itself did not run (a poll() gap over half the timer) is not counted: a real
+//    drive never stalls, its simulation on a shared CPU does;
 //  - fault injection at a time after start: EMCY + fault state, heartbeats stop (the drive keeps
-//    working), or the whole node goes silent (no frame at all, it ignores the bus).
+//    working), or the whole node goes silent (no frame at all, it ignores the bus);
+//  - a restart of the process that simulates it (power_on with a SimDriveSnapshot, see there):
+//    the drive comes back with what a drive cut off the bus keeps — its latched fault, and the
+//    fault its deadline monitor raised while it was away.
 // SimDriveBus puts one or more SimDrive on the joints of one ScaraPlant (plant/scara.hpp: the
 // identified gearmotor of each joint) and advances it in real (or test-given) time.
 // Pure logic: frames in, frames out, time passed in; no sockets.
@@ -26,6 +35,7 @@
 #include "teleop/hw/can/cia402.hpp"
 #include "teleop/plant/scara.hpp"
 
+#include <array>
 #include <cstdint>
 #include <map>
 #include <memory>
@@ -56,9 +66,19 @@ struct SimDriveParams {
 /// Throws core::ParamError ("node", "joint", "counts_per_rad", ...).
 void validate(const SimDriveParams& p);
 
+/// What a drive keeps across a restart of the process that simulates it: the process stands for
+/// the drive's CAN side; its power stage, its latched fault and the arm are physical and stay.
+struct SimDriveSnapshot {
+  int node = 0;
+  cia402::State state = cia402::State::NotReadyToSwitchOn;
+  std::uint16_t error_code = 0;       ///< 0x603F
+  std::uint16_t rpdo_timeout_ms = 0;  ///< 0x1400:05 at the time of the snapshot
+  bool monitor_armed = false;         ///< an RPDO had arrived in operational: the deadline counts
+};
+
 struct SimDriveCounters {
   std::uint64_t rx = 0, tx = 0, sdo = 0, sdo_aborts = 0, rpdo = 0, rpdo_length_errors = 0, syncs = 0, nmt = 0,
-                ignored = 0;
+                ignored = 0, rpdo_timeouts = 0, own_stalls = 0;
 };
 
 class SimDrive {
@@ -67,6 +87,13 @@ class SimDrive {
 
   /// Powers up at `now_ns`: sends the boot-up message (into `out`), enters pre-operational.
   void power_on(std::int64_t now_ns, std::vector<Frame>& out);
+  /// Powers up after a restart of the simulating process, `away_ns` after `before` was taken
+  /// (< 0: unknown, e.g. another boot): the drive boots in Fault — boot-up message, then the EMCY
+  /// of the active error — if it was in Fault, or if its RPDO deadline monitor was armed and
+  /// `away_ns` exceeds the timer (EMCY 0x8250: its master's RPDOs stopped while it was away);
+  /// otherwise as power_on().
+  void power_on(std::int64_t now_ns, const SimDriveSnapshot& before, std::int64_t away_ns, std::vector<Frame>& out);
+  SimDriveSnapshot snapshot() const;
   /// A frame from the bus. Frames for other nodes are ignored.
   void on_frame(const Frame& f, std::int64_t now_ns, std::vector<Frame>& out);
   /// Time-driven work: heartbeats, fault injection, quick stop completion.
@@ -86,6 +113,8 @@ class SimDrive {
   std::uint32_t od(std::uint16_t index, std::uint8_t sub) const;
   /// Injects the configured EMCY fault now (also used by the time trigger).
   void inject_fault(std::vector<Frame>& out);
+  /// EMCY `code` + CiA 402 Fault (0x603F = code, 0x1001 from the code's class).
+  void fault(std::uint16_t code, std::vector<Frame>& out);
 
  private:
   struct Entry {
@@ -103,7 +132,8 @@ class SimDrive {
   void on_sdo(const Frame& f, std::vector<Frame>& out);
   std::uint32_t sdo_write(std::uint16_t index, std::uint8_t sub, std::uint32_t value, int size);
   void on_sync(std::int64_t now_ns, std::vector<Frame>& out);
-  void on_rpdo(const Frame& f);
+  void on_rpdo(const Frame& f, std::int64_t now_ns);
+  void monitor_rpdo(std::int64_t now_ns, std::vector<Frame>& out);
   void apply_rpdo();
   bool tpdo(std::uint16_t comm, std::uint16_t map, Frame& f) const;
   void apply_controlword(std::uint16_t cw);
@@ -120,8 +150,18 @@ class SimDrive {
   std::int64_t next_hb_ns_ = 0;
   std::int64_t quick_stop_since_ns_ = 0;
   double velocity_rad_s_ = 0.0;
+  std::int64_t last_rpdo_ns_ = -1;  ///< RPDO deadline monitor: last RPDO in operational (-1: not armed)
+  std::int64_t last_poll_ns_ = -1;
   bool emcy_done_ = false, hb_stopped_ = false, silent_ = false;
   SimDriveCounters c_;
+};
+
+/// The arm and every drive, as kept across a restart of teleop-candrive (drive_server.hpp's
+/// DriveStateFile holds it in a file that survives the process, even a SIGKILL).
+struct SimBusSnapshot {
+  std::int64_t t_ns = 0;  ///< CLOCK_MONOTONIC when taken
+  std::array<double, 2> position_rad = {0.0, 0.0};
+  std::vector<SimDriveSnapshot> drives;
 };
 
 class SimDriveBus {
@@ -129,6 +169,10 @@ class SimDriveBus {
   /// Throws core::ParamError on a bad drive ("drives[i].node" ...), duplicate nodes or joints.
   SimDriveBus(std::vector<SimDriveParams> drives, const plant::ScaraParams& plant = {});
   void power_on(std::int64_t now_ns, std::vector<Frame>& out);
+  /// After a restart: the arm at rest where `before` left it, each drive powered on with its own
+  /// snapshot (matched by node id; a node not in `before` powers on fresh).
+  void power_on(std::int64_t now_ns, const SimBusSnapshot& before, std::vector<Frame>& out);
+  SimBusSnapshot snapshot() const;
   /// Advances the plant to `now_ns`, then hands the frame to the drives (SYNC answers see the
   /// plant state at the SYNC).
   void on_frame(const Frame& f, std::int64_t now_ns, std::vector<Frame>& out);
