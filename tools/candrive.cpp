@@ -4,9 +4,11 @@
 #include <CLI/CLI.hpp>
 
 #include "teleop/core/error.hpp"
+#include "teleop/core/time.hpp"
 #include "teleop/hw/can/drive_server.hpp"
 
 #include <csignal>
+#include <memory>
 #include <cstdio>
 #include <string>
 #include <sys/signalfd.h>
@@ -49,6 +51,7 @@ int main(int argc, char** argv) {
   std::string emcy_code = "0x2310";
   int fault_node = 0;
   bool quiet = false;
+  std::string state_file;
   app.add_option("--interface,-i", iface, "CAN interface (SocketCAN), e.g. vcan0 or can0")->capture_default_str();
   app.add_option("--node,-n", node_specs, "a drive: NODE_ID[:JOINT], id 1..127, joint 0 or 1 (default: its position)")
       ->required();
@@ -70,6 +73,10 @@ int main(int argc, char** argv) {
   app.add_option("--silent-at", silent_at, "seconds after start: the node goes silent (sends nothing, ignores the bus)")
       ->check(CLI::NonNegativeNumber);
   app.add_option("--duration", duration, "stop after this many seconds (0 = until SIGINT/SIGTERM)")->check(CLI::NonNegativeNumber);
+  app.add_option("--state-file", state_file,
+                 "keep the arm's position and each drive's CiA 402 state, latched error and RPDO deadline in this file and "
+                 "resume from it at start: a restart (even after kill -9) is a drive cut off the bus and reconnected — "
+                 "one that was running comes back in Fault (EMCY 0x8250 RPDO timeout) and needs a fault reset");
   app.add_flag("--quiet,-q", quiet, "no start and exit lines on stderr");
   try {
     app.parse(argc, argv);
@@ -139,9 +146,21 @@ int main(int argc, char** argv) {
     sigaddset(&mask, SIGTERM);
     sigprocmask(SIG_BLOCK, &mask, nullptr);
     const int sfd = signalfd(-1, &mask, SFD_CLOEXEC | SFD_NONBLOCK);
+    std::unique_ptr<can::DriveStateFile> state;
+    if (!state_file.empty()) state = std::make_unique<can::DriveStateFile>(state_file);
     can::ServeOptions opt;
     opt.duration_s = duration;
     opt.stop_fd = sfd;
+    opt.state = state.get();
+    if (!quiet && state) {
+      const auto before = state->load();
+      std::string kept = "nothing (a new arm)";
+      if (before) {
+        kept = "arm at " + std::to_string(before->position_rad[0]) + ", " + std::to_string(before->position_rad[1]) + " rad, " +
+               std::to_string(static_cast<double>(teleop::core::mono_ns() - before->t_ns) * 1e-9) + " s after it was saved";
+      }
+      std::fprintf(stderr, "teleop-candrive: state file %s: resuming from %s\n", state_file.c_str(), kept.c_str());
+    }
     if (!quiet) {
       std::string list;
       for (const auto& d : drives) list += (list.empty() ? "" : ", ") + std::to_string(d.node) + " (joint " + std::to_string(d.joint) + ")";
@@ -160,6 +179,7 @@ int main(int argc, char** argv) {
   } catch (const teleop::core::ParamError& e) {
     return usage_error(e.what());
   } catch (const teleop::core::ConfigError& e) {
-    return usage_error(std::string("--interface: ") + e.what());
+    const std::string what = e.what();
+    return usage_error(what.rfind("--state-file", 0) == 0 ? what : "--interface: " + what);
   }
 }

@@ -1,11 +1,98 @@
 #include "teleop/hw/can/drive_server.hpp"
 
+#include "teleop/core/error.hpp"
 #include "teleop/core/time.hpp"
 
+#include <algorithm>
+#include <atomic>
 #include <cerrno>
+#include <cstring>
+#include <fcntl.h>
 #include <poll.h>
+#include <sys/mman.h>
+#include <unistd.h>
 
 namespace teleop::hw::can {
+
+namespace {
+// The file's layout (native byte order: the file never leaves the machine).
+constexpr std::uint64_t kStateMagic = 0x54454c45434e4456ull;  // "TELECNDV"
+constexpr std::uint32_t kStateVersion = 1;
+constexpr int kMaxDrives = 127;
+struct DriveRecord {
+  std::int32_t node, state;
+  std::uint16_t error_code, rpdo_timeout_ms;
+  std::uint8_t monitor_armed, pad[3];
+};
+struct StateRecord {
+  std::uint64_t magic;
+  std::uint32_t version, count;
+  std::uint64_t seq;  // odd while a store is under way
+  std::int64_t t_ns;
+  double position_rad[2];
+  DriveRecord drives[kMaxDrives];
+};
+}  // namespace
+
+DriveStateFile::DriveStateFile(const std::string& path) {
+  const int fd = ::open(path.c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0644);
+  if (fd < 0) throw core::ConfigError("--state-file " + path + ": " + std::strerror(errno));
+  size_ = sizeof(StateRecord);
+  struct FdGuard {
+    int fd;
+    ~FdGuard() { ::close(fd); }  // the mapping stays valid without the descriptor
+  } guard{fd};
+  if (::ftruncate(fd, static_cast<off_t>(size_)) != 0) {
+    throw core::ConfigError("--state-file " + path + ": " + std::strerror(errno));
+  }
+  void* m = ::mmap(nullptr, size_, PROT_READ | PROT_WRITE, MAP_SHARED, fd, 0);
+  if (m == MAP_FAILED) throw core::ConfigError("--state-file " + path + ": mmap: " + std::strerror(errno));
+  map_ = m;
+}
+
+DriveStateFile::~DriveStateFile() {
+  if (map_) ::munmap(map_, size_);
+}
+
+std::optional<SimBusSnapshot> DriveStateFile::load() const {
+  StateRecord r;
+  std::memcpy(&r, map_, sizeof r);
+  if (r.magic != kStateMagic || r.version != kStateVersion || r.count > kMaxDrives || (r.seq & 1u)) return std::nullopt;
+  SimBusSnapshot s;
+  s.t_ns = r.t_ns;
+  s.position_rad = {r.position_rad[0], r.position_rad[1]};
+  for (std::uint32_t i = 0; i < r.count; ++i) {
+    const DriveRecord& d = r.drives[i];
+    SimDriveSnapshot x;
+    x.node = d.node;
+    x.state = static_cast<cia402::State>(d.state);
+    x.error_code = d.error_code;
+    x.rpdo_timeout_ms = d.rpdo_timeout_ms;
+    x.monitor_armed = d.monitor_armed != 0;
+    s.drives.push_back(x);
+  }
+  return s;
+}
+
+void DriveStateFile::store(const SimBusSnapshot& s) {
+  auto* r = static_cast<StateRecord*>(map_);
+  const std::uint64_t seq = r->magic == kStateMagic ? r->seq : 0;
+  r->seq = seq | 1u;  // a process killed in the middle leaves an odd count: load() ignores the record
+  std::atomic_signal_fence(std::memory_order_seq_cst);
+  r->magic = kStateMagic;
+  r->version = kStateVersion;
+  r->count = static_cast<std::uint32_t>(std::min<std::size_t>(s.drives.size(), kMaxDrives));
+  r->t_ns = s.t_ns;
+  r->position_rad[0] = s.position_rad[0];
+  r->position_rad[1] = s.position_rad[1];
+  for (std::uint32_t i = 0; i < r->count; ++i) {
+    const SimDriveSnapshot& d = s.drives[i];
+    r->drives[i] = DriveRecord{d.node, static_cast<std::int32_t>(d.state), d.error_code, d.rpdo_timeout_ms,
+                               static_cast<std::uint8_t>(d.monitor_armed ? 1 : 0), {0, 0, 0}};
+  }
+  std::atomic_signal_fence(std::memory_order_seq_cst);
+  r->seq = (seq | 1u) + 1u;
+}
 
 ServeStats serve_drives(SocketCan& socket, SimDriveBus& drives, const ServeOptions& opt, bool& io_error) {
   ServeStats st;
@@ -26,8 +113,14 @@ ServeStats serve_drives(SocketCan& socket, SimDriveBus& drives, const ServeOptio
     }
     out.clear();
   };
-  drives.power_on(t0, out);
+  const std::optional<SimBusSnapshot> before = opt.state ? opt.state->load() : std::nullopt;
+  if (before) {
+    drives.power_on(t0, *before, out);
+  } else {
+    drives.power_on(t0, out);
+  }
   flush();
+  if (opt.state) opt.state->store(drives.snapshot());
   pollfd fds[2] = {{socket.fd(), POLLIN, 0}, {opt.stop_fd, POLLIN, 0}};
   const nfds_t nfds = opt.stop_fd >= 0 ? 2 : 1;
   while (!io_error) {
@@ -62,6 +155,7 @@ ServeStats serve_drives(SocketCan& socket, SimDriveBus& drives, const ServeOptio
     }
     drives.poll(core::mono_ns(), out);
     flush();
+    if (opt.state) opt.state->store(drives.snapshot());
   }
   st.seconds = core::ns_to_s(core::mono_ns() - t0);
   return st;
