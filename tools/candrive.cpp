@@ -11,6 +11,7 @@
 #include <memory>
 #include <cstdio>
 #include <string>
+#include <sys/resource.h>
 #include <sys/signalfd.h>
 #include <unistd.h>
 #include <vector>
@@ -170,8 +171,12 @@ int main(int argc, char** argv) {
     const can::ServeStats st = can::serve_drives(sock, bus, opt, io_error);
     if (sfd >= 0) ::close(sfd);
     if (!quiet) {
-      std::fprintf(stderr, "teleop-candrive: %.1f s, rx %llu tx %llu tx_failed %llu truncated %llu error_frames %llu%s\n",
-                   st.seconds, static_cast<unsigned long long>(st.rx), static_cast<unsigned long long>(st.tx),
+      rusage ru{};
+      getrusage(RUSAGE_SELF, &ru);
+      const double cpu_s = static_cast<double>(ru.ru_utime.tv_sec + ru.ru_stime.tv_sec) +
+                           static_cast<double>(ru.ru_utime.tv_usec + ru.ru_stime.tv_usec) * 1e-6;
+      std::fprintf(stderr, "teleop-candrive: %.1f s (cpu %.2f s), rx %llu tx %llu tx_failed %llu truncated %llu error_frames %llu%s\n",
+                   st.seconds, cpu_s, static_cast<unsigned long long>(st.rx), static_cast<unsigned long long>(st.tx),
                    static_cast<unsigned long long>(st.tx_failed), static_cast<unsigned long long>(st.rx_truncated),
                    static_cast<unsigned long long>(st.error_frames), io_error ? (" (stopped: " + sock.describe_error() + ")").c_str() : "");
     }

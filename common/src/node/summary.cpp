@@ -25,6 +25,12 @@ void SummaryBuilder::finish(const Node& node, const core::LoopStats& loop, const
   for (int r = 0; r < static_cast<int>(Reject::Count); ++r) rej[to_string(static_cast<Reject>(r))] = node.rejected(static_cast<Reject>(r));
   j_["rejected"] = rej;
   j_["device_errors"] = node.device_errors();
+  // Only devices that keep counters (CAN): the simulated devices' summaries stay as they were.
+  if (const auto dc = node.device().summary_counters(); !dc.empty()) {
+    json d = json::object();
+    for (const auto& [name, value] : dc) d[name] = value;
+    j_["device_counters"] = d;
+  }
   j_["remote_restarts"] = node.remote_restarts();
   j_["rtt_ms"] = core::to_json(core::percentile_summary(node.rtt_ms()));
   j_["one_way_ms"] = core::to_json(core::percentile_summary(node.one_way_ms()));

@@ -12,9 +12,12 @@ fails=0
 drive_pid=""
 cleanup() { [[ -n "$drive_pid" ]] && kill "$drive_pid" 2>/dev/null; wait 2>/dev/null; }
 trap cleanup EXIT
+# The drives keep their physical side (arm position, CiA 402 state, latched fault) in a state file:
+# a killed and restarted teleop-candrive is a drive cut off the bus and reconnected (docs/devices.md).
+state="$out/drives.state"
 start_drive() {  # extra flags...; above the nodes' SCHED_FIFO 80: a real drive never waits for a CPU
-  chrt -f 85 "$bin/teleop-candrive" --interface vcan0 --node 1:0 --node 2:1 --counts-per-rad 1000 --rated-torque-Nm 2 "$@" \
-    >>"$out/candrive.log" 2>&1 &
+  chrt -f 85 "$bin/teleop-candrive" --interface vcan0 --node 1:0 --node 2:1 --counts-per-rad 1000 --rated-torque-Nm 2 \
+    --state-file "$state" "$@" >>"$out/candrive.log" 2>&1 &
   drive_pid=$!
 }
 uptime_s() { awk '{print $1}' /proc/uptime; }  # CLOCK_BOOTTIME, 10 ms resolution (= monotonic here)
@@ -29,7 +32,7 @@ runs=${SCARA_CAN_RUNS:-1234}  # which parts to run (debugging: SCARA_CAN_RUNS=1)
 
 if [[ $runs == *1* ]]; then
 # 1. 5 s: both drives reach operation enabled, the slave engages, positions flow both ways
-start_drive
+rm -f "$state"; start_drive
 "$bin/teleop" run "$src/examples/scara_can.yaml" --out "$out/run1" --quiet 2>&1 | tail -n 20
 echo "run1: teleop run exit ${PIPESTATUS[0]}"
 check "$out/run1" <<'PY'
@@ -50,15 +53,28 @@ def rng(rs, k):
 print(f"run1: engaged ranges x0 {rng(engaged, 'x0')} x1 {rng(engaged, 'x1')} rx0 {rng(engaged, 'rx0')} "
       f"u0 {rng(engaged, 'u0')} u1 {rng(engaged, 'u1')}; all cycles x0 {rng(rows, 'x0')} x1 {rng(rows, 'x1')}")
 print("run1: states over time", "".join(str(int(float(r["state"]))) for r in rows[::10]))
-ok = len(engaged) > 0.3 * len(rows) and moved > 20 and not any(c.startswith("device ") or "device_fault" in c for c in faults)
+s = json.load(open(d + "/slave.json"))
+dc = s.get("device_counters", {})
+cpu = {r: json.load(open(f"{d}/{r}.json")).get("cpu", {}) for r in ("master", "slave")}
+print("run1: CAN counters " + ", ".join(f"{k} {dc.get(k)}" for k in ("syncs", "tpdo1", "pdo_missing", "pdo_late", "pdo_lost",
+      "rx_kernel_dropped", "rx_rejected", "heartbeat_lost", "own_stalls", "enabled", "tx_failed")))
+print(f"run1: slave loop {s['cycles']} cycles, overruns {s['overruns']}, lateness us {s['lateness_us']}; CPU per cycle us: "
+      + ", ".join(f"{r} process {c.get('process_cpu_per_cycle_us', float('nan')):.0f} (loop thread {c.get('loop_thread_cpu_per_cycle_us', float('nan')):.0f})" for r, c in cpu.items()))
+# Every TPDO that did not come in its SYNC window came later (late): none lost, none dropped by the kernel;
+# both drives enabled once.
+ok = (len(engaged) > 0.3 * len(rows) and moved > 20 and not any(c.startswith("device ") or "device_fault" in c for c in faults)
+      and dc.get("pdo_lost") == 0 and dc.get("rx_kernel_dropped") == 0 and dc.get("enabled") == 2 and dc.get("syncs", 0) > 0
+      and dc.get("tpdo1", 0) >= 2 * (dc.get("syncs", 0) - 50))
 print("ok   run1" if ok else "FAIL run1"); sys.exit(0 if ok else 1)
 PY
 kill "$drive_pid" 2>/dev/null; wait "$drive_pid" 2>/dev/null; drive_pid=""
 fi
 
 if [[ $runs == *2* ]]; then
-# 2. kill the drives at ~4 s, restart at ~5.5 s: safe within 3 heartbeat periods, re-engaged after
-start_drive
+# 2. kill -9 the drives at ~6 s, restart 1.5 s later from their state file: safe within 3 heartbeat
+#    periods; the drives come back in Fault (their RPDO deadline expired while they were away) and the
+#    adapter brings them back through fault reset; the slave re-engages through alignment
+rm -f "$state"; start_drive
 "$bin/teleop" run "$src/examples/scara_can.yaml" --out "$out/run2" --duration 12 --quiet &
 run=$!
 sleep 6
@@ -85,10 +101,19 @@ if re is not None:
         step = max(step, abs(float(b["u0"]) - float(a["u0"])), abs(float(b["u1"]) - float(a["u1"])))
 faults = [f["cause"] for f in m.get("faults", [])]
 hb = [c for c in faults if "heartbeat lost node" in c]
+rpdo_timeout = [c for c in faults if "code 0x8250 (RPDO timeout)" in c]
+dc = json.load(open(d + "/slave.json")).get("device_counters", {})
+# A jump is a step well beyond what the engaged loop itself makes: compare with the largest step in
+# the second before the kill (same run).
+before = [r for r in rows if t_kill - 1.0 <= float(r["t_mono_s"]) < t_kill and st(r) == 2]
+step_before = max((max(abs(float(b["u0"]) - float(a["u0"])), abs(float(b["u1"]) - float(a["u1"])))
+                   for a, b in zip(before, before[1:])), default=float("nan"))
 print(f"run2: safe {dt_ms:.0f} ms after the kill (heartbeat 200 ms: 3 periods = 600 ms; /proc/uptime has 10 ms steps), "
       f"re-engaged {'%.2f s after the restart' % (float(after_restart[re]['t_mono_s']) - t_restart) if re is not None else 'NEVER'}, "
-      f"largest command step around re-engagement {step:.3f} V, heartbeat faults {hb[:2]}")
-ok = dt_ms <= 600 + 10 and re is not None and len(hb) > 0
+      f"largest command step around re-engagement {step:.3f} V (engaged, the second before the kill: {step_before:.3f} V), heartbeat faults {hb[:2]}, drive faults on return {rpdo_timeout[:2]}, "
+      f"fault_resets {dc.get('fault_resets')}, enabled {dc.get('enabled')} (after a fault reset {dc.get('enabled_after_fault_reset')})")
+ok = (dt_ms <= 600 + 10 and re is not None and len(hb) > 0 and len(rpdo_timeout) > 0
+      and dc.get("enabled_after_fault_reset", 0) >= 2 and step <= max(3 * step_before, 2.0))
 print("ok   run2" if ok else "FAIL run2"); sys.exit(0 if ok else 1)
 PY
 kill "$drive_pid" 2>/dev/null; wait "$drive_pid" 2>/dev/null; drive_pid=""
@@ -96,7 +121,7 @@ fi
 
 if [[ $runs == *3* ]]; then
 # 3. EMCY on node 2 at 4 s: safe, cause with the code
-start_drive --fault-node 2 --emcy-at 4 --emcy-code 0x2310
+rm -f "$state"; start_drive --fault-node 2 --emcy-at 4 --emcy-code 0x2310
 "$bin/teleop" run "$src/examples/scara_can.yaml" --out "$out/run3" --duration 7 --quiet
 echo "run3: teleop run exit $?"
 check "$out/run3" <<'PY'

@@ -1,8 +1,11 @@
 #pragma once
 // Hardware behind read()/write() returning a status, never throwing in the loop (ros2_control).
 #include "teleop/core/types.hpp"
+#include <cstdint>
 #include <string>
 #include <string_view>
+#include <utility>
+#include <vector>
 
 namespace teleop::hw {
 
@@ -30,6 +33,9 @@ class Device {
   /// Why the device last reported a non-Ok status, in words ("heartbeat lost node 2 ...");
   /// empty when it has nothing to say. Read by the node when a status is not Ok.
   virtual std::string fault_cause() const { return {}; }
+  /// Named counters for the run's summary (<role>.json "device_counters"): frames, lost PDOs,
+  /// fault resets ...; empty for a device that keeps none (the simulated ones). Not in the loop.
+  virtual std::vector<std::pair<std::string, std::uint64_t>> summary_counters() const { return {}; }
 };
 
 }  // namespace teleop::hw

@@ -102,6 +102,7 @@ class Node {
   std::uint64_t first_seq() const { return first_seq_; }
   std::uint64_t last_seq() const { return have_remote_ ? remote_.hdr.seq : 0; }
   std::uint64_t device_errors() const { return device_errors_; }
+  const hw::Device& device() const { return *device_; }
   /// Times the remote's sequence restarted (a new incarnation of the peer, accepted while the
   /// link was down: see cycle()).
   std::uint64_t remote_restarts() const { return remote_restarts_; }

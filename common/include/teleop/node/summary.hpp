@@ -16,6 +16,8 @@ class SummaryBuilder {
   void finish(const Node& node, const core::LoopStats& loop, const std::string& policy, std::uint64_t log_dropped,
               bool stopped_by_peer, bool interrupted);
   const nlohmann::json& json() const { return j_; }
+  /// An extra key (after finish()), e.g. a live run's CPU time.
+  void set(const std::string& key, nlohmann::json value) { j_[key] = std::move(value); }
   /// Writes atomically (temp file + rename) so a crash never leaves half a summary.
   void write(const std::string& path) const;
 

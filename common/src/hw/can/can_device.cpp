@@ -288,6 +288,42 @@ const CanCounters& CanDevice::counters() const {
   return c_;
 }
 
+std::vector<std::pair<std::string, std::uint64_t>> CanDevice::summary_counters() const {
+  const CanCounters& c = counters();
+  DriveCounters sum;
+  for (const auto& d : clients_) {
+    const DriveCounters& n = d.counters();
+    sum.tpdo1 += n.tpdo1;
+    sum.fault_resets += n.fault_resets;
+    sum.enabled_after_fault_reset += n.enabled_after_fault_reset;
+    sum.enabled_count += n.enabled_count;
+    sum.own_stalls += n.own_stalls;
+    sum.sdo_skipped += n.sdo_skipped;
+  }
+  return {{"rx", c.rx},
+          {"tx", c.tx},
+          {"tx_failed", c.tx_failed},
+          {"rx_accepted", c.rx_accepted},
+          {"rx_rejected", c.rx_rejected},
+          {"rx_kernel_dropped", c.rx_kernel_dropped},
+          {"error_frames", c.error_frames},
+          {"syncs", c.syncs},
+          {"tpdo1", sum.tpdo1},
+          {"pdo_missing", c.pdo_missing},
+          {"pdo_late", c.pdo_late},
+          {"pdo_lost", c.pdo_missing >= c.pdo_late ? c.pdo_missing - c.pdo_late : 0},
+          {"heartbeat_lost", c.heartbeat_lost},
+          {"emcy", c.emcy},
+          {"faults", c.faults},
+          {"enabled", sum.enabled_count},
+          {"fault_resets", sum.fault_resets},
+          {"enabled_after_fault_reset", sum.enabled_after_fault_reset},
+          {"own_stalls", sum.own_stalls},
+          {"sdo_timeouts", c.sdo_timeouts},
+          {"sdo_aborts", c.sdo_aborts},
+          {"sdo_skipped", sum.sdo_skipped}};
+}
+
 std::string CanDevice::describe() const {
   std::string s;
   for (const auto& d : clients_) {

@@ -103,6 +103,9 @@ class CanDevice : public Device {
   bool all_enabled() const;
   const CanCounters& counters() const;
   std::string fault_cause() const override { return cause_; }
+  /// counters() plus the per-node sums that say how the run went: tpdo1, pdo_lost (= pdo_missing −
+  /// pdo_late), fault_resets, enabled_after_fault_reset, own_stalls, sdo_skipped.
+  std::vector<std::pair<std::string, std::uint64_t>> summary_counters() const override;
   /// The fault events so far (at most the newest 256).
   const std::vector<FaultEvent>& faults() const { return events_; }
   const DriveClient& node(std::size_t i) const { return clients_[i]; }
