@@ -138,7 +138,9 @@ std::uint16_t DriveClient::next_controlword(std::int64_t now_ns) {
 }
 
 void DriveClient::on_sync(std::int64_t /*now_ns*/) {
-  if (!rpdo_due()) return;
+  // Not while Starting: the drive answers SYNCs only once it has acted on our NMT start, so the
+  // windows before its first TPDO say nothing about lost PDOs.
+  if (!rpdo_due() || phase_ == Phase::Starting) return;
   if (sync_seen_ && tpdo1_in_window_ == 0) ++c_.pdo_missing;
   sync_seen_ = true;
   tpdo1_in_window_ = 0;
