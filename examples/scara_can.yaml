@@ -10,10 +10,12 @@
 # priority than the nodes (80) when they run SCHED_FIFO on the same cores, e.g. `chrt -f 85 ...`.
 # The node stays out of engagement (device not ready) until both drives are operation enabled;
 # heartbeat loss, an EMCY or a drive fault put it in its safe state with the cause in metrics.json.
+# With `--state-file drives.state` a killed and restarted teleop-candrive comes back as a drive that
+# was cut off the bus: in Fault (EMCY 0x8250, RPDO timeout), and the adapter fault-resets it.
 experiment: {name: scara_can, duration_s: 5, seed: 1}
 dds: {domain_id: auto, qos: udp, deadline_ms: 500, lease_ms: 1000, profile: localhost}  # lenient: TCG stalls
 master:
-  rate_hz: 200                # in the emulated VM: <= 200 Hz (TCG overruns, docs/devices.md), 1000 on hardware
+  rate_hz: 200                # in the emulated VM: <= 250 Hz (1 kHz needs ~2.7 ms of vCPU per cycle under TCG: docs/devices.md), 1000 on hardware
   stale_timeout_ms: 500
   device: {kind: sim, plant: scara}
   operator: {kind: sine, amplitude_rad: [0.3, 0.2], frequency_hz: 0.5}
