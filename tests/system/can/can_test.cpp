@@ -201,10 +201,12 @@ TEST(SystemCan, TwoJointsAt1kHzThenKillRestartAndEmcy) {
              return c;
            },
            [](hw::Status, const core::Measurement&) { return false; });
-  // Drain: 300 ms of read() only (no new SYNC), so every answer to a SYNC sent is in the counters.
+  // Drain: 150 ms of read() only (no new SYNC), so every answer to a SYNC sent is in the counters.
+  // Shorter than the drives' RPDO deadline (the heartbeat timeout, 200 ms): without RPDOs for longer
+  // they would take this master for dead and fault (EMCY 0x8250).
   {
     core::Measurement md;
-    for (const std::int64_t t_end = core::mono_ns() + 300'000'000; core::mono_ns() < t_end;) {
+    for (const std::int64_t t_end = core::mono_ns() + 150'000'000; core::mono_ns() < t_end;) {
       dev.read(md);
       ::usleep(1000);
     }
@@ -239,7 +241,9 @@ TEST(SystemCan, TwoJointsAt1kHzThenKillRestartAndEmcy) {
   drive->stop(SIGKILL);
   const std::int64_t killed = core::mono_ns();
   s = loop(dev, 2.0, [](double, hw::Status, const core::Measurement&) { return hold(); },
-           [](hw::Status st, const core::Measurement&) { return st == hw::Status::Fault; });
+           [&](hw::Status st, const core::Measurement&) {
+             return st == hw::Status::Fault && contains(dev.fault_cause(), "heartbeat lost node");
+           });
   const double detect_ms = core::ns_to_s(core::mono_ns() - killed) * 1e3;
   std::printf("kill: Fault after %.1f ms (heartbeat 100 ms, timeout 200 ms): %s\n", detect_ms, dev.fault_cause().c_str());
   EXPECT_TRUE(contains(dev.fault_cause(), "heartbeat lost node")) << dev.fault_cause();
