@@ -18,6 +18,7 @@
 #include <csignal>
 #include <cstdio>
 #include <fstream>
+#include <iterator>
 #include <random>
 #include <sstream>
 #include <string>
@@ -281,7 +282,23 @@ TEST(SystemCan, CandumpCapturesExactlyTheAdaptersFrames) {
   const std::string log = "/tmp/candump-adapter.log";
   // candump above everything else (SCHED_FIFO 90) with a large receive buffer: starved, it drops frames
   Child dump("/usr/bin/chrt", {"-f", "90", "/usr/bin/candump", "-r", "4194304", "-L", kIf}, log);
-  ::usleep(300'000);  // candump bound before the first frame
+  // candump bound before the first frame: under TCG its start (exec over 9p) can take longer than
+  // any fixed sleep, so probe until it shows a frame of ours (0x7FF: no CANopen object here).
+  {
+    SocketCan probe(kIf, {});
+    Frame f;
+    f.id = 0x7FF;
+    f.len = 0;
+    bool bound = false;
+    for (int i = 0; i < 100 && !bound; ++i) {  // <= 5 s
+      probe.send(f);
+      ::usleep(50'000);
+      std::ifstream in(log);
+      const std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+      bound = text.find("7FF#") != std::string::npos;
+    }
+    ASSERT_TRUE(bound) << "candump did not capture a probe frame within 5 s";
+  }
   Child drive(kBin + "/teleop-candrive", candrive_args(), "/tmp/candrive4.log");
   auto rec = std::make_unique<Recording>(std::make_unique<SocketCan>(kIf, filters_for_nodes({1, 2}, true)));
   Recording* r = rec.get();
