@@ -18,6 +18,7 @@
 #include <csignal>
 #include <cstdio>
 #include <fstream>
+#include <iterator>
 #include <random>
 #include <sstream>
 #include <string>
@@ -201,10 +202,12 @@ TEST(SystemCan, TwoJointsAt1kHzThenKillRestartAndEmcy) {
              return c;
            },
            [](hw::Status, const core::Measurement&) { return false; });
-  // Drain: 300 ms of read() only (no new SYNC), so every answer to a SYNC sent is in the counters.
+  // Drain: 150 ms of read() only (no new SYNC), so every answer to a SYNC sent is in the counters.
+  // Shorter than the drives' RPDO deadline (the heartbeat timeout, 200 ms): without RPDOs for longer
+  // they would take this master for dead and fault (EMCY 0x8250).
   {
     core::Measurement md;
-    for (const std::int64_t t_end = core::mono_ns() + 300'000'000; core::mono_ns() < t_end;) {
+    for (const std::int64_t t_end = core::mono_ns() + 150'000'000; core::mono_ns() < t_end;) {
       dev.read(md);
       ::usleep(1000);
     }
@@ -239,7 +242,9 @@ TEST(SystemCan, TwoJointsAt1kHzThenKillRestartAndEmcy) {
   drive->stop(SIGKILL);
   const std::int64_t killed = core::mono_ns();
   s = loop(dev, 2.0, [](double, hw::Status, const core::Measurement&) { return hold(); },
-           [](hw::Status st, const core::Measurement&) { return st == hw::Status::Fault; });
+           [&](hw::Status st, const core::Measurement&) {
+             return st == hw::Status::Fault && contains(dev.fault_cause(), "heartbeat lost node");
+           });
   const double detect_ms = core::ns_to_s(core::mono_ns() - killed) * 1e3;
   std::printf("kill: Fault after %.1f ms (heartbeat 100 ms, timeout 200 ms): %s\n", detect_ms, dev.fault_cause().c_str());
   EXPECT_TRUE(contains(dev.fault_cause(), "heartbeat lost node")) << dev.fault_cause();
@@ -277,7 +282,23 @@ TEST(SystemCan, CandumpCapturesExactlyTheAdaptersFrames) {
   const std::string log = "/tmp/candump-adapter.log";
   // candump above everything else (SCHED_FIFO 90) with a large receive buffer: starved, it drops frames
   Child dump("/usr/bin/chrt", {"-f", "90", "/usr/bin/candump", "-r", "4194304", "-L", kIf}, log);
-  ::usleep(300'000);  // candump bound before the first frame
+  // candump bound before the first frame: under TCG its start (exec over 9p) can take longer than
+  // any fixed sleep, so probe until it shows a frame of ours (0x7FF: no CANopen object here).
+  {
+    SocketCan probe(kIf, {});
+    Frame f;
+    f.id = 0x7FF;
+    f.len = 0;
+    bool bound = false;
+    for (int i = 0; i < 100 && !bound; ++i) {  // <= 5 s
+      probe.send(f);
+      ::usleep(50'000);
+      std::ifstream in(log);
+      const std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+      bound = text.find("7FF#") != std::string::npos;
+    }
+    ASSERT_TRUE(bound) << "candump did not capture a probe frame within 5 s";
+  }
   Child drive(kBin + "/teleop-candrive", candrive_args(), "/tmp/candrive4.log");
   auto rec = std::make_unique<Recording>(std::make_unique<SocketCan>(kIf, filters_for_nodes({1, 2}, true)));
   Recording* r = rec.get();
