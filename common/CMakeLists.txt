@@ -18,7 +18,7 @@ endfunction()
 # Unity builds (CMAKE_UNITY_BUILD, on in scripts/test.sh: about half the CPU time of a clean build)
 # batch sources into one translation unit. These files keep file-local names that another file of
 # the same module also uses, so they compile on their own.
-set_source_files_properties(src/plant/scara.cpp src/hw/can/master.cpp src/metrics/report.cpp src/emulator/relay.cpp
+set_source_files_properties(src/plant/scara.cpp
                             PROPERTIES SKIP_UNITY_BUILD_INCLUSION ON)
 teleop_module(core    DEPS Eigen3::Eigen yaml-cpp spdlog::spdlog nlohmann_json::nlohmann_json Threads::Threads)
 teleop_module(net     DEPS teleop::core)

@@ -31,7 +31,6 @@
 namespace teleop::emulator {
 namespace {
 
-constexpr std::int64_t kNever = std::numeric_limits<std::int64_t>::max();
 constexpr std::size_t kMaxSamples = 2'000'000;  // per statistic; beyond it the percentiles use the first ones
 constexpr int kMaxBurst = 256;                  // frames read per pass, so that releases are not starved
 
@@ -333,7 +332,7 @@ int run_link(const LinkOptions& opt, std::atomic<bool>& stop) {
   if (!rt.warning.empty()) spdlog::warn("netem link: {}", rt.warning);
 
   const std::int64_t epoch = core::mono_ns();
-  const std::int64_t end = opt.duration_s > 0 ? epoch + core::s_to_ns(opt.duration_s) : kNever;
+  const std::int64_t end = opt.duration_s > 0 ? epoch + core::s_to_ns(opt.duration_s) : core::kNeverNs;
   Forwarder m2s("m2s", a, b, opt.m2s, opt.seed_m2s, epoch, opt);
   Forwarder s2m("s2m", b, a, opt.s2m, opt.seed_s2m, epoch, opt);
   spdlog::info("netem link: {} -> {} [{}], {} -> {} [{}]{}", a.name(), b.name(), schedule_words(opt.m2s), b.name(),

@@ -31,7 +31,6 @@ namespace {
 // What one sample costs on the wire for `rate`: the inline link's and the virtual runner's figure.
 constexpr std::size_t kWireBytes = net::kStateWireBytes;
 static_assert(sizeof(teleop_msg_State) == sizeof(core::StateMsg), "the DDS sample and core::StateMsg differ in size");
-constexpr std::int64_t kNever = std::numeric_limits<std::int64_t>::max();
 
 struct Held {
   teleop_msg_State s;
@@ -63,7 +62,7 @@ struct Lane {
   std::int64_t last_adj_ns = std::numeric_limits<std::int64_t>::min();
   double delay_sum_ms = 0, delay_max_ms = 0;
   std::uint64_t released = 0;
-  std::int64_t target_ns = kNever;  // what the release thread is sleeping towards
+  std::int64_t target_ns = core::kNeverNs;  // what the release thread is sleeping towards
   bool closed = false;              // no more ingest (shutdown)
   bool done = false;                // release thread: exit
   // Declared last, destroyed first: deleting the reader waits for a running listener, which uses
@@ -170,8 +169,8 @@ struct Lane {
     std::unique_lock<std::mutex> lk(mu);
     while (!done) {
       const std::int64_t next = line.next_release_ns();
-      if (next == kNever) {
-        target_ns = kNever;
+      if (next == core::kNeverNs) {
+        target_ns = core::kNeverNs;
         cv.wait_for(lk, std::chrono::milliseconds(20));
         continue;
       }

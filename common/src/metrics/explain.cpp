@@ -32,13 +32,13 @@ std::string signal_name(int sig) {
   return abbrev ? std::string("SIG") + abbrev : "signal " + std::to_string(sig);
 }
 
-namespace {
-
 json read_json_file(const std::string& path) {
   std::ifstream in(path);
   if (!in) return json();
   return json::parse(in, nullptr, /*allow_exceptions=*/false);
 }
+
+namespace {
 
 // Faults of a node whose summary is missing (it died): every entry into safe or fault in its log.
 json faults_from_log(const std::string& csv, const std::string& role) {

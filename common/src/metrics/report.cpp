@@ -43,11 +43,6 @@ int run_script(const std::vector<std::string>& script_args, const std::string& b
 
 bool has(const std::string& dir, const char* f) { return fs::exists(fs::path(dir) / f); }
 
-nlohmann::json read_json_file(const std::string& path) {
-  std::ifstream in(path);
-  if (!in) return nlohmann::json();
-  return nlohmann::json::parse(in, nullptr, /*allow_exceptions=*/false);
-}
 
 // How a by-hand run ended, from what each node wrote: a node without a summary did not finish.
 RunEnd end_from_summaries(const std::string& dir) {

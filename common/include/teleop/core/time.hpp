@@ -4,6 +4,9 @@
 
 namespace teleop::core {
 
+/// A CLOCK_MONOTONIC time that never comes (no deadline, nothing due).
+inline constexpr std::int64_t kNeverNs = INT64_MAX;
+
 constexpr std::int64_t kNsPerS = 1'000'000'000;
 
 inline std::int64_t now_ns(clockid_t clk = CLOCK_MONOTONIC) {

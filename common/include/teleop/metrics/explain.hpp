@@ -35,6 +35,9 @@ struct RunEnd {
 /// "SIGKILL" for 9 etc. (strsignal's abbreviation), "signal N" when unknown.
 std::string signal_name(int sig);
 
+/// A run directory's JSON file, or a discarded/null value when it is missing or unreadable.
+nlohmann::json read_json_file(const std::string& path);
+
 /// Adds to `m` (from compute_metrics(dir, cfg, ...)): completed, ended, run_s, netem_words,
 /// security, arrivals (per direction: arrivals, accepted, rejected share and by cause),
 /// one_way_ms_all, and faults of nodes without a summary (from their CSV state column).

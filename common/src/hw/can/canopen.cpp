@@ -12,12 +12,13 @@ FrameError check_plain(const Frame& f) {
   if (f.len > 8) return FrameError::BadLength;
   return FrameError::Ok;
 }
+}  // namespace
+
 std::string hex(std::uint32_t v, int digits) {
   char buf[16];
   std::snprintf(buf, sizeof buf, "0x%0*X", digits, static_cast<unsigned>(v));
   return buf;
 }
-}  // namespace
 
 CobId classify(std::uint32_t id) {
   if (id > 0x7FF) return {Function::Unknown, 0};

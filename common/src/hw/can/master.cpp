@@ -9,11 +9,6 @@
 namespace teleop::hw::can {
 
 namespace {
-std::string hex(std::uint32_t v, int digits) {
-  char buf[16];
-  std::snprintf(buf, sizeof buf, "0x%0*X", digits, static_cast<unsigned>(v));
-  return buf;
-}
 std::string object(std::uint16_t index, std::uint8_t sub) { return hex(index, 4) + ":" + hex(sub, 2).substr(2); }
 std::int64_t ms_ns(double ms) { return static_cast<std::int64_t>(ms * 1e6); }
 

@@ -76,6 +76,8 @@ Frame encode_emcy(const Emcy& e);
 FrameError decode_emcy(const Frame& f, Emcy& out);
 /// Readable text of an emergency code (CiA 301 table 21 and CiA 402 codes), e.g. 0x2310 ->
 /// "continuous over-current"; unknown codes are named by their class ("current, device output").
+/// "0x2310": v in hexadecimal with `digits` digits, for messages.
+std::string hex(std::uint32_t v, int digits);
 std::string emcy_code_text(std::uint16_t code);
 /// The bits set in the error register, e.g. "generic, current".
 std::string error_register_text(std::uint8_t reg);
