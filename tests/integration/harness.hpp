@@ -202,10 +202,11 @@ inline bool is_timing_trip(const std::string& cause) {
 /// Reads run_dir/{master,slave}.{json,csv} and config.yaml (as `teleop run` writes them). A fault is
 /// explained when (1) its cause is a timing trip (is_timing_trip) and (2) a loop of the run (this
 /// node's or its peer's: a stalled sender starves the receiver) stalled for at least half the trip's
-/// bound B within the B before the trip. B = the largest of the node's stale_timeout_ms and the
+/// own bound (deadline_ms for deadline_missed, lease_ms for liveliness_lost, else the node's
+/// stale_timeout_ms) within the B before the trip. B = the largest of the node's stale_timeout_ms and the
 /// DDS deadline_ms and lease_ms of config.yaml: each trip means nothing valid arrived for its own
-/// bound, so the window [t - B, t] holds the silence whatever tripped. Half of B: what stops a
-/// SCHED_FIFO loop for B/2 stops the rest of the VM with it (the receive threads, the emulator),
+/// bound, so the window [t - B, t] holds the silence whatever tripped. Half the own bound: what stops a
+/// SCHED_FIFO loop for that long stops the rest of the VM with it (the receive threads, the emulator),
 /// and their share of the stall is not in the loop's log; a trip with no such stall (a lost link, a
 /// dead peer, a device fault, an e-stop, a scheme event) stays unexplained.
 /// Faults whose cause contains one of `expected` (what the test itself did: "stop signal" for a
@@ -268,6 +269,10 @@ inline FaultAudit audit_faults(const std::string& run_dir, const std::vector<std
         continue;
       }
       const double bound_ms = std::max({stale_ms[n], deadline_ms, lease_ms});
+      // The trip's own bound: a deadline trip needs only deadline_ms of silence, not the largest.
+      const double own_ms = cause.find("deadline_missed") != std::string::npos ? deadline_ms
+                            : cause.find("liveliness_lost") != std::string::npos ? lease_ms
+                                                                                 : stale_ms[n];
       const Stall* best = nullptr;
       for (const auto& st : stalls) {
         // Overlaps [t - B, t] (+ 5 ms: the trip is acted on in the first cycle after the stall).
@@ -275,14 +280,14 @@ inline FaultAudit audit_faults(const std::string& run_dir, const std::vector<std
         if (in_window && (best == nullptr || st.ms() > best->ms())) best = &st;
       }
       char tail[160];
-      if (best != nullptr && best->ms() >= bound_ms / 2) {
+      if (best != nullptr && best->ms() >= own_ms / 2) {
         std::snprintf(tail, sizeof tail, ": %s loop stalled %.1f ms, from %.1f to %+.1f ms of the trip (bound %.0f ms)",
                       best->node.c_str(), best->ms(), (best->from_mono_s - t_mono) * 1e3,
-                      (best->to_mono_s - t_mono) * 1e3, bound_ms);
+                      (best->to_mono_s - t_mono) * 1e3, own_ms);
         a.explained.push_back(what + tail);
       } else {
-        std::snprintf(tail, sizeof tail, ": longest loop stall in the %.0f ms before it %.1f ms, below half the bound",
-                      bound_ms, best ? best->ms() : 0.0);
+        std::snprintf(tail, sizeof tail, ": longest loop stall in the %.0f ms before it %.1f ms, below half its %.0f ms bound",
+                      bound_ms, best ? best->ms() : 0.0, own_ms);
         a.unexplained.push_back(what + tail);
       }
     }

@@ -6,7 +6,6 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
-#include <functional>
 #include <iostream>
 
 #include "harness.hpp"
@@ -41,13 +40,6 @@ LiveRun teleop_run(const harness::TempDir& tmp, const std::string& name, const s
   return ::testing::AssertionFailure() << "exit " << run.r.exit_code << "\n" << run.r.output;
 }
 
-// The machine is shared: a live run whose numbers miss is retried once.
-LiveRun with_one_retry(const std::function<LiveRun(int)>& attempt, const std::function<bool(const LiveRun&)>& good) {
-  LiveRun first = attempt(0);
-  if (good(first)) return first;
-  return attempt(1);
-}
-
 double num(const nlohmann::json& j) { return j.is_number() ? j.get<double>() : NAN; }
 
 const std::vector<std::string> kLongStale = {"--set", "master.stale_timeout_ms=2000", "--set",
@@ -61,12 +53,9 @@ TEST(InlineMode, DelayAndLossRealizedWithoutAnEmulatorProcess) {
   std::vector<std::string> args = {"--duration", "5", "--netem-m2s", "delay 50ms loss 20%", "--netem-s2m",
                                    "delay 50ms", "--set", "network.mode=inline"};
   args.insert(args.end(), kLongStale.begin(), kLongStale.end());
-  const LiveRun run = with_one_retry(
-      [&](int i) { return teleop_run(tmp, "inline" + std::to_string(i), args); },
-      [](const LiveRun& r) {
-        return completed(r) && std::abs(num(r.m["loss"]["m2s"]) - 0.20) <= 0.03 &&
-               std::abs(num(r.m["one_way_ms"]["m2s"]["p50"]) - 50.5) <= 1.5;
-      });
+  // One run, no retry: the figures below are medians and a share over ~5000 samples, which a host
+  // stall of some ms moves by far less than their bounds (stated at each).
+  const LiveRun run = teleop_run(tmp, "inline", args);
   ASSERT_TRUE(completed(run));
   const auto& m = run.m;
   std::cout << "[ measured ] inline: one-way p50 m2s " << num(m["one_way_ms"]["m2s"]["p50"]) << " ms, s2m "
@@ -75,10 +64,12 @@ TEST(InlineMode, DelayAndLossRealizedWithoutAnEmulatorProcess) {
   // Two processes only: no relay, no emulator output.
   EXPECT_FALSE(std::filesystem::exists(run.out + "/netem.log"));
   EXPECT_FALSE(std::filesystem::exists(run.out + "/netem.json"));
-  // The configured delay, counted from the sender's stamp, plus at most about a cycle of pick-up.
+  // The configured delay, counted from the sender's stamp, plus at most about a cycle of pick-up
+  // (p50: 50 ms + half a 1 ms cycle on average; ±1.5 ms leaves a cycle of slack either way).
   EXPECT_NEAR(num(m["one_way_ms"]["m2s"]["p50"]), 50.5, 1.5) << m.dump(2);
   EXPECT_NEAR(num(m["one_way_ms"]["s2m"]["p50"]), 50.5, 1.5) << m.dump(2);
   EXPECT_NEAR(num(m["rtt_ms"]["p50"]), 101.0, 3.0) << m.dump(2);
+  // Binomial: sd = sqrt(0.2 * 0.8 / 5000) = 0.0057, so ±0.03 is more than 5 sd.
   EXPECT_NEAR(num(m["loss"]["m2s"]), 0.20, 0.03) << m.dump(2);
   EXPECT_LT(num(m["loss"]["s2m"]), 0.01) << m.dump(2);
   // Each receiving node's account of its direction.
@@ -98,19 +89,17 @@ TEST(PhaseLock, MasterUsesTheReplyWithinItsOwnCycle) {
   // Without phase lock each side picks the other's sample up at its next cycle: the round trip a
   // node measures is about one period (1 ms) or more. Phase-locked, the reply to this cycle's
   // sample is used in this cycle: well under a period.
-  const LiveRun run = with_one_retry(
-      [&](int i) {
-        return teleop_run(tmp, "locked" + std::to_string(i), {"--duration", "3", "--set", "dds.phase_lock=true"});
-      },
-      [](const LiveRun& r) {
-        // A host stall longer than the 50 ms staleness limit trips the watchdog in either mode: retried.
-        if (r.m.is_object() && !r.m["faults"].empty()) std::cout << "[ faults ] " << r.m["faults"].dump() << "\n";
-        return completed(r) && num(r.m["rtt_ms"]["p50"]) < 0.9 && r.m["faults"].empty();
-      });
+  // One run, no retry. A host stall longer than the 50 ms staleness limit trips the watchdog in
+  // either mode; such a trip is reported, not failed (harness::audit_faults). Any other fault
+  // (a trip without a measured stall: the lock starving a side) fails the test.
+  const LiveRun run = teleop_run(tmp, "locked", {"--duration", "3", "--set", "dds.phase_lock=true"});
   ASSERT_TRUE(completed(run));
   std::cout << "[ measured ] phase-locked rtt p50 " << num(run.m["rtt_ms"]["p50"]) << " ms, p99 "
             << num(run.m["rtt_ms"]["p99"]) << " ms\n";
+  // The median of ~3000 round trips: a stall moves a few hundred samples at most, not the median.
   EXPECT_LT(num(run.m["rtt_ms"]["p50"]), 0.9) << run.m.dump(2);
-  EXPECT_EQ(run.m["faults"].size(), 0U) << run.m.dump(2);  // the watchdog saw a healthy link
+  const harness::FaultAudit audit = harness::audit_faults(run.out);
+  EXPECT_TRUE(audit.all_explained()) << "a fault no host stall explains:\n" << audit.text() << run.m.dump(2);
+  if (audit.faults() > 0) std::cout << "[ stalled  ] " << audit.faults() << " fault(s) during host stalls\n" << audit.text();
   EXPECT_GT(num(run.m["cycles"]["master"]), 2500.0) << run.m.dump(2);
 }

@@ -5,6 +5,9 @@
 #include <sched.h>
 #include <spdlog/spdlog.h>
 
+#include <array>
+#include <atomic>
+#include <chrono>
 #include <algorithm>
 #include <cstring>
 #include <filesystem>
@@ -28,7 +31,6 @@
 namespace teleop::emulator {
 namespace {
 
-constexpr std::int64_t kNever = std::numeric_limits<std::int64_t>::max();
 constexpr std::size_t kMaxSamples = 2'000'000;  // per statistic; beyond it the percentiles use the first ones
 constexpr int kMaxBurst = 256;                  // frames read per pass, so that releases are not starved
 
@@ -86,13 +88,33 @@ class Forwarder {
       }
       if (!read_burst()) break;
       release_due(core::mono_ns());
+      publish_live();
     }
+  }
+
+  // The counters for netem_live.json, copied where the main thread can read them (relaxed stores:
+  // a few per pass, nothing waits).
+  void publish_live() noexcept {
+    const auto& st = channel_.stats();
+    live_[0].store(st.sent, std::memory_order_relaxed);
+    live_[1].store(st.dropped, std::memory_order_relaxed);
+    live_[2].store(st.duplicated, std::memory_order_relaxed);
+    live_[3].store(st.reordered, std::memory_order_relaxed);
+    live_[4].store(released_, std::memory_order_relaxed);
+    live_[5].store(overflow_ + too_big_ + send_busy_ + send_errors_, std::memory_order_relaxed);
+  }
+  nlohmann::json live() const {
+    auto v = [&](int i) { return live_[i].load(std::memory_order_relaxed); };
+    return {{"received", v(0)}, {"dropped", v(1)}, {"duplicated", v(2)}, {"reordered", v(3)},
+            {"released", v(4)}, {"emulator_drops", v(5)},
+            {"loss", v(0) ? static_cast<double>(v(1)) / static_cast<double>(v(0)) : 0.0}};
   }
 
   // Busy-poll mode: one pass without sleeping. false: stop (failure).
   bool poll_once() {
     if (!read_burst()) return false;
     release_due(core::mono_ns());
+    publish_live();
     return true;
   }
 
@@ -232,6 +254,7 @@ class Forwarder {
   std::uint64_t frames_ = 0, released_ = 0, overflow_ = 0, too_big_ = 0, send_busy_ = 0, send_errors_ = 0,
                 bytes_in_ = 0;
   bool failed_ = false;
+  std::array<std::atomic<std::uint64_t>, 6> live_{};
 };
 
 // The netem words of a schedule, for the start-up line.
@@ -241,27 +264,48 @@ std::string schedule_words(const net::Schedule& sc) {
   return w;
 }
 
+// netem_live.json: the counters so far (the web view shows them; link mode has no DDS participant
+// for the relay's teleop_netem_stats topic).
+void write_live(const Forwarder& m2s, const Forwarder& s2m, const std::string& out_dir, std::int64_t epoch) {
+  nlohmann::json lj{{"mode", "link"}, {"t_s", core::ns_to_s(core::mono_ns() - epoch)}, {"m2s", m2s.live()}, {"s2m", s2m.live()}};
+  core::write_file_atomic(out_dir + "/netem_live.json", lj.dump() + "\n");
+}
+
 // Forwards both directions until `stop` or `end`: one thread each, or (busy_poll) one thread for
 // both, never sleeping, at SCHED_OTHER: the nodes' SCHED_FIFO threads preempt it the moment they
-// wake, so it only takes otherwise idle CPU time.
-void forward_frames(Forwarder& m2s, Forwarder& s2m, bool busy_poll, std::int64_t end, std::atomic<bool>& stop) {
+// wake, so it only takes otherwise idle CPU time. Meanwhile this thread writes netem_live.json
+// every 0.5 s.
+void forward_frames(Forwarder& m2s, Forwarder& s2m, const LinkOptions& opt, std::int64_t end, std::int64_t epoch,
+                    std::atomic<bool>& stop) {
   std::atomic<bool> halt{false};
-  if (busy_poll) {
-    std::thread t([&] {
+  std::atomic<int> forwarding{opt.busy_poll ? 1 : 2};
+  std::vector<std::thread> ts;
+  if (opt.busy_poll) {
+    ts.emplace_back([&] {
       sched_param sp{};
       (void)pthread_setschedparam(pthread_self(), SCHED_OTHER, &sp);
       while (!stop.load(std::memory_order_relaxed) && core::mono_ns() < end) {
         if (!m2s.poll_once() || !s2m.poll_once()) break;
         core::cpu_relax();
       }
+      --forwarding;
     });
-    t.join();
-    return;
+  } else {
+    ts.emplace_back([&] {
+      m2s.run(stop, halt, end);
+      --forwarding;
+    });
+    ts.emplace_back([&] {
+      s2m.run(stop, halt, end);
+      --forwarding;
+    });
   }
-  std::thread t1([&] { m2s.run(stop, halt, end); });
-  std::thread t2([&] { s2m.run(stop, halt, end); });
-  t1.join();
-  t2.join();
+  for (int k = 0; forwarding.load() > 0; ++k) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(50));
+    if (k % 10 == 9) write_live(m2s, s2m, opt.out_dir, epoch);
+  }
+  for (auto& t : ts) t.join();
+  write_live(m2s, s2m, opt.out_dir, epoch);
 }
 
 }  // namespace
@@ -288,13 +332,13 @@ int run_link(const LinkOptions& opt, std::atomic<bool>& stop) {
   if (!rt.warning.empty()) spdlog::warn("netem link: {}", rt.warning);
 
   const std::int64_t epoch = core::mono_ns();
-  const std::int64_t end = opt.duration_s > 0 ? epoch + core::s_to_ns(opt.duration_s) : kNever;
+  const std::int64_t end = opt.duration_s > 0 ? epoch + core::s_to_ns(opt.duration_s) : core::kNeverNs;
   Forwarder m2s("m2s", a, b, opt.m2s, opt.seed_m2s, epoch, opt);
   Forwarder s2m("s2m", b, a, opt.s2m, opt.seed_s2m, epoch, opt);
   spdlog::info("netem link: {} -> {} [{}], {} -> {} [{}]{}", a.name(), b.name(), schedule_words(opt.m2s), b.name(),
                a.name(), schedule_words(opt.s2m),
                opt.duration_s > 0 ? fmt::format(", for {} s", opt.duration_s) : std::string(", until SIGINT/SIGTERM"));
-  forward_frames(m2s, s2m, opt.busy_poll, end, stop);
+  forward_frames(m2s, s2m, opt, end, epoch, stop);
   m2s.close_trace();
   s2m.close_trace();
   nlohmann::json nj;

@@ -43,11 +43,6 @@ int run_script(const std::vector<std::string>& script_args, const std::string& b
 
 bool has(const std::string& dir, const char* f) { return fs::exists(fs::path(dir) / f); }
 
-nlohmann::json read_json_file(const std::string& path) {
-  std::ifstream in(path);
-  if (!in) return nlohmann::json();
-  return nlohmann::json::parse(in, nullptr, /*allow_exceptions=*/false);
-}
 
 // How a by-hand run ended, from what each node wrote: a node without a summary did not finish.
 RunEnd end_from_summaries(const std::string& dir) {
@@ -108,6 +103,11 @@ std::string merge_node_pair(const std::string& a, const std::string& b, const st
   copy(sdir, "slave.csv");
   copy(sdir, "slave.json");
   copy(sdir, "slave.log");
+  // The emulator's account, when its files were copied beside either node's (it ran on a third
+  // host, or on one of the two): metrics.json's `netem` and the traces.
+  for (const char* f : {"netem.json", "netem_m2s.csv", "netem_s2m.csv", "link_m2s.csv", "link_s2m.csv"}) {
+    copy(has(mdir, f) ? mdir : sdir, f);
+  }
   fs::copy_file(cfg_path, fs::path(out) / "config.yaml", fs::copy_options::overwrite_existing, ec);
   if (ec) throw core::ConfigError("report: cannot copy " + cfg_path + ": " + ec.message());
   const setup::ExperimentConfig cfg = setup::load_experiment(out + "/config.yaml", {});

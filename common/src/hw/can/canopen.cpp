@@ -12,12 +12,13 @@ FrameError check_plain(const Frame& f) {
   if (f.len > 8) return FrameError::BadLength;
   return FrameError::Ok;
 }
+}  // namespace
+
 std::string hex(std::uint32_t v, int digits) {
   char buf[16];
   std::snprintf(buf, sizeof buf, "0x%0*X", digits, static_cast<unsigned>(v));
   return buf;
 }
-}  // namespace
 
 CobId classify(std::uint32_t id) {
   if (id > 0x7FF) return {Function::Unknown, 0};
@@ -162,6 +163,8 @@ std::string emcy_code_text(std::uint16_t code) {
     case 0x8130: return "life guard or heartbeat error";
     case 0x8140: return "recovered from bus off";
     case 0x8210: return "PDO not processed due to length error";
+    case 0x8220: return "PDO length exceeded";
+    case 0x8250: return "RPDO timeout";
     case 0x8611: return "following error";
     case 0x9000: return "external error";
     case 0xFF00: return "device specific";
