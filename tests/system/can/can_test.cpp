@@ -405,7 +405,18 @@ TEST(SystemCan, RandomFramesOnTheBusAreCountedAndRejected) {
     if (node == 1 || node == 2 || f.id == 0x000 || f.id == 0x080) ++pass_filter;
     if (i % 64 == 0) dev.service();  // drain well before the socket's receive buffer fills
   }
-  for (int i = 0; i < 50; ++i) {
+  // Drain until every frame the kernel filter let through is accounted for (received or counted as
+  // dropped by the kernel), bounded by 5 s: under TCG the last frames' softirq delivery can lag the
+  // send loop by tens of ms (a fixed 50 ms drain once left 54 of 50860 unread).
+  const auto seen = [&] {
+    const CanCounters& k = dev.counters();
+    return (k.rx - c0.rx) + (k.rx_kernel_dropped - c0.rx_kernel_dropped);
+  };
+  for (int i = 0; i < 5000 && seen() < pass_filter; ++i) {
+    dev.service();
+    ::usleep(1000);
+  }
+  for (int i = 0; i < 20; ++i) {  // and 20 ms more: a frame beyond the expected count would show here
     dev.service();
     ::usleep(1000);
   }
