@@ -9,6 +9,7 @@
 #include <sstream>
 
 #include "teleop/core/error.hpp"
+#include "teleop/core/file.hpp"
 
 namespace teleop::control {
 
@@ -126,12 +127,13 @@ CantileverHinfSlave make_cantilever_hinf(const CantileverHinfParams& p, const st
     std::error_code ec;
     std::filesystem::create_directories(cache_dir, ec);
     const nlohmann::json j{{"hash", hash}, {"y", design_json(dy)}, {"z", design_json(dz)}};
-    const std::filesystem::path tmp = file.string() + ".tmp";
-    {
-      std::ofstream out(tmp);
-      out << std::setprecision(17) << j.dump(1);
+    std::ostringstream text;
+    text << std::setprecision(17) << j.dump(1);
+    try {
+      core::write_file_atomic(file.string(), text.str());
+    } catch (const core::ConfigError&) {
+      // A failed cache write (read-only or full disk) only costs a later synthesis.
     }
-    std::filesystem::rename(tmp, file, ec);  // a failed cache write only costs a later synthesis
   }
   return CantileverHinfSlave(p, std::move(dy), std::move(dz));
 }

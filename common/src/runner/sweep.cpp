@@ -277,19 +277,6 @@ std::string process_tag() {
   return std::string(host) + "." + std::to_string(getpid());
 }
 
-// Atomic even when several processes write the same file at once (core::write_file_atomic's
-// fixed PATH.tmp would be shared by them).
-void write_file_atomic_shared(const std::string& path, const std::string& text) {
-  const std::string tmp = path + "." + process_tag() + ".tmp";
-  {
-    std::ofstream out(tmp, std::ios::trunc);
-    if (!out || !(out << text) || !out.flush()) throw core::ConfigError("cannot write '" + tmp + "'");
-  }
-  std::error_code ec;
-  fs::rename(tmp, path, ec);
-  if (ec) throw core::ConfigError("cannot rename '" + tmp + "' to '" + path + "': " + ec.message());
-}
-
 std::string slurp(const std::string& path) {
   std::ifstream in(path);
   return std::string(std::istreambuf_iterator<char>(in), {});
@@ -303,7 +290,7 @@ void record_sweep_file(const SweepRequest& req, bool shared) {
     throw core::ConfigError("--out " + req.out_dir + ": its sweep.yaml differs from " + req.sweep_path +
                             " (a different sweep ran there; point ids would not match): use a new --out");
   }
-  write_file_atomic_shared(copy, text);
+  core::write_file_atomic(copy, text);
 }
 
 // Finished = a metrics.json of a completed run. An interrupted or crashed live run also leaves
