@@ -169,10 +169,7 @@ void PassivitySlave::reset() {
   free_s_.setConstant(1e9);
 }
 
-core::Command PassivitySlave::step(const core::Measurement& local, const core::RemoteView& remote, double dt_s) {
-  est_.update(local, dt_s);
-  const core::Vec3& y = local.position;
-  const core::Vec3& vh = est_.velocity();
+bool PassivitySlave::take_reference(const core::RemoteView& remote, const core::Vec3& y) {
   const bool valid = remote.valid && remote.position.allFinite() && remote.velocity.allFinite();
   if (valid) {
     x_md_ = remote.position / p_.a_x;
@@ -183,36 +180,38 @@ core::Command PassivitySlave::step(const core::Measurement& local, const core::R
     have_ref_ = true;
     v_md_.setZero();
   }
-  // λ per axis, scheduled on contact (header, step 5), and the position target x_t: x_md, but not
-  // beyond the surface the slave last left while that memory lasts (header, step 5).
-  core::Vec3 lam;
-  core::Vec3 x_t = x_md_;
-  for (int i = 0; i < 3; ++i) {
-    if (est_.in_contact(i)) {
-      // The surface: the slave's extreme position over this contact (it rests there; after the
-      // release the detector's lag must not move the memory back with the retreating slave).
-      if (free_s_(i) > 0.0) surface_hi_(i) = surface_lo_(i) = y(i);
-      surface_hi_(i) = std::max(surface_hi_(i), y(i));
-      surface_lo_(i) = std::min(surface_lo_(i), y(i));
-      free_s_(i) = 0.0;
-      // The object's side from a force clearly above the zero band (noise must not flip it).
-      const double f = est_.force_N()(i), band = est_.sensing().zero_band_N(dt_s);
-      if (std::abs(f) > band && band > 0.0) contact_dir_(i) = f > 0.0 ? 1.0 : -1.0;
-      retreat_[static_cast<std::size_t>(i)] = false;
-    } else if (dt_s > 0.0) {
-      // Contact just ended: a release only if the master is moving back out of the object.
-      if (free_s_(i) == 0.0) retreat_[static_cast<std::size_t>(i)] = contact_dir_(i) * v_md_(i) < 0.0;
-      free_s_(i) += dt_s;
-    }
-    if (!est_.in_contact(i) && retreat_[static_cast<std::size_t>(i)] && contact_dir_(i) != 0.0 && free_s_(i) < p_.surface_memory_s) {
-      x_t(i) = contact_dir_(i) > 0.0 ? std::min(x_md_(i), surface_hi_(i)) : std::max(x_md_(i), surface_lo_(i));
-    }
-    const double w = p_.lambda_free <= 0.0 ? 0.0
-                     : p_.lambda_ramp_s > 0.0 ? std::min(1.0, free_s_(i) / p_.lambda_ramp_s)
-                                              : (free_s_(i) > 0.0 ? 1.0 : 0.0);
-    lam(i) = p_.lambda + w * (std::max(p_.lambda_free, p_.lambda) - p_.lambda);
+  return valid;
+}
+
+double PassivitySlave::schedule_axis(int i, double y_i, double dt_s, double& x_t_i) {
+  const auto u = static_cast<std::size_t>(i);
+  if (est_.in_contact(i)) {
+    // The surface: the slave's extreme position over this contact (it rests there; after the
+    // release the detector's lag must not move the memory back with the retreating slave).
+    if (free_s_(i) > 0.0) surface_hi_(i) = surface_lo_(i) = y_i;
+    surface_hi_(i) = std::max(surface_hi_(i), y_i);
+    surface_lo_(i) = std::min(surface_lo_(i), y_i);
+    free_s_(i) = 0.0;
+    // The object's side from a force clearly above the zero band (noise must not flip it).
+    const double f = est_.force_N()(i), band = est_.sensing().zero_band_N(dt_s);
+    if (std::abs(f) > band && band > 0.0) contact_dir_(i) = f > 0.0 ? 1.0 : -1.0;
+    retreat_[u] = false;
+  } else if (dt_s > 0.0) {
+    // Contact just ended: a release only if the master is moving back out of the object.
+    if (free_s_(i) == 0.0) retreat_[u] = contact_dir_(i) * v_md_(i) < 0.0;
+    free_s_(i) += dt_s;
   }
-  const core::Vec3 r_md = lam.cwiseProduct(x_t) + v_md_;
+  if (!est_.in_contact(i) && retreat_[u] && contact_dir_(i) != 0.0 && free_s_(i) < p_.surface_memory_s) {
+    x_t_i = contact_dir_(i) > 0.0 ? std::min(x_md_(i), surface_hi_(i)) : std::max(x_md_(i), surface_lo_(i));
+  }
+  const double w = p_.lambda_free <= 0.0 ? 0.0
+                   : p_.lambda_ramp_s > 0.0 ? std::min(1.0, free_s_(i) / p_.lambda_ramp_s)
+                                            : (free_s_(i) > 0.0 ? 1.0 : 0.0);
+  return p_.lambda + w * (std::max(p_.lambda_free, p_.lambda) - p_.lambda);
+}
+
+void PassivitySlave::update_feedforward(const core::Vec3& lam, const core::Vec3& x_t, const core::Vec3& r_md, bool valid,
+                                        double dt_s) {
   if (p_.feedforward_hz > 0.0 && dt_s > 0.0 && valid && prev_valid_) {
     const double a = 1.0 - std::exp(-2.0 * std::numbers::pi * p_.feedforward_hz * dt_s);
     // d/dt of λ x_md + ẋ_md at the present λ: a change of λ itself is not a motion of the master.
@@ -224,6 +223,20 @@ core::Command PassivitySlave::step(const core::Measurement& local, const core::R
   x_t_prev_ = x_t;
   v_md_prev_ = v_md_;
   prev_valid_ = valid;
+}
+
+core::Command PassivitySlave::step(const core::Measurement& local, const core::RemoteView& remote, double dt_s) {
+  est_.update(local, dt_s);
+  const core::Vec3& y = local.position;
+  const core::Vec3& vh = est_.velocity();
+  const bool valid = take_reference(remote, y);
+  // λ per axis, scheduled on contact (header, step 5), and the position target x_t: x_md, but not
+  // beyond the surface the slave last left while that memory lasts (header, step 5).
+  core::Vec3 lam;
+  core::Vec3 x_t = x_md_;
+  for (int i = 0; i < 3; ++i) lam(i) = schedule_axis(i, y(i), dt_s, x_t(i));
+  const core::Vec3 r_md = lam.cwiseProduct(x_t) + v_md_;
+  update_feedforward(lam, x_t, r_md, valid, dt_s);
 
   const double M = p_.model.mass_kg, K = est_.K(), D = est_.D();
   r_s_ = lam.cwiseProduct(y) + vh;

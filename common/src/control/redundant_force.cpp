@@ -61,65 +61,14 @@ void RedundantForce::reset() {
 const core::Vec3& RedundantForce::step(const core::Vec3& fp, const core::Vec3& fs, double dt_s) {
   event_ = false;
   const bool finite = fp.allFinite();
-  bool a = !finite, b = false;
-  if (finite) {
-    if (!have_prev_ || p_.match_lowpass_hz <= 0.0 || !(dt_s > 0.0)) {
-      fp_matched_ = fp;
-    } else {
-      fp_matched_ += (1.0 - std::exp(-2.0 * std::numbers::pi * p_.match_lowpass_hz * dt_s)) * (fp - fp_matched_);
-    }
-    a = ((fp_matched_ - fs).cwiseAbs().array() > p_.error_abs_N).any();
-    if (have_prev_) b = (((fp - fp_prev_) - (fs - fs_prev_)).cwiseAbs().array() > p_.error_rate_N).any();
-  }
-  const bool err = a || b;
-  if (err) {
-    clean_ = 0;
-    if (source_ == ForceSource::Primary) {
-      source_ = ForceSource::Secondary;
-      event_ = true;
-      fault_sample_ = k_;
-      cause_ = b ? FaultCause::RateMismatch : FaultCause::Disagreement;
-    }
-  } else if (source_ == ForceSource::Secondary && p_.recover_samples > 0) {
-    if (++clean_ >= p_.recover_samples) {
-      source_ = ForceSource::Primary;
-      clean_ = 0;
-    }
-  }
-  // Contact detector on the secondary (the zero band, derived from its noise).
+  update_source(fp, fs, dt_s);
   const bool fs_ok = fs.allFinite();
-  if (fs_ok) {
-    // Starts at 0 (no contact assumed): starting at the first noisy sample would declare contact.
-    if (dt_s > 0.0) fs_det_ += lowpass_gain(p_.contact_lowpass_hz, dt_s) * (fs - fs_det_);
-  }
-  const double l0 = zero_band_N(dt_s), l_fast = fast_band_N(dt_s);
-  for (int i = 0; i < 3; ++i) {
-    const auto u = static_cast<std::size_t>(i);
-    const double d = std::abs(fs_det_(i));
-    if (!fs_ok) continue;  // keep the last decision
-    if (std::abs(fs(i)) > l_fast || d > l0) {
-      contact_[u] = true;
-    } else if (d < p_.contact_release_fraction * l0) {
-      contact_[u] = false;
-    }
-  }
+  update_contact(fs, dt_s);
   // Primary bias against the (drift-free) secondary, while the primary is trusted.
   if (finite && fs_ok && source_ == ForceSource::Primary && p_.drift_tracking_hz > 0.0 && dt_s > 0.0 && k_ > 0) {
     bias_ += lowpass_gain(p_.drift_tracking_hz, dt_s) * ((fp_matched_ - fs) - bias_);
   }
-  core::Vec3 sel;
-  for (int i = 0; i < 3; ++i) {
-    if (!contact_[static_cast<std::size_t>(i)]) {
-      // eq. 13 line 1 (|fp| > |fs|, |fs| < l0: primary drift, no contact) and the case eq. 13 leaves
-      // open (|fp| ≤ |fs| < l0: both in the zero band, line 2 needs |fp| > l0): zero either way; also
-      // on the secondary, so its noise stays off the axes without contact.
-      sel(i) = 0.0;
-    } else if (source_ == ForceSource::Secondary) {
-      sel(i) = fs(i);
-    } else {
-      sel(i) = fp(i) - bias_(i);
-    }
-  }
+  core::Vec3 sel = select(fp, fs);
   if (!sel.allFinite()) sel = out_;  // both sensors bad: hold rather than emit NaN
   if (p_.smoothing_hz > 0.0 && dt_s > 0.0 && out_init_) {
     const double al = 1.0 - std::exp(-2.0 * std::numbers::pi * p_.smoothing_hz * dt_s);
@@ -135,6 +84,67 @@ const core::Vec3& RedundantForce::step(const core::Vec3& fp, const core::Vec3& f
   fs_prev_ = fs;
   ++k_;
   return out_;
+}
+
+void RedundantForce::update_source(const core::Vec3& fp, const core::Vec3& fs, double dt_s) {
+  const bool finite = fp.allFinite();
+  bool a = !finite, b = false;
+  if (finite) {
+    if (!have_prev_ || p_.match_lowpass_hz <= 0.0 || !(dt_s > 0.0)) {
+      fp_matched_ = fp;
+    } else {
+      fp_matched_ += (1.0 - std::exp(-2.0 * std::numbers::pi * p_.match_lowpass_hz * dt_s)) * (fp - fp_matched_);
+    }
+    a = ((fp_matched_ - fs).cwiseAbs().array() > p_.error_abs_N).any();
+    if (have_prev_) b = (((fp - fp_prev_) - (fs - fs_prev_)).cwiseAbs().array() > p_.error_rate_N).any();
+  }
+  if (a || b) {
+    clean_ = 0;
+    if (source_ == ForceSource::Primary) {
+      source_ = ForceSource::Secondary;
+      event_ = true;
+      fault_sample_ = k_;
+      cause_ = b ? FaultCause::RateMismatch : FaultCause::Disagreement;
+    }
+  } else if (source_ == ForceSource::Secondary && p_.recover_samples > 0) {
+    if (++clean_ >= p_.recover_samples) {
+      source_ = ForceSource::Primary;
+      clean_ = 0;
+    }
+  }
+}
+
+void RedundantForce::update_contact(const core::Vec3& fs, double dt_s) {
+  if (!fs.allFinite()) return;  // keep the last decision
+  // Starts at 0 (no contact assumed): starting at the first noisy sample would declare contact.
+  if (dt_s > 0.0) fs_det_ += lowpass_gain(p_.contact_lowpass_hz, dt_s) * (fs - fs_det_);
+  const double l0 = zero_band_N(dt_s), l_fast = fast_band_N(dt_s);
+  for (int i = 0; i < 3; ++i) {
+    const auto u = static_cast<std::size_t>(i);
+    const double d = std::abs(fs_det_(i));
+    if (std::abs(fs(i)) > l_fast || d > l0) {
+      contact_[u] = true;
+    } else if (d < p_.contact_release_fraction * l0) {
+      contact_[u] = false;
+    }
+  }
+}
+
+core::Vec3 RedundantForce::select(const core::Vec3& fp, const core::Vec3& fs) const {
+  core::Vec3 sel;
+  for (int i = 0; i < 3; ++i) {
+    if (!contact_[static_cast<std::size_t>(i)]) {
+      // eq. 13 line 1 (|fp| > |fs|, |fs| < l0: primary drift, no contact) and the case eq. 13 leaves
+      // open (|fp| ≤ |fs| < l0: both in the zero band, line 2 needs |fp| > l0): zero either way; also
+      // on the secondary, so its noise stays off the axes without contact.
+      sel(i) = 0.0;
+    } else if (source_ == ForceSource::Secondary) {
+      sel(i) = fs(i);
+    } else {
+      sel(i) = fp(i) - bias_(i);
+    }
+  }
+  return sel;
 }
 
 }  // namespace teleop::control

@@ -54,6 +54,63 @@ std::string RealtimeReport::policy_string() const {
   return s;
 }
 
+namespace {
+
+// Each step records what it got in `rep`; a refusal is a warning, never an error.
+void pin_cpu(int cpu, RealtimeReport& rep) {
+  int err = EINVAL;
+  if (cpu < CPU_SETSIZE) {
+    cpu_set_t set;
+    CPU_ZERO(&set);
+    CPU_SET(cpu, &set);
+    err = pthread_setaffinity_np(pthread_self(), sizeof(set), &set);
+  }
+  if (err == 0) {
+    rep.affinity_applied = true;
+    rep.cpu = cpu;
+  } else {
+    append(rep.warning, "pinning to CPU " + std::to_string(cpu) + " refused (" + errno_name(err) +
+                            "): thread not pinned — choose an online CPU allowed by the cpuset (see nproc/taskset -p)");
+  }
+}
+
+void set_fifo(int priority, RealtimeReport& rep) {
+  sched_param sp{};
+  sp.sched_priority = priority;
+  const int err = pthread_setschedparam(pthread_self(), SCHED_FIFO, &sp);
+  if (err == 0) {
+    rep.fifo_applied = true;
+  } else {
+    append(rep.warning, "SCHED_FIFO refused (" + errno_name(err) +
+                            "): running SCHED_OTHER; wake-up lateness will be worse — run as root or "
+                            "grant CAP_SYS_NICE / rtprio in limits.conf");
+  }
+}
+
+void lock_memory(RealtimeReport& rep) {
+  if (mlockall(MCL_CURRENT | MCL_FUTURE) == 0) {
+    rep.memory_locked = true;
+    prefault_stack();
+  } else {
+    const int err = errno;
+    append(rep.warning, "mlockall refused (" + errno_name(err) +
+                            "): memory not locked, page faults may add latency — run as root or grant "
+                            "CAP_IPC_LOCK / raise memlock in limits.conf");
+  }
+}
+
+void set_timer_slack(long slack_ns, RealtimeReport& rep) {
+  if (prctl(PR_SET_TIMERSLACK, static_cast<unsigned long>(slack_ns), 0UL, 0UL, 0UL) == 0) {
+    rep.timer_slack_applied = true;
+  } else {
+    const int err = errno;
+    append(rep.warning, "PR_SET_TIMERSLACK " + std::to_string(slack_ns) + " ns refused (" + errno_name(err) +
+                            "): default slack (50 us) adds to SCHED_OTHER wake-up lateness");
+  }
+}
+
+}  // namespace
+
 RealtimeReport apply_realtime(const RealtimeOptions& opt) {
   if (opt.fifo) {
     require_range("priority", opt.priority, sched_get_priority_min(SCHED_FIFO),
@@ -62,67 +119,18 @@ RealtimeReport apply_realtime(const RealtimeOptions& opt) {
   if (opt.cpu < -1) throw ParamError("cpu", "value " + std::to_string(opt.cpu) + " must be -1 (no pinning) or a CPU index >= 0");
 
   RealtimeReport rep;
-  const pthread_t self = pthread_self();
-
   // Affinity first: migrating after becoming SCHED_FIFO would briefly compete on the old CPU.
-  if (opt.cpu >= 0) {
-    int err = EINVAL;
-    if (opt.cpu < CPU_SETSIZE) {
-      cpu_set_t set;
-      CPU_ZERO(&set);
-      CPU_SET(opt.cpu, &set);
-      err = pthread_setaffinity_np(self, sizeof(set), &set);
-    }
-    if (err == 0) {
-      rep.affinity_applied = true;
-      rep.cpu = opt.cpu;
-    } else {
-      append(rep.warning, "pinning to CPU " + std::to_string(opt.cpu) + " refused (" + errno_name(err) +
-                              "): thread not pinned — choose an online CPU allowed by the cpuset (see nproc/taskset -p)");
-    }
-  }
-
-  if (opt.fifo) {
-    sched_param sp{};
-    sp.sched_priority = opt.priority;
-    const int err = pthread_setschedparam(self, SCHED_FIFO, &sp);
-    if (err == 0) {
-      rep.fifo_applied = true;
-    } else {
-      append(rep.warning, "SCHED_FIFO refused (" + errno_name(err) +
-                              "): running SCHED_OTHER; wake-up lateness will be worse — run as root or "
-                              "grant CAP_SYS_NICE / rtprio in limits.conf");
-    }
-  }
-
-  if (opt.lock_memory) {
-    if (mlockall(MCL_CURRENT | MCL_FUTURE) == 0) {
-      rep.memory_locked = true;
-      prefault_stack();
-    } else {
-      const int err = errno;
-      append(rep.warning, "mlockall refused (" + errno_name(err) +
-                              "): memory not locked, page faults may add latency — run as root or grant "
-                              "CAP_IPC_LOCK / raise memlock in limits.conf");
-    }
-  }
-
-  if (opt.timer_slack_ns > 0) {
-    if (prctl(PR_SET_TIMERSLACK, static_cast<unsigned long>(opt.timer_slack_ns), 0UL, 0UL, 0UL) == 0) {
-      rep.timer_slack_applied = true;
-    } else {
-      const int err = errno;
-      append(rep.warning, "PR_SET_TIMERSLACK " + std::to_string(opt.timer_slack_ns) + " ns refused (" +
-                              errno_name(err) + "): default slack (50 us) adds to SCHED_OTHER wake-up lateness");
-    }
-  }
+  if (opt.cpu >= 0) pin_cpu(opt.cpu, rep);
+  if (opt.fifo) set_fifo(opt.priority, rep);
+  if (opt.lock_memory) lock_memory(rep);
+  if (opt.timer_slack_ns > 0) set_timer_slack(opt.timer_slack_ns, rep);
   const int slack = prctl(PR_GET_TIMERSLACK, 0UL, 0UL, 0UL, 0UL);
   rep.timer_slack_ns = slack < 0 ? 0 : slack;
 
   // Read back what the kernel actually granted.
   int policy = 0;
   sched_param sp{};
-  if (pthread_getschedparam(self, &policy, &sp) == 0) {
+  if (pthread_getschedparam(pthread_self(), &policy, &sp) == 0) {
     rep.policy = policy;
     rep.priority = sp.sched_priority;
   }

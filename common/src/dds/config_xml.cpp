@@ -101,77 +101,100 @@ NetConfig parse_net_profile(std::string_view name) {
   return c;
 }
 
-std::string cyclone_config_xml(const NetConfig& cfg) {
-  core::require_range("dds.max_auto_participant_index", cfg.max_auto_participant_index, 0, 100);
-  core::require_range("dds.thread_priority", cfg.thread_fifo_priority, 0, 99);
-  std::string iface = cfg.interface;
-  std::string bind_device = cfg.bind_device;
-  if (!bind_device.empty() && !plain_token(bind_device)) {
-    throw core::ConfigError::at("dds.interface", "'" + bind_device + "' is not an interface name or address");
-  }
-  std::vector<std::string> peers = cfg.peers;
-  bool multicast = cfg.allow_multicast;
+namespace {
 
-  if (!iface.empty() && !plain_token(iface)) {
-    throw core::ConfigError::at("dds.interface", "'" + iface + "' is not an interface name or address");
+// What goes into the XML after the profile's rules: the interface Cyclone uses, the device its
+// sockets bind to, the unicast peers and whether multicast is allowed.
+struct ResolvedNet {
+  std::string iface, bind_device;
+  std::vector<std::string> peers;
+  bool multicast = false;
+};
+
+// Checks the names and the profile's rules (throws core::ConfigError naming the key) and applies
+// the localhost profile (lo, the loopback peer, no multicast).
+ResolvedNet resolve_net(const NetConfig& cfg) {
+  ResolvedNet r{cfg.interface, cfg.bind_device, cfg.peers, cfg.allow_multicast};
+  if (!r.bind_device.empty() && !plain_token(r.bind_device)) {
+    throw core::ConfigError::at("dds.interface", "'" + r.bind_device + "' is not an interface name or address");
   }
-  for (const auto& p : peers) {
+  if (!r.iface.empty() && !plain_token(r.iface)) {
+    throw core::ConfigError::at("dds.interface", "'" + r.iface + "' is not an interface name or address");
+  }
+  for (const auto& p : r.peers) {
     if (!plain_token(p)) throw core::ConfigError::at("dds.peers", "'" + p + "' is not a host, address or host:port");
   }
   if (cfg.localhost_only) {
-    if (!iface.empty() && iface != "lo" && iface != "127.0.0.1") {
-      throw core::ConfigError::at("dds.interface", "'" + iface + "' contradicts the localhost profile (use lo)");
+    if (!r.iface.empty() && r.iface != "lo" && r.iface != "127.0.0.1") {
+      throw core::ConfigError::at("dds.interface", "'" + r.iface + "' contradicts the localhost profile (use lo)");
     }
-    for (const auto& p : peers) {
+    for (const auto& p : r.peers) {
       if (!is_loopback(p)) throw core::ConfigError::at("dds.peers", "'" + p + "' is not a loopback address (localhost profile)");
     }
-    iface = "lo";
-    bind_device = "lo";
+    r.iface = "lo";
+    r.bind_device = "lo";
     // lo has no MULTICAST flag: Cyclone would disable multicast itself; say so explicitly and
     // discover through the loopback unicast peer instead.
-    multicast = false;
-    if (std::find(peers.begin(), peers.end(), "127.0.0.1") == peers.end()) peers.insert(peers.begin(), "127.0.0.1");
+    r.multicast = false;
+    if (std::find(r.peers.begin(), r.peers.end(), "127.0.0.1") == r.peers.end()) r.peers.insert(r.peers.begin(), "127.0.0.1");
   }
-  if (!multicast && peers.empty()) {
+  if (!r.multicast && r.peers.empty()) {
     throw core::ConfigError::at("dds.peers", "multicast is off, so at least one unicast peer is needed for discovery");
   }
+  return r;
+}
 
-  std::ostringstream x;
-  // Read by Participant (binding.hpp); Cyclone ignores comments.
-  if (!bind_device.empty()) x << kBindDeviceMarker << bind_device << " -->\n";
-  x << "<CycloneDDS>\n"
-    << "  <Domain id=\"any\">\n"
-    << "    <General>\n";
-  if (!iface.empty()) {
-    x << "      <Interfaces>\n"
-      << "        <NetworkInterface " << (looks_like_address(iface) ? "address" : "name") << "=\"" << iface << "\"/>\n"
-      << "      </Interfaces>\n";
-  }
-  x << "      <AllowMulticast>" << (multicast ? "default" : "false") << "</AllowMulticast>\n"
-    << "    </General>\n"
-    << "    <Discovery>\n";
+void write_discovery(std::ostringstream& x, const std::vector<std::string>& peers, int max_auto_participant_index) {
+  x << "    <Discovery>\n";
   if (!peers.empty()) {
     // Unicast discovery probes the ports of participant indices 0..Max on each peer: every
     // participant needs an index of its own.
     x << "      <ParticipantIndex>auto</ParticipantIndex>\n"
-      << "      <MaxAutoParticipantIndex>" << cfg.max_auto_participant_index << "</MaxAutoParticipantIndex>\n"
+      << "      <MaxAutoParticipantIndex>" << max_auto_participant_index << "</MaxAutoParticipantIndex>\n"
       << "      <Peers>\n";
     for (const auto& p : peers) x << "        <Peer address=\"" << p << "\"/>\n";
     x << "      </Peers>\n";
   }
   x << "    </Discovery>\n";
-  if (cfg.thread_fifo_priority > 0) {
-    // "recvUC"/"recvMC" cannot be configured in 0.10 (threads.hpp): one receive thread does it all.
-    x << "    <Internal>\n"
-      << "      <MultipleReceiveThreads>false</MultipleReceiveThreads>\n"
-      << "    </Internal>\n"
-      << "    <Threads>\n";
-    for (const auto& name : cyclone_realtime_thread_names()) {
-      x << "      <Thread name=\"" << name << "\"><Scheduling><Class>realtime</Class><Priority>"
-        << cfg.thread_fifo_priority << "</Priority></Scheduling></Thread>\n";
-    }
-    x << "    </Threads>\n";
+}
+
+void write_threads(std::ostringstream& x, int fifo_priority) {
+  if (fifo_priority <= 0) return;
+  // "recvUC"/"recvMC" cannot be configured in 0.10 (threads.hpp): one receive thread does it all.
+  x << "    <Internal>\n"
+    << "      <MultipleReceiveThreads>false</MultipleReceiveThreads>\n"
+    << "    </Internal>\n"
+    << "    <Threads>\n";
+  for (const auto& name : cyclone_realtime_thread_names()) {
+    x << "      <Thread name=\"" << name << "\"><Scheduling><Class>realtime</Class><Priority>" << fifo_priority
+      << "</Priority></Scheduling></Thread>\n";
   }
+  x << "    </Threads>\n";
+}
+
+}  // namespace
+
+std::string cyclone_config_xml(const NetConfig& cfg) {
+  core::require_range("dds.max_auto_participant_index", cfg.max_auto_participant_index, 0, 100);
+  core::require_range("dds.thread_priority", cfg.thread_fifo_priority, 0, 99);
+  const ResolvedNet net = resolve_net(cfg);
+
+  std::ostringstream x;
+  // Read by Participant (binding.hpp); Cyclone ignores comments.
+  if (!net.bind_device.empty()) x << kBindDeviceMarker << net.bind_device << " -->\n";
+  x << "<CycloneDDS>\n"
+    << "  <Domain id=\"any\">\n"
+    << "    <General>\n";
+  if (!net.iface.empty()) {
+    x << "      <Interfaces>\n"
+      << "        <NetworkInterface " << (looks_like_address(net.iface) ? "address" : "name") << "=\"" << net.iface
+      << "\"/>\n"
+      << "      </Interfaces>\n";
+  }
+  x << "      <AllowMulticast>" << (net.multicast ? "default" : "false") << "</AllowMulticast>\n"
+    << "    </General>\n";
+  write_discovery(x, net.peers, cfg.max_auto_participant_index);
+  write_threads(x, cfg.thread_fifo_priority);
   if (cfg.security.enabled()) write_security(x, cfg.security);
   x << "  </Domain>\n"
     << "</CycloneDDS>\n";

@@ -64,30 +64,32 @@ Channel::Compiled Channel::compile(const NetemSpec& s) {
   c.dup_corr = to_u32(s.duplicate_corr);
   c.reorder_corr = to_u32(s.reorder_corr);
   c.corrupt_corr = to_u32(s.corrupt_corr);
-  if (s.slot.enabled) {
-    const auto& sl = s.slot;
-    if (sl.min_delay_ns < 0 || sl.max_delay_ns < sl.min_delay_ns || sl.max_packets < 0 || sl.max_bytes < 0 ||
-        (sl.use_dist && (sl.dist_jitter_ns <= 0 || sl.dist_jitter_ns > std::numeric_limits<std::int32_t>::max()))) {
-      throw core::ConfigError("netem \"" + s.to_string() +
-                              "\": slot needs 0 <= MIN <= MAX, 0 < JITTER <= 2147483647ns and budgets >= 0");
-    }
-    if (sl.use_dist && sl.dist != Distribution::Uniform && sl.table.ptr == nullptr) {
-      throw core::ConfigError("netem \"" + s.to_string() + "\": slot distribution " + std::string(to_string(sl.dist)) +
-                              " has no table loaded (build specs with parse_netem)");
-    }
-    // get_slot(): slotting is on unless every delay is 0; a 0 budget means INT_MAX.
-    c.slot = sl.use_dist ? sl.dist_jitter_ns != 0 : (sl.min_delay_ns | sl.max_delay_ns) != 0;
-    c.slot_dist = sl.use_dist;
-    c.slot_min_ns = sl.min_delay_ns;
-    c.slot_max_ns = sl.max_delay_ns;
-    c.slot_table = sl.table.ptr.get();
-    c.slot_dist_delay_ns = sl.dist_delay_ns;
-    c.slot_dist_jitter_ns = static_cast<std::int32_t>(sl.dist_jitter_ns);
-    constexpr std::int64_t kIntMax = std::numeric_limits<std::int32_t>::max();
-    c.slot_packets = sl.max_packets != 0 ? sl.max_packets : kIntMax;
-    c.slot_bytes = sl.max_bytes != 0 ? sl.max_bytes : kIntMax;
-  }
+  if (s.slot.enabled) compile_slot(s, c);
   return c;
+}
+
+void Channel::compile_slot(const NetemSpec& s, Compiled& c) {
+  const auto& sl = s.slot;
+  if (sl.min_delay_ns < 0 || sl.max_delay_ns < sl.min_delay_ns || sl.max_packets < 0 || sl.max_bytes < 0 ||
+      (sl.use_dist && (sl.dist_jitter_ns <= 0 || sl.dist_jitter_ns > std::numeric_limits<std::int32_t>::max()))) {
+    throw core::ConfigError("netem \"" + s.to_string() +
+                            "\": slot needs 0 <= MIN <= MAX, 0 < JITTER <= 2147483647ns and budgets >= 0");
+  }
+  if (sl.use_dist && sl.dist != Distribution::Uniform && sl.table.ptr == nullptr) {
+    throw core::ConfigError("netem \"" + s.to_string() + "\": slot distribution " + std::string(to_string(sl.dist)) +
+                            " has no table loaded (build specs with parse_netem)");
+  }
+  // get_slot(): slotting is on unless every delay is 0; a 0 budget means INT_MAX.
+  c.slot = sl.use_dist ? sl.dist_jitter_ns != 0 : (sl.min_delay_ns | sl.max_delay_ns) != 0;
+  c.slot_dist = sl.use_dist;
+  c.slot_min_ns = sl.min_delay_ns;
+  c.slot_max_ns = sl.max_delay_ns;
+  c.slot_table = sl.table.ptr.get();
+  c.slot_dist_delay_ns = sl.dist_delay_ns;
+  c.slot_dist_jitter_ns = static_cast<std::int32_t>(sl.dist_jitter_ns);
+  constexpr std::int64_t kIntMax = std::numeric_limits<std::int32_t>::max();
+  c.slot_packets = sl.max_packets != 0 ? sl.max_packets : kIntMax;
+  c.slot_bytes = sl.max_bytes != 0 ? sl.max_bytes : kIntMax;
 }
 
 void Channel::validate(const NetemSpec& spec) { (void)compile(spec); }

@@ -293,6 +293,11 @@ class Parser {
   void parse_rate(NetemSpec& s);
   void parse_slot(NetemSpec& s);
   void parse_trace(NetemSpec& s);
+  void parse_seed(NetemSpec& s);
+  // Word i_ as a keyword (a unique prefix of one), recorded in `seen`; fails on a repeat.
+  std::string_view keyword(std::array<std::size_t, kKeywords.size()>& seen);
+  // The keyword's arguments, into `s`.
+  void parse_option(std::string_view kw, NetemSpec& s);
   void check(NetemSpec& s, const std::array<std::size_t, kKeywords.size()>& seen);
 
   std::string_view src_;
@@ -471,72 +476,82 @@ void Parser::check(NetemSpec& s, const std::array<std::size_t, kKeywords.size()>
   }
 }
 
+std::string_view Parser::keyword(std::array<std::size_t, kKeywords.size()>& seen) {
+  const std::string_view w = toks_[i_].w;
+  std::size_t k = 0;
+  while (k < kKeywords.size() && !std::string_view(kKeywords[k]).starts_with(w)) ++k;
+  if (k == kKeywords.size()) fail_at(i_, "unknown word", kKeywordsAllowed);
+  const std::string_view kw = kKeywords[k];
+  // latency/delay and loss/drop are one option each: a second occurrence is a mistake.
+  std::size_t slot_k = k;
+  if (kw == "latency") slot_k = k + 1;
+  if (kw == "drop") slot_k = k - 1;
+  if (seen[slot_k] != 0) {
+    fail_at(i_, "'" + std::string(kw) + "' given twice (first at word " + std::to_string(seen[slot_k]) + ")",
+            "each option once");
+  }
+  seen[slot_k] = i_ + 1;
+  seen[k] = i_ + 1;
+  return kw;
+}
+
+void Parser::parse_seed(NetemSpec& s) {
+  next_arg("an unsigned 64-bit integer");
+  std::uint64_t v = 0;
+  const auto w = toks_[i_].w;
+  const auto [p, ec] = std::from_chars(w.data(), w.data() + w.size(), v);
+  if (ec != std::errc() || p != w.data() + w.size()) {
+    fail_at(i_, "seed: not an unsigned integer", "an integer in [0, 18446744073709551615]");
+  }
+  s.seed = v;
+}
+
+void Parser::parse_option(std::string_view kw, NetemSpec& s) {
+  if (kw == "limit") {
+    const std::uint64_t v = arg_size("limit");
+    s.limit = static_cast<std::uint32_t>(v);
+  } else if (kw == "latency" || kw == "delay") {
+    parse_delay(s);
+  } else if (kw == "loss" || kw == "drop") {
+    parse_loss(s);
+  } else if (kw == "seed") {
+    parse_seed(s);
+  } else if (kw == "ecn") {
+    s.ecn = true;
+  } else if (kw == "reorder") {
+    s.reorder = arg_percent("reorder");
+    if (next_is_number()) s.reorder_corr = arg_percent("reorder correlation");
+  } else if (kw == "corrupt") {
+    s.corrupt = arg_percent("corrupt");
+    if (next_is_number()) s.corrupt_corr = arg_percent("corrupt correlation");
+  } else if (kw == "gap") {
+    s.gap = static_cast<std::uint32_t>(arg_int("gap", 0, std::numeric_limits<std::uint32_t>::max()));
+    s.gap_given = true;
+  } else if (kw == "duplicate") {
+    s.duplicate = arg_percent("duplicate");
+    if (next_is_number()) s.duplicate_corr = arg_percent("duplicate correlation");
+  } else if (kw == "distribution") {
+    const std::string_view d = next_arg(kDistAllowed);
+    if (!parse_dist_name(d, s.distribution)) fail_at(i_, "unknown distribution", kDistAllowed);
+    s.distribution_given = true;
+    s.dist_table.ptr = load_table(s.distribution, i_);
+  } else if (kw == "rate") {
+    parse_rate(s);
+  } else if (kw == "slot") {
+    parse_slot(s);
+  } else if (kw == "order") {
+    const std::string_view v = next_arg("preserve");
+    if (v != "preserve") fail_at(i_, "unknown order mode", "preserve");
+    s.order_preserve = true;
+  } else if (kw == "trace") {
+    parse_trace(s);
+  }
+}
+
 NetemSpec Parser::run() {
   NetemSpec s;
   std::array<std::size_t, kKeywords.size()> seen{};  // 1-based word index of each keyword, 0 = absent
-  for (i_ = 0; i_ < toks_.size(); ++i_) {
-    const std::string_view w = toks_[i_].w;
-    std::size_t k = 0;
-    while (k < kKeywords.size() && !std::string_view(kKeywords[k]).starts_with(w)) ++k;
-    if (k == kKeywords.size()) fail_at(i_, "unknown word", kKeywordsAllowed);
-    const std::string_view kw = kKeywords[k];
-    // latency/delay and loss/drop are one option each: a second occurrence is a mistake.
-    std::size_t slot_k = k;
-    if (kw == "latency") slot_k = k + 1;
-    if (kw == "drop") slot_k = k - 1;
-    if (seen[slot_k] != 0) {
-      fail_at(i_, "'" + std::string(kw) + "' given twice (first at word " + std::to_string(seen[slot_k]) + ")",
-              "each option once");
-    }
-    seen[slot_k] = i_ + 1;
-    seen[k] = i_ + 1;
-    if (kw == "limit") {
-      const std::uint64_t v = arg_size("limit");
-      s.limit = static_cast<std::uint32_t>(v);
-    } else if (kw == "latency" || kw == "delay") {
-      parse_delay(s);
-    } else if (kw == "loss" || kw == "drop") {
-      parse_loss(s);
-    } else if (kw == "seed") {
-      next_arg("an unsigned 64-bit integer");
-      std::uint64_t v = 0;
-      const auto w2 = toks_[i_].w;
-      const auto [p, ec] = std::from_chars(w2.data(), w2.data() + w2.size(), v);
-      if (ec != std::errc() || p != w2.data() + w2.size()) {
-        fail_at(i_, "seed: not an unsigned integer", "an integer in [0, 18446744073709551615]");
-      }
-      s.seed = v;
-    } else if (kw == "ecn") {
-      s.ecn = true;
-    } else if (kw == "reorder") {
-      s.reorder = arg_percent("reorder");
-      if (next_is_number()) s.reorder_corr = arg_percent("reorder correlation");
-    } else if (kw == "corrupt") {
-      s.corrupt = arg_percent("corrupt");
-      if (next_is_number()) s.corrupt_corr = arg_percent("corrupt correlation");
-    } else if (kw == "gap") {
-      s.gap = static_cast<std::uint32_t>(arg_int("gap", 0, std::numeric_limits<std::uint32_t>::max()));
-      s.gap_given = true;
-    } else if (kw == "duplicate") {
-      s.duplicate = arg_percent("duplicate");
-      if (next_is_number()) s.duplicate_corr = arg_percent("duplicate correlation");
-    } else if (kw == "distribution") {
-      const std::string_view d = next_arg(kDistAllowed);
-      if (!parse_dist_name(d, s.distribution)) fail_at(i_, "unknown distribution", kDistAllowed);
-      s.distribution_given = true;
-      s.dist_table.ptr = load_table(s.distribution, i_);
-    } else if (kw == "rate") {
-      parse_rate(s);
-    } else if (kw == "slot") {
-      parse_slot(s);
-    } else if (kw == "order") {
-      const std::string_view v = next_arg("preserve");
-      if (v != "preserve") fail_at(i_, "unknown order mode", "preserve");
-      s.order_preserve = true;
-    } else if (kw == "trace") {
-      parse_trace(s);
-    }
-  }
+  for (i_ = 0; i_ < toks_.size(); ++i_) parse_option(keyword(seen), s);
   check(s, seen);
   return s;
 }
@@ -557,6 +572,7 @@ NetemSpec parse_netem(std::string_view words, const ParseOptions& opts) { return
 
 bool NetemSpec::is_passthrough() const { return *this == NetemSpec{}; }
 
+// One block per netem option, in tc's order: long, but a flat list.
 std::string NetemSpec::to_string() const {
   std::string o;
   auto add = [&](const std::string& w) {

@@ -192,14 +192,8 @@ struct Eq7Functor {
   }
 };
 
-}  // namespace
-
-CalibrationResult fit_hall(const std::vector<CalibrationSample>& samples, const HallWorkspace& ws) {
-  if (samples.size() < 4) {
-    throw core::ParamError("calibration.points", std::to_string(samples.size()) +
-                                                     " points: eq. 7 has 4 coefficients per axis, "
-                                                     "at least 4 points (2 × 2) are needed");
-  }
+// The points must determine eq. 7's four coefficients per axis: finite, and spanning both axes.
+void require_spanning(const std::vector<CalibrationSample>& samples) {
   Eigen::MatrixXd X(static_cast<Eigen::Index>(samples.size()), 4);
   for (std::size_t i = 0; i < samples.size(); ++i) {
     const auto& s = samples[i];
@@ -223,6 +217,17 @@ CalibrationResult fit_hall(const std::vector<CalibrationSample>& samples, const 
                                                      std::to_string(qr.rank()) +
                                                      " < 4: they must span both axes, not one line)");
   }
+}
+
+}  // namespace
+
+CalibrationResult fit_hall(const std::vector<CalibrationSample>& samples, const HallWorkspace& ws) {
+  if (samples.size() < 4) {
+    throw core::ParamError("calibration.points", std::to_string(samples.size()) +
+                                                     " points: eq. 7 has 4 coefficients per axis, "
+                                                     "at least 4 points (2 × 2) are needed");
+  }
+  require_spanning(samples);
 
   Eq7Functor fun{&samples};
   Eigen::VectorXd x = Eigen::VectorXd::Zero(8);

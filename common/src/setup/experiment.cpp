@@ -195,6 +195,40 @@ std::string locate(const std::string& path, const YAML::Node& file_root, const s
   return at;
 }
 
+/// dds.security: the identities the run uses must be in `dir` now (exit 2 before anything starts);
+/// `dir` becomes absolute in `root`, the resolved config.
+void parse_dds_security(core::ConfigNode& d, DdsSettings& out, bool with_netem, YAML::Node& root) {
+  if (d.has("security")) {
+    auto sec = d.child("security");
+    out.security.dir = sec.get_string("dir", "");
+    out.security.identity = sec.get_string("identity", "auto");
+    out.security.plugin_dir = sec.get_string("plugin_dir", "");
+    sec.finish();
+  }
+  if (out.security.enabled()) {
+    if (out.profile == DdsProfile::File) {
+      throw core::ConfigError::at("dds.security", "not generated for profile 'file'; put a <Security> block in " +
+                                                      out.config_file + " instead");
+    }
+    if (out.domain_id > 230) {
+      throw core::ConfigError::at("dds.domain_id", std::to_string(out.domain_id) +
+                                                       " is above 230, the largest DDS Security allows");
+    }
+    // Every identity the run will use must be there now (exit 2 before anything starts).
+    std::vector<std::string> ids;
+    if (out.security.identity != "auto") {
+      ids = {out.security.identity};
+    } else {
+      ids = {"master", "slave"};
+      if (with_netem) ids.emplace_back("netem");
+    }
+    for (const auto& id : ids) (void)dds::security_from_dir(out.security.dir, id);
+    // Absolute in the resolved config: the node processes and a re-run find the same files.
+    out.security.dir = std::filesystem::absolute(out.security.dir).lexically_normal().string();
+    root["dds"]["security"]["dir"] = out.security.dir;
+  }
+}
+
 /// dds: domain, QoS, profile, real-time threads, security (whose dir is made absolute in `root`).
 DdsSettings parse_dds(core::ConfigNode& top, YAML::Node& root) {
   DdsSettings out;
@@ -230,35 +264,7 @@ DdsSettings parse_dds(core::ConfigNode& top, YAML::Node& root) {
   if (out.bind_interface && out.profile != DdsProfile::Localhost && out.profile != DdsProfile::File && out.interface.empty()) {
     throw core::ConfigError::at("dds.bind_interface", "needs dds.interface (the interface to bind to)");
   }
-  if (d.has("security")) {
-    auto sec = d.child("security");
-    out.security.dir = sec.get_string("dir", "");
-    out.security.identity = sec.get_string("identity", "auto");
-    out.security.plugin_dir = sec.get_string("plugin_dir", "");
-    sec.finish();
-  }
-  if (out.security.enabled()) {
-    if (out.profile == DdsProfile::File) {
-      throw core::ConfigError::at("dds.security", "not generated for profile 'file'; put a <Security> block in " +
-                                                      out.config_file + " instead");
-    }
-    if (out.domain_id > 230) {
-      throw core::ConfigError::at("dds.domain_id", std::to_string(out.domain_id) +
-                                                       " is above 230, the largest DDS Security allows");
-    }
-    // Every identity the run will use must be there now (exit 2 before anything starts).
-    std::vector<std::string> ids;
-    if (out.security.identity != "auto") {
-      ids = {out.security.identity};
-    } else {
-      ids = {"master", "slave"};
-      if (top.has("network")) ids.emplace_back("netem");
-    }
-    for (const auto& id : ids) (void)dds::security_from_dir(out.security.dir, id);
-    // Absolute in the resolved config: the node processes and a re-run find the same files.
-    out.security.dir = std::filesystem::absolute(out.security.dir).lexically_normal().string();
-    root["dds"]["security"]["dir"] = out.security.dir;
-  }
+  parse_dds_security(d, out, top.has("network"), root);
   d.finish();
   return out;
 }

@@ -207,6 +207,14 @@ class PassivitySlave : public Controller {
   const PassivitySlaveParams& params() const { return p_; }
 
  private:
+  /// x_md, v_md from a valid master sample (else hold, zero velocity); returns whether it was valid.
+  bool take_reference(const core::RemoteView& remote, const core::Vec3& y_m);
+  /// Axis i's contact memory and λ (step 5); limits x_t(i) to the surface just left.
+  double schedule_axis(int i, double y_m, double dt_s, double& x_t_m);
+  /// The low-passed derivative of r_md (the feed-forward term), zero across gaps.
+  void update_feedforward(const core::Vec3& lam, const core::Vec3& x_t_m, const core::Vec3& r_md, bool valid,
+                          double dt_s);
+
   PassivitySlaveParams p_;
   MmsEstimator est_;
   bool have_ref_ = false;

@@ -99,6 +99,13 @@ class RedundantForce {
   void reset();
 
  private:
+  /// The error rule A or B (fig. 7): switches to the secondary, or back after recover_samples.
+  void update_source(const core::Vec3& fp_N, const core::Vec3& fs_N, double dt_s);
+  /// The contact detector on the secondary (zero band and fast band, with hysteresis).
+  void update_contact(const core::Vec3& fs_N, double dt_s);
+  /// eq. 13 per axis, before smoothing.
+  core::Vec3 select(const core::Vec3& fp_N, const core::Vec3& fs_N) const;
+
   RedundantForceParams p_;
   std::uint64_t k_ = 0;
   bool have_prev_ = false;

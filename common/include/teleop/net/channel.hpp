@@ -123,6 +123,8 @@ class Channel {
   };
 
   static Compiled compile(const NetemSpec& s);
+  /// The slot part of compile() (s.slot.enabled).
+  static void compile_slot(const NetemSpec& s, Compiled& c);
   /// netem_change() with the entry's spec, configured at `config_ns` (the slot's first start).
   void apply(std::size_t entry, std::int64_t config_ns) noexcept;
   std::uint32_t crandom(Crnd& c) noexcept;

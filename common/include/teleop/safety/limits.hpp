@@ -80,6 +80,13 @@ class CommandLimiter {
   const LimitsParams& params() const noexcept { return p_; }
 
  private:
+  using Hits = std::array<bool, kLimitRuleCount>;  ///< the rules that changed this command
+  /// Effort: non-finite, workspace (outward only), velocity, range — in that order.
+  void limit_effort(core::Command& out, const core::Measurement& m, Hits& hit) const noexcept;
+  /// Position reference (position mode): non-finite, rate from the last one, workspace.
+  void limit_reference(const core::Command& cmd, core::Command& out, const core::Measurement& m, double dt_s,
+                       Hits& hit) noexcept;
+
   LimitsParams p_;
   core::Vec3 prev_ref_ = core::Vec3::Zero();
   bool have_prev_ = false;

@@ -142,44 +142,8 @@ void DriveClient::on_sync(std::int64_t /*now_ns*/) {
 }
 
 FrameError DriveClient::on_frame(const Frame& f, Function fn, std::int64_t now_ns) {
-  const std::string node = std::to_string(p_.node);
   switch (fn) {
-    case Function::Heartbeat: {
-      Heartbeat hb;
-      if (auto e = decode_heartbeat(f, hb); e != FrameError::Ok) return e;
-      ++c_.heartbeats;
-      last_hb_ns_ = now_ns;
-      nmt_ = hb.state;
-      if (hb.state == NmtState::BootUp) {
-        ++c_.boot_ups;
-        if (phase_ == Phase::WaitBoot) {
-          enter(Phase::Configure, now_ns);
-        } else if (phase_ == Phase::Lost) {
-          enter(Phase::Reset, now_ns);
-        } else if (phase_ == Phase::Configure && step_ <= 1) {
-          enter(Phase::Configure, now_ns);  // the late answer to our reset communication: start over, no fault
-        } else if (phase_ == Phase::Configure || phase_ == Phase::Starting || phase_ == Phase::Enabling ||
-                   phase_ == Phase::Enabled) {
-          fault("node " + node + " rebooted (boot-up message in phase " + std::string(to_string(phase_)) + ")");
-          enter(Phase::Configure, now_ns);
-        }
-        return FrameError::Ok;
-      }
-      if (phase_ == Phase::Lost) {  // it speaks again without a reboot: set it up from scratch
-        enter(Phase::Reset, now_ns);
-        return FrameError::Ok;
-      }
-      if (phase_ == Phase::Starting || phase_ == Phase::Enabling || phase_ == Phase::Enabled) {
-        if (hb.state == NmtState::Operational) {
-          seen_operational_ = true;
-          if (phase_ == Phase::Starting) enter(Phase::Enabling, now_ns);
-        } else if (seen_operational_) {  // a pre-operational heartbeat sent before our NMT start is no news
-          fault("node " + node + " left operational (heartbeat reports " + std::string(to_string(hb.state)) + ")");
-          enter(Phase::Reset, now_ns);
-        }
-      }
-      return FrameError::Ok;
-    }
+    case Function::Heartbeat: return on_heartbeat(f, now_ns);
     case Function::Emcy: {
       Emcy e;
       if (auto r = decode_emcy(f, e); r != FrameError::Ok) return r;
@@ -188,32 +152,7 @@ FrameError DriveClient::on_frame(const Frame& f, Function fn, std::int64_t now_n
       if (e.code != 0) fault(describe(e));
       return FrameError::Ok;
     }
-    case Function::Tpdo1: {
-      int n = 0;
-      Tpdo1 t;
-      if (auto r = decode_tpdo1(f, n, t); r != FrameError::Ok) return r;
-      ++c_.tpdo1;
-      tpdo1_ = t;
-      has_actual_ = true;
-      if (sync_seen_ && ++tpdo1_in_window_ > 1) ++c_.pdo_late;
-      const cia402::State before = drive_state_;
-      drive_state_ = cia402::decode_statusword(t.statusword);
-      if (phase_ == Phase::Starting) enter(Phase::Enabling, now_ns);
-      if (phase_ == Phase::Enabling && drive_state_ == cia402::State::OperationEnabled) {
-        enter(Phase::Enabled, now_ns);
-      } else if (phase_ == Phase::Enabled && drive_state_ != cia402::State::OperationEnabled && quick_stop_ &&
-                 drive_state_ != cia402::State::Fault && drive_state_ != cia402::State::FaultReactionActive) {
-        enter(Phase::Enabling, now_ns);  // the quick stop we asked for: not a fault
-      } else if (phase_ == Phase::Enabled && drive_state_ != cia402::State::OperationEnabled) {
-        char sw[8];
-        std::snprintf(sw, sizeof sw, "0x%04X", t.statusword);
-        fault("node " + node + " drive left operation enabled: " + std::string(cia402::to_string(drive_state_)) +
-              " (statusword " + sw + ")" + (last_emcy_ && last_emcy_->code ? "; last " + describe(*last_emcy_) : ""));
-        enter(Phase::Enabling, now_ns);
-      }
-      (void)before;
-      return FrameError::Ok;
-    }
+    case Function::Tpdo1: return on_tpdo1(f, now_ns);
     case Function::Tpdo2: {
       int n = 0;
       Tpdo2 t;
@@ -225,6 +164,70 @@ FrameError DriveClient::on_frame(const Frame& f, Function fn, std::int64_t now_n
     case Function::SdoTx: return on_sdo(f, now_ns);
     default: return FrameError::WrongId;
   }
+}
+
+FrameError DriveClient::on_heartbeat(const Frame& f, std::int64_t now_ns) {
+  Heartbeat hb;
+  if (auto e = decode_heartbeat(f, hb); e != FrameError::Ok) return e;
+  const std::string node = std::to_string(p_.node);
+  ++c_.heartbeats;
+  last_hb_ns_ = now_ns;
+  nmt_ = hb.state;
+  if (hb.state == NmtState::BootUp) {
+    ++c_.boot_ups;
+    if (phase_ == Phase::WaitBoot) {
+      enter(Phase::Configure, now_ns);
+    } else if (phase_ == Phase::Lost) {
+      enter(Phase::Reset, now_ns);
+    } else if (phase_ == Phase::Configure && step_ <= 1) {
+      enter(Phase::Configure, now_ns);  // the late answer to our reset communication: start over, no fault
+    } else if (phase_ == Phase::Configure || phase_ == Phase::Starting || phase_ == Phase::Enabling ||
+               phase_ == Phase::Enabled) {
+      fault("node " + node + " rebooted (boot-up message in phase " + std::string(to_string(phase_)) + ")");
+      enter(Phase::Configure, now_ns);
+    }
+    return FrameError::Ok;
+  }
+  if (phase_ == Phase::Lost) {  // it speaks again without a reboot: set it up from scratch
+    enter(Phase::Reset, now_ns);
+    return FrameError::Ok;
+  }
+  if (phase_ == Phase::Starting || phase_ == Phase::Enabling || phase_ == Phase::Enabled) {
+    if (hb.state == NmtState::Operational) {
+      seen_operational_ = true;
+      if (phase_ == Phase::Starting) enter(Phase::Enabling, now_ns);
+    } else if (seen_operational_) {  // a pre-operational heartbeat sent before our NMT start is no news
+      fault("node " + node + " left operational (heartbeat reports " + std::string(to_string(hb.state)) + ")");
+      enter(Phase::Reset, now_ns);
+    }
+  }
+  return FrameError::Ok;
+}
+
+FrameError DriveClient::on_tpdo1(const Frame& f, std::int64_t now_ns) {
+  int n = 0;
+  Tpdo1 t;
+  if (auto r = decode_tpdo1(f, n, t); r != FrameError::Ok) return r;
+  ++c_.tpdo1;
+  tpdo1_ = t;
+  has_actual_ = true;
+  if (sync_seen_ && ++tpdo1_in_window_ > 1) ++c_.pdo_late;
+  drive_state_ = cia402::decode_statusword(t.statusword);
+  if (phase_ == Phase::Starting) enter(Phase::Enabling, now_ns);
+  if (phase_ == Phase::Enabling && drive_state_ == cia402::State::OperationEnabled) {
+    enter(Phase::Enabled, now_ns);
+  } else if (phase_ == Phase::Enabled && drive_state_ != cia402::State::OperationEnabled && quick_stop_ &&
+             drive_state_ != cia402::State::Fault && drive_state_ != cia402::State::FaultReactionActive) {
+    enter(Phase::Enabling, now_ns);  // the quick stop we asked for: not a fault
+  } else if (phase_ == Phase::Enabled && drive_state_ != cia402::State::OperationEnabled) {
+    char sw[8];
+    std::snprintf(sw, sizeof sw, "0x%04X", t.statusword);
+    fault("node " + std::to_string(p_.node) + " drive left operation enabled: " +
+          std::string(cia402::to_string(drive_state_)) + " (statusword " + sw + ")" +
+          (last_emcy_ && last_emcy_->code ? "; last " + describe(*last_emcy_) : ""));
+    enter(Phase::Enabling, now_ns);
+  }
+  return FrameError::Ok;
 }
 
 FrameError DriveClient::on_sdo(const Frame& f, std::int64_t now_ns) {
@@ -280,23 +283,7 @@ void DriveClient::service(std::int64_t now_ns, std::vector<Frame>& out) {
     started_ = true;
     enter(Phase::Reset, now_ns);
   }
-  const std::string node = std::to_string(p_.node);
-  // Silence counts only while we were running: if this process itself was stalled (no service()
-  // for more than half the timeout: a starved VM, a swapped-out host), the drive had no chance to
-  // be heard either, so the stall is not blamed on it. Frames that did arrive were drained first.
-  if (last_service_ns_ != 0 && now_ns - last_service_ns_ > ms_ns(p_.heartbeat_timeout_ms) / 2) {
-    last_hb_ns_ += now_ns - last_service_ns_;
-    ++c_.own_stalls;
-  }
-  last_service_ns_ = now_ns;
-  if (hb_armed_ && now_ns - last_hb_ns_ > ms_ns(p_.heartbeat_timeout_ms)) {
-    ++c_.heartbeat_lost;
-    char buf[96];
-    std::snprintf(buf, sizeof buf, " (none for %.0f ms, timeout %.0f ms)", static_cast<double>(now_ns - last_hb_ns_) * 1e-6,
-                  p_.heartbeat_timeout_ms);
-    fault("heartbeat lost node " + node + buf);
-    enter(Phase::Lost, now_ns);
-  }
+  check_heartbeat(now_ns);
   switch (phase_) {
     case Phase::Reset:
       out.push_back(encode_nmt(NmtCommand::ResetCommunication, p_.node));
@@ -306,34 +293,7 @@ void DriveClient::service(std::int64_t now_ns, std::vector<Frame>& out) {
       // A drive that was already up may not answer reset communication with a boot-up in time.
       if (now_ns - phase_since_ns_ > ms_ns(p_.boot_wait_ms)) enter(Phase::Configure, now_ns);
       break;
-    case Phase::Configure:
-      if (nmt_start_pending_) {
-        nmt_start_pending_ = false;
-        out.push_back(encode_nmt(NmtCommand::Start, p_.node));
-        drive_state_ = cia402::State::NotReadyToSwitchOn;
-        last_cw_ = 0;
-        // The heartbeat time is written: from now on silence longer than the timeout is a loss.
-        hb_armed_ = true;
-        seen_operational_ = false;
-        last_hb_ns_ = now_ns;
-        enter(Phase::Starting, now_ns);
-        break;
-      }
-      if (!sdo_in_flight_) {
-        send_sdo(now_ns, out);
-      } else if (now_ns - sdo_sent_ns_ > ms_ns(p_.sdo_timeout_ms)) {
-        ++c_.sdo_timeouts;
-        if (sdo_tries_ >= p_.sdo_retries) {
-          const SdoStep& st = steps_[step_];
-          char buf[64];
-          std::snprintf(buf, sizeof buf, ", %d tries of %.0f ms)", sdo_tries_, p_.sdo_timeout_ms);
-          fault("no SDO answer from node " + node + " (" + object(st.index, st.sub) + buf);
-          enter(Phase::Failed, now_ns);
-        } else {
-          send_sdo(now_ns, out);
-        }
-      }
-      break;
+    case Phase::Configure: service_configure(now_ns, out); break;
     case Phase::Starting:
     case Phase::Enabling:
       if (quick_stop_) phase_since_ns_ = now_ns;  // held off on purpose: the timeout counts from the release
@@ -351,6 +311,54 @@ void DriveClient::service(std::int64_t now_ns, std::vector<Frame>& out) {
     case Phase::Failed:
       if (now_ns - phase_since_ns_ > ms_ns(p_.retry_ms)) enter(Phase::Reset, now_ns);
       break;
+  }
+}
+
+void DriveClient::check_heartbeat(std::int64_t now_ns) {
+  // Silence counts only while we were running: if this process itself was stalled (no service()
+  // for more than half the timeout: a starved VM, a swapped-out host), the drive had no chance to
+  // be heard either, so the stall is not blamed on it. Frames that did arrive were drained first.
+  if (last_service_ns_ != 0 && now_ns - last_service_ns_ > ms_ns(p_.heartbeat_timeout_ms) / 2) {
+    last_hb_ns_ += now_ns - last_service_ns_;
+    ++c_.own_stalls;
+  }
+  last_service_ns_ = now_ns;
+  if (hb_armed_ && now_ns - last_hb_ns_ > ms_ns(p_.heartbeat_timeout_ms)) {
+    ++c_.heartbeat_lost;
+    char buf[96];
+    std::snprintf(buf, sizeof buf, " (none for %.0f ms, timeout %.0f ms)", static_cast<double>(now_ns - last_hb_ns_) * 1e-6,
+                  p_.heartbeat_timeout_ms);
+    fault("heartbeat lost node " + std::to_string(p_.node) + buf);
+    enter(Phase::Lost, now_ns);
+  }
+}
+
+void DriveClient::service_configure(std::int64_t now_ns, std::vector<Frame>& out) {
+  if (nmt_start_pending_) {
+    nmt_start_pending_ = false;
+    out.push_back(encode_nmt(NmtCommand::Start, p_.node));
+    drive_state_ = cia402::State::NotReadyToSwitchOn;
+    last_cw_ = 0;
+    // The heartbeat time is written: from now on silence longer than the timeout is a loss.
+    hb_armed_ = true;
+    seen_operational_ = false;
+    last_hb_ns_ = now_ns;
+    enter(Phase::Starting, now_ns);
+    return;
+  }
+  if (!sdo_in_flight_) {
+    send_sdo(now_ns, out);
+  } else if (now_ns - sdo_sent_ns_ > ms_ns(p_.sdo_timeout_ms)) {
+    ++c_.sdo_timeouts;
+    if (sdo_tries_ >= p_.sdo_retries) {
+      const SdoStep& st = steps_[step_];
+      char buf[64];
+      std::snprintf(buf, sizeof buf, ", %d tries of %.0f ms)", sdo_tries_, p_.sdo_timeout_ms);
+      fault("no SDO answer from node " + std::to_string(p_.node) + " (" + object(st.index, st.sub) + buf);
+      enter(Phase::Failed, now_ns);
+    } else {
+      send_sdo(now_ns, out);
+    }
   }
 }
 

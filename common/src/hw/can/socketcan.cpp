@@ -29,6 +29,7 @@ std::vector<Filter> filters_for_nodes(const std::vector<int>& nodes, bool with_b
   return out;
 }
 
+// One branch per CAN_ERR_* class bit (linux/can/error.h): long, but a flat list.
 BusErrors decode_error_frame(const Frame& f) {
   BusErrors e;
   if (!f.error) {
@@ -97,73 +98,93 @@ BusErrors decode_error_frame(const Frame& f) {
   return e;
 }
 
-SocketCan::SocketCan(const std::string& ifname, const std::vector<Filter>& filters) : name_(ifname) {
-  if (ifname.empty() || ifname.size() >= IFNAMSIZ) {
-    throw core::ConfigError("CAN interface name '" + ifname + "' is empty or longer than " +
-                            std::to_string(IFNAMSIZ - 1) + " characters");
-  }
-  fd_ = ::socket(PF_CAN, SOCK_RAW | SOCK_NONBLOCK | SOCK_CLOEXEC, CAN_RAW);
-  if (fd_ < 0) {
+namespace {
+
+[[noreturn]] void fail_on(const std::string& ifname, const std::string& what) {
+  throw core::ConfigError("CAN interface '" + ifname + "': " + what);
+}
+
+int open_can_socket(const std::string& ifname) {
+  const int fd = ::socket(PF_CAN, SOCK_RAW | SOCK_NONBLOCK | SOCK_CLOEXEC, CAN_RAW);
+  if (fd < 0) {
     const int e = errno;
     if (e == EAFNOSUPPORT || e == EPROTONOSUPPORT) {
       throw core::ConfigError("CAN interface '" + ifname +
                               "': this kernel has no SocketCAN raw sockets (socket(PF_CAN): " + std::strerror(e) +
                               "; load the can and can-raw modules)");
     }
-    throw core::ConfigError("CAN interface '" + ifname + "': socket(PF_CAN): " + std::strerror(e));
+    fail_on(ifname, std::string("socket(PF_CAN): ") + std::strerror(e));
   }
-  auto fail = [this, &ifname](const std::string& what) {
-    ::close(fd_);
-    fd_ = -1;
-    throw core::ConfigError("CAN interface '" + ifname + "': " + what);
-  };
+  return fd;
+}
+
+// The interface's index, after checking that it exists and is a CAN interface.
+int can_ifindex(int fd, const std::string& ifname) {
   ifreq ifr{};
   std::memcpy(ifr.ifr_name, ifname.c_str(), ifname.size() + 1);
-  if (::ioctl(fd_, SIOCGIFINDEX, &ifr) < 0) {
+  if (::ioctl(fd, SIOCGIFINDEX, &ifr) < 0) {
     const int e = errno;
     if (e == ENODEV) {
-      ::close(fd_);
-      fd_ = -1;
       throw core::ConfigError("CAN interface '" + ifname + "' does not exist (ip link shows the interfaces; a virtual "
                               "bus: ip link add dev " + ifname + " type vcan && ip link set " + ifname + " up)");
     }
-    fail(std::string("SIOCGIFINDEX: ") + std::strerror(e));
+    fail_on(ifname, std::string("SIOCGIFINDEX: ") + std::strerror(e));
   }
-  const int ifindex = ifr.ifr_ifindex;
   ifreq hw{};
   std::memcpy(hw.ifr_name, ifname.c_str(), ifname.size() + 1);
-  if (::ioctl(fd_, SIOCGIFHWADDR, &hw) < 0) fail(std::string("SIOCGIFHWADDR: ") + std::strerror(errno));
+  if (::ioctl(fd, SIOCGIFHWADDR, &hw) < 0) fail_on(ifname, std::string("SIOCGIFHWADDR: ") + std::strerror(errno));
   if (hw.ifr_hwaddr.sa_family != ARPHRD_CAN) {
-    ::close(fd_);
-    fd_ = -1;
     throw core::ConfigError("'" + ifname + "' is not a CAN interface (hardware type " +
                             std::to_string(hw.ifr_hwaddr.sa_family) + ", CAN is " + std::to_string(ARPHRD_CAN) + ")");
   }
+  return ifr.ifr_ifindex;
+}
+
+// Receive filters, error frames, kernel timestamps and a large receive buffer.
+void set_socket_options(int fd, const std::string& ifname, const std::vector<Filter>& filters) {
   if (!filters.empty()) {
     std::vector<can_filter> kf;
     for (const Filter& f : filters) {
       // CAN_EFF_FLAG and CAN_RTR_FLAG in the mask: only standard data frames match.
       kf.push_back({f.id & CAN_SFF_MASK, (f.mask & CAN_SFF_MASK) | CAN_EFF_FLAG | CAN_RTR_FLAG});
     }
-    if (::setsockopt(fd_, SOL_CAN_RAW, CAN_RAW_FILTER, kf.data(), static_cast<socklen_t>(kf.size() * sizeof(can_filter))) < 0)
-      fail(std::string("CAN_RAW_FILTER: ") + std::strerror(errno));
+    if (::setsockopt(fd, SOL_CAN_RAW, CAN_RAW_FILTER, kf.data(), static_cast<socklen_t>(kf.size() * sizeof(can_filter))) < 0)
+      fail_on(ifname, std::string("CAN_RAW_FILTER: ") + std::strerror(errno));
   }
   const can_err_mask_t err_mask = CAN_ERR_MASK;
-  if (::setsockopt(fd_, SOL_CAN_RAW, CAN_RAW_ERR_FILTER, &err_mask, sizeof err_mask) < 0)
-    fail(std::string("CAN_RAW_ERR_FILTER: ") + std::strerror(errno));
+  if (::setsockopt(fd, SOL_CAN_RAW, CAN_RAW_ERR_FILTER, &err_mask, sizeof err_mask) < 0)
+    fail_on(ifname, std::string("CAN_RAW_ERR_FILTER: ") + std::strerror(errno));
   const int one = 1;
-  if (::setsockopt(fd_, SOL_SOCKET, SO_TIMESTAMP, &one, sizeof one) < 0)
-    fail(std::string("SO_TIMESTAMP: ") + std::strerror(errno));
+  if (::setsockopt(fd, SOL_SOCKET, SO_TIMESTAMP, &one, sizeof one) < 0)
+    fail_on(ifname, std::string("SO_TIMESTAMP: ") + std::strerror(errno));
   // Best effort: a stalled loop should find its frames queued, not dropped (FORCE needs CAP_NET_ADMIN).
   const int rcvbuf = 1 << 20;
-  if (::setsockopt(fd_, SOL_SOCKET, SO_RCVBUFFORCE, &rcvbuf, sizeof rcvbuf) < 0)
-    (void)::setsockopt(fd_, SOL_SOCKET, SO_RCVBUF, &rcvbuf, sizeof rcvbuf);
-  (void)::setsockopt(fd_, SOL_SOCKET, SO_RXQ_OVFL, &one, sizeof one);
-  sockaddr_can addr{};
-  addr.can_family = AF_CAN;
-  addr.can_ifindex = ifindex;
-  if (::bind(fd_, reinterpret_cast<sockaddr*>(&addr), sizeof addr) < 0) {
-    fail(std::string("bind: ") + std::strerror(errno));
+  if (::setsockopt(fd, SOL_SOCKET, SO_RCVBUFFORCE, &rcvbuf, sizeof rcvbuf) < 0)
+    (void)::setsockopt(fd, SOL_SOCKET, SO_RCVBUF, &rcvbuf, sizeof rcvbuf);
+  (void)::setsockopt(fd, SOL_SOCKET, SO_RXQ_OVFL, &one, sizeof one);
+}
+
+}  // namespace
+
+SocketCan::SocketCan(const std::string& ifname, const std::vector<Filter>& filters) : name_(ifname) {
+  if (ifname.empty() || ifname.size() >= IFNAMSIZ) {
+    throw core::ConfigError("CAN interface name '" + ifname + "' is empty or longer than " +
+                            std::to_string(IFNAMSIZ - 1) + " characters");
+  }
+  fd_ = open_can_socket(ifname);
+  try {
+    const int ifindex = can_ifindex(fd_, ifname);
+    set_socket_options(fd_, ifname, filters);
+    sockaddr_can addr{};
+    addr.can_family = AF_CAN;
+    addr.can_ifindex = ifindex;
+    if (::bind(fd_, reinterpret_cast<sockaddr*>(&addr), sizeof addr) < 0) {
+      fail_on(ifname, std::string("bind: ") + std::strerror(errno));
+    }
+  } catch (const core::ConfigError&) {
+    ::close(fd_);  // the destructor does not run for a constructor that throws
+    fd_ = -1;
+    throw;
   }
 }
 

@@ -61,6 +61,66 @@ std::vector<std::string> comedi_files_present() {
   return out;
 }
 
+namespace {
+
+std::vector<ChannelInfo> query_channels(comedi_t* dev, unsigned su) {
+  std::vector<ChannelInfo> out;
+  const int n_chan = std::max(0, comedi_get_n_channels(dev, su));
+  for (int c = 0; c < n_chan; ++c) {
+    const auto cu = static_cast<unsigned>(c);
+    ChannelInfo ch;
+    ch.maxdata = comedi_get_maxdata(dev, su, cu);
+    const int n_range = std::max(0, comedi_get_n_ranges(dev, su, cu));
+    for (int r = 0; r < n_range; ++r) {
+      const comedi_range* cr = comedi_get_range(dev, su, cu, static_cast<unsigned>(r));
+      if (!cr) continue;
+      ch.ranges.push_back(Range{cr->min, cr->max,
+                                cr->unit == UNIT_volt ? Unit::Volt : cr->unit == UNIT_mA ? Unit::MilliAmpere
+                                                                                       : Unit::None});
+    }
+    out.push_back(std::move(ch));
+  }
+  return out;
+}
+
+SubdeviceInfo query_subdevice(comedi_t* dev, unsigned su) {
+  SubdeviceInfo sd;
+  const int type = comedi_get_subdevice_type(dev, su);
+  sd.type = type == COMEDI_SUBD_AI ? SubdeviceType::AnalogInput
+            : type == COMEDI_SUBD_AO ? SubdeviceType::AnalogOutput
+            : type == COMEDI_SUBD_UNUSED ? SubdeviceType::Unused : SubdeviceType::Other;
+  const int flags = comedi_get_subdevice_flags(dev, su);
+  if (flags >= 0) {
+    const auto f = static_cast<unsigned>(flags);
+    if (f & SDF_GROUND) sd.references.push_back(Reference::Ground);
+    if (f & SDF_COMMON) sd.references.push_back(Reference::Common);
+    if (f & SDF_DIFF) sd.references.push_back(Reference::Diff);
+    if (f & SDF_OTHER) sd.references.push_back(Reference::Other);
+    sd.streaming = (sd.type == SubdeviceType::AnalogInput && (f & SDF_CMD_READ)) ||
+                   (sd.type == SubdeviceType::AnalogOutput && (f & SDF_CMD_WRITE));
+    sd.soft_calibrated = (f & SDF_SOFT_CALIBRATED) != 0;
+  }
+  if (sd.type == SubdeviceType::AnalogInput || sd.type == SubdeviceType::AnalogOutput) sd.channels = query_channels(dev, su);
+  return sd;
+}
+
+// The calibration file to parse: an explicit one must exist; the board's default path is used
+// only when it exists; "" = none.
+std::string calibration_path(comedi_t* dev, const std::string& calibration_file, const std::string& cal_key) {
+  std::string cal = calibration_file;
+  if (cal.empty()) {
+    if (char* def = comedi_get_default_calibration_path(dev)) {
+      if (std::filesystem::exists(def)) cal = def;
+      std::free(def);
+    }
+  } else if (!std::filesystem::exists(cal)) {
+    throw core::ParamError(cal_key, "'" + cal + "' does not exist");
+  }
+  return cal;
+}
+
+}  // namespace
+
 ComediBoard::ComediBoard(const std::string& file, const std::string& key, const std::string& calibration_file)
     : impl_(std::make_unique<Impl>()) {
   struct stat st{};
@@ -76,57 +136,12 @@ ComediBoard::ComediBoard(const std::string& file, const std::string& key, const 
   info_.driver = comedi_get_driver_name(impl_->dev);
   info_.board = comedi_get_board_name(impl_->dev);
   const int n_sub = comedi_get_n_subdevices(impl_->dev);
-  for (int s = 0; s < n_sub; ++s) {
-    const auto su = static_cast<unsigned>(s);
-    SubdeviceInfo sd;
-    const int type = comedi_get_subdevice_type(impl_->dev, su);
-    sd.type = type == COMEDI_SUBD_AI ? SubdeviceType::AnalogInput
-              : type == COMEDI_SUBD_AO ? SubdeviceType::AnalogOutput
-              : type == COMEDI_SUBD_UNUSED ? SubdeviceType::Unused : SubdeviceType::Other;
-    const int flags = comedi_get_subdevice_flags(impl_->dev, su);
-    if (flags >= 0) {
-      const auto f = static_cast<unsigned>(flags);
-      if (f & SDF_GROUND) sd.references.push_back(Reference::Ground);
-      if (f & SDF_COMMON) sd.references.push_back(Reference::Common);
-      if (f & SDF_DIFF) sd.references.push_back(Reference::Diff);
-      if (f & SDF_OTHER) sd.references.push_back(Reference::Other);
-      sd.streaming = (sd.type == SubdeviceType::AnalogInput && (f & SDF_CMD_READ)) ||
-                     (sd.type == SubdeviceType::AnalogOutput && (f & SDF_CMD_WRITE));
-      sd.soft_calibrated = (f & SDF_SOFT_CALIBRATED) != 0;
-    }
-    if (sd.type == SubdeviceType::AnalogInput || sd.type == SubdeviceType::AnalogOutput) {
-      const int n_chan = std::max(0, comedi_get_n_channels(impl_->dev, su));
-      for (int c = 0; c < n_chan; ++c) {
-        const auto cu = static_cast<unsigned>(c);
-        ChannelInfo ch;
-        ch.maxdata = comedi_get_maxdata(impl_->dev, su, cu);
-        const int n_range = std::max(0, comedi_get_n_ranges(impl_->dev, su, cu));
-        for (int r = 0; r < n_range; ++r) {
-          const comedi_range* cr = comedi_get_range(impl_->dev, su, cu, static_cast<unsigned>(r));
-          if (!cr) continue;
-          ch.ranges.push_back(Range{cr->min, cr->max,
-                                    cr->unit == UNIT_volt ? Unit::Volt : cr->unit == UNIT_mA ? Unit::MilliAmpere
-                                                                                           : Unit::None});
-        }
-        sd.channels.push_back(std::move(ch));
-      }
-    }
-    info_.subdevices.push_back(std::move(sd));
-  }
-  // Calibration: an explicit file must parse; the default path is used only when it exists.
-  std::string cal = calibration_file;
+  for (int s = 0; s < n_sub; ++s) info_.subdevices.push_back(query_subdevice(impl_->dev, static_cast<unsigned>(s)));
   // "device.file" -> "device.calibration_file"
   const std::string cal_key = key.size() >= 4 && key.compare(key.size() - 4, 4, "file") == 0
                                   ? key.substr(0, key.size() - 4) + "calibration_file"
                                   : "calibration_file";
-  if (cal.empty()) {
-    if (char* def = comedi_get_default_calibration_path(impl_->dev)) {
-      if (std::filesystem::exists(def)) cal = def;
-      std::free(def);
-    }
-  } else if (!std::filesystem::exists(cal)) {
-    throw core::ParamError(cal_key, "'" + cal + "' does not exist");
-  }
+  const std::string cal = calibration_path(impl_->dev, calibration_file, cal_key);
   if (!cal.empty()) {
     impl_->calibration = comedi_parse_calibration_file(cal.c_str());
     if (!impl_->calibration) throw core::ParamError(cal_key, "'" + cal + "' cannot be parsed: " + comedi_error());

@@ -112,6 +112,12 @@ class DriveClient {
   void fault(const std::string& cause);
   void send_sdo(std::int64_t now_ns, std::vector<Frame>& out);
   FrameError on_sdo(const Frame& f, std::int64_t now_ns);
+  FrameError on_heartbeat(const Frame& f, std::int64_t now_ns);
+  FrameError on_tpdo1(const Frame& f, std::int64_t now_ns);
+  /// A missing heartbeat (not counting this process's own stalls) -> Lost.
+  void check_heartbeat(std::int64_t now_ns);
+  /// Configure: the SDO sequence (with retries), then NMT start.
+  void service_configure(std::int64_t now_ns, std::vector<Frame>& out);
 
   DriveClientParams p_;
   std::vector<SdoStep> steps_;
