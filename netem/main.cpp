@@ -4,7 +4,6 @@
 // Thin: parses flags and composes the library. Netem words per direction come from the experiment
 // file's `network:` section or from --netem-m2s / --netem-s2m (the same words `tc ... netem` takes).
 #include <CLI/CLI.hpp>
-#include <spdlog/spdlog.h>
 
 #include "teleop/core/signals.hpp"
 #include "teleop/core/error.hpp"
@@ -12,6 +11,7 @@
 #include "teleop/emulator/link.hpp"
 #include "teleop/emulator/relay.hpp"
 
+// Long: the CLI11 option declarations, a flat list; each mode is a few library calls.
 int main(int argc, char** argv) {
   CLI::App app{"teleop-netem: emulate delay, jitter, loss, duplication, reordering and rate limits between\n"
                "teleop-master and teleop-slave, per direction, with the vocabulary of Linux netem.\n"
@@ -64,20 +64,7 @@ int main(int argc, char** argv) {
       auto& stop = core::install_stop_signals();
       return emulator::run_link(opt, stop);
     }
-    if (config.empty()) {
-      spdlog::error("--config is required in relay mode (or give --link MASTER_IF,SLAVE_IF for link mode)");
-      return teleop::core::kExitUsage;
-    }
-    for (auto& o : setup::netem_overrides(m2s, s2m)) sets.push_back(std::move(o));
-    const auto cfg = teleop::setup::load_experiment(config, sets);
-    if (cfg.network.mode == teleop::setup::NetworkMode::Link) {
-      spdlog::error("{}: network.mode is link: run teleop-netem --link MASTER_IF,SLAVE_IF on the host in the middle", config);
-      return teleop::core::kExitUsage;
-    }
-    if (!cfg.network.enabled) {
-      spdlog::error("{}: no `network:` section and no --netem-m2s/--netem-s2m: nothing to emulate", config);
-      return teleop::core::kExitUsage;
-    }
+    const auto cfg = emulator::load_relay_config({config, sets, m2s, s2m});
     teleop::emulator::RelayOptions opt;
     opt.out_dir = out;
     opt.anchor_sender_stamp = !arrival_anchor;

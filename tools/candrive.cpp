@@ -25,8 +25,47 @@ int usage_error(const std::string& msg) {
   std::fprintf(stderr, "teleop-candrive: %s\n", msg.c_str());
   return kExitUsage;
 }
+
+// SIGINT and SIGTERM as a descriptor serve_drives polls (blocked for the process: no handler runs).
+int stop_signal_fd() {
+  sigset_t mask;
+  sigemptyset(&mask);
+  sigaddset(&mask, SIGINT);
+  sigaddset(&mask, SIGTERM);
+  sigprocmask(SIG_BLOCK, &mask, nullptr);
+  return signalfd(-1, &mask, SFD_CLOEXEC | SFD_NONBLOCK);
+}
+
+void print_start(const std::string& iface, const std::vector<can::SimDriveParams>& drives, const std::string& state_file,
+                 const can::DriveStateFile* state) {
+  if (state) {
+    const auto before = state->load();
+    std::string kept = "nothing (a new arm)";
+    if (before) {
+      kept = "arm at " + std::to_string(before->position_rad[0]) + ", " + std::to_string(before->position_rad[1]) + " rad, " +
+             std::to_string(static_cast<double>(teleop::core::mono_ns() - before->t_ns) * 1e-9) + " s after it was saved";
+    }
+    std::fprintf(stderr, "teleop-candrive: state file %s: resuming from %s\n", state_file.c_str(), kept.c_str());
+  }
+  std::string list;
+  for (const auto& d : drives) list += (list.empty() ? "" : ", ") + std::to_string(d.node) + " (joint " + std::to_string(d.joint) + ")";
+  std::fprintf(stderr, "teleop-candrive: drives %s on %s\n", list.c_str(), iface.c_str());
+}
+
+void print_end(const can::ServeStats& st, bool io_error, const can::SocketCan& sock) {
+  rusage ru{};
+  getrusage(RUSAGE_SELF, &ru);
+  const double cpu_s = static_cast<double>(ru.ru_utime.tv_sec + ru.ru_stime.tv_sec) +
+                       static_cast<double>(ru.ru_utime.tv_usec + ru.ru_stime.tv_usec) * 1e-6;
+  std::fprintf(stderr, "teleop-candrive: %.1f s (cpu %.2f s), rx %llu tx %llu tx_failed %llu truncated %llu error_frames %llu%s\n",
+               st.seconds, cpu_s, static_cast<unsigned long long>(st.rx), static_cast<unsigned long long>(st.tx),
+               static_cast<unsigned long long>(st.tx_failed), static_cast<unsigned long long>(st.rx_truncated),
+               static_cast<unsigned long long>(st.error_frames), io_error ? (" (stopped: " + sock.describe_error() + ")").c_str() : "");
+}
+
 }  // namespace
 
+// Long: the CLI11 option declarations, a flat list; the work is in hw::can (drive_params, serve_drives).
 int main(int argc, char** argv) {
   CLI::App app{
       "teleop-candrive: simulated CiA 402 servo drives on a CAN bus (one process per bus).\n"
@@ -45,33 +84,29 @@ int main(int argc, char** argv) {
       "(default: the first). Stops on SIGINT/SIGTERM or after --duration; prints its counters.\n"
       "Exit: 0 stopped normally, 1 the socket failed while running, 2 bad flags or interface."};
   std::string iface = "vcan0";
-  std::vector<std::string> node_specs;
-  double counts_per_rad = can::SimDriveParams{}.counts_per_rad, rated_Nm = 1.0;
-  double kp = can::SimDriveParams{}.kp_Nm_per_rad, kd = can::SimDriveParams{}.kd_Nm_s_per_rad;
-  double emcy_at = -1, stop_hb_at = -1, silent_at = -1, duration = 0;
-  std::string emcy_code = "0x2310";
-  int fault_node = 0;
+  can::DriveBusFlags f;
+  double duration = 0;
   bool quiet = false;
   std::string state_file;
   app.add_option("--interface,-i", iface, "CAN interface (SocketCAN), e.g. vcan0 or can0")->capture_default_str();
-  app.add_option("--node,-n", node_specs, "a drive: NODE_ID[:JOINT], id 1..127, joint 0 or 1 (default: its position)")
+  app.add_option("--node,-n", f.nodes, "a drive: NODE_ID[:JOINT], id 1..127, joint 0 or 1 (default: its position)")
       ->required();
-  app.add_option("--counts-per-rad", counts_per_rad, "encoder counts per radian (all nodes); the master's counts_per_rad must match")
+  app.add_option("--counts-per-rad", f.counts_per_rad, "encoder counts per radian (all nodes); the master's counts_per_rad must match")
       ->check(CLI::PositiveNumber)
       ->capture_default_str();
-  app.add_option("--rated-torque-Nm", rated_Nm, "rated torque = 1000 per mille (all nodes); the master's rated_torque_Nm must match")
+  app.add_option("--rated-torque-Nm", f.rated_torque_Nm, "rated torque = 1000 per mille (all nodes); the master's rated_torque_Nm must match")
       ->check(CLI::PositiveNumber)
       ->capture_default_str();
-  app.add_option("--kp-Nm-per-rad", kp, "CSP position loop stiffness")->check(CLI::NonNegativeNumber)->capture_default_str();
-  app.add_option("--kd-Nm-s-per-rad", kd, "CSP position loop damping")->check(CLI::NonNegativeNumber)->capture_default_str();
-  app.add_option("--fault-node", fault_node, "node the fault flags act on (default: the first --node)");
-  app.add_option("--emcy-at", emcy_at, "seconds after start: send EMCY and enter the CiA 402 fault state (fault reset clears it)")
+  app.add_option("--kp-Nm-per-rad", f.kp_Nm_per_rad, "CSP position loop stiffness")->check(CLI::NonNegativeNumber)->capture_default_str();
+  app.add_option("--kd-Nm-s-per-rad", f.kd_Nm_s_per_rad, "CSP position loop damping")->check(CLI::NonNegativeNumber)->capture_default_str();
+  app.add_option("--fault-node", f.fault_node, "node the fault flags act on (default: the first --node)");
+  app.add_option("--emcy-at", f.emcy_at_s, "seconds after start: send EMCY and enter the CiA 402 fault state (fault reset clears it)")
       ->check(CLI::NonNegativeNumber);
-  app.add_option("--emcy-code", emcy_code, "EMCY error code, e.g. 0x2310 (continuous over-current), 0x3210 (over-voltage)")
+  app.add_option("--emcy-code", f.emcy_code, "EMCY error code, e.g. 0x2310 (continuous over-current), 0x3210 (over-voltage)")
       ->capture_default_str();
-  app.add_option("--stop-heartbeat-at", stop_hb_at, "seconds after start: stop producing heartbeats (PDOs go on)")
+  app.add_option("--stop-heartbeat-at", f.stop_heartbeat_at_s, "seconds after start: stop producing heartbeats (PDOs go on)")
       ->check(CLI::NonNegativeNumber);
-  app.add_option("--silent-at", silent_at, "seconds after start: the node goes silent (sends nothing, ignores the bus)")
+  app.add_option("--silent-at", f.silent_at_s, "seconds after start: the node goes silent (sends nothing, ignores the bus)")
       ->check(CLI::NonNegativeNumber);
   app.add_option("--duration", duration, "stop after this many seconds (0 = until SIGINT/SIGTERM)")->check(CLI::NonNegativeNumber);
   app.add_option("--state-file", state_file,
@@ -86,100 +121,26 @@ int main(int argc, char** argv) {
   }
 
   std::vector<can::SimDriveParams> drives;
-  for (std::size_t i = 0; i < node_specs.size(); ++i) {
-    const std::string& s = node_specs[i];
-    can::SimDriveParams p;
-    const auto colon = s.find(':');
-    try {
-      std::size_t used = 0;
-      p.node = std::stoi(s.substr(0, colon), &used);
-      if (used != (colon == std::string::npos ? s.size() : colon)) throw std::invalid_argument("trailing text");
-      p.joint = static_cast<int>(i);
-      if (colon != std::string::npos) {
-        p.joint = std::stoi(s.substr(colon + 1), &used);
-        if (used != s.size() - colon - 1) throw std::invalid_argument("trailing text");
-      }
-    } catch (const std::exception&) {
-      return usage_error("--node '" + s + "': expected NODE_ID[:JOINT] (integers, e.g. 1:0)");
-    }
-    if (p.node < 1 || p.node > 127) return usage_error("--node '" + s + "': node id " + std::to_string(p.node) + " is outside 1..127");
-    if (p.joint < 0 || p.joint > 1) return usage_error("--node '" + s + "': joint " + std::to_string(p.joint) + " is outside 0..1 (the SCARA has two)");
-    p.counts_per_rad = counts_per_rad;
-    p.rated_torque_Nm = rated_Nm;
-    p.kp_Nm_per_rad = kp;
-    p.kd_Nm_s_per_rad = kd;
-    drives.push_back(p);
-  }
-  if (fault_node == 0) fault_node = drives.front().node;
-  bool found = false;
-  for (auto& d : drives) {
-    if (d.node != fault_node) continue;
-    found = true;
-    d.faults.emcy_at_s = emcy_at;
-    d.faults.stop_heartbeat_at_s = stop_hb_at;
-    d.faults.silent_at_s = silent_at;
-    try {
-      std::size_t used = 0;
-      const unsigned long code = std::stoul(emcy_code, &used, 0);
-      if (used != emcy_code.size() || code > 0xFFFF || code == 0) throw std::out_of_range("range");
-      d.faults.emcy_code = static_cast<std::uint16_t>(code);
-    } catch (const std::exception&) {
-      return usage_error("--emcy-code '" + emcy_code + "': expected a code 0x0001..0xFFFF (e.g. 0x2310)");
-    }
-  }
-  if (!found) return usage_error("--fault-node " + std::to_string(fault_node) + " is not one of the --node ids");
-
   try {
-    can::SimDriveBus bus(drives, [] {
-      teleop::plant::ScaraParams p;
-      p.motor.input_delay_s = 0.0;  // the drive's own PWM: no DAQ path in between
-      p.motor.current_sensor_delay_s = 0.0;
-      p.dac_bits = 0;
-      // 0.5 ms RK4 sub-steps (the drive's loops run at 2 kHz): h·|λ| ≤ 0.1 for the current loop's
-      // (Ra + Kc)/La = 192 rad/s, and 5x cheaper than 0.1 ms — the emulated VM has little CPU to spare.
-      p.substep_s = 5e-4;
-      return p;
-    }());
+    drives = can::drive_params(f);
+  } catch (const teleop::core::ConfigError& e) {
+    return usage_error(e.what());
+  }
+  try {
+    can::SimDriveBus bus(drives, can::drive_arm_params());
     can::SocketCan sock(iface, can::filters_for_nodes(bus.nodes(), true));
-    sigset_t mask;
-    sigemptyset(&mask);
-    sigaddset(&mask, SIGINT);
-    sigaddset(&mask, SIGTERM);
-    sigprocmask(SIG_BLOCK, &mask, nullptr);
-    const int sfd = signalfd(-1, &mask, SFD_CLOEXEC | SFD_NONBLOCK);
+    const int sfd = stop_signal_fd();
     std::unique_ptr<can::DriveStateFile> state;
     if (!state_file.empty()) state = std::make_unique<can::DriveStateFile>(state_file);
     can::ServeOptions opt;
     opt.duration_s = duration;
     opt.stop_fd = sfd;
     opt.state = state.get();
-    if (!quiet && state) {
-      const auto before = state->load();
-      std::string kept = "nothing (a new arm)";
-      if (before) {
-        kept = "arm at " + std::to_string(before->position_rad[0]) + ", " + std::to_string(before->position_rad[1]) + " rad, " +
-               std::to_string(static_cast<double>(teleop::core::mono_ns() - before->t_ns) * 1e-9) + " s after it was saved";
-      }
-      std::fprintf(stderr, "teleop-candrive: state file %s: resuming from %s\n", state_file.c_str(), kept.c_str());
-    }
-    if (!quiet) {
-      std::string list;
-      for (const auto& d : drives) list += (list.empty() ? "" : ", ") + std::to_string(d.node) + " (joint " + std::to_string(d.joint) + ")";
-      std::fprintf(stderr, "teleop-candrive: drives %s on %s\n", list.c_str(), iface.c_str());
-    }
+    if (!quiet) print_start(iface, drives, state_file, state.get());
     bool io_error = false;
     const can::ServeStats st = can::serve_drives(sock, bus, opt, io_error);
     if (sfd >= 0) ::close(sfd);
-    if (!quiet) {
-      rusage ru{};
-      getrusage(RUSAGE_SELF, &ru);
-      const double cpu_s = static_cast<double>(ru.ru_utime.tv_sec + ru.ru_stime.tv_sec) +
-                           static_cast<double>(ru.ru_utime.tv_usec + ru.ru_stime.tv_usec) * 1e-6;
-      std::fprintf(stderr, "teleop-candrive: %.1f s (cpu %.2f s), rx %llu tx %llu tx_failed %llu truncated %llu error_frames %llu%s\n",
-                   st.seconds, cpu_s, static_cast<unsigned long long>(st.rx), static_cast<unsigned long long>(st.tx),
-                   static_cast<unsigned long long>(st.tx_failed), static_cast<unsigned long long>(st.rx_truncated),
-                   static_cast<unsigned long long>(st.error_frames), io_error ? (" (stopped: " + sock.describe_error() + ")").c_str() : "");
-    }
+    if (!quiet) print_end(st, io_error, sock);
     return io_error ? 1 : 0;
   } catch (const teleop::core::ParamError& e) {
     return usage_error(e.what());

@@ -8,10 +8,8 @@
 #include <cstdio>
 #include <filesystem>
 #include <optional>
-#include <random>
 #include <thread>
 
-#include "teleop/control/hinf_cache.hpp"
 #include "teleop/core/error.hpp"
 #include "teleop/core/main.hpp"
 #include "teleop/metrics/report.hpp"
@@ -23,11 +21,120 @@
 #include "teleop/core/signals.hpp"
 
 namespace {
+using namespace teleop;
 
-std::string fresh_session() {
-  std::random_device rd;
-  const std::uint64_t v = ((static_cast<std::uint64_t>(rd()) << 30) ^ rd()) | 1u;
-  return std::to_string(v & ((1ull << 62) - 1));
+// Each add_* declares one verb's flags (a flat list of CLI11 options) into the variables it is given.
+
+CLI::App* add_run(CLI::App& app, runner::RunRequest& rr, runner::RunFlags& flags) {
+  auto* run = app.add_subcommand("run", "run one experiment (all processes, or in virtual time)");
+  run->add_option("config", rr.config_path, "experiment YAML file")->required();
+  run->add_option("--out", rr.out_dir, "output directory (config.yaml, CSV logs, metrics.json)")->required();
+  run->add_option("--set", rr.overrides, "override a key: --set scheme.gains.link1.kp=4 (repeatable)");
+  run->add_flag("--virtual", rr.is_virtual, "one process on a discrete-event clock: deterministic, fast");
+  run->add_option("--duration", flags.duration_s, "experiment.duration_s override, seconds (> 0)")
+      ->check(CLI::Validator(
+          [](const std::string& v) {
+            double d = 0;
+            try {
+              d = std::stod(v);
+            } catch (const std::exception&) {
+              return "--duration '" + v + "': not a number of seconds";
+            }
+            return d > 0 && std::isfinite(d) ? std::string() : "--duration " + v + ": must be > 0 seconds";
+          },
+          "SECONDS > 0"));
+  run->add_option("--netem-m2s", flags.netem_m2s, "netem words for master->slave, e.g. \"delay 100ms 10ms distribution normal\"");
+  run->add_option("--netem-s2m", flags.netem_s2m, "netem words for slave->master, e.g. \"loss 5%\"");
+  run->add_flag("--quiet", rr.quiet, "no summary or status line on stdout");
+  run->add_flag("--force", rr.force, "--out may hold a previous run: its contents are removed first");
+  run->add_option("--testbed", rr.testbed,
+                  "run master, emulator (link mode) and slave in the network namespaces NAME-m, NAME-e,\n"
+                  "NAME-s made by `deploy/netns-testbed.sh up NAME` (root): all traffic crosses the emulator");
+
+  run->add_option("--view", rr.view_port,
+                  "serve the live view on http://127.0.0.1:PORT/ during the run (default 8080; 0 = any free port)")
+      ->expected(0, 1)
+      ->default_str("8080");
+  return run;
+}
+
+CLI::App* add_sweep(CLI::App& app, runner::SweepRequest& sr, std::string& shard_text) {
+  auto* sweep = app.add_subcommand("sweep", "run a grid of experiments (virtual time unless --live)");
+  sweep->add_option("sweep", sr.sweep_path, "sweep YAML file (base config + axes)")->required();
+  sweep->add_option("--out", sr.out_dir, "sweep directory (summary.csv + one run directory per point)")->required();
+  // A sane maximum: more workers than this only thrash the machine (each is a whole experiment).
+  const int cores = std::max(1, static_cast<int>(std::thread::hardware_concurrency()));
+  sweep->add_option("--jobs", sr.jobs, "points run in parallel, 1.." + std::to_string(4 * cores) + " (default: number of cores)")
+      ->check(CLI::Range(1, 4 * cores));
+  sweep->add_flag("--live", sr.live, "run real processes with the emulator instead of virtual time");
+  sweep->add_flag("--quiet", sr.quiet, "no status line and no progress lines (failures still go to stderr)");
+  sweep->add_option("--status-every", sr.status_every_s,
+                    "when stdout is not a TTY: a plain status line every SECONDS (default 10; a TTY gets one line\n"
+                    "rewritten in place)")
+      ->check(CLI::Range(0.05, 86400.0));
+  sweep->add_option("--shard", shard_text,
+                    "run only shard I of N (points with index % N == I, 0 <= I < N), e.g. from a Slurm array:\n"
+                    "--shard $SLURM_ARRAY_TASK_ID/$SLURM_ARRAY_TASK_COUNT; no summary.csv (see --merge)");
+  sweep->add_flag("--merge", sr.merge,
+                  "run nothing: check that every point finished (lists missing and failed ones, exit 1 if any)\n"
+                  "and write summary.csv as a one-machine sweep would");
+  return sweep;
+}
+
+CLI::App* add_report(CLI::App& app, std::vector<std::string>& dirs, std::string& out) {
+  auto* report = app.add_subcommand(
+      "report", "draw PNG plots and report.md for a run or sweep directory; several runs: compare.png/.md/.csv;\n"
+                "a master and a slave directory from two machines: one run directory with the full metrics.json");
+  report->add_option("dir", dirs, "run or sweep directories (or MASTER_DIR SLAVE_DIR)")->required();
+  report->add_option("--out", out, "where to write (default: the directory; required to compare runs)");
+  return report;
+}
+
+struct ViewArgs {
+  std::string dir, profile = "localhost", interface;
+  int port = 8080, domain = -1;
+  std::uint64_t session = 0;
+};
+
+CLI::App* add_view(CLI::App& app, ViewArgs& v) {
+  auto* view = app.add_subcommand("view", "web view of a run on http://127.0.0.1:PORT/: from its directory's logs, or\n"
+                                          "live over DDS (--domain / --session) as a separate, best-effort participant");
+  view->add_option("dir", v.dir, "a run directory (teleop run --out, or a node's --out); with --domain/--session\n"
+                                 "only its config.yaml is read (units, scaling)");
+  view->add_option("--port", v.port, "TCP port on 127.0.0.1 (0 = any free port)")->check(CLI::Range(0, 65535));
+  view->add_option("--domain", v.domain, "DDS domain of the running experiment (default: the --session's own)")
+      ->check(CLI::Range(0, 229));
+  view->add_option("--profile", v.profile, "DDS network profile: localhost (default), lan, default");
+  view->add_option("--interface", v.interface, "network interface for --profile lan");
+  view->add_option("--session", v.session,
+                   "the run's experiment.session_id (its config.yaml; `teleop run` prints it); default: the newest\n"
+                   "session seen on the domain");
+  return view;
+}
+
+int view_command(const CLI::App& view, const ViewArgs& v) {
+  const bool dds = view.count("--domain") > 0 || view.count("--session") > 0;
+  if (!dds && v.dir.empty()) throw core::ConfigError("teleop view: give RUN_DIR, --domain N or --session ID");
+  std::optional<runner::FeedOptions> feed;
+  if (dds) feed = runner::feed_options(v.domain, v.profile, v.session, v.interface);
+  return runner::run_view(v.dir, v.port, core::install_stop_signals(), feed);
+}
+
+// Returns the `hinf` subcommand (its parent `design` only groups it).
+CLI::App* add_design(CLI::App& app, std::string& config, std::vector<std::string>& overrides) {
+  auto* design = app.add_subcommand("design", "controller design for a setup");
+  auto* hinf = design->add_subcommand("hinf", "synthesise the cantilever's H∞ controllers: γ, order, poles, step figures");
+  hinf->add_option("config", config, "experiment YAML file (slave.device.plant: cantilever)")->required();
+  hinf->add_option("--set", overrides, "override a key (repeatable)");
+  design->require_subcommand(1);
+  return hinf;
+}
+
+int design_hinf_command(const std::string& config, const std::vector<std::string>& overrides) {
+  const auto d = setup::design_cantilever_hinf(setup::load_experiment(config, overrides));
+  std::printf("%s (%s)\n", config.c_str(), d.cached ? "loaded from the design cache" : "synthesised");
+  std::printf("%s", d.report.c_str());
+  return 0;
 }
 
 }  // namespace
@@ -44,93 +151,20 @@ int main(int argc, char** argv) {
                "  teleop design hinf CONFIG [--set key=value]...\n"
                "Exit codes: 0 success, 1 the experiment ran but faulted or failed its checks, 2 bad usage/config."};
   app.require_subcommand(1);
-
   runner::RunRequest rr;
-  double duration = 0;
-  std::string netem_m2s, netem_s2m;
-  auto* run = app.add_subcommand("run", "run one experiment (all processes, or in virtual time)");
-  run->add_option("config", rr.config_path, "experiment YAML file")->required();
-  run->add_option("--out", rr.out_dir, "output directory (config.yaml, CSV logs, metrics.json)")->required();
-  run->add_option("--set", rr.overrides, "override a key: --set scheme.gains.link1.kp=4 (repeatable)");
-  run->add_flag("--virtual", rr.is_virtual, "one process on a discrete-event clock: deterministic, fast");
-  run->add_option("--duration", duration, "experiment.duration_s override, seconds (> 0)")
-      ->check(CLI::Validator(
-          [](const std::string& v) {
-            double d = 0;
-            try {
-              d = std::stod(v);
-            } catch (const std::exception&) {
-              return "--duration '" + v + "': not a number of seconds";
-            }
-            return d > 0 && std::isfinite(d) ? std::string() : "--duration " + v + ": must be > 0 seconds";
-          },
-          "SECONDS > 0"));
-  run->add_option("--netem-m2s", netem_m2s, "netem words for master->slave, e.g. \"delay 100ms 10ms distribution normal\"");
-  run->add_option("--netem-s2m", netem_s2m, "netem words for slave->master, e.g. \"loss 5%\"");
-  run->add_flag("--quiet", rr.quiet, "no summary or status line on stdout");
-  run->add_flag("--force", rr.force, "--out may hold a previous run: its contents are removed first");
-  run->add_option("--testbed", rr.testbed,
-                  "run master, emulator (link mode) and slave in the network namespaces NAME-m, NAME-e,\n"
-                  "NAME-s made by `deploy/netns-testbed.sh up NAME` (root): all traffic crosses the emulator");
-
-  run->add_option("--view", rr.view_port,
-                  "serve the live view on http://127.0.0.1:PORT/ during the run (default 8080; 0 = any free port)")
-      ->expected(0, 1)
-      ->default_str("8080");
-
+  runner::RunFlags run_flags;
+  auto* run = add_run(app, rr, run_flags);
   runner::SweepRequest sr;
-  auto* sweep = app.add_subcommand("sweep", "run a grid of experiments (virtual time unless --live)");
-  sweep->add_option("sweep", sr.sweep_path, "sweep YAML file (base config + axes)")->required();
-  sweep->add_option("--out", sr.out_dir, "sweep directory (summary.csv + one run directory per point)")->required();
-  // A sane maximum: more workers than this only thrash the machine (each is a whole experiment).
-  const int cores = std::max(1, static_cast<int>(std::thread::hardware_concurrency()));
-  sweep->add_option("--jobs", sr.jobs, "points run in parallel, 1.." + std::to_string(4 * cores) + " (default: number of cores)")
-      ->check(CLI::Range(1, 4 * cores));
-  sweep->add_flag("--live", sr.live, "run real processes with the emulator instead of virtual time");
-  sweep->add_flag("--quiet", sr.quiet, "no status line and no progress lines (failures still go to stderr)");
-  sweep->add_option("--status-every", sr.status_every_s,
-                    "when stdout is not a TTY: a plain status line every SECONDS (default 10; a TTY gets one line\n"
-                    "rewritten in place)")
-      ->check(CLI::Range(0.05, 86400.0));
   std::string shard_text;
-  sweep->add_option("--shard", shard_text,
-                    "run only shard I of N (points with index % N == I, 0 <= I < N), e.g. from a Slurm array:\n"
-                    "--shard $SLURM_ARRAY_TASK_ID/$SLURM_ARRAY_TASK_COUNT; no summary.csv (see --merge)");
-  sweep->add_flag("--merge", sr.merge,
-                  "run nothing: check that every point finished (lists missing and failed ones, exit 1 if any)\n"
-                  "and write summary.csv as a one-machine sweep would");
-
+  auto* sweep = add_sweep(app, sr, shard_text);
   std::vector<std::string> report_dirs;
   std::string report_out;
-  auto* report = app.add_subcommand(
-      "report", "draw PNG plots and report.md for a run or sweep directory; several runs: compare.png/.md/.csv;\n"
-                "a master and a slave directory from two machines: one run directory with the full metrics.json");
-  report->add_option("dir", report_dirs, "run or sweep directories (or MASTER_DIR SLAVE_DIR)")->required();
-  report->add_option("--out", report_out, "where to write (default: the directory; required to compare runs)");
-
-  std::string view_dir, view_profile = "localhost", view_interface;
-  int view_port = 8080, view_domain = -1;
-  std::uint64_t view_session = 0;
-  auto* view = app.add_subcommand("view", "web view of a run on http://127.0.0.1:PORT/: from its directory's logs, or\n"
-                                          "live over DDS (--domain / --session) as a separate, best-effort participant");
-  view->add_option("dir", view_dir, "a run directory (teleop run --out, or a node's --out); with --domain/--session\n"
-                                    "only its config.yaml is read (units, scaling)");
-  view->add_option("--port", view_port, "TCP port on 127.0.0.1 (0 = any free port)")->check(CLI::Range(0, 65535));
-  view->add_option("--domain", view_domain, "DDS domain of the running experiment (default: the --session's own)")
-      ->check(CLI::Range(0, 229));
-  view->add_option("--profile", view_profile, "DDS network profile: localhost (default), lan, default");
-  view->add_option("--interface", view_interface, "network interface for --profile lan");
-  view->add_option("--session", view_session,
-                   "the run's experiment.session_id (its config.yaml; `teleop run` prints it); default: the newest\n"
-                   "session seen on the domain");
-
+  auto* report = add_report(app, report_dirs, report_out);
+  ViewArgs view_args;
+  auto* view = add_view(app, view_args);
   std::string design_config;
   std::vector<std::string> design_overrides;
-  auto* design = app.add_subcommand("design", "controller design for a setup");
-  auto* hinf = design->add_subcommand("hinf", "synthesise the cantilever's H∞ controllers: γ, order, poles, step figures");
-  hinf->add_option("config", design_config, "experiment YAML file (slave.device.plant: cantilever)")->required();
-  hinf->add_option("--set", design_overrides, "override a key (repeatable)");
-  design->require_subcommand(1);
+  auto* hinf = add_design(app, design_config, design_overrides);
 
   try {
     app.parse(argc, argv);
@@ -140,46 +174,16 @@ int main(int argc, char** argv) {
   }
   return core::guarded_main("teleop", [&]() -> int {
     if (*run) {
-      if (duration != 0) rr.overrides.push_back("experiment.duration_s=" + std::to_string(duration));
-      for (auto& o : setup::netem_overrides(netem_m2s, netem_s2m)) rr.overrides.push_back(std::move(o));
-      rr.overrides.push_back("experiment.session_id=" + fresh_session());
-      if (run->count("--view") > 0) {
-        if (rr.view_port < 0) rr.view_port = 8080;
-        if (rr.view_port > 65535) throw core::ConfigError("--view " + std::to_string(rr.view_port) + ": a port is 0..65535");
-        if (rr.is_virtual) {
-          throw core::ConfigError("--view shows a live run; a virtual run ends in seconds: run it, then `teleop view DIR`");
-        }
-        rr.overrides.push_back("log.flush_ms=20");  // the view reads the logs: 50 updates a second
-      }
-      const auto cfg = runner::load_for_run(rr);  // validates everything before anything is written
-      runner::prepare_out_dir(rr.out_dir, rr.force);
-      return runner::run_experiment(rr, cfg);
+      run_flags.view = run->count("--view") > 0;
+      return runner::run_command(rr, run_flags);
     }
     if (*sweep) {
       if (!shard_text.empty() || sweep->count("--shard")) sr.shard = runner::parse_shard(shard_text);
       return runner::run_sweep(sr);
     }
     if (*report) return metrics::make_report(report_dirs, report_out);
-    if (*view) {
-      const bool dds = view->count("--domain") > 0 || view->count("--session") > 0;
-      if (!dds && view_dir.empty()) throw core::ConfigError("teleop view: give RUN_DIR, --domain N or --session ID");
-      std::optional<runner::FeedOptions> feed;
-      if (dds) feed = runner::feed_options(view_domain, view_profile, view_session, view_interface);
-      return runner::run_view(view_dir, view_port, core::install_stop_signals(), feed);
-    }
-    if (*hinf) {
-      const auto cfg = setup::load_experiment(design_config, design_overrides);
-      if (cfg.setup != setup::SetupKind::Cantilever) {
-        throw core::ConfigError::at("slave.device.plant", "`design hinf` needs the cantilever setup");
-      }
-      const auto pp = setup::cantilever_plant_params(cfg, cfg.seed * 1000003u + 2u);
-      const auto hp = setup::cantilever_hinf_params(cfg);
-      bool cached = false;
-      auto k = core::with_prefix("scheme", [&] { return control::make_cantilever_hinf(hp, setup::hinf_cache_dir(cfg), &cached); });
-      std::printf("%s (%s)\n", design_config.c_str(), cached ? "loaded from the design cache" : "synthesised");
-      std::printf("%s", control::format_hinf_report(k, pp).c_str());
-      return 0;
-    }
+    if (*view) return view_command(*view, view_args);
+    if (*hinf) return design_hinf_command(design_config, design_overrides);
     return core::kExitUsage;
   });
 }

@@ -378,4 +378,20 @@ int run_relay(const setup::ExperimentConfig& cfg, const RelayOptions& opt, std::
   return 0;
 }
 
+setup::ExperimentConfig load_relay_config(const RelayRequest& req) {
+  if (req.config.empty()) {
+    throw core::ConfigError("--config is required in relay mode (or give --link MASTER_IF,SLAVE_IF for link mode)");
+  }
+  std::vector<std::string> sets = req.sets;
+  for (auto& o : setup::netem_overrides(req.m2s_words, req.s2m_words)) sets.push_back(std::move(o));
+  setup::ExperimentConfig cfg = setup::load_experiment(req.config, sets);
+  if (cfg.network.mode == setup::NetworkMode::Link) {
+    throw core::ConfigError(req.config + ": network.mode is link: run teleop-netem --link MASTER_IF,SLAVE_IF on the host in the middle");
+  }
+  if (!cfg.network.enabled) {
+    throw core::ConfigError(req.config + ": no `network:` section and no --netem-m2s/--netem-s2m: nothing to emulate");
+  }
+  return cfg;
+}
+
 }  // namespace teleop::emulator

@@ -16,6 +16,7 @@
 #include <fstream>
 #include <sstream>
 #include <memory>
+#include <random>
 #include <thread>
 
 #include "teleop/core/signals.hpp"
@@ -319,6 +320,36 @@ int run_experiment(const RunRequest& req, const setup::ExperimentConfig& cfg, nl
   if (metrics_out) *metrics_out = m;
   if (!m.value("stable", false) || !m["faults"].empty() || !m.value("completed", true)) rc = core::kExitFailed;
   return rc;
+}
+
+namespace {
+// A session id no other run on this host is likely to use (62 bits, never 0).
+std::string fresh_session() {
+  std::random_device rd;
+  const std::uint64_t v = ((static_cast<std::uint64_t>(rd()) << 30) ^ rd()) | 1u;
+  return std::to_string(v & ((1ull << 62) - 1));
+}
+}  // namespace
+
+void apply_run_flags(RunRequest& req, const RunFlags& flags) {
+  if (flags.duration_s != 0) req.overrides.push_back("experiment.duration_s=" + std::to_string(flags.duration_s));
+  for (auto& o : setup::netem_overrides(flags.netem_m2s, flags.netem_s2m)) req.overrides.push_back(std::move(o));
+  req.overrides.push_back("experiment.session_id=" + fresh_session());
+  if (flags.view) {
+    if (req.view_port < 0) req.view_port = 8080;
+    if (req.view_port > 65535) throw core::ConfigError("--view " + std::to_string(req.view_port) + ": a port is 0..65535");
+    if (req.is_virtual) {
+      throw core::ConfigError("--view shows a live run; a virtual run ends in seconds: run it, then `teleop view DIR`");
+    }
+    req.overrides.push_back("log.flush_ms=20");  // the view reads the logs: 50 updates a second
+  }
+}
+
+int run_command(RunRequest req, const RunFlags& flags) {
+  apply_run_flags(req, flags);
+  const auto cfg = load_for_run(req);  // validates everything before anything is written
+  prepare_out_dir(req.out_dir, req.force);
+  return run_experiment(req, cfg);
 }
 
 }  // namespace teleop::runner

@@ -6,6 +6,7 @@
 
 #include "teleop/control/hinf_cache.hpp"
 #include "teleop/control/zero_controller.hpp"
+#include "teleop/core/error.hpp"
 #include "teleop/hw/sim_device.hpp"
 #include "teleop/plant/environment.hpp"
 #include "teleop/plant/hall_sensor.hpp"
@@ -86,6 +87,18 @@ SetupTraits piezo_traits(const ExperimentConfig& cfg) {
     t.divergence_bound = 20e-6;   // the links span ±2.4 µm
   }
   return t;
+}
+
+HinfDesign design_cantilever_hinf(const ExperimentConfig& cfg) {
+  if (cfg.setup != SetupKind::Cantilever) {
+    throw core::ConfigError::at("slave.device.plant", "`design hinf` needs the cantilever setup");
+  }
+  const auto pp = cantilever_plant_params(cfg, cfg.seed * 1000003u + 2u);  // the slave's seed (factory.cpp)
+  const auto hp = cantilever_hinf_params(cfg);
+  HinfDesign d;
+  auto k = core::with_prefix("scheme", [&] { return control::make_cantilever_hinf(hp, hinf_cache_dir(cfg), &d.cached); });
+  d.report = control::format_hinf_report(k, pp);
+  return d;
 }
 
 }  // namespace teleop::setup

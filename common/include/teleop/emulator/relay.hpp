@@ -30,6 +30,7 @@
 // lateness (write - release time), both in µs.
 #include <atomic>
 #include <string>
+#include <vector>
 
 #include "teleop/setup/experiment.hpp"
 
@@ -46,6 +47,18 @@ struct RelayOptions {
   double spin_us = 100.0;
   int priority = 85;  ///< SCHED_FIFO priority when permitted: above the nodes (80)
 };
+
+/// What `teleop-netem` was given in relay mode: the experiment file, its --set overrides and the
+/// --netem-m2s / --netem-s2m words (they override network.m2s / network.s2m).
+struct RelayRequest {
+  std::string config;
+  std::vector<std::string> sets;
+  std::string m2s_words, s2m_words;
+};
+
+/// The experiment to relay for. Throws core::ConfigError for no config, a bad one, network.mode
+/// link (teleop-netem --link's job) or nothing to emulate (no network section and no words).
+setup::ExperimentConfig load_relay_config(const RelayRequest& req);
 
 /// Runs until the master's stop message has been relayed and the queues drained, `stop` is set,
 /// or duration + match timeout + 10 s passed. Returns the exit code. Throws core::ConfigError for a

@@ -46,6 +46,19 @@ int run_experiment(const RunRequest& req, const setup::ExperimentConfig& cfg, nl
 /// (config.yaml, metrics.json, a node log or FAILED) unless `force`, which then removes DIR's
 /// contents, so results of two runs are never mixed (e.g. an old report.md beside new CSVs).
 void prepare_out_dir(const std::string& out_dir, bool force);
+/// The `teleop run` flags that become config overrides after the --set ones.
+struct RunFlags {
+  double duration_s = 0;             ///< --duration: experiment.duration_s (0 = the config's)
+  std::string netem_m2s, netem_s2m;  ///< --netem-m2s / --netem-s2m words (setup::netem_overrides)
+  bool view = false;                 ///< --view given (its port is RunRequest::view_port)
+};
+/// Appends the flags' overrides to req.overrides (duration, netem words, a fresh
+/// experiment.session_id, and with --view a 20 ms log flush) and checks --view (a port 0..65535,
+/// default 8080; live runs only). Throws core::ConfigError (exit 2).
+void apply_run_flags(RunRequest& req, const RunFlags& flags);
+/// `teleop run`: apply_run_flags, load_for_run (everything is validated before anything is
+/// written), prepare_out_dir, run_experiment. Returns the exit code.
+int run_command(RunRequest req, const RunFlags& flags);
 /// Writes the resolved config to DIR/config.yaml (creating DIR).
 void write_resolved_config(const setup::ExperimentConfig& cfg, const std::string& out_dir);
 

@@ -28,4 +28,13 @@ control::CantileverHinfParams cantilever_hinf_params(const ExperimentConfig& cfg
 /// $HOME/.cache/teleop ("" = no cache).
 std::string hinf_cache_dir(const ExperimentConfig& cfg);
 
+/// `teleop design hinf`: the cantilever's H∞ controllers for cfg, synthesised or loaded from the
+/// design cache, and their report (γ, order, poles, step figures; control::format_hinf_report).
+/// Throws core::ConfigError when cfg is not the cantilever setup.
+struct HinfDesign {
+  std::string report;
+  bool cached = false;  ///< loaded from the design cache
+};
+HinfDesign design_cantilever_hinf(const ExperimentConfig& cfg);
+
 }  // namespace teleop::setup

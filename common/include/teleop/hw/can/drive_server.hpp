@@ -9,8 +9,28 @@
 #include <cstdint>
 #include <optional>
 #include <string>
+#include <vector>
 
 namespace teleop::hw::can {
+
+/// teleop-candrive's drive flags: one drive per --node, the loop and scaling parameters shared by
+/// all, and the fault injection, which acts on one drive.
+struct DriveBusFlags {
+  std::vector<std::string> nodes;  ///< --node NODE_ID[:JOINT]; JOINT defaults to the flag's position
+  double counts_per_rad = SimDriveParams{}.counts_per_rad;
+  double rated_torque_Nm = 1.0;
+  double kp_Nm_per_rad = SimDriveParams{}.kp_Nm_per_rad;
+  double kd_Nm_s_per_rad = SimDriveParams{}.kd_Nm_s_per_rad;
+  int fault_node = 0;  ///< the drive the fault flags act on; 0 = the first --node
+  double emcy_at_s = -1, stop_heartbeat_at_s = -1, silent_at_s = -1;  ///< < 0: never
+  std::string emcy_code = "0x2310";  ///< 0x0001..0xFFFF, any base std::stoul accepts
+};
+/// One SimDriveParams per --node, in order. Throws core::ConfigError naming the flag and value
+/// ("--node '1:x': expected NODE_ID[:JOINT] ..."; exit 2 in teleop-candrive).
+std::vector<SimDriveParams> drive_params(const DriveBusFlags& flags);
+/// The arm behind the drives: the SCARA model with the drives' own power stage (no DAQ delays, no
+/// DAC quantisation) and 0.5 ms RK4 sub-steps (the drives' loops run at 2 kHz).
+plant::ScaraParams drive_arm_params();
 
 /// The drives' physical side (the arm's joint positions, each drive's CiA 402 state, latched error
 /// and RPDO deadline) in a file that outlives teleop-candrive — a SIGKILL too: the file is a shared
