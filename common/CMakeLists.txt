@@ -16,13 +16,8 @@ function(teleop_module name)
 endfunction()
 
 # Unity builds (CMAKE_UNITY_BUILD, on in scripts/test.sh: about half the CPU time of a clean build)
-# batch sources into one translation unit. These files keep file-local names that another file of
-# the same module also uses, so they compile on their own.
-set_source_files_properties(src/plant/scara.cpp
-                            PROPERTIES SKIP_UNITY_BUILD_INCLUSION ON)
-# experiment.cpp silences a GCC 12 -O3 false -Wdangling-pointer before its includes (see there),
-# which works only when it is its own translation unit.
-set_source_files_properties(src/setup/experiment.cpp PROPERTIES SKIP_UNITY_BUILD_INCLUSION ON)
+# batch a module's sources into one translation unit: file-local names (anonymous namespaces) must
+# therefore differ between the files of one module.
 teleop_module(core    DEPS Eigen3::Eigen yaml-cpp spdlog::spdlog nlohmann_json::nlohmann_json Threads::Threads)
 teleop_module(net     DEPS teleop::core)
 teleop_module(plant   DEPS teleop::core)

@@ -13,7 +13,7 @@ namespace teleop::plant {
 namespace {
 constexpr double kPi = 3.14159265358979323846;
 // Table 1 of the paper: (α_{i−1}, a_{i−1}, d_i).
-constexpr double kA0 = 0.16, kD1 = 0.27, kA1 = 0.21, kA2 = 0.24;
+constexpr double kDhA0_m = 0.16, kDhD1_m = 0.27, kDhA1_m = 0.21, kDhA2_m = 0.24;
 }  // namespace
 
 Eigen::Matrix4d dh_modified(double alpha_rad, double a_m, double d_m, double theta_rad) {
@@ -29,8 +29,8 @@ Eigen::Matrix4d dh_modified(double alpha_rad, double a_m, double d_m, double the
 }
 
 Eigen::Matrix4d scara_transform(double theta1_rad, double theta2_rad) {
-  return dh_modified(0.0, kA0, kD1, theta1_rad) * dh_modified(0.0, kA1, 0.0, theta2_rad) *
-         dh_modified(0.0, kA2, 0.0, 0.0);
+  return dh_modified(0.0, kDhA0_m, kDhD1_m, theta1_rad) * dh_modified(0.0, kDhA1_m, 0.0, theta2_rad) *
+         dh_modified(0.0, kDhA2_m, 0.0, 0.0);
 }
 
 core::Vec3 scara_forward_kinematics(double theta1_rad, double theta2_rad) {
@@ -41,8 +41,8 @@ Eigen::Matrix2d scara_jacobian(double theta1_rad, double theta2_rad) {
   const double s1 = std::sin(theta1_rad), c1 = std::cos(theta1_rad);
   const double s12 = std::sin(theta1_rad + theta2_rad), c12 = std::cos(theta1_rad + theta2_rad);
   Eigen::Matrix2d j;
-  j << -kA1 * s1 - kA2 * s12, -kA2 * s12,
-        kA1 * c1 + kA2 * c12,  kA2 * c12;
+  j << -kDhA1_m * s1 - kDhA2_m * s12, -kDhA2_m * s12,
+        kDhA1_m * c1 + kDhA2_m * c12,  kDhA2_m * c12;
   return j;
 }
 
@@ -60,9 +60,9 @@ ScaraInertia scara_inertia_from_links(double m1_kg, double m2_kg, double elbow_m
 ScaraInertia scara_default_inertia() {
   constexpr double kJr = 5.0e-5;  // must equal ScaraParams::rotor_inertia_kg_m2's default
   const double j_total = identified_inertia_kg_m2();
-  const double m2 = 3.0 * (j_total - kJr) / (kA2 * kA2);  // p2 + Jr = J(eq. 9)
-  const double m1 = m2 * kA1 / kA2;                       // same bar section
-  return scara_inertia_from_links(m1, m2, 0.10, kA1, kA2);
+  const double m2 = 3.0 * (j_total - kJr) / (kDhA2_m * kDhA2_m);  // p2 + Jr = J(eq. 9)
+  const double m1 = m2 * kDhA1_m / kDhA2_m;                       // same bar section
+  return scara_inertia_from_links(m1, m2, 0.10, kDhA1_m, kDhA2_m);
 }
 
 void validate(const ScaraParams& p) {

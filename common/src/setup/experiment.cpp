@@ -1,9 +1,3 @@
-// GCC 12 at -O3 reports "using a dangling pointer" to a compiler temporary of plant::ScaraParams'
-// default member initialisers once parse_experiment inlines the typed sections' constructors and
-// moves (ExperimentConfig holds a ScaraParams by value); nothing points into a temporary there.
-#if defined(__GNUC__) && !defined(__clang__) && __GNUC__ == 12
-#pragma GCC diagnostic ignored "-Wdangling-pointer"
-#endif
 #include "teleop/setup/experiment.hpp"
 
 #include <filesystem>
