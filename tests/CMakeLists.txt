@@ -1,13 +1,8 @@
 include(GoogleTest)
 # One GoogleTest executable per module: tests/unit/<module>/**/*_test.cpp -> test-<module> (a
 # submodule's tests, tests/unit/hw/daq/, go into its module's executable).
-# Unity builds (scripts/test.sh): these test files reuse a helper's name from another file of their
-# executable, so they compile on their own.
-foreach(_f control/passivity_test.cpp control/pid_coupling_test.cpp control/tdpa_test.cpp control/wave_test.cpp net/inline_link_test.cpp
-           node/safety_wiring_test.cpp plant/lti_test.cpp plant/mms_test.cpp plant/operator_test.cpp plant/scara_test.cpp
-           safety/limits_test.cpp safety/safe_command_test.cpp safety/sample_validator_test.cpp setup/experiment_test.cpp)
-  set_source_files_properties(unit/${_f} PROPERTIES SKIP_UNITY_BUILD_INCLUSION ON)
-endforeach()
+# Unity builds (scripts/test.sh) batch the test files of one executable: a file's helpers must not
+# reuse another file's names (a file that would, wraps its body in a namespace of its own).
 file(GLOB _unit_dirs LIST_DIRECTORIES true ${CMAKE_CURRENT_SOURCE_DIR}/unit/*)
 foreach(_dir ${_unit_dirs})
   if(IS_DIRECTORY ${_dir})

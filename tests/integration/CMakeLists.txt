@@ -1,10 +1,7 @@
 # Multi-process tests: the real executables over DDS on localhost (and network namespaces).
 file(GLOB _srcs CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*_test.cpp)
 add_executable(test-integration ${_srcs})
-# Unity builds (scripts/test.sh): these files reuse a helper's name from another file, so they
-# compile on their own.
-set_source_files_properties(link_test.cpp schemes_test.cpp security_test.cpp sweep_test.cpp
-                            PROPERTIES SKIP_UNITY_BUILD_INCLUSION ON)
+# Unity builds batch these files too: see tests/CMakeLists.txt for file-local names.
 target_link_libraries(test-integration PRIVATE teleop::runner teleop::emulator GTest::gtest GTest::gmock GTest::gtest_main teleop_warnings)
 target_compile_definitions(test-integration PRIVATE TELEOP_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
                                                     TELEOP_BIN_DIR="${CMAKE_BINARY_DIR}/bin")

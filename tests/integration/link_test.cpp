@@ -19,6 +19,8 @@ using harness::bin;
 using harness::src;
 using testing::HasSubstr;
 
+namespace link_test {  // this file's helpers: unity builds batch test files
+
 namespace {
 
 double num(const nlohmann::json& j) { return j.is_number() ? j.get<double>() : NAN; }
@@ -345,3 +347,5 @@ TEST(Link, ByHandPairInTwoNamespacesReportedFromTwoDirectories) {
   EXPECT_GT(m["rtt_ms"]["p50"].get<double>(), 5.0) << "the emulator's 5 ms m2s lie between the namespaces";
   EXPECT_EQ(m["completed"], true);
 }
+
+}  // namespace link_test

@@ -85,16 +85,16 @@ struct ContactIndicators {
 };
 
 ContactIndicators contact_indicators(const std::string& dir) {
-  constexpr double kSurface = 20e-6, kBand = 0.2e-6;
+  constexpr double kSurface_m = 20e-6, kBand_m = 0.2e-6;  // slave.environment.surface_m, hysteresis
   const auto s = teleop::metrics::read_csv(dir + "/slave.csv");
   const auto m = teleop::metrics::read_csv(dir + "/master.csv");
   ContactIndicators c;
   const int st = s.col("t_s"), sx = s.col("x0"), mt = m.col("t_s"), mv = m.col("v0");
   bool in = false;
   for (const auto& r : s.rows) {
-    c.penetration_m = std::max(c.penetration_m, r[sx] - kSurface);
-    if (r[sx] > kSurface + kBand) in = true;
-    if (in && r[sx] < kSurface - kBand) {
+    c.penetration_m = std::max(c.penetration_m, r[sx] - kSurface_m);
+    if (r[sx] > kSurface_m + kBand_m) in = true;
+    if (in && r[sx] < kSurface_m - kBand_m) {
       in = false;
       if (r[st] >= 4.0 && r[st] <= 9.0) ++c.breaks_in_hold;
     }

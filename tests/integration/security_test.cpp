@@ -90,7 +90,8 @@ std::string secured_xml(const std::string& dir, const std::string& identity) {
   return tdds::cyclone_config_xml(n);
 }
 
-}  // namespace
+// The tests too are in the anonymous namespace: their fixture is (a unity build batches test files,
+// and a class outside it may not derive from one inside).
 
 TEST_F(Security, CredentialsScriptMakesEveryIdentity) {
   ASSERT_TRUE(made_) << made_output_;
@@ -228,3 +229,5 @@ TEST_F(Security, MissingCredentialsExitTwoNamingTheKeyAndFile) {
   EXPECT_THAT(r.output, HasSubstr("slave/cert.pem"));
   EXPECT_FALSE(std::filesystem::exists(tmp.str("b"))) << "no output directory for a run that never started";
 }
+
+}  // namespace

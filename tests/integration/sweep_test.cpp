@@ -16,6 +16,8 @@ using harness::src;
 using testing::HasSubstr;
 namespace fs = std::filesystem;
 
+namespace sweep_test {  // this file's helpers: unity builds batch test files
+
 namespace {
 
 /// The example sweep with its base made absolute, the first `n` delays and `duration_s`.
@@ -374,3 +376,5 @@ TEST(Sweep, LiveSweepInterruptedMidPointRedoesThatPoint) {
   ASSERT_TRUE(fs::exists(out + "/p0000/metrics.json")) << r.output;
   EXPECT_TRUE(nlohmann::json::parse(harness::slurp(out + "/p0000/metrics.json")).value("completed", true));
 }
+
+}  // namespace sweep_test

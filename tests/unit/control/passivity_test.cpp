@@ -21,7 +21,6 @@ namespace teleop::control {
 namespace {
 
 using core::Vec3;
-constexpr double kPi = std::numbers::pi;
 constexpr double kDt = 1e-3;
 
 struct Sample {
@@ -192,7 +191,7 @@ Result run(const Scenario& su) {
 Vec3 free_space_ref(double t) {
   // ±72 mm at 0.5 Hz on x (-> ±60 µm on the slave, fig. 13), a smaller 0.3 Hz motion on y.
   const double ramp = std::min(1.0, t / 1.0);
-  return Vec3(0.072 * ramp * std::sin(2 * kPi * 0.5 * t), 0.024 * ramp * std::sin(2 * kPi * 0.3 * t), 0.0);
+  return Vec3(0.072 * ramp * std::sin(2 * std::numbers::pi * 0.5 * t), 0.024 * ramp * std::sin(2 * std::numbers::pi * 0.3 * t), 0.0);
 }
 
 Vec3 contact_ref(double t) {

@@ -17,6 +17,8 @@
 using namespace teleop;
 using namespace teleop::control;
 
+namespace pid_coupling_test {  // this file's helpers: unity builds batch test files
+
 namespace {
 core::Measurement at(double x1, double x2, double v1 = 0, double v2 = 0) {
   core::Measurement m;
@@ -337,3 +339,5 @@ TEST(PidCouplingLoop, ZeroDelayFollowerTracksAtUnitAmplitude) {
   }
   EXPECT_LT(after.rms_lag, 0.5 * before.rms_lag);
 }
+
+}  // namespace pid_coupling_test

@@ -8,9 +8,14 @@
 #include <deque>
 
 #include "teleop/core/rng.hpp"
+#include "teleop/plant/contact.hpp"
+#include "teleop/plant/mms.hpp"
+#include "teleop/plant/phantom.hpp"
 
 using namespace teleop;
 using namespace teleop::control;
+
+namespace tdpa_test {  // this file's helpers: unity builds batch test files
 
 namespace {
 
@@ -303,9 +308,6 @@ TEST(Tdpa, BackstopHoldsWhereTheDamperIsClamped) {
 }
 
 // ---------------------------------------------------------------- MMS: PHANToM master, piezo slave
-#include "teleop/plant/contact.hpp"
-#include "teleop/plant/mms.hpp"
-#include "teleop/plant/phantom.hpp"
 
 namespace {
 
@@ -423,3 +425,5 @@ TEST(Tdpa, MmsHoldsTheContactUnderDelayWithPassiveChannel) {
     }
   }
 }
+
+}  // namespace tdpa_test

@@ -4,13 +4,19 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdio>
 #include <deque>
 #include <random>
 #include <string>
 #include <vector>
 
+#include "teleop/plant/mms.hpp"
+#include "teleop/plant/phantom.hpp"
+
 using namespace teleop;
 using namespace teleop::control;
+
+namespace wave_test {  // this file's helpers: unity builds batch test files
 
 namespace {
 
@@ -261,10 +267,6 @@ TEST(Wave, MmsSlaveScalesIntoMasterUnits) {
 }
 
 // ---------------------------------------------------------------- MMS free-motion overshoot study
-#include <cstdio>
-
-#include "teleop/plant/mms.hpp"
-#include "teleop/plant/phantom.hpp"
 
 namespace {
 
@@ -377,3 +379,5 @@ TEST(Wave, MmsFreeMotionOvershootComesFromTheUndampedReflection) {
   EXPECT_GT(ratio[2], ratio[1]);  // a smaller impedance reflects more (b 1)
   EXPECT_LT(ratio[5], ratio[1]);  // a larger one less (b 20)
 }
+
+}  // namespace wave_test

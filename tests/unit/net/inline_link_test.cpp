@@ -6,7 +6,7 @@
 
 #include "teleop/core/time.hpp"
 
-namespace teleop::net {
+namespace teleop::net::inline_link_test {  // this file's helpers: unity builds batch test files
 namespace {
 
 constexpr std::int64_t kMs = 1'000'000;
@@ -108,4 +108,4 @@ TEST(InlineLink, WaitDueWakesForACopyThatBecomesDueAndTimesOutWithout) {
 }
 
 }  // namespace
-}  // namespace teleop::net
+}  // namespace teleop::net::inline_link_test

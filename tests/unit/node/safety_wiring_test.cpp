@@ -14,7 +14,7 @@
 #include "teleop/hw/sim_device.hpp"
 #include "teleop/node/node.hpp"
 
-namespace teleop::node {
+namespace teleop::node::safety_wiring_test {  // this file's helpers: unity builds batch test files
 namespace {
 
 constexpr std::uint64_t kSession = 7;
@@ -344,4 +344,4 @@ TEST(SafetyWiring, EstopLatchesSafeWhileTheLinkIsHealthy) {
 }
 
 }  // namespace
-}  // namespace teleop::node
+}  // namespace teleop::node::safety_wiring_test

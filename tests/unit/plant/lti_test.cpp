@@ -4,6 +4,8 @@
 
 #include <gtest/gtest.h>
 
+#include "param_key.hpp"
+
 #include <cmath>
 #include <functional>
 #include <string>
@@ -11,16 +13,6 @@
 using teleop::core::ParamError;
 using namespace teleop::plant;
 
-namespace {
-std::string key_of(const std::function<void()>& f) {
-  try {
-    f();
-  } catch (const ParamError& e) {
-    return e.key();
-  }
-  return "<no throw>";
-}
-}  // namespace
 
 TEST(Lti, FirstOrderStepMatchesAnalytic) {
   const double K = 3.0, tau = 0.2, dt = 1e-3;

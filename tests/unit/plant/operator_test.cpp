@@ -6,6 +6,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <numbers>
 #include <fstream>
 #include <functional>
 #include <string>
@@ -14,7 +15,6 @@ using namespace teleop;
 using namespace teleop::plant;
 
 namespace {
-constexpr double kPi = 3.14159265358979323846;
 std::string write_file(const std::string& name, const std::string& text) {
   const std::string path = ::testing::TempDir() + "/scara_operator_" + name;
   std::ofstream(path) << text;
@@ -51,7 +51,7 @@ TEST(Reference, SineAmplitudePerAxisAndVelocity) {
   ReferenceTrajectory r(p);
   EXPECT_NEAR(r.sample(0.5).position.x(), 0.5, 1e-12);   // quarter period
   EXPECT_NEAR(r.sample(0.5).position.y(), 0.3, 1e-12);
-  EXPECT_NEAR(r.sample(1.0).velocity.x(), -0.5 * kPi, 1e-12);
+  EXPECT_NEAR(r.sample(1.0).velocity.x(), -0.5 * std::numbers::pi, 1e-12);
   EXPECT_NEAR(r.sample(3.7).position.z(), 0.0, 1e-15);
 }
 
@@ -65,7 +65,7 @@ TEST(Reference, CircleHasConstantRadiusAndSpeed) {
   for (double t : {0.1, 0.33, 0.8}) {
     const auto s = r.sample(t);
     EXPECT_NEAR((s.position - p.offset).head<2>().norm(), 0.05, 1e-12);
-    EXPECT_NEAR(s.velocity.head<2>().norm(), 2 * kPi * 0.05, 1e-12);
+    EXPECT_NEAR(s.velocity.head<2>().norm(), 2 * std::numbers::pi * 0.05, 1e-12);
     EXPECT_NEAR(s.position.z(), 0.27, 1e-15);
   }
 }

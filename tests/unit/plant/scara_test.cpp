@@ -7,6 +7,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <numbers>
 #include <functional>
 #include <string>
 
@@ -14,7 +15,6 @@ using namespace teleop;
 using namespace teleop::plant;
 
 namespace {
-constexpr double kPi = 3.14159265358979323846;
 core::Command volts(double v1, double v2) {
   core::Command c;
   c.effort << v1, v2, 0.0;
@@ -26,11 +26,11 @@ core::Command volts(double v1, double v2) {
 TEST(ScaraKinematics, ForwardKinematicsFromDhTable) {
   struct Case { double t1, t2, x, y; };
   const Case cases[] = {{0, 0, 0.61, 0.0},
-                        {kPi / 2, 0, 0.16, 0.45},
-                        {0, kPi / 2, 0.37, 0.24},
-                        {kPi / 2, -kPi / 2, 0.40, 0.21},
-                        {kPi, 0, -0.29, 0.0},
-                        {kPi / 6, kPi / 3, 0.16 + 0.21 * std::sqrt(3.0) / 2, 0.105 + 0.24}};
+                        {std::numbers::pi / 2, 0, 0.16, 0.45},
+                        {0, std::numbers::pi / 2, 0.37, 0.24},
+                        {std::numbers::pi / 2, -std::numbers::pi / 2, 0.40, 0.21},
+                        {std::numbers::pi, 0, -0.29, 0.0},
+                        {std::numbers::pi / 6, std::numbers::pi / 3, 0.16 + 0.21 * std::sqrt(3.0) / 2, 0.105 + 0.24}};
   for (const auto& c : cases) {
     const core::Vec3 p = scara_forward_kinematics(c.t1, c.t2);
     EXPECT_NEAR(p.x(), c.x, 1e-12) << c.t1 << "," << c.t2;
@@ -141,7 +141,7 @@ TEST(ScaraPlant, PotentiometerAdcQuantisesTheAngle) {
   ScaraParams p;
   p.initial_position_rad = {0.7, -1.3};
   ScaraPlant arm(p);
-  const double lsb_rad = 10.0 / 4096 * (6 * kPi / 5);  // 9.2 mrad
+  const double lsb_rad = 10.0 / 4096 * (6 * std::numbers::pi / 5);  // 9.2 mrad
   for (int k = 0; k < 100; ++k) arm.step(volts(0, 0), core::Vec3::Zero(), 1e-3);
   for (int j = 0; j < 2; ++j) {
     const double m = arm.measure().position(j);
@@ -160,7 +160,7 @@ TEST(ScaraPlant, AntiAliasingFilterLagsTheAngle) {
   ScaraPlant arm(p);
   for (int k = 0; k < 500; ++k) arm.step(volts(0.0, 1.0), core::Vec3::Zero(), 1e-3);
   const double w = arm.true_velocity()(1);
-  const double rc = 1.0 / (2 * kPi * 15.9);
+  const double rc = 1.0 / (2 * std::numbers::pi * 15.9);
   EXPECT_NEAR(arm.true_position()(1) - arm.measure().position(1), w * rc, 0.02 * w * rc);
 }
 

@@ -16,6 +16,8 @@ using namespace teleop;
 using namespace teleop::safety;
 using core::Vec3;
 
+namespace limits_test {  // this file's helpers: unity builds batch test files
+
 namespace {
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 
@@ -240,3 +242,5 @@ TEST(CommandLimiter, ParamsAreValidatedByKey) {
   EXPECT_EQ(with([](LimitsParams&) {}), "<no throw>");
   EXPECT_STREQ(to_string(LimitRule::Workspace), "workspace");
 }
+
+}  // namespace limits_test

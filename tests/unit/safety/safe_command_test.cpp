@@ -15,6 +15,8 @@ using namespace teleop;
 using namespace teleop::safety;
 using core::Vec3;
 
+namespace safe_command_test {  // this file's helpers: unity builds batch test files
+
 namespace {
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 
@@ -157,3 +159,5 @@ TEST(SafeHold, ParamsAreValidatedByKey) {
   EXPECT_EQ(key_of([] { SafeHold h(pd(0.0, 0.0, 0.0)); }), "effort_limit");
   EXPECT_EQ(key_of([] { SafeHold h; }), "<no throw>");
 }
+
+}  // namespace safe_command_test

@@ -41,6 +41,8 @@ std::uint64_t allocations() noexcept { return g_allocations.load(std::memory_ord
 using namespace teleop;
 using namespace teleop::safety;
 
+namespace sample_validator_test {  // this file's helpers: unity builds batch test files
+
 namespace {
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 constexpr double kInf = std::numeric_limits<double>::infinity();
@@ -274,3 +276,5 @@ TEST(SampleValidator, ParamsAreValidatedByKey) {
   EXPECT_EQ(with([](ValidatorParams& p) { p.max_future_s = -0.001; }), "max_future_s");
   EXPECT_EQ(with([](ValidatorParams&) {}), "<no throw>");
 }
+
+}  // namespace sample_validator_test

@@ -15,7 +15,7 @@
 #include "teleop/net/netem_spec.hpp"
 #include "teleop/setup/dds.hpp"
 
-namespace teleop::setup {
+namespace teleop::setup::experiment_test {  // this file's helpers: unity builds batch test files
 namespace {
 
 using testing::HasSubstr;
@@ -142,9 +142,9 @@ TEST(Experiment, ErrorsNameTheKey) {
 }
 
 }  // namespace
-}  // namespace teleop::setup
+}  // namespace teleop::setup::experiment_test
 
-namespace teleop::setup {
+namespace teleop::setup::experiment_test {
 namespace {
 
 // A file named in the config is found relative to the config file from any working directory;
@@ -193,4 +193,4 @@ TEST(Experiment, PhaseLockKeys) {
 }
 
 }  // namespace
-}  // namespace teleop::setup
+}  // namespace teleop::setup::experiment_test
