@@ -54,7 +54,7 @@ SweepAxis parse_axis(const YAML::Node& a, std::size_t i) {
   auto vals = n.get_node("values");
   if (!vals || !vals->IsSequence()) throw core::ConfigError("axis '" + ax.name + "': `values` must be a list");
   if (vals->size() == 0) throw core::ConfigError("axis '" + ax.name + "': empty axis (no values)");
-  for (const auto& v : *vals) ax.values.push_back(v);
+  for (const auto& v : *vals) ax.values.push_back(scalar_text(v));
   if (auto set = n.get_node("set")) {
     if (!set->IsMap()) throw core::ConfigError("axis '" + ax.name + "': `set` must be a map key -> template");
     for (auto it = set->begin(); it != set->end(); ++it) ax.templated.emplace_back(it->first.Scalar(), scalar_text(it->second));
@@ -66,24 +66,25 @@ SweepAxis parse_axis(const YAML::Node& a, std::size_t i) {
   return ax;
 }
 
-std::string override_for(const std::string& key, const std::string& tmpl, const YAML::Node& value) {
-  if (tmpl.empty()) return key + "=" + scalar_text(value);
-  return key + "=" + fill(tmpl, scalar_text(value));
+std::string override_for(const std::string& key, const std::string& tmpl, const std::string& value) {
+  if (tmpl.empty()) return key + "=" + value;
+  return key + "=" + fill(tmpl, value);
 }
 
 // `base:` (a file, relative to the sweep file) or `base_config:` (inline) into plan.base.
 void load_base(core::ConfigNode& top, const std::string& sweep_path, SweepPlan& plan) {
   if (auto inl = top.get_node("base_config")) {
-    plan.base = *inl;
+    plan.base = setup::make_draft(*inl);
     return;
   }
   const std::string base = top.get_string("base", "");
   if (base.empty()) throw core::ConfigError(sweep_path + ": needs `base:` (an experiment file) or `base_config:`");
   const fs::path dir = fs::path(sweep_path).parent_path();
   plan.base_path = fs::path(base).is_absolute() ? base : (dir / base).string();
-  plan.base = core::load_yaml_file(plan.base_path);
+  YAML::Node base_root = core::load_yaml_file(plan.base_path);
   // A trace (or credentials) named in the base file is relative to that file, as in `teleop run`.
-  setup::absolutize_paths(plan.base, fs::path(plan.base_path).parent_path());
+  setup::absolutize_paths(base_root, fs::path(plan.base_path).parent_path());
+  plan.base = setup::make_draft(base_root);
 }
 
 // mode grid: every combination of the axes' values, the last axis varying fastest.
@@ -99,7 +100,7 @@ void grid_points(SweepPlan& plan) {
       const auto& ax = plan.axes[ai];
       const std::size_t vi = rem % ax.values.size();
       rem /= ax.values.size();
-      pt.values.insert(pt.values.begin(), scalar_text(ax.values[vi]));
+      pt.values.insert(pt.values.begin(), ax.values[vi]);
       // Axes are visited last to first, so each axis's block goes in front, its keys in order.
       std::vector<std::string> block;
       for (const auto& [k, t] : ax.templated) block.push_back(override_for(k, t, ax.values[vi]));
@@ -121,7 +122,7 @@ void list_points(core::ConfigNode& top, SweepPlan& plan) {
     for (const auto& ax : plan.axes) {
       if (!m[ax.name]) throw core::ConfigError::at("points[" + std::to_string(p) + "]", "no value for axis '" + ax.name + "'");
       pt.values.push_back(scalar_text(m[ax.name]));
-      for (const auto& [k, t] : ax.templated) pt.overrides.push_back(override_for(k, t, m[ax.name]));
+      for (const auto& [k, t] : ax.templated) pt.overrides.push_back(override_for(k, t, pt.values.back()));
     }
     plan.points.push_back(pt);
   }
@@ -148,19 +149,19 @@ std::string axis_named_in(const SweepPlan& plan, const std::string& what) {
 
 // Parses one point's config, so a bad axis fails before any run starts; the error names the axis.
 void validate_point(const SweepPlan& plan, const SweepPoint& pt) {
-  YAML::Node cfg = YAML::Clone(plan.base);
-  for (const auto& o : plan.common_overrides) core::apply_override(cfg, o);
+  setup::ConfigDraft cfg = plan.base;
+  for (const auto& o : plan.common_overrides) cfg.apply_override(o);
   for (std::size_t ai = 0, oi = 0; ai < plan.axes.size(); ++ai) {
     for (std::size_t k = 0; k < plan.axes[ai].templated.size(); ++k, ++oi) {
       try {
-        core::apply_override(cfg, pt.overrides[oi]);
+        cfg.apply_override(pt.overrides[oi]);
       } catch (const core::ConfigError& e) {
         throw core::ConfigError("axis '" + plan.axes[ai].name + "': " + e.what());
       }
     }
   }
   try {
-    (void)setup::parse_experiment(cfg);
+    (void)cfg.parse();
   } catch (const core::ConfigError& e) {
     const std::string axis = axis_named_in(plan, e.what());
     throw core::ConfigError((axis.empty() ? std::string("sweep point ") + pt.id : "axis '" + axis + "' (point " + pt.id + ")") +
@@ -422,11 +423,11 @@ int run_point(const SweepRequest& req, const SweepPlan& plan, const SweepPoint& 
   rr.bin_dir = req.bin_dir;
   int rc = core::kExitFailed;
   try {
-    YAML::Node cfgn = YAML::Clone(plan.base);
-    for (const auto& o : plan.common_overrides) core::apply_override(cfgn, o);
-    for (const auto& o : pt.overrides) core::apply_override(cfgn, o);
-    core::apply_override(cfgn, "experiment.session_id=" + std::to_string(((core::mono_ns() * 2654435761ull) ^ pt.index) % (1ull << 60) + 1));
-    const setup::ExperimentConfig cfg = setup::parse_experiment(cfgn);
+    setup::ConfigDraft cfgn = plan.base;
+    for (const auto& o : plan.common_overrides) cfgn.apply_override(o);
+    for (const auto& o : pt.overrides) cfgn.apply_override(o);
+    cfgn.apply_override("experiment.session_id=" + std::to_string(((core::mono_ns() * 2654435761ull) ^ pt.index) % (1ull << 60) + 1));
+    const setup::ExperimentConfig cfg = cfgn.parse();
     rc = run_experiment(rr, cfg, nullptr, &stop);
     if (rc == core::kExitFailed && is_done(rr.out_dir)) rc = core::kExitOk;  // ran to the end; unstable is a result
   } catch (const std::exception& e) {

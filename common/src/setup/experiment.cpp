@@ -340,6 +340,31 @@ void absolutize_paths(YAML::Node& root, const std::filesystem::path& base) {
   }
 }
 
+struct ConfigDraft::Tree {
+  YAML::Node root;
+};
+struct DraftAccess {
+  static void set(ConfigDraft& d, YAML::Node root) { d.tree_ = std::make_unique<ConfigDraft::Tree>(ConfigDraft::Tree{std::move(root)}); }
+};
+
+ConfigDraft::ConfigDraft() : tree_(std::make_unique<Tree>()) {}
+ConfigDraft::~ConfigDraft() = default;
+ConfigDraft::ConfigDraft(const ConfigDraft& other) : tree_(std::make_unique<Tree>(Tree{YAML::Clone(other.tree_->root)})) {}
+ConfigDraft& ConfigDraft::operator=(const ConfigDraft& other) {
+  if (this != &other) tree_ = std::make_unique<Tree>(Tree{YAML::Clone(other.tree_->root)});
+  return *this;
+}
+ConfigDraft::ConfigDraft(ConfigDraft&&) noexcept = default;
+ConfigDraft& ConfigDraft::operator=(ConfigDraft&&) noexcept = default;
+void ConfigDraft::apply_override(const std::string& assignment) { core::apply_override(tree_->root, assignment); }
+ExperimentConfig ConfigDraft::parse() const { return parse_experiment(tree_->root); }
+
+ConfigDraft make_draft(const YAML::Node& root) {
+  ConfigDraft d;
+  DraftAccess::set(d, YAML::Clone(root));
+  return d;
+}
+
 ExperimentConfig load_experiment(const std::string& path, const std::vector<std::string>& overrides) {
   // Files named in the config FILE are relative to the file (a config kept next to its credentials
   // or trace works from any directory); files named in a --set override are relative to the current

@@ -14,6 +14,7 @@
 #include "teleop/core/error.hpp"
 #include "teleop/net/netem_spec.hpp"
 #include "teleop/setup/dds.hpp"
+#include "teleop/setup/parse.hpp"
 
 namespace teleop::setup::experiment_test {  // this file's helpers: unity builds batch test files
 namespace {
@@ -190,6 +191,27 @@ TEST(Experiment, PhaseLockKeys) {
   EXPECT_TRUE(cfg.dds.phase_lock);
   EXPECT_DOUBLE_EQ(cfg.dds.phase_lock_spin_us, 150.0);
   EXPECT_THAT(error_of({"dds.phase_lock_spin_us=5000"}), HasSubstr("dds.phase_lock_spin_us"));
+}
+
+// ConfigDraft: a sweep point's copy takes its overrides; the base it was copied from does not.
+TEST(ConfigDraft, CopiesAreDeepAndParseLikeLoadExperiment) {
+  const YAML::Node root = YAML::Load("experiment: {name: d, duration_s: 3}\n");
+  const ConfigDraft base = make_draft(root);
+  ConfigDraft point = base;
+  point.apply_override("experiment.duration_s=7");
+  EXPECT_EQ(point.parse().duration_s, 7.0);
+  EXPECT_EQ(base.parse().duration_s, 3.0);
+  EXPECT_EQ(root["experiment"]["duration_s"].as<double>(), 3.0);  // make_draft copied the tree
+  ConfigDraft moved = std::move(point);
+  EXPECT_EQ(moved.parse().duration_s, 7.0);
+  ConfigDraft bad = base;
+  bad.apply_override("experiment.duration_s=-1");
+  try {
+    (void)bad.parse();
+    ADD_FAILURE() << "a negative duration parsed";
+  } catch (const core::ConfigError& e) {
+    EXPECT_THAT(e.what(), HasSubstr("experiment.duration_s"));
+  }
 }
 
 }  // namespace

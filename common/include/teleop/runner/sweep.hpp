@@ -29,7 +29,7 @@
 #include <string>
 #include <vector>
 
-#include <yaml-cpp/yaml.h>
+#include "teleop/setup/experiment.hpp"
 
 namespace teleop::runner {
 
@@ -57,7 +57,7 @@ struct SweepRequest {
 
 struct SweepAxis {
   std::string name;                              ///< column name in summary.csv
-  std::vector<YAML::Node> values;
+  std::vector<std::string> values;               ///< as text (a list or map value in YAML flow style)
   std::vector<std::pair<std::string, std::string>> templated;  ///< key -> template ("" = the key itself)
 };
 
@@ -68,9 +68,10 @@ struct SweepPoint {
   std::vector<std::string> overrides;            ///< key=value
 };
 
+/// The parsed sweep: no YAML past plan_sweep (a point's config is the base draft plus its overrides).
 struct SweepPlan {
-  std::string base_path;
-  YAML::Node base;
+  std::string base_path;                         ///< the base experiment file ("" for base_config:)
+  setup::ConfigDraft base;                       ///< the base config, paths made absolute
   std::vector<std::string> common_overrides;
   std::vector<SweepAxis> axes;
   std::vector<SweepPoint> points;

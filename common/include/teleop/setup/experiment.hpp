@@ -3,6 +3,7 @@
 // parse_experiment() (setup/parse.hpp) validates everything, including a dry-run construction of both nodes' devices
 // and controllers, so a bad file fails with exit code 2 before any process starts.
 #include <cstdint>
+#include <memory>
 #include <optional>
 #include <filesystem>
 #include <string>
@@ -102,6 +103,28 @@ struct ExperimentConfig {
   NetworkSettings network;
   double log_flush_ms = 100.0;
   std::string resolved;             ///< the whole config as run (with defaults and overrides), YAML text
+};
+
+/// An experiment config before parsing: a tree that overrides are applied to, then parsed — what a
+/// sweep's points start from (runner/sweep.hpp), so the plan holding it needs no YAML. Copies are
+/// deep (each point overrides its own copy). Made from a YAML tree by setup::make_draft (parse.hpp).
+class ConfigDraft {
+ public:
+  ConfigDraft();
+  ~ConfigDraft();
+  ConfigDraft(const ConfigDraft& other);
+  ConfigDraft& operator=(const ConfigDraft& other);
+  ConfigDraft(ConfigDraft&&) noexcept;
+  ConfigDraft& operator=(ConfigDraft&&) noexcept;
+  /// One `key=value` (core::apply_override; core::ConfigError naming the key).
+  void apply_override(const std::string& assignment);
+  /// parse_experiment of the tree as it stands (core::ConfigError naming the key).
+  ExperimentConfig parse() const;
+
+ private:
+  struct Tree;
+  std::unique_ptr<Tree> tree_;
+  friend struct DraftAccess;
 };
 
 // parse_experiment (from a YAML tree) and absolutize_paths: setup/parse.hpp (the parser side).

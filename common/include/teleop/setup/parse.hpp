@@ -20,6 +20,9 @@ ExperimentConfig parse_experiment(const YAML::Node& root);
 /// devices' calibration_file) absolute against `base` (the directory of the file they were written in).
 void absolutize_paths(YAML::Node& root, const std::filesystem::path& base);
 
+/// A ConfigDraft (experiment.hpp) holding a deep copy of `root`.
+ConfigDraft make_draft(const YAML::Node& root);
+
 /// `device.plant` and `device.kind` only (the pairing of the two nodes is checked before the rest).
 PlantKind parse_plant_kind(core::ConfigNode& device);
 /// A node's whole device section; `rate_hz` is the node's (the piezo plants need it).
