@@ -63,6 +63,33 @@ void print_end(const can::ServeStats& st, bool io_error, const can::SocketCan& s
                static_cast<unsigned long long>(st.error_frames), io_error ? (" (stopped: " + sock.describe_error() + ")").c_str() : "");
 }
 
+// Opens the bus and serves the drives until SIGINT/SIGTERM or `duration_s`; the exit code.
+int serve(const std::string& iface, const std::vector<can::SimDriveParams>& drives, double duration_s,
+          const std::string& state_file, bool quiet) {
+  try {
+    can::SimDriveBus bus(drives, can::drive_arm_params());
+    can::SocketCan sock(iface, can::filters_for_nodes(bus.nodes(), true));
+    const int sfd = stop_signal_fd();
+    std::unique_ptr<can::DriveStateFile> state;
+    if (!state_file.empty()) state = std::make_unique<can::DriveStateFile>(state_file);
+    can::ServeOptions opt;
+    opt.duration_s = duration_s;
+    opt.stop_fd = sfd;
+    opt.state = state.get();
+    if (!quiet) print_start(iface, drives, state_file, state.get());
+    bool io_error = false;
+    const can::ServeStats st = can::serve_drives(sock, bus, opt, io_error);
+    if (sfd >= 0) ::close(sfd);
+    if (!quiet) print_end(st, io_error, sock);
+    return io_error ? 1 : 0;
+  } catch (const teleop::core::ParamError& e) {
+    return usage_error(e.what());
+  } catch (const teleop::core::ConfigError& e) {
+    const std::string what = e.what();
+    return usage_error(what.rfind("--state-file", 0) == 0 ? what : "--interface: " + what);
+  }
+}
+
 }  // namespace
 
 // Long: the CLI11 option declarations, a flat list; the work is in hw::can (drive_params, serve_drives).
@@ -126,26 +153,5 @@ int main(int argc, char** argv) {
   } catch (const teleop::core::ConfigError& e) {
     return usage_error(e.what());
   }
-  try {
-    can::SimDriveBus bus(drives, can::drive_arm_params());
-    can::SocketCan sock(iface, can::filters_for_nodes(bus.nodes(), true));
-    const int sfd = stop_signal_fd();
-    std::unique_ptr<can::DriveStateFile> state;
-    if (!state_file.empty()) state = std::make_unique<can::DriveStateFile>(state_file);
-    can::ServeOptions opt;
-    opt.duration_s = duration;
-    opt.stop_fd = sfd;
-    opt.state = state.get();
-    if (!quiet) print_start(iface, drives, state_file, state.get());
-    bool io_error = false;
-    const can::ServeStats st = can::serve_drives(sock, bus, opt, io_error);
-    if (sfd >= 0) ::close(sfd);
-    if (!quiet) print_end(st, io_error, sock);
-    return io_error ? 1 : 0;
-  } catch (const teleop::core::ParamError& e) {
-    return usage_error(e.what());
-  } catch (const teleop::core::ConfigError& e) {
-    const std::string what = e.what();
-    return usage_error(what.rfind("--state-file", 0) == 0 ? what : "--interface: " + what);
-  }
+  return serve(iface, drives, duration, state_file, quiet);
 }
