@@ -63,6 +63,7 @@
 
 #include "teleop/core/time.hpp"
 #include "teleop/dds/dds.hpp"
+#include "table.hpp"
 #include "verdict.hpp"
 
 extern char** environ;
@@ -612,15 +613,21 @@ std::string secured_xml(const std::string& dir, const std::string& identity) {
   return tdds::cyclone_config_xml(n);
 }
 
-void print_header() {
-  std::printf("%-30s %10s %10s %10s %10s %12s %12s\n", "round trip (us)", "p50", "p99", "max", "samples",
-              "pooled_p50", "pooled_p99");
+// Every pass's table: per-second aggregated percentiles, then (project rows) the pooled ones.
+teleop::bench::Table rtt_table() {
+  return {"round trip (us)", -30,
+          {{"p50", 10}, {"p99", 10}, {"max", 10}, {"samples", 10, 0}, {"pooled_p50", 12}, {"pooled_p99", 12}}};
 }
 
+void print_header() { rtt_table().header(); }
+
 void print_row(const std::string& label, const Stats& s, const Stats* pool = nullptr) {
-  std::printf("%-30s %10.1f %10.1f %10.1f %10zu", label.c_str(), s.p50_us, s.p99_us, s.max_us, s.samples);
-  if (pool) std::printf(" %12.1f %12.1f", pool->p50_us, pool->p99_us);
-  std::printf("\n");
+  const auto n = static_cast<double>(s.samples);
+  if (pool) {
+    rtt_table().row(label, {s.p50_us, s.p99_us, s.max_us, n, pool->p50_us, pool->p99_us});
+  } else {
+    rtt_table().row(label, {s.p50_us, s.p99_us, s.max_us, n});
+  }
 }
 
 nlohmann::json stats_json(const Stats& s) {
