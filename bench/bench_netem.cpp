@@ -31,7 +31,8 @@
 //
 // Both this process and the echo apply SCHED_FIFO (when permitted) before creating their
 // participant, as teleop-netem does, so that Cyclone's receive threads run at real-time priority on
-// every hop. Bounded: about 35 s with the defaults; children are ended by PID (the echo and the
+// every hop. Bounded: about 2 minutes with the defaults (10 s per delay phase: docs/benchmarks.md
+// says why; the planned time is printed first); children are ended by PID (the echo and the
 // pinger also die with us, PR_SET_PDEATHSIG); the relay and the link emulator end by themselves
 // after their duration in any case; the testbed is taken down however the pass ends.
 #include <fcntl.h>
@@ -74,6 +75,7 @@
 #include "teleop/runner/live.hpp"
 #include "teleop/runner/process.hpp"
 #include "teleop/emulator/relay.hpp"
+#include "table.hpp"
 #include "verdict.hpp"
 
 extern char** environ;
@@ -348,7 +350,8 @@ struct ScratchDir {
 struct Bench {
   std::string bin_dir, tmp;
   std::uint64_t session = 0;
-  double seconds = 2.0;
+  double seconds = 10.0;     // measured seconds per delay phase (--seconds)
+  double rtt_seconds = 3.0;  // measured seconds per path of the zero-delay round trip (--rtt-seconds)
   double spin_us = 100.0;
   bool rt = true;
   bool hop_comp = true;
@@ -378,6 +381,7 @@ struct DelayResult {
   double delay_ms;
   Pct err_us, late_us;
   std::size_t sent = 0;
+  std::vector<double> err;  // every error, in the order the samples were seen (stalls show as runs)
 };
 
 // What both delay passes (relay, inline) send in a phase: warm-up samples, then the measured ones,
@@ -443,6 +447,7 @@ DelayResult run_delay_phase(Bench& B, tdds::Participant& pp, tdds::Topic<teleop_
   {
     std::lock_guard<std::mutex> lk(rec.mu);
     r.err_us = pct(rec.a);
+    r.err = std::move(rec.a);
   }
   const json nj = read_json(B.tmp + "/" + name + "/netem.json");
   if (nj.is_object() && nj["m2s"]["release_late_us"]["p99"].is_number()) {
@@ -512,8 +517,11 @@ DelayResult run_inline_delay_phase(Bench& B, tdds::Participant& pp, tdds::Topic<
   r.delay_ms = delay_ms;
   r.sent = n_meas;
   r.err_us = pct(err_us);
+  r.err = std::move(err_us);
   return r;
 }
+
+constexpr double kRttWarmS = 0.3;  // the zero-delay phase's warm-up pings per path, seconds
 
 struct RttResult {
   Pct rtt_relay, rtt_direct, fwd_relay, fwd_direct, rtt_inline, fwd_inline;
@@ -523,9 +531,13 @@ struct RttResult {
 RttResult run_rtt_phase(Bench& B, tdds::Participant& pp, tdds::Topic<teleop_msg_State>& topic,
                         const tdds::QosProfile& qos, std::uint64_t seq_base, const std::string& self) {
   const auto parts = teleop::setup::partitions_for(B.cfg);
-  const double warm_s = 0.3;
+  const double warm_s = kRttWarmS;
   const std::string name = "rtt_0ms";
-  Child relay = B.start_relay(name, "delay 0ms", warm_s + B.seconds + 12.0);
+  // The paths take turns, one ping a millisecond: the pings last 3 x (warm_s + rtt_seconds), which
+  // the relay's duration must cover (it adds its match timeout and 10 s; stopped by PID after the
+  // phase in any case). It was warm_s + seconds + 12, short of the pings from --seconds ~15 on.
+  const double pings_s = 3.0 * (warm_s + B.rtt_seconds);
+  Child relay = B.start_relay(name, "delay 0ms", pings_s + 12.0);
   const std::string echo_cfg = B.tmp + "/" + name + ".yaml";
   Child echo = spawn({self, "--role", "echo", "--config", echo_cfg, "--parent", std::to_string(getpid()),
                       B.rt ? "--rt" : "--no-rt"},
@@ -566,7 +578,7 @@ RttResult run_rtt_phase(Bench& B, tdds::Participant& pp, tdds::Topic<teleop_msg_
       inl.b.push_back(static_cast<double>(m.hdr.echo_t_mono_ns - m.hdr.t_mono_ns) * 1e-3);
     }
   });
-  const auto n_meas = static_cast<std::uint64_t>(B.seconds * 1000.0);  // pings per path
+  const auto n_meas = static_cast<std::uint64_t>(B.rtt_seconds * 1000.0);  // pings per path
   for (Recv* r : {&rel, &dir, &inl}) {
     r->seq_lo = seq_base + static_cast<std::uint64_t>(warm_s * 1000.0) * 3;
     r->seq_hi = r->seq_lo + 3 * n_meas;
@@ -942,6 +954,16 @@ struct LinkBench {
   }
 };
 
+// The passes' sending and holding time as planned (the phases of LinkBench::run: 4 at 0 ms, 10 and
+// 100 ms, each settling 0.18 s + twice its delay); link_s 0 = no link pass.
+double planned_s(const Bench& B, const std::vector<double>& delays_ms, double link_s) {
+  double s = 0;
+  for (const double d : delays_ms) s += 2.0 * (DelayPlan(B, d).warm_s + B.seconds + d * 1e-3);  // relay, inline
+  s += 3.0 * (kRttWarmS + B.rtt_seconds);                                                      // the paths in turn
+  if (link_s > 0) s += 6.0 * (link_s + 0.18) + 2.0 * (0.010 + 0.100);
+  return s;
+}
+
 std::vector<double> parse_list(const std::string& s) {
   std::vector<double> v;
   std::stringstream ss(s);
@@ -969,16 +991,46 @@ struct DelayTable {
   bool target = true;
 };
 
+// Errors above `limit_us`, and the longest run of consecutive ones: a host stall of S ms makes
+// about min(S, D) samples of a 1 kHz stream at delay D late one after the other (the ones in flight
+// when it began), so a run as long as the count says one stall decided the p99.
+struct OverLimit {
+  std::size_t n = 0, longest_run = 0;
+};
+OverLimit over_limit(const std::vector<double>& err, double limit_us) {
+  OverLimit o;
+  std::size_t run = 0;
+  for (const double e : err) {
+    run = e > limit_us ? run + 1 : 0;
+    if (run > 0) ++o.n;
+    o.longest_run = std::max(o.longest_run, run);
+  }
+  return o;
+}
+
 void report_delays(const std::vector<DelayResult>& res, const DelayTable& t, const Targets& tg, tb::Verdict& v) {
   const bool late = !t.late_key.empty();
-  std::printf("%10s %8s %10s %10s %10s %10s%s\n", "delay_ms", "n", "err_min_us", "err_p50_us", "err_p99_us",
-              "err_max_us", late ? "  late_p99_us" : "");
+  std::vector<tb::Column> cols = {{"n", 8, 0},           {"err_min_us", 10}, {"err_p50_us", 10}, {"err_p99_us", 10},
+                                  {"err_max_us", 10},    {"n_over", 7, 0},   {"over_run", 8, 0}};
+  if (late) cols.push_back({"late_p99_us", 12});
+  const tb::Table table("delay_ms", 10, cols);
+  std::printf("n_over: errors above %g us, over_run: the longest run of consecutive ones (one host stall)\n",
+              tg.err_p99_us);
+  table.header();
   for (const auto& r : res) {
-    std::printf("%10g %8zu %10.1f %10.1f %10.1f %10.1f", r.delay_ms, r.err_us.n, r.err_us.min, r.err_us.p50,
-                r.err_us.p99, r.err_us.max);
-    if (late) std::printf(" %12.1f", r.late_us.p99);
-    std::printf("\n");
+    const OverLimit o = over_limit(r.err, tg.err_p99_us);
+    char label[32];
+    std::snprintf(label, sizeof label, "%g", r.delay_ms);
+    const double n = static_cast<double>(r.err_us.n), no = static_cast<double>(o.n),
+                 nr = static_cast<double>(o.longest_run);
+    if (late) {
+      table.row(label, {n, r.err_us.min, r.err_us.p50, r.err_us.p99, r.err_us.max, no, nr, r.late_us.p99});
+    } else {
+      table.row(label, {n, r.err_us.min, r.err_us.p50, r.err_us.p99, r.err_us.max, no, nr});
+    }
     const std::string k = t.err_key + ms_key(r.delay_ms) + "_";
+    v.project[k + "over_target"] = o.n;
+    v.project[k + "over_target_longest_run"] = o.longest_run;
     v.project[k + "min_us"] = r.err_us.min;
     v.project[k + "p50_us"] = r.err_us.p50;
     v.project[k + "p99_us"] = r.err_us.p99;
@@ -987,6 +1039,16 @@ void report_delays(const std::vector<DelayResult>& res, const DelayTable& t, con
     if (late) v.project[t.late_key + ms_key(r.delay_ms) + "_p99_us"] = r.late_us.p99;
     if (t.target) v.target(k + "p99_us", r.err_us.p99, tb::Cmp::AtMost, tg.err_p99_us);
   }
+}
+
+// The zero-delay paths' table: a row per path, its round trip and its one-way leg ("there").
+tb::Table path_table(const std::string& label) {
+  return {label, -22,
+          {{"n", 8, 0}, {"rtt_p50_us", 10}, {"rtt_p99_us", 10}, {"rtt_max_us", 10}, {"there_p50_us", 14},
+           {"there_p99_us", 14}}};
+}
+void path_row(const tb::Table& t, const std::string& label, const Pct& rtt, const Pct& fwd) {
+  t.row(label, {static_cast<double>(rtt.n), rtt.p50, rtt.p99, rtt.max, fwd.p50, fwd.p99});
 }
 
 // A path's zero-delay round trip against its baseline (`base`: direct, bridge): the ratio line, the
@@ -1015,14 +1077,10 @@ void report_relay(const std::vector<DelayResult>& res, const RttResult& rr, cons
               B.hop_comp ? ", less its estimate" : "");
   report_delays(res, {"err_", "release_late_", true}, tg, v);
   std::printf("zero delay, interleaved pings (one per ms, the paths relay / direct / inline in turn):\n");
-  std::printf("%-22s %8s %10s %10s %10s %14s %14s\n", "path", "n", "rtt_p50_us", "rtt_p99_us", "rtt_max_us",
-              "there_p50_us", "there_p99_us");
-  std::printf("%-22s %8zu %10.1f %10.1f %10.1f %14.1f %14.1f\n", "relay (delay 0ms)", rr.rtt_relay.n, rr.rtt_relay.p50,
-              rr.rtt_relay.p99, rr.rtt_relay.max, rr.fwd_relay.p50, rr.fwd_relay.p99);
-  if (!B.skip_baseline) {
-    std::printf("%-22s %8zu %10.1f %10.1f %10.1f %14.1f %14.1f\n", "direct (baseline)", rr.rtt_direct.n,
-                rr.rtt_direct.p50, rr.rtt_direct.p99, rr.rtt_direct.max, rr.fwd_direct.p50, rr.fwd_direct.p99);
-  }
+  const tb::Table paths = path_table("path");
+  paths.header();
+  path_row(paths, "relay (delay 0ms)", rr.rtt_relay, rr.fwd_relay);
+  if (!B.skip_baseline) path_row(paths, "direct (baseline)", rr.rtt_direct, rr.fwd_direct);
   std::printf("time inside the relay at 0 ms (arrival -> written, m2s): p50 %.1f us, p99 %.1f us\n",
               rr.relay_inside_p50_us, rr.relay_inside_p99_us);
   // What one direct DDS hop jitters in the same run: the floor under any relay's delay error.
@@ -1055,8 +1113,7 @@ void report_inline(const std::vector<DelayResult>& res, const RttResult& rr, con
   for (const auto& r : res) {
     if (r.err_us.n == 0) v.project_failed("inline " + ms_key(r.delay_ms) + ": no sample came through (see --keep, sender.log)");
   }
-  std::printf("%-22s %8zu %10.1f %10.1f %10.1f %14.1f %14.1f\n", "inline (delay 0ms)", rr.rtt_inline.n,
-              rr.rtt_inline.p50, rr.rtt_inline.p99, rr.rtt_inline.max, rr.fwd_inline.p50, rr.fwd_inline.p99);
+  path_row(path_table("path"), "inline (delay 0ms)", rr.rtt_inline, rr.fwd_inline);
   report_rtt("inline", "direct", rr.rtt_inline, rr.fwd_inline, B.skip_baseline ? tb::kNotMeasured : rr.rtt_direct.p50,
              B.skip_baseline ? tb::kNotMeasured : rr.rtt_direct.p99, tg.inline_rtt_ratio, v);
 }
@@ -1069,21 +1126,19 @@ void report_link(const LinkResult& lr, const std::string& testbed_script, double
   std::printf("link mode on a netns testbed (%s), pings at 1 kHz from NAME-m to the echo in NAME-s, phases of %.1f s, "
               "the same participants throughout:\n",
               testbed_script.c_str(), link_seconds);
-  std::printf("%-16s %6s %6s %10s %10s %10s %12s %12s %12s\n", "phase", "sent", "back", "rtt_p50_us", "rtt_p99_us",
-              "rtt_max_us", "there_p50_us", "there_p99_us", "late_p99_us");
+  const tb::Table phases("phase", -16,
+                         {{"sent", 6, 0}, {"back", 6, 0}, {"rtt_p50_us", 10}, {"rtt_p99_us", 10}, {"rtt_max_us", 10},
+                          {"there_p50_us", 12}, {"there_p99_us", 12}, {"late_p99_us", 12}});
+  phases.header();
   for (const auto& p : lr.phases) {
     const Pct r = pct(p.rtt_us), f = pct(p.fwd_us);
-    char late[32] = "-";  // no emulator in a bridge phase
-    if (p.link) std::snprintf(late, sizeof late, "%.1f", p.late_us.p99);
-    std::printf("%-16s %6zu %6zu %10.1f %10.1f %10.1f %12.1f %12.1f %12s\n", p.label.c_str(), p.sent, r.n, r.p50, r.p99,
-                r.max, f.p50, f.p99, late);
+    const double late = p.link ? p.late_us.p99 : tb::kNotMeasured;  // no emulator in a bridge phase: "-"
+    phases.row(p.label, {static_cast<double>(p.sent), static_cast<double>(r.n), r.p50, r.p99, r.max, f.p50, f.p99, late});
   }
-  std::printf("%-22s %8s %10s %10s %10s %14s %14s\n", "path (both phases)", "n", "rtt_p50_us", "rtt_p99_us",
-              "rtt_max_us", "there_p50_us", "there_p99_us");
-  std::printf("%-22s %8zu %10.1f %10.1f %10.1f %14.1f %14.1f\n", "link (delay 0ms)", lr.rtt_link.n, lr.rtt_link.p50,
-              lr.rtt_link.p99, lr.rtt_link.max, lr.fwd_link.p50, lr.fwd_link.p99);
-  std::printf("%-22s %8zu %10.1f %10.1f %10.1f %14.1f %14.1f\n", "bridge (baseline)", lr.rtt_bridge.n,
-              lr.rtt_bridge.p50, lr.rtt_bridge.p99, lr.rtt_bridge.max, lr.fwd_bridge.p50, lr.fwd_bridge.p99);
+  const tb::Table paths = path_table("path (both phases)");
+  paths.header();
+  path_row(paths, "link (delay 0ms)", lr.rtt_link, lr.fwd_link);
+  path_row(paths, "bridge (baseline)", lr.rtt_bridge, lr.fwd_bridge);
   std::printf("emulator release lateness at 0 ms (m2s, worst phase): p50 %.1f us, p99 %.1f us, max %.1f us\n",
               lr.late_link.p50, lr.late_link.p99, lr.late_link.max);
   const double bridge50 = B.skip_baseline ? tb::kNotMeasured : lr.rtt_bridge.p50;
@@ -1115,7 +1170,7 @@ void report_link(const LinkResult& lr, const std::string& testbed_script, double
     std::vector<double> e;
     e.reserve(p.fwd_us.size());
     for (double f : p.fwd_us) e.push_back(f - p.delay_ms * 1e3 - lr.fwd_bridge.p50);
-    errs.push_back({p.delay_ms, pct(e), p.late_us, p.sent});
+    errs.push_back({p.delay_ms, pct(e), p.late_us, p.sent, e});
   }
   report_delays(errs, {"err_link_", "link_release_late_", false}, tg, v);
 }
@@ -1126,7 +1181,7 @@ int main(int argc, char** argv) {
   CLI::App app{"bench-netem: realized delay error of teleop-netem (1 kHz State stream) and its zero-delay round "
                "trip against direct DDS"};
   bool rt = true, keep = false;
-  double seconds = 2.0, spin_us = teleop::emulator::RelayOptions{}.spin_us;
+  double seconds = Bench{}.seconds, rtt_seconds = -1, spin_us = teleop::emulator::RelayOptions{}.spin_us;
   std::string delays = "1,10,100,1000", role, config;
   bool no_hop_comp = false;
   int parent = 0;
@@ -1136,7 +1191,14 @@ int main(int argc, char** argv) {
   std::string testbed_script, ping_out;
   Targets tg;
   tb::CommonFlags flags;
-  app.add_option("--seconds", seconds, "measured seconds per phase")->check(CLI::Range(0.1, 30.0));
+  app.add_option("--seconds", seconds,
+                 "measured seconds per delay phase (1 kHz: 1000 samples a second; p99 = the worst 1 %, see "
+                 "docs/benchmarks.md)")
+      ->check(CLI::Range(0.1, 30.0));
+  app.add_option("--rtt-seconds", rtt_seconds,
+                 "measured seconds per path of the zero-delay round trip (the three paths take turns: 3 x this); "
+                 "default: --seconds, at most 3")
+      ->check(CLI::Range(0.1, 30.0));
   app.add_option("--delays", delays, "comma-separated delays in ms");
   app.add_option("--spin-us", spin_us, "teleop-netem --spin-us")->check(CLI::Range(0.0, 1000.0));
   app.add_flag("--no-hop-compensation", no_hop_comp, "teleop-netem --no-hop-compensation");
@@ -1171,6 +1233,7 @@ int main(int argc, char** argv) {
     Bench B;
     B.bin_dir = fs::path(self).parent_path().string();
     B.seconds = seconds;
+    B.rtt_seconds = rtt_seconds > 0 ? rtt_seconds : std::min(seconds, Bench{}.rtt_seconds);
     B.spin_us = spin_us;
     B.rt = rt;
     B.hop_comp = !no_hop_comp;
@@ -1195,9 +1258,12 @@ int main(int argc, char** argv) {
 
     tb::Verdict v("netem", flags);
     std::uint64_t base = 1'000'000;
-    std::printf("bench-netem: teleop-netem relay on localhost, State at 1 kHz, %.1f s per phase, spin %.0f us, %s, "
-                "hop compensation %s\n",
-                seconds, spin_us, policy.c_str(), B.hop_comp ? "on" : "off");
+    const std::int64_t t_start = mono_ns();
+    std::printf("bench-netem: teleop-netem relay on localhost, State at 1 kHz, %.1f s per delay phase, %.1f s per "
+                "zero-delay path, spin %.0f us, %s, hop compensation %s\n",
+                B.seconds, B.rtt_seconds, spin_us, policy.c_str(), B.hop_comp ? "on" : "off");
+    std::printf("planned: %.0f s of samples (+ about 1 s a phase to start its processes)\n",
+                planned_s(B, ds, link && geteuid() == 0 ? link_seconds : 0.0));
     {
       // One phase a delay, each with its own range of sequence numbers.
       auto per_delay = [&](const auto& phase) {
@@ -1252,6 +1318,11 @@ int main(int argc, char** argv) {
     } else {
       report_link(lr, testbed_script, link_seconds, B, tg, v);
     }
+    const double bench_s = teleop::core::ns_to_s(mono_ns() - t_start);
+    std::printf("bench-netem: %.0f s in all\n", bench_s);
+    v.project["bench_s"] = bench_s;
+    v.project["seconds_per_delay_phase"] = B.seconds;
+    v.project["seconds_per_rtt_path"] = B.rtt_seconds;
     v.project["spin_us"] = spin_us;
     v.project["policy"] = policy;
     v.project["hop_compensation"] = B.hop_comp;
