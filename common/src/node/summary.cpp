@@ -44,6 +44,15 @@ void SummaryBuilder::finish(const Node& node, const core::LoopStats& loop, const
   j_["interrupted"] = interrupted;
 }
 
+void SummaryBuilder::set_cpu(const core::CpuUse& loop, std::uint64_t cycles) {
+  const double n = cycles > 0 ? static_cast<double>(cycles) : 1.0;
+  j_["cpu"] = nlohmann::json{{"loop_wall_s", loop.wall_s},
+                             {"process_cpu_s", loop.process_cpu_s},
+                             {"loop_thread_cpu_s", loop.thread_cpu_s},
+                             {"process_cpu_per_cycle_us", loop.process_cpu_s / n * 1e6},
+                             {"loop_thread_cpu_per_cycle_us", loop.thread_cpu_s / n * 1e6}};
+}
+
 void SummaryBuilder::write(const std::string& path) const { core::write_file_atomic(path, j_.dump(2) + "\n"); }
 
 }  // namespace teleop::node

@@ -12,6 +12,7 @@
 #include <optional>
 #include <nlohmann/json.hpp>
 
+#include "teleop/core/cpu_time.hpp"
 #include "teleop/core/csv_logger.hpp"
 #include "teleop/core/file.hpp"
 #include "teleop/core/periodic_loop.hpp"
@@ -172,34 +173,21 @@ class LiveNode {
                  static_cast<int>(cfg_.log_flush_ms));
     // CPU time of the loop (all threads of the process, DDS's too, and the loop's thread alone):
     // where an emulated or loaded machine cannot keep the rate, this says what one cycle costs.
-    const std::int64_t wall0 = core::mono_ns(), proc0 = cpu_ns(CLOCK_PROCESS_CPUTIME_ID),
-                       thread0 = cpu_ns(CLOCK_THREAD_CPUTIME_ID);
+    // loop() runs on this thread, the meter's.
+    const core::CpuMeter cpu;
     const core::LoopStats ls = loop();
-    const double loop_wall_s = static_cast<double>(core::mono_ns() - wall0) * 1e-9;
-    const double proc_cpu_s = static_cast<double>(cpu_ns(CLOCK_PROCESS_CPUTIME_ID) - proc0) * 1e-9;
-    const double thread_cpu_s = static_cast<double>(cpu_ns(CLOCK_THREAD_CPUTIME_ID) - thread0) * 1e-9;
+    const core::CpuUse cpu_use = cpu.read();
     if (stop_.load() || estopped_) safe_last_cycle();
     if (is_master_) send_stop();
     log_->close();
     if (link_) write_inline_json(*link_, is_master_ ? "s2m" : "m2s", out_dir + "/inline_" + to_string(role_) + ".json");
     summary_.finish(node_, ls, rt.policy_string(), log_->dropped(), stopped_by_peer_, stop_.load());
-    const double cycles = std::max<double>(1.0, static_cast<double>(ls.cycles));
-    summary_.set("cpu", nlohmann::json{{"loop_wall_s", loop_wall_s},
-                                       {"process_cpu_s", proc_cpu_s},
-                                       {"loop_thread_cpu_s", thread_cpu_s},
-                                       {"process_cpu_per_cycle_us", proc_cpu_s / cycles * 1e6},
-                                       {"loop_thread_cpu_per_cycle_us", thread_cpu_s / cycles * 1e6}});
+    summary_.set_cpu(cpu_use, ls.cycles);
     summary_.write(out_dir + "/" + to_string(role_) + ".json");
     return 0;
   }
 
  private:
-  static std::int64_t cpu_ns(clockid_t id) {
-    timespec ts{};
-    clock_gettime(id, &ts);
-    return static_cast<std::int64_t>(ts.tv_sec) * 1'000'000'000 + ts.tv_nsec;
-  }
-
   core::LoopStats loop() {
     core::LoopStats ls;
     if (cfg_.dds.phase_lock && !is_master_) {
