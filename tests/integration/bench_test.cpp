@@ -125,6 +125,13 @@ TEST(BenchNetem, SkippedBaselineExits1) {
   expect_contract(j, "netem");
   EXPECT_TRUE(j["ratio"]["rtt_relay_0ms_p50_project_over_direct"].is_null());
   EXPECT_TRUE(j["ratio"]["rtt_inline_0ms_p50_project_over_direct"].is_null());
+  // The stall columns and the run's length (docs/benchmarks.md, samples per delay phase).
+  EXPECT_TRUE(j["project"]["err_inline_1ms_over_target"].is_number()) << j.dump();
+  EXPECT_LE(j["project"]["err_inline_1ms_over_target_longest_run"].get<double>(),
+            j["project"]["err_inline_1ms_over_target"].get<double>());
+  EXPECT_DOUBLE_EQ(j["project"]["seconds_per_delay_phase"].get<double>(), 0.2);
+  EXPECT_DOUBLE_EQ(j["project"]["seconds_per_rtt_path"].get<double>(), 0.2);  // min(--seconds, 3)
+  EXPECT_GT(j["project"]["bench_s"].get<double>(), 0.0);
 }
 
 TEST(BenchNetem, MissedTargetExits1ReachableTargetsExit0) {
