@@ -4,6 +4,7 @@
 #include <cmath>
 #include <limits>
 #include <nlohmann/json.hpp>
+#include <string>
 
 #include "teleop/core/error.hpp"
 
@@ -46,6 +47,72 @@ std::vector<double> percentiles(std::vector<double> values, std::span<const doub
   out.reserve(qs.size());
   for (double q : qs) out.push_back(interpolate(values, q));
   return out;
+}
+
+double pooled_percentile(std::span<const std::vector<double>> groups, std::span<const std::size_t> picks, double q,
+                         std::vector<double>& scratch) {
+  check_q(q);
+  scratch.clear();
+  for (std::size_t i : picks) {
+    if (i >= groups.size()) throw ParamError("picks", "group index " + std::to_string(i) + " of " + std::to_string(groups.size()));
+    for (double x : groups[i]) {
+      if (!std::isnan(x)) scratch.push_back(x);
+    }
+  }
+  if (scratch.empty()) return std::numeric_limits<double>::quiet_NaN();
+  // interpolate()'s arithmetic on the two order statistics it reads, without sorting the rest.
+  const double h = static_cast<double>(scratch.size() - 1) * q;
+  const auto lo = static_cast<std::size_t>(std::floor(h));
+  const double frac = h - static_cast<double>(lo);
+  const auto mid = scratch.begin() + static_cast<std::ptrdiff_t>(lo);
+  std::nth_element(scratch.begin(), mid, scratch.end());
+  const double x_lo = *mid;
+  if (frac == 0.0) return x_lo;
+  const double x_hi = lo + 1 < scratch.size() ? *std::min_element(mid + 1, scratch.end()) : x_lo;
+  return x_lo * (1.0 - frac) + x_hi * frac;
+}
+
+std::uint64_t SplitMix64::next() noexcept {
+  std::uint64_t z = (state_ += 0x9E3779B97F4A7C15ull);
+  z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
+  z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
+  return z ^ (z >> 31);
+}
+
+RatioInterval paired_quantile_ratio(std::span<const std::vector<double>> num, std::span<const std::vector<double>> den,
+                                    double q, double level, std::size_t resamples, std::uint64_t seed) {
+  if (num.size() != den.size() || num.empty()) {
+    throw ParamError("groups", std::to_string(num.size()) + " numerator and " + std::to_string(den.size()) +
+                                   " denominator groups: need the same number, at least one");
+  }
+  check_q(q);
+  if (!(level > 0.0 && level < 1.0)) throw ParamError("level", "interval level " + fmt_value(level) + " must be in (0, 1)");
+  if (resamples == 0) throw ParamError("resamples", "at least one resample");
+  const std::size_t k = num.size();
+  std::vector<double> scratch;
+  auto ratio = [&](std::span<const std::size_t> picks) {
+    const double d = pooled_percentile(den, picks, q, scratch);
+    return d > 0.0 ? pooled_percentile(num, picks, q, scratch) / d : std::numeric_limits<double>::quiet_NaN();
+  };
+  std::vector<std::size_t> picks(k);
+  for (std::size_t i = 0; i < k; ++i) picks[i] = i;
+  RatioInterval r;
+  r.estimate = ratio(picks);
+  SplitMix64 rng(seed);
+  std::vector<double> ratios;
+  ratios.reserve(resamples);
+  for (std::size_t b = 0; b < resamples; ++b) {
+    for (auto& p : picks) p = static_cast<std::size_t>(rng.next() % k);
+    const double x = ratio(picks);
+    if (std::isfinite(x)) ratios.push_back(x);
+  }
+  r.resamples = ratios.size();
+  if (!ratios.empty()) {
+    std::sort(ratios.begin(), ratios.end());
+    r.lo = interpolate(ratios, (1.0 - level) / 2.0);
+    r.hi = interpolate(ratios, (1.0 + level) / 2.0);
+  }
+  return r;
 }
 
 Percentiles percentile_summary(std::vector<double> values) {

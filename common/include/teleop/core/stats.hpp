@@ -4,6 +4,7 @@
 #include <nlohmann/json_fwd.hpp>
 
 #include <cstddef>
+#include <cstdint>
 #include <span>
 #include <vector>
 
@@ -18,6 +19,48 @@ double percentile(std::vector<double> values, double q);
 
 /// Several percentiles with one sort; same definition as percentile(). One result per q.
 std::vector<double> percentiles(std::vector<double> values, std::span<const double> qs);
+
+/// percentile() of the pool made of groups[picks[0]], groups[picks[1]], ... (a group picked k
+/// times counts k times): the same definition and, bit for bit, the same value as percentile() of
+/// their concatenation, found by nth_element in `scratch` (reused between calls: no allocation
+/// once it is large enough). NaN when the pool holds no sample. Throws ParamError("q") as
+/// percentile(), ParamError("picks") for an index outside groups.
+double pooled_percentile(std::span<const std::vector<double>> groups, std::span<const std::size_t> picks, double q,
+                         std::vector<double>& scratch);
+
+/// SplitMix64 (Steele, Lea & Flood, "Fast splittable pseudorandom number generators", OOPSLA
+/// 2014; Vigna's reference constants): state += 0x9E3779B97F4A7C15, z = state,
+/// z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9, z = (z ^ (z >> 27)) * 0x94D049BB133111EB,
+/// return z ^ (z >> 31). Chosen because a few lines of any language reproduce it exactly, so a
+/// bootstrap drawn with it can be re-computed independently (tests/integration/bench_view_check.py).
+class SplitMix64 {
+ public:
+  explicit SplitMix64(std::uint64_t seed) noexcept : state_(seed) {}
+  std::uint64_t next() noexcept;
+
+ private:
+  std::uint64_t state_;
+};
+
+/// The ratio of two arms' pooled q-quantiles, measured in pairs of groups (num[i] and den[i] side
+/// by side: the loop with and without the view in one pair of blocks), with its paired bootstrap
+/// percentile interval (Efron & Tibshirani, "An Introduction to the Bootstrap", 1993, sec. 13.3).
+///   estimate = P_q(num[0] + ... + num[K-1]) / P_q(den[0] + ... + den[K-1])   (P_q: percentile())
+/// Each of `resamples` resamples draws K pair indices with replacement, i_k = rng.next() % K in
+/// draw order (one SplitMix64(seed) for the whole call), and pools num[i_k] and den[i_k] of the
+/// same draws, so the two arms of a pair, which shared the machine's load, stay together; its
+/// ratio is P_q(num pool) / P_q(den pool). lo / hi are percentile() at (1 - level) / 2 and
+/// (1 + level) / 2 of those ratios. A ratio whose denominator is not > 0 is NaN (not counted in
+/// `resamples`). Throws ParamError: "groups" (num and den differ in size, or are empty), "q",
+/// "level" (outside (0, 1)), "resamples" (0).
+struct RatioInterval {
+  double estimate = __builtin_nan("");
+  double lo = __builtin_nan("");
+  double hi = __builtin_nan("");
+  std::size_t resamples = 0;  ///< resampled ratios that were finite
+};
+RatioInterval paired_quantile_ratio(std::span<const std::vector<double>> num, std::span<const std::vector<double>> den,
+                                    double q, double level, std::size_t resamples, std::uint64_t seed);
 
 /// p50, p99 and max of the finite samples (NaN and +-inf dropped), by percentile()'s definition;
 /// n = how many were finite. What metrics.json, node summaries and the emulator report.
