@@ -74,6 +74,7 @@
 #include "teleop/runner/live.hpp"
 #include "teleop/runner/process.hpp"
 #include "teleop/emulator/relay.hpp"
+#include "child.hpp"
 #include "verdict.hpp"
 
 extern char** environ;
@@ -106,43 +107,8 @@ Pct pct(std::vector<double> v) {
   return p;
 }
 
-// A child process, ended by PID: SIGTERM, then SIGKILL after a grace period.
-struct Child {
-  pid_t pid = -1;
-  Child() = default;
-  explicit Child(pid_t p) : pid(p) {}
-  Child(Child&& o) noexcept : pid(std::exchange(o.pid, -1)) {}
-  Child& operator=(Child&& o) noexcept {
-    stop();
-    pid = std::exchange(o.pid, -1);
-    return *this;
-  }
-  Child(const Child&) = delete;
-  Child& operator=(const Child&) = delete;
-  /// Returns the exit status (waitpid) or -1.
-  int stop(std::chrono::milliseconds grace = 3000ms) {
-    if (pid <= 0) return -1;
-    kill(pid, SIGTERM);
-    int st = 0;
-    const auto t0 = std::chrono::steady_clock::now();
-    for (;;) {
-      if (waitpid(pid, &st, WNOHANG) == pid) break;
-      if (std::chrono::steady_clock::now() - t0 > grace) {
-        kill(pid, SIGKILL);
-        waitpid(pid, &st, 0);
-        break;
-      }
-      std::this_thread::sleep_for(5ms);
-    }
-    pid = -1;
-    return st;
-  }
-  ~Child() { stop(); }
-};
-
-Child spawn(const std::vector<std::string>& args, const std::string& log_path, const std::string& netns = "") {
-  return Child(teleop::runner::spawn_process(args.at(0), {args.begin() + 1, args.end()}, log_path, netns));
-}
+using teleop::bench::Child;
+using teleop::bench::spawn;
 
 // The experiment file the relay reads: the SCARA setup (the relay needs a valid experiment), the
 // run's session id (partitions, domain) and the phase's netem words.

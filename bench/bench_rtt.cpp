@@ -63,6 +63,7 @@
 
 #include "teleop/core/time.hpp"
 #include "teleop/dds/dds.hpp"
+#include "child.hpp"
 #include "verdict.hpp"
 
 extern char** environ;
@@ -167,48 +168,7 @@ Stats pooled(const std::vector<Sample>& samples) {
 // ---------------------------------------------------------------------------------------------
 // Child processes, always ended by PID.
 
-struct Child {
-  pid_t pid = -1;
-  Child() = default;
-  Child(Child&& o) noexcept : pid(std::exchange(o.pid, -1)) {}
-  Child& operator=(Child&&) = delete;
-  Child(const Child&) = delete;
-  /// SIGTERM, then SIGKILL if it has not gone within `grace`; reaps it.
-  void stop(std::chrono::milliseconds grace = 1000ms) {
-    if (pid <= 0) return;
-    kill(pid, SIGTERM);
-    const auto end = std::chrono::steady_clock::now() + grace;
-    int status = 0;
-    while (waitpid(pid, &status, WNOHANG) == 0) {
-      if (std::chrono::steady_clock::now() > end) {
-        kill(pid, SIGKILL);
-        waitpid(pid, &status, 0);
-        break;
-      }
-      std::this_thread::sleep_for(5ms);
-    }
-    pid = -1;
-  }
-  /// Waits up to `bound` for a normal exit; false (and killed) if it did not come.
-  bool wait_exit(std::chrono::milliseconds bound) {
-    const auto end = std::chrono::steady_clock::now() + bound;
-    int status = 0;
-    while (pid > 0) {
-      const pid_t r = waitpid(pid, &status, WNOHANG);
-      if (r == pid) {
-        pid = -1;
-        return WIFEXITED(status);
-      }
-      if (std::chrono::steady_clock::now() > end) {
-        stop();
-        return false;
-      }
-      std::this_thread::sleep_for(10ms);
-    }
-    return false;
-  }
-  ~Child() { stop(); }
-};
+using teleop::bench::Child;
 
 // fifo_priority > 0: the child starts SCHED_FIFO at that priority (EPERM when not permitted).
 Child spawn(const std::vector<std::string>& args, const std::string& env_extra, const std::string& out_path,
