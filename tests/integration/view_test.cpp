@@ -63,6 +63,53 @@ std::string artifacts_dir() {
   return d;
 }
 
+// What the page's polling saw: /api/samples every 20 ms for `seconds`, each request asking for
+// the rows after the last index seen. An "advance" is a response whose node last_index moved on.
+struct Polled {
+  int adv_m = 0, adv_s = 0;           ///< responses with new master / slave rows
+  long last_m = -1, last_s = -1;      ///< the last indices seen
+  std::vector<json> mrows, srows;     ///< every row delivered
+  json columns;
+  double secs = 0;                    ///< the span polled
+  int bad = 0;                        ///< responses that were not a JSON object
+};
+
+Polled poll_view(int port, double seconds) {
+  httplib::Client c("127.0.0.1", port);
+  c.set_read_timeout(5, 0);
+  Polled p;
+  const auto t0 = std::chrono::steady_clock::now();
+  while (std::chrono::steady_clock::now() - t0 < std::chrono::duration<double>(seconds)) {
+    const json d =
+        get_json(c, "/api/samples?since_master=" + std::to_string(p.last_m) + "&since_slave=" + std::to_string(p.last_s));
+    auto take = [&d](const char* node, int& adv, long& last, std::vector<json>& rows) {
+      if (d[node]["last_index"].get<long>() <= last) return;
+      ++adv;
+      last = d[node]["last_index"].get<long>();
+      for (const auto& r : d[node]["rows"]) rows.push_back(r);
+    };
+    if (d.is_object()) {
+      p.columns = d["columns"];
+      take("master", p.adv_m, p.last_m, p.mrows);
+      take("slave", p.adv_s, p.last_s, p.srows);
+    } else {
+      ++p.bad;
+    }
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  }
+  p.secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  return p;
+}
+
+// Both nodes' rows advanced at >= `hz` (the acceptance rate of the live view), every response valid.
+void expect_updates_at_least(const Polled& p, double hz, const char* tag) {
+  EXPECT_EQ(p.bad, 0) << "responses that were not JSON";
+  EXPECT_GE(p.adv_m / p.secs, hz) << p.adv_m << " master updates in " << p.secs << " s";
+  EXPECT_GE(p.adv_s / p.secs, hz) << p.adv_s << " slave updates in " << p.secs << " s";
+  std::printf("[%s] updates master %.1f Hz, slave %.1f Hz over %.2f s (%zu / %zu rows)\n", tag, p.adv_m / p.secs,
+              p.adv_s / p.secs, p.secs, p.mrows.size(), p.srows.size());
+}
+
 }  // namespace
 
 TEST(View, LiveRunServesSamplesAtTenHertzMatchingTheLogs) {
@@ -108,30 +155,10 @@ TEST(View, LiveRunServesSamplesAtTenHertzMatchingTheLogs) {
                                     "--virtual-time-budget=5000", "--dump-dom", url + "?frames=10"},
                                    tmp.str("dom.html"));
   Reaper cr_guard{cr}, dom_guard{dom};
-  long last_m = -1, last_s = -1;
-  int adv_m = 0, adv_s = 0;
-  std::vector<json> polled_rows;  // slave rows, to check against the CSV later
-  json columns;
-  const auto t0 = std::chrono::steady_clock::now();
-  while (std::chrono::steady_clock::now() - t0 < std::chrono::seconds(3)) {
-    const json d = get_json(c, "/api/samples?since_master=" + std::to_string(last_m) + "&since_slave=" + std::to_string(last_s));
-    ASSERT_TRUE(d.is_object());
-    columns = d["columns"];
-    if (d["master"]["last_index"].get<long>() > last_m) {
-      ++adv_m;
-      last_m = d["master"]["last_index"].get<long>();
-    }
-    if (d["slave"]["last_index"].get<long>() > last_s) {
-      ++adv_s;
-      last_s = d["slave"]["last_index"].get<long>();
-      for (const auto& r : d["slave"]["rows"]) polled_rows.push_back(r);
-    }
-    std::this_thread::sleep_for(std::chrono::milliseconds(20));
-  }
-  const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-  EXPECT_GE(adv_m / secs, 10.0) << adv_m << " master updates in " << secs << " s";
-  EXPECT_GE(adv_s / secs, 10.0) << adv_s << " slave updates in " << secs << " s";
-  std::printf("[view] updates master %.1f Hz, slave %.1f Hz over %.2f s\n", adv_m / secs, adv_s / secs, secs);
+  const Polled polled = poll_view(port, 3.0);
+  expect_updates_at_least(polled, 10.0, "view");
+  const json& columns = polled.columns;
+  const long last_m = polled.last_m, last_s = polled.last_s;
 
   // The page's live channel: server-sent events, each with new rows, at >= 10 Hz.
   {
@@ -185,10 +212,10 @@ TEST(View, LiveRunServesSamplesAtTenHertzMatchingTheLogs) {
     for (std::size_t i = 0; i < columns.size(); ++i) if (columns[i] == n) return static_cast<int>(i);
     return -1;
   };
-  ASSERT_GT(polled_rows.size(), 1000u);
+  ASSERT_GT(polled.srows.size(), 1000u);
   std::size_t matched = 0, with_delay = 0;
   const double cycle_s = 1e-3;
-  for (const auto& r : polled_rows) {
+  for (const auto& r : polled.srows) {
     const double t = r[col("t_mono_s")].get<double>();
     // The nearest logged instant (a late wake-up can put two rows closer than half a cycle).
     auto it = by_t.lower_bound(t);
@@ -277,32 +304,11 @@ TEST(View, DdsViewJoinsARunningPairAndMatchesItsLogs) {
   EXPECT_EQ(st["mode"], "dds");
   EXPECT_EQ(st["dds"]["followed"], session);
 
-  long last_m = -1, last_s = -1;
-  int adv_m = 0, adv_s = 0;
-  std::vector<json> mrows, srows;
-  json columns;
-  const auto t0 = std::chrono::steady_clock::now();
-  while (std::chrono::steady_clock::now() - t0 < std::chrono::seconds(3)) {
-    const json d = get_json(c, "/api/samples?since_master=" + std::to_string(last_m) + "&since_slave=" + std::to_string(last_s));
-    ASSERT_TRUE(d.is_object());
-    columns = d["columns"];
-    if (d["master"]["last_index"].get<long>() > last_m) {
-      ++adv_m;
-      last_m = d["master"]["last_index"].get<long>();
-      for (const auto& r : d["master"]["rows"]) mrows.push_back(r);
-    }
-    if (d["slave"]["last_index"].get<long>() > last_s) {
-      ++adv_s;
-      last_s = d["slave"]["last_index"].get<long>();
-      for (const auto& r : d["slave"]["rows"]) srows.push_back(r);
-    }
-    std::this_thread::sleep_for(std::chrono::milliseconds(20));
-  }
-  const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-  EXPECT_GE(adv_m / secs, 10.0) << adv_m << " master updates in " << secs << " s";
-  EXPECT_GE(adv_s / secs, 10.0) << adv_s << " slave updates in " << secs << " s";
-  std::printf("[view dds] updates master %.1f Hz, slave %.1f Hz over %.2f s (%zu / %zu rows)\n", adv_m / secs,
-              adv_s / secs, secs, mrows.size(), srows.size());
+  const Polled polled = poll_view(port, 3.0);
+  expect_updates_at_least(polled, 10.0, "view dds");
+  const json& columns = polled.columns;
+  const auto& mrows = polled.mrows;
+  const auto& srows = polled.srows;
   // The relay's live statistics (teleop_netem_stats, 10 Hz) reach the view.
   st = get_json(c, "/api/status");
   ASSERT_TRUE(st["netem_live"].contains("m2s")) << st.dump();
