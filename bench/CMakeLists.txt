@@ -19,4 +19,5 @@ endforeach()
 if(TARGET bench-view)
   set_source_files_properties(${CMAKE_CURRENT_SOURCE_DIR}/bench_view.cpp PROPERTIES COMPILE_OPTIONS "${HTTPLIB_CFLAGS}")
   target_link_libraries(bench-view PRIVATE ${HTTPLIB_LINK_LIBRARIES})
+  add_dependencies(bench-view teleop)  # it starts `teleop view` beside the loop
 endif()

@@ -1,20 +1,28 @@
 // bench-view: does the live view slow the control loop? A 1 kHz loop that does a node's DDS work
 // each cycle (take the peer's samples, write its own State; the peer is a second participant in a
-// thread doing the same) is measured — PeriodicLoop wake-up lateness — with the view beside it (a
-// ViewServer with its DDS feed joined to the pair's session, plus a browser-like client: the
-// page's /api/samples every 50 ms and an /events stream) and without it (the baseline).
+// thread doing the same) is measured — PeriodicLoop wake-up lateness — with the view beside it and
+// without it (the baseline). The view is what a user runs: `teleop view --session S` (`--mode
+// csv`: `teleop view RUN_DIR` following logs a writer thread appends in both arms), a separate
+// SCHED_OTHER process, plus a browser-like client (the page's /api/samples every 50 ms and an
+// /events stream) on SCHED_OTHER threads. The loop and the peer run SCHED_FIFO; the pair's DDS
+// participants are created before, so their threads are SCHED_OTHER, as in a node (live.cpp).
 //
-// Sound on a loaded, shared machine: the two kinds run in pairs of blocks, the order alternating
-// (with/without, without/with, ...) so that drift in the machine's load hits both alike; each pair
-// gives one ratio p99(with)/p99(without); the figure is the MEDIAN of the per-pair ratios, with
-// their spread (quartiles, min, max) and the pooled p99s beside it. The view is created before
-// and destroyed after each "with" block; every block, either kind, starts after the same idle
-// --settle-ms (the view's start-up and discovery, the previous view's teardown, are not measured).
-// --mode csv measures the log-following view instead (the testbed / DDS Security fallback): a
-// writer thread appends node rows to a run directory in both kinds of blocks.
-// Target (issue 15): |median ratio - 1| < 0.10. Exit 1 when missed or when the view saw no samples.
+// Sound on a loaded, shared machine (docs/benchmarks.md "bench-view"):
+//  - many short blocks in pairs, the order alternating (with/without, without/with, ...: the view
+//    stays up across the two adjacent "with" blocks), each block after the same idle --settle-ms,
+//    so drift in the machine's load and the host's stalls hit both arms alike;
+//  - the figure is the ratio of the POOLED p99s (every sample of every with-block against every
+//    sample of every without-block, core::percentile's definition), with a paired bootstrap 90 %
+//    interval (core::paired_quantile_ratio: resampling pairs, a pair's two blocks together);
+//  - nothing is dropped silently: with --max-steal-ms, a pair whose blocks saw more host steal
+//    time (/proc/stat) than that in either block is left out of both arms, and the count printed.
+// Targets (issue 15): |ratio - 1| <= 0.10 (--target), and the whole 90 % interval within it
+// (--target-interval): the verdict claims only what the run resolved. Exit 1 when missed, when
+// the view did not start or saw no samples in a with-block.
 #include <CLI/CLI.hpp>
 #include <nlohmann/json.hpp>
+#include <pthread.h>
+#include <sched.h>
 
 #include <algorithm>
 #include <atomic>
@@ -22,12 +30,17 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <functional>
 #include <optional>
+#include <regex>
+#include <sstream>
 #include <string>
+#include <system_error>
 #include <thread>
 #include <unistd.h>
 #include <vector>
 
+#include "child.hpp"
 #include "teleop/core/periodic_loop.hpp"
 #include "teleop/core/realtime.hpp"
 #include "teleop/core/stats.hpp"
@@ -36,7 +49,6 @@
 #include "teleop/dds/convert.hpp"
 #include "teleop/dds/endpoint.hpp"
 #include "teleop/node/node.hpp"
-#include "teleop/runner/view.hpp"
 #include "verdict.hpp"
 
 // Last: <httplib.h> pulls in <resolv.h>, whose `_res` macro breaks Eigen's headers.
@@ -47,6 +59,36 @@ namespace dds = teleop::dds;
 namespace fs = std::filesystem;
 
 namespace {
+
+// Drops the calling thread to SCHED_OTHER: the threads it starts and the processes it forks
+// inherit its policy, and the view and its browser are SCHED_OTHER in use.
+void to_sched_other() {
+  sched_param sp{};
+  sp.sched_priority = 0;
+  if (const int rc = pthread_setschedparam(pthread_self(), SCHED_OTHER, &sp); rc != 0) {
+    throw std::system_error(rc, std::generic_category(), "pthread_setschedparam(SCHED_OTHER)");
+  }
+}
+
+// Host steal time so far, all CPUs (/proc/stat "cpu" line, 8th field, in USER_HZ ticks): time the
+// hypervisor ran something else while a vCPU of this machine wanted to run. NaN if not reported.
+double steal_ms() {
+  std::ifstream f("/proc/stat");
+  std::string cpu;
+  double v[8] = {};
+  if (!(f >> cpu) || cpu != "cpu") return NAN;
+  for (double& x : v) {
+    if (!(f >> x)) return NAN;
+  }
+  return v[7] * 1000.0 / static_cast<double>(sysconf(_SC_CLK_TCK));
+}
+
+std::string loadavg() {
+  std::ifstream f("/proc/loadavg");
+  std::string a, b, c;
+  f >> a >> b >> c;
+  return a + " " + b + " " + c;
+}
 
 // Appends rows to DIR/master.csv and DIR/slave.csv at `rate_hz`, flushing every 20 ms (--mode csv).
 void write_logs(const std::string& dir, double rate_hz, const std::atomic<bool>& stop) {
@@ -110,17 +152,19 @@ struct Side {
   }
 };
 
-// The browser beside the view: the page's polling and its event stream.
+// The browser beside the view: the page's polling and its event stream, SCHED_OTHER.
 struct Client {
   std::atomic<bool> stop{false};
   std::atomic<std::uint64_t> served{0};
   std::thread poll, sse;
   explicit Client(int port) {
     sse = std::thread([this, port] {
+      to_sched_other();
       httplib::Client es("127.0.0.1", port);
       es.Get("/events?step=10", [this](const char*, std::size_t) { return !stop.load(); });
     });
     poll = std::thread([this, port] {
+      to_sched_other();
       httplib::Client c("127.0.0.1", port);
       long since_m = -1, since_s = -1;
       while (!stop.load()) {
@@ -145,159 +189,400 @@ struct Client {
   }
 };
 
-double quantile(std::vector<double> v, double q) { return v.empty() ? NAN : core::percentile(v, q); }
+// `teleop view ...` as a user starts it (a SCHED_OTHER process: forked from a thread that dropped
+// the loop's policy), with the client once its URL is printed. Throws std::runtime_error (with
+// the log's end) when it does not start within 30 s.
+class View {
+ public:
+  View(const std::vector<std::string>& args, const std::string& log) : log_(log) {
+    std::string err;
+    std::thread([&] {
+      try {
+        to_sched_other();
+        child_ = teleop::bench::spawn(args, log);
+      } catch (const std::exception& e) {
+        err = e.what();
+      }
+    }).join();
+    if (!err.empty()) throw std::runtime_error("the view did not start: " + err);
+    const std::regex re("teleop view: http://127\\.0\\.0\\.1:([0-9]+)/");
+    for (int i = 0; i < 3000 && port_ < 0; ++i) {
+      std::ifstream f(log);
+      const std::string text((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
+      if (std::smatch m; std::regex_search(text, m, re)) port_ = std::stoi(m[1]);
+      if (port_ < 0 && !child_.running()) break;
+      if (port_ < 0) std::this_thread::sleep_for(std::chrono::milliseconds(10));
+    }
+    if (port_ < 0) throw std::runtime_error("the view did not start (" + args[0] + "): " + tail());
+    client_.emplace(port_);
+    // Serving is not yet receiving: wait until the view has samples (DDS: the peer's, which flow
+    // between blocks too, so discovery is done; csv: the logs'), so that a measured block never
+    // starts before the view is at work.
+    for (int i = 0; i < 1000 && received() <= 0; ++i) std::this_thread::sleep_for(std::chrono::milliseconds(10));
+    if (received() <= 0) throw std::runtime_error("the view received no samples within 10 s of starting: " + tail());
+  }
+  /// The master rows the view holds (/api/status counts.master), -1 when it does not answer.
+  long master_rows() const { return status_count(false); }
+  /// Every sample the view took (DDS: /api/status dds.seen[].samples; csv: its master rows).
+  long received() const { return status_count(true); }
+
+  /// Ends the client, then the view (SIGTERM: it leaves DDS cleanly, so the writers stop sending
+  /// to it at once); returns the page requests served. Throws when the view did not exit 0.
+  std::uint64_t stop() {
+    const std::uint64_t served = client_ ? client_->served.load() : 0;
+    client_.reset();
+    const int st = child_.stop(std::chrono::milliseconds(10000));
+    if (!(WIFEXITED(st) && WEXITSTATUS(st) == 0)) throw std::runtime_error("the view did not exit cleanly: " + tail());
+    return served;
+  }
+
+ private:
+  long status_count(bool any) const {
+    httplib::Client c("127.0.0.1", port_);
+    auto r = c.Get("/api/status");
+    if (!r || r->status != 200) return -1;
+    const auto j = nlohmann::json::parse(r->body, nullptr, false);
+    if (!j.is_object()) return -1;
+    if (any && j.contains("dds") && j["dds"]["seen"].is_array()) {
+      long n = 0;
+      for (const auto& s : j["dds"]["seen"]) n += s["samples"].get<long>();
+      return n;
+    }
+    return j["counts"]["master"].is_number() ? j["counts"]["master"].get<long>() : -1;
+  }
+  std::string tail() const {
+    std::ifstream f(log_);
+    const std::string text((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
+    return text.size() > 600 ? text.substr(text.size() - 600) : text;
+  }
+  std::string log_;
+  teleop::bench::Child child_;
+  int port_ = -1;
+  std::optional<Client> client_;
+};
+
+struct Block {
+  int pair = 0;
+  bool with = false;
+  std::vector<double> lat_us;
+  double steal_ms = NAN;
+  long view_rows = 0;  ///< master rows the view received during the block (with only)
+};
+
+struct Options {
+  int pairs = 20, block_ms = 2000, settle_ms = 300, resamples = 2000;
+  std::uint64_t seed = 1;
+  double max_steal_ms = -1;
+  bool skip_baseline = false;
+  std::string mode = "dds", teleop, dump;
+};
+
+// Fewer pairs than this leave the interval's target unmeasured (see report()).
+constexpr std::size_t kMinPairs = 10;
+
+// The block order: pair p is with/without for even p, without/with for odd p.
+bool with_at(int i) { return (i / 2) % 2 == 0 ? i % 2 == 0 : i % 2 == 1; }
+
+// The figures of a run, over the pairs kept (all, unless --max-steal-ms left some out).
+struct Figures {
+  std::vector<int> kept, excluded;        ///< pair numbers
+  core::RatioInterval p99;                ///< pooled p99 ratio with its paired bootstrap interval
+  double p99_with = NAN, p99_base = NAN, p50_with = NAN, p50_base = NAN;
+  std::vector<double> pair_p99, pair_p50;  ///< per kept pair: p99(with)/p99(without), p50 likewise
+  double steal_with_ms = 0, steal_base_ms = 0;
+  long view_rows_min = -1;
+};
+
+const Block* find_block(const std::vector<Block>& blocks, int pair, bool with) {
+  for (const Block& x : blocks) {
+    if (x.pair == pair && x.with == with) return &x;
+  }
+  return nullptr;
+}
+
+// The exclusion rule (the same for both arms) and the statistics of docs/benchmarks.md. A pair
+// without its without-block (--skip-baseline) counts for the project's figures only.
+Figures analyse(const std::vector<Block>& blocks, const Options& o) {
+  Figures f;
+  std::vector<std::vector<double>> with, base, with_only;
+  for (int p = 0; p < o.pairs; ++p) {
+    const Block* w = find_block(blocks, p, true);
+    const Block* b = find_block(blocks, p, false);
+    if (!w) continue;  // the run ended early (its error is reported)
+    f.view_rows_min = f.view_rows_min < 0 ? w->view_rows : std::min(f.view_rows_min, w->view_rows);
+    if (!b) {
+      with_only.push_back(w->lat_us);
+      continue;
+    }
+    if (o.max_steal_ms >= 0 && !(w->steal_ms <= o.max_steal_ms && b->steal_ms <= o.max_steal_ms)) {
+      f.excluded.push_back(p);
+      continue;
+    }
+    f.kept.push_back(p);
+    with.push_back(w->lat_us);
+    base.push_back(b->lat_us);
+    f.steal_with_ms += w->steal_ms;
+    f.steal_base_ms += b->steal_ms;
+    const double b99 = core::percentile(b->lat_us, 0.99), b50 = core::percentile(b->lat_us, 0.5);
+    f.pair_p99.push_back(b99 > 0 ? core::percentile(w->lat_us, 0.99) / b99 : NAN);
+    f.pair_p50.push_back(b50 > 0 ? core::percentile(w->lat_us, 0.5) / b50 : NAN);
+  }
+  auto pooled = [](const std::vector<std::vector<double>>& g, double q) {
+    std::vector<std::size_t> all(g.size());
+    for (std::size_t i = 0; i < all.size(); ++i) all[i] = i;
+    std::vector<double> scratch;
+    return core::pooled_percentile(g, all, q, scratch);
+  };
+  const auto& project = with.empty() ? with_only : with;
+  f.p99_with = pooled(project, 0.99);
+  f.p50_with = pooled(project, 0.5);
+  if (f.kept.empty()) return f;
+  f.p99 = core::paired_quantile_ratio(with, base, 0.99, 0.90, static_cast<std::size_t>(o.resamples), o.seed);
+  f.p99_base = pooled(base, 0.99);
+  f.p50_base = pooled(base, 0.5);
+  return f;
+}
+
+// Every sample, for an independent re-computation (tests/integration/bench_view_check.py).
+void dump(const std::string& path, const std::vector<Block>& blocks, const Figures& f, const Options& o) {
+  std::ofstream out(path);
+  out << "# bench-view samples: q 0.99, level 0.90, resamples " << o.resamples << ", seed " << o.seed
+      << ", max_steal_ms " << o.max_steal_ms << "\n";
+  out << "pair,arm,excluded,steal_ms,lateness_us\n";
+  out.precision(17);
+  for (const Block& b : blocks) {
+    const bool ex = std::find(f.excluded.begin(), f.excluded.end(), b.pair) != f.excluded.end();
+    for (double x : b.lat_us) out << b.pair << "," << (b.with ? "with" : "without") << "," << ex << "," << b.steal_ms << "," << x << "\n";
+  }
+  if (!out) throw std::runtime_error("cannot write --dump " + path);
+}
+
+double quantile(std::vector<double> v, double q) { return v.empty() ? NAN : core::percentile(std::move(v), q); }
+
+// Blocks in the alternating order; the view up over each run of adjacent "with" blocks.
+std::uint64_t measure(const Options& o, const std::vector<std::string>& view_args, const std::string& tmp,
+                      const std::function<void(std::int64_t)>& cycle, std::vector<Block>& blocks) {
+  core::PeriodicLoop loop(1000.0);
+  const auto n = static_cast<std::uint64_t>(o.block_ms);  // cycles at 1 kHz
+  std::optional<View> view;
+  std::uint64_t served = 0;
+  int starts = 0;
+  for (int i = 0; i < 2 * o.pairs; ++i) {
+    Block b;
+    b.pair = i / 2;
+    b.with = with_at(i);
+    if (!b.with && o.skip_baseline) continue;
+    if (b.with && !view) view.emplace(view_args, tmp + "/view" + std::to_string(starts++) + ".log");
+    if (!b.with && view) {
+      served += view->stop();
+      view.reset();
+    }
+    const long rows0 = view ? view->master_rows() : 0;
+    std::this_thread::sleep_for(std::chrono::milliseconds(o.settle_ms));
+    b.lat_us.reserve(n);
+    const double s0 = steal_ms();
+    loop.run([&](const core::Tick& t) {
+      b.lat_us.push_back(static_cast<double>(t.lateness_ns) * 1e-3);
+      cycle(t.woke_ns);
+      return t.cycle + 1 < n;
+    });
+    b.steal_ms = steal_ms() - s0;
+    if (view) {
+      const long rows1 = view->master_rows();
+      b.view_rows = rows0 < 0 || rows1 < 0 ? -1 : rows1 - rows0;
+    }
+    blocks.push_back(std::move(b));
+    const Block* w = find_block(blocks, i / 2, true);
+    const Block* z = find_block(blocks, i / 2, false);
+    if (i % 2 == 1 && w && z) {
+      const double w99 = core::percentile(w->lat_us, 0.99), z99 = core::percentile(z->lat_us, 0.99);
+      std::printf("%-5d %-6s %10.2f %10.2f %8.3f %9.3f %9.0f %9.0f %9ld\n", i / 2, with_at(i - 1) ? "AB" : "BA", w99,
+                  z99, w99 / z99, core::percentile(w->lat_us, 0.5) / core::percentile(z->lat_us, 0.5), w->steal_ms,
+                  z->steal_ms, w->view_rows);
+    } else if (i % 2 == 1 && w) {
+      std::printf("%-5d %-6s %10.2f %10s %8s %9s %9.0f %9s %9ld\n", i / 2, "A", core::percentile(w->lat_us, 0.99), "-", "-",
+                  "-", w->steal_ms, "-", w->view_rows);
+    }
+    std::fflush(stdout);
+  }
+  if (view) served += view->stop();
+  return served;
+}
+
+void report(teleop::bench::Verdict& v, const Figures& f, const Options& o, std::uint64_t served, double target,
+            double target_interval) {
+  const double med = quantile(f.pair_p99, 0.5);
+  std::printf("%-44s %10.2f %10.2f\n", "pooled p99_us with / without the view", f.p99_with, f.p99_base);
+  std::printf("%-44s %10.2f %10.2f\n", "pooled p50_us with / without the view", f.p50_with, f.p50_base);
+  std::printf("pooled p99 ratio with/without: %.3f, 90%% interval %.3f..%.3f (paired bootstrap: %zu of %d resamples of "
+              "the %zu pairs, seed %llu)\n",
+              f.p99.estimate, f.p99.lo, f.p99.hi, f.p99.resamples, o.resamples, f.kept.size(),
+              static_cast<unsigned long long>(o.seed));
+  std::printf("per-pair p99 ratio: median %.3f, quartiles %.3f..%.3f, min %.3f, max %.3f (for information)\n", med,
+              quantile(f.pair_p99, 0.25), quantile(f.pair_p99, 0.75), quantile(f.pair_p99, 0.0), quantile(f.pair_p99, 1.0));
+  std::printf("host steal time: %.0f ms in the with-blocks, %.0f ms in the without-blocks kept; pairs left out: %zu of %zu",
+              f.steal_with_ms, f.steal_base_ms, f.excluded.size(), f.kept.size() + f.excluded.size());
+  if (o.max_steal_ms >= 0) {
+    std::printf(" (steal > %.0f ms in either block)", o.max_steal_ms);
+    for (std::size_t i = 0; i < f.excluded.size(); ++i) std::printf("%s%d", i ? ", " : ": pairs ", f.excluded[i]);
+    std::printf("\n");
+  } else {
+    std::printf(" (--max-steal-ms not set)\n");
+  }
+  if (!v.errors() && served == 0) v.project_failed("the browser-like client was served no page request");
+  if (!v.errors() && f.view_rows_min <= 0) {
+    v.project_failed("the view received no samples during some with-block (rows " + std::to_string(f.view_rows_min) + ")");
+  }
+  v.project.update({{"p99_us", f.p99_with}, {"p50_us", f.p50_with}, {"served", served}, {"pairs", f.kept.size()},
+                    {"pairs_excluded", f.excluded.size()}, {"view_rows_min", f.view_rows_min},
+                    {"steal_ms", f.steal_with_ms}, {"resamples", f.p99.resamples}, {"seed", o.seed},
+                    {"max_steal_ms", o.max_steal_ms >= 0 ? nlohmann::json(o.max_steal_ms) : nlohmann::json(nullptr)}});
+  v.baseline.update({{"p99_us", f.p99_base}, {"p50_us", f.p50_base}, {"steal_ms", f.steal_base_ms}});
+  const auto num = [](double x) { return std::isfinite(x) ? nlohmann::json(x) : nlohmann::json(nullptr); };
+  v.ratios["p99"] = num(f.p99.estimate);  // the verdict's figure: pooled p99 with / pooled p99 without
+  v.ratios["p99_pooled"] = num(f.p99.estimate);
+  v.ratios["p99_ci90_lo"] = num(f.p99.lo);
+  v.ratios["p99_ci90_hi"] = num(f.p99.hi);
+  v.ratios["p99_pair_median"] = num(med);
+  v.ratios["p99_q25"] = num(quantile(f.pair_p99, 0.25));
+  v.ratios["p99_q75"] = num(quantile(f.pair_p99, 0.75));
+  v.ratios["p99_min"] = num(quantile(f.pair_p99, 0.0));
+  v.ratios["p99_max"] = num(quantile(f.pair_p99, 1.0));
+  v.ratio("p50_pooled", f.p50_with, f.p50_base);
+  v.ratios["p50_median"] = num(quantile(f.pair_p50, 0.5));
+  const double dev = std::abs(f.p99.estimate - 1.0);
+  // A percentile bootstrap over a handful of pairs is too narrow (it cannot see the spread it was
+  // not shown): below kMinPairs kept pairs the interval is printed but its target is not measured.
+  const double dev_ci = f.kept.size() >= kMinPairs ? std::max(std::abs(f.p99.lo - 1.0), std::abs(f.p99.hi - 1.0)) : NAN;
+  if (f.kept.size() < kMinPairs) {
+    std::printf("the 90%% interval's target needs at least %zu pairs kept (%zu): not measured\n", kMinPairs, f.kept.size());
+  }
+  v.target("abs(pooled p99 ratio - 1)", std::isfinite(dev) ? dev : NAN, teleop::bench::Cmp::AtMost, target);
+  v.target("90% interval: max abs(bound - 1)", std::isfinite(dev_ci) ? dev_ci : NAN, teleop::bench::Cmp::AtMost,
+           target_interval);
+}
+
+// The loop's DDS partner (--mode dds: two participants of one session, the peer's 1 kHz loop in
+// a thread) or the log writer (--mode csv). The participants are created before the caller goes
+// real-time, as a node creates its own (their threads stay SCHED_OTHER); the threads after.
+struct Pair {
+  std::uint64_t session = 0;
+  std::uint32_t domain = 0;
+  std::optional<Side> a, b;
+  std::atomic<bool> stop{false};
+  std::thread peer, writer;
+  Pair(bool dds_mode, const std::string& xml) {
+    session = 1000003ull * static_cast<std::uint64_t>(getpid()) + 7;
+    domain = static_cast<std::uint32_t>(1 + session % 229);  // setup::effective_domain's rule
+    if (!dds_mode) return;
+    const std::string base = "teleop/" + std::to_string(session) + "/";
+    const dds::QosProfile qos = dds::make_qos_profile("udp", 500.0, 500.0, 1);
+    a.emplace(domain, xml, qos, base + "m2s", base + "s2m");
+    b.emplace(domain, xml, qos, base + "s2m", base + "m2s");
+    if (!a->w.wait_matched(1, std::chrono::seconds(10)) || !b->w.wait_matched(1, std::chrono::seconds(10))) {
+      throw std::runtime_error("the pair's participants did not match within 10 s");
+    }
+  }
+  void start(const std::string& dir) {
+    if (b) {
+      peer = std::thread([this] {
+        core::PeriodicLoop pl(1000.0, &stop);
+        pl.run([this](const core::Tick& t) {
+          b->cycle(t.woke_ns, session);
+          return true;
+        });
+      });
+    } else {
+      writer = std::thread(write_logs, dir, 1000.0, std::cref(stop));
+    }
+  }
+  void cycle(std::int64_t now) {
+    if (a) a->cycle(now, session);
+  }
+  ~Pair() {
+    stop.store(true);
+    if (peer.joinable()) peer.join();
+    if (writer.joinable()) writer.join();
+  }
+};
 
 }  // namespace
 
 int main(int argc, char** argv) {
   CLI::App app{"bench-view: loop lateness with and without the live view (same run, interleaved pairs of blocks)"};
-  int pairs = 12, block_ms = 1500, settle_ms = 400;
-  std::string mode = "dds";
+  Options o;
+  o.teleop = (fs::read_symlink("/proc/self/exe").parent_path() / "teleop").string();
   bool no_rt = false;
-  double target = 0.10;
+  double target = 0.10, target_interval = -1;
   teleop::bench::CommonFlags flags;
-  app.add_option("--pairs", pairs, "pairs of blocks (with / without the view)")->check(CLI::Range(2, 10000));
-  app.add_option("--block-ms", block_ms, "length of one measured block")->check(CLI::Range(100, 600000));
-  app.add_option("--settle-ms", settle_ms, "idle before each measured block (the view starts during its settle)")->check(CLI::Range(0, 60000));
-  app.add_option("--mode", mode, "dds (the view's DDS feed, default) or csv (the log-following view)")
+  app.add_option("--pairs", o.pairs, "pairs of blocks (with / without the view)")->check(CLI::Range(1, 10000));
+  app.add_option("--block-ms", o.block_ms, "length of one measured block")->check(CLI::Range(100, 600000));
+  app.add_option("--settle-ms", o.settle_ms, "idle before each measured block, either kind")->check(CLI::Range(0, 60000));
+  app.add_option("--mode", o.mode, "dds (the view's DDS feed, default) or csv (the log-following view)")
       ->check(CLI::IsMember({"dds", "csv"}));
-  app.add_option("--target", target, "target: |median p99 ratio - 1| at most this");
+  app.add_option("--resamples", o.resamples, "bootstrap resamples for the 90% interval")->check(CLI::Range(100, 1000000));
+  app.add_option("--seed", o.seed, "seed of the bootstrap's draws (SplitMix64)");
+  app.add_option("--max-steal-ms", o.max_steal_ms,
+                 "leave out (of both arms) every pair with more host steal time than this in either block; default: keep all");
+  app.add_option("--teleop", o.teleop, "the teleop executable that serves the view");
+  app.add_option("--dump", o.dump, "write every sample (pair, arm, excluded, steal_ms, lateness_us) to this CSV");
+  app.add_option("--target", target, "target: |pooled p99 ratio - 1| at most this");
+  app.add_option("--target-interval", target_interval,
+                 "target: both bounds of the 90% interval within this of 1 (default: --target)");
   app.add_flag("--no-rt", no_rt, "SCHED_OTHER (no SCHED_FIFO / mlockall)");
   flags.add_to(app);
   CLI11_PARSE(app, argc, argv);
+  if (target_interval < 0) target_interval = target;
+  o.skip_baseline = flags.skip_baseline;
 
-  core::RealtimeOptions rt;
-  if (no_rt) {
-    rt.fifo = false;
-    rt.lock_memory = false;
-  }
-  const core::RealtimeReport rep = core::apply_realtime(rt);
-  if (!rep.ok()) std::fprintf(stderr, "warning: %s\n", rep.warning.c_str());
-
-  const bool dds_mode = mode == "dds";
-  const std::uint64_t session = 1000003ull * static_cast<std::uint64_t>(getpid()) + 7;
-  const auto domain = static_cast<std::uint32_t>(1 + session % 229);
+  const bool dds_mode = o.mode == "dds";
   const std::string xml = dds::localhost_config_xml();
-  const std::string base = "teleop/" + std::to_string(session) + "/";
-  const dds::QosProfile qos = dds::make_qos_profile("udp", 500.0, 500.0, 1);
-  std::optional<Side> a, b;
-  std::atomic<bool> stop_peer{false};
-  std::thread peer;
   char tmpl[] = "/tmp/bench-view-XXXXXX";
   if (!mkdtemp(tmpl)) return 1;
-  const std::string dir = tmpl;
-  std::atomic<bool> stop_writer{false};
-  std::thread writer;
+  const std::string tmp = tmpl, dir = tmp + "/run";
+  fs::create_directories(dir);
   teleop::bench::Verdict v("view", flags);
-  if (dds_mode) {
-    a.emplace(domain, xml, qos, base + "m2s", base + "s2m");
-    b.emplace(domain, xml, qos, base + "s2m", base + "m2s");
-    if (!a->w.wait_matched(1, std::chrono::seconds(10)) || !b->w.wait_matched(1, std::chrono::seconds(10))) {
-      std::fprintf(stderr, "bench-view: the pair's participants did not match within 10 s\n");
-      return 1;
-    }
-    peer = std::thread([&] {
-      core::PeriodicLoop pl(1000.0, &stop_peer);
-      pl.run([&](const core::Tick& t) {
-        b->cycle(t.woke_ns, session);
-        return true;
-      });
-    });
-  } else {
-    writer = std::thread(write_logs, dir, 1000.0, std::cref(stop_writer));
-  }
-
-  core::PeriodicLoop loop(1000.0);
-  const auto n = static_cast<std::uint64_t>(block_ms);  // cycles at 1 kHz
-  std::vector<double> pooled_with, pooled_base, ratios, r50s;
+  if (o.skip_baseline) v.baseline_missing("the loop without the view", "skipped (--skip-baseline)");
+  std::vector<Block> blocks;
   std::uint64_t served = 0;
-  long view_rows_min = -1;
-  auto run_block = [&](std::vector<double>& lat) {
-    lat.clear();
-    lat.reserve(n);
-    loop.run([&](const core::Tick& t) {
-      lat.push_back(static_cast<double>(t.lateness_ns) * 1e-3);
-      if (a) a->cycle(t.woke_ns, session);
-      return t.cycle + 1 < n;
-    });
-  };
-  std::vector<double> lw, lb;
-  std::printf("bench-view: %s mode, 1000 Hz, %d pairs of %d ms blocks (order alternating), settle %d ms, policy %s\n",
-              mode.c_str(), pairs, block_ms, settle_ms, rep.policy_string().c_str());
-  std::printf("%-5s %-6s %10s %10s %10s %10s %9s\n", "pair", "order", "p99_with", "p99_base", "ratio", "p50_ratio", "view_rows");
+  core::RealtimeReport rep;
+  const std::string load0 = loadavg();
+  const std::int64_t t0 = core::mono_ns();
   try {
-    for (int p = 0; p < pairs; ++p) {
-      const bool with_first = p % 2 == 0;
-      long rows = 0;
-      auto with_block = [&] {
-        std::optional<teleop::runner::FeedOptions> feed;
-        if (dds_mode) feed = teleop::runner::FeedOptions{domain, xml, session};
-        teleop::runner::ViewServer view(dds_mode ? "" : dir, 0, feed);
-        view.start();
-        Client client(view.port());
-        std::this_thread::sleep_for(std::chrono::milliseconds(settle_ms));
-        run_block(lw);
-        httplib::Client c("127.0.0.1", view.port());
-        if (auto r = c.Get("/api/status"); r && r->status == 200) {
-          const auto j = nlohmann::json::parse(r->body, nullptr, false);
-          if (j.is_object()) rows = j["counts"]["master"].get<long>();
-        }
-        served += client.served.load();
-      };
-      // The same idle settle before either kind: the baseline block would otherwise start right
-      // after the previous view's teardown (its participant leaving, threads joined) and pay for it.
-      auto base_block = [&] {
-        std::this_thread::sleep_for(std::chrono::milliseconds(settle_ms));
-        run_block(lb);
-      };
-      if (with_first) {
-        with_block();
-        base_block();
-      } else {
-        base_block();
-        with_block();
-      }
-      view_rows_min = view_rows_min < 0 ? rows : std::min(view_rows_min, rows);
-      const double w99 = core::percentile(lw, 0.99), b99 = core::percentile(lb, 0.99);
-      const double w50 = core::percentile(lw, 0.5), b50 = core::percentile(lb, 0.5);
-      ratios.push_back(b99 > 0 ? w99 / b99 : NAN);
-      r50s.push_back(b50 > 0 ? w50 / b50 : NAN);
-      pooled_with.insert(pooled_with.end(), lw.begin(), lw.end());
-      pooled_base.insert(pooled_base.end(), lb.begin(), lb.end());
-      std::printf("%-5d %-6s %10.2f %10.2f %10.3f %10.3f %9ld\n", p, with_first ? "AB" : "BA", w99, b99, ratios.back(),
-                  r50s.back(), rows);
-      std::fflush(stdout);
+    Pair pair(dds_mode, xml);
+    std::vector<std::string> view_args{o.teleop, "view", "--port", "0"};
+    if (dds_mode) {
+      view_args.insert(view_args.end(), {"--session", std::to_string(pair.session), "--domain", std::to_string(pair.domain)});
+    } else {
+      view_args.push_back(dir);
     }
+    core::RealtimeOptions rt;
+    if (no_rt) {
+      rt.fifo = false;
+      rt.lock_memory = false;
+    }
+    rep = core::apply_realtime(rt);
+    if (!rep.ok()) std::fprintf(stderr, "warning: %s\n", rep.warning.c_str());
+    pair.start(dir);
+    std::printf("bench-view: %s mode, 1000 Hz, %d pairs of %d ms blocks (order alternating), settle %d ms, policy %s, "
+                "load %s\n",
+                o.mode.c_str(), o.pairs, o.block_ms, o.settle_ms, rep.policy_string().c_str(), load0.c_str());
+    std::printf("%-5s %-6s %10s %10s %8s %9s %9s %9s %9s\n", "pair", "order", "p99_with", "p99_base", "ratio",
+                "p50_ratio", "steal_w", "steal_b", "view_rows");
+    served = measure(o, view_args, tmp, [&pair](std::int64_t now) { pair.cycle(now); }, blocks);
   } catch (const std::exception& e) {
     v.project_failed(e.what());
   }
-  stop_peer.store(true);
-  if (peer.joinable()) peer.join();
-  stop_writer.store(true);
-  if (writer.joinable()) writer.join();
-  fs::remove_all(dir);
-
-  const double med = quantile(ratios, 0.5), q25 = quantile(ratios, 0.25), q75 = quantile(ratios, 0.75);
-  const double rmin = ratios.empty() ? NAN : *std::min_element(ratios.begin(), ratios.end());
-  const double rmax = ratios.empty() ? NAN : *std::max_element(ratios.begin(), ratios.end());
-  const double pw99 = quantile(pooled_with, 0.99), pb99 = quantile(pooled_base, 0.99);
-  const double pw50 = quantile(pooled_with, 0.5), pb50 = quantile(pooled_base, 0.5);
-  std::printf("%-44s %10.2f %10.2f\n", "pooled p99_us with / without the view", pw99, pb99);
-  std::printf("%-44s %10.2f %10.2f\n", "pooled p50_us with / without the view", pw50, pb50);
-  std::printf("per-pair p99 ratio with/without: median %.3f, quartiles %.3f..%.3f, min %.3f, max %.3f (%zu pairs)\n", med,
-              q25, q75, rmin, rmax, ratios.size());
-  if (served == 0) v.project_failed("the browser-like client was served no page request");
-  if (view_rows_min <= 0) v.project_failed("the view received no samples in some block (rows " + std::to_string(view_rows_min) + ")");
-  v.project = {{"mode", mode},        {"p99_us", pw99}, {"p50_us", pw50}, {"served", served}, {"pairs", ratios.size()},
-               {"block_ms", block_ms}, {"view_rows_min", view_rows_min}, {"policy", rep.policy_string()}};
-  v.baseline = {{"p99_us", pb99}, {"p50_us", pb50}};
-  v.ratios["p99"] = std::isfinite(med) ? nlohmann::json(med) : nlohmann::json(nullptr);  // the median of the pairs
-  v.ratios["p99_q25"] = q25;
-  v.ratios["p99_q75"] = q75;
-  v.ratios["p99_min"] = rmin;
-  v.ratios["p99_max"] = rmax;
-  v.ratio("p99_pooled", pw99, pb99);
-  v.ratios["p50_median"] = quantile(r50s, 0.5);
-  v.target("abs(median p99 ratio - 1)", std::isfinite(med) ? std::abs(med - 1.0) : NAN, teleop::bench::Cmp::AtMost, target);
+  to_sched_other();  // the statistics take seconds of CPU: not at the loop's priority
+  const std::string load1 = loadavg();
+  v.project.update({{"mode", o.mode}, {"block_ms", o.block_ms}, {"settle_ms", o.settle_ms},
+                    {"policy", rep.policy_string()}, {"load_start", load0}, {"load_end", load1}});
+  const Figures f = analyse(blocks, o);
+  if (!o.dump.empty()) dump(o.dump, blocks, f, o);
+  report(v, f, o, served, target, target_interval);
+  const double wall_s = static_cast<double>(core::mono_ns() - t0) * 1e-9;
+  v.project["wall_s"] = wall_s;
+  std::printf("load average at the end: %s; the bench took %.1f s\n", load1.c_str(), wall_s);
+  fs::remove_all(tmp);
   return v.finish();
 }

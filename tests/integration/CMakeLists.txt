@@ -13,6 +13,6 @@ set_source_files_properties(${CMAKE_CURRENT_SOURCE_DIR}/view_test.cpp PROPERTIES
 target_link_libraries(test-integration PRIVATE ${HTTPLIB_LINK_LIBRARIES})
 add_dependencies(test-integration teleop teleop-master teleop-slave teleop-netem)
 if(TELEOP_BUILD_BENCH)
-  add_dependencies(test-integration bench-loop bench-rtt bench-netem bench-virtual bench-piezo)  # bench_test.cpp runs them
+  add_dependencies(test-integration bench-loop bench-rtt bench-netem bench-virtual bench-piezo bench-view)  # bench_test.cpp runs them
 endif()
 gtest_discover_tests(test-integration DISCOVERY_MODE PRE_TEST PROPERTIES LABELS integration TIMEOUT 600 RUN_SERIAL TRUE)

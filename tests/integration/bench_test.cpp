@@ -5,6 +5,7 @@
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
+#include <fstream>
 #include <sstream>
 
 #include "harness.hpp"
@@ -176,6 +177,57 @@ TEST(BenchPiezo, SkippedBaselineExits1) {
   const auto j = json_line(r.output);
   expect_contract(j, "piezo");
   expect_null_ratios(j);
+}
+
+// bench-view with a few short pairs: the verdict's figures equal an independent re-computation
+// from its per-sample dump (bench_view_check.py: plain Python percentiles and the same SplitMix64
+// bootstrap), a reachable target exits 0 (10 pairs: the interval's target is measured).
+TEST(BenchView, ReachableTargetExits0AndFiguresMatchAnIndependentRecomputation) {
+  harness::TempDir tmp;
+  const auto r = bench("view", {"--pairs", "10", "--block-ms", "200", "--settle-ms", "50", "--resamples", "200",
+                                "--target", "1000", "--json", "--dump", tmp.str("dump.csv")},
+                       240);
+  EXPECT_EQ(r.exit_code, 0) << r.output;
+  const auto j = json_line(r.output);
+  expect_contract(j, "view");
+  for (const char* k : {"p99", "p99_pooled", "p99_ci90_lo", "p99_ci90_hi", "p99_pair_median", "p99_q25", "p99_q75",
+                        "p99_min", "p99_max", "p50_median", "p50_pooled"}) {
+    EXPECT_TRUE(j["ratio"][k].is_number()) << k;
+  }
+  EXPECT_LE(j["ratio"]["p99_ci90_lo"].get<double>(), j["ratio"]["p99_ci90_hi"].get<double>());
+  EXPECT_EQ(j["project"]["pairs"], 10);
+  EXPECT_GT(j["project"]["view_rows_min"].get<long>(), 0);
+  {
+    std::ofstream(tmp.str("out.txt")) << r.output;
+  }
+  const auto c = harness::run({"/usr/bin/python3", harness::src("tests/integration/bench_view_check.py"),
+                               tmp.str("dump.csv"), tmp.str("out.txt")},
+                              120);
+  EXPECT_EQ(c.exit_code, 0) << c.output;
+  std::printf("%s", c.output.c_str());
+}
+
+TEST(BenchView, MissedTargetExits1AndFewPairsLeaveTheIntervalUnmeasured) {
+  auto r = bench("view", {"--pairs", "2", "--block-ms", "200", "--settle-ms", "50", "--target", "1000", "--json"}, 120);
+  EXPECT_EQ(r.exit_code, 1) << r.output;  // 2 pairs: the interval's target is not measured, so missed
+  EXPECT_THAT(r.output, HasSubstr("needs at least 10 pairs"));
+  EXPECT_EQ(json_line(r.output)["project"]["verdict"], "missed");
+  r = bench("view", {"--pairs", "2", "--block-ms", "200", "--settle-ms", "50", "--report-only"}, 120);
+  EXPECT_EQ(r.exit_code, 0) << r.output;
+}
+
+TEST(BenchView, ViewThatCannotRunOrSkippedBaselineExits1) {
+  auto r = bench("view", {"--pairs", "2", "--block-ms", "200", "--teleop", "/nonexistent/teleop", "--report-only", "--json"},
+                 60);
+  EXPECT_EQ(r.exit_code, 1) << r.output;
+  EXPECT_THAT(r.output, HasSubstr("the view did not start"));
+  expect_null_ratios(json_line(r.output));
+  r = bench("view", {"--pairs", "2", "--block-ms", "200", "--settle-ms", "50", "--skip-baseline", "--json"}, 120);
+  EXPECT_EQ(r.exit_code, 1) << r.output;
+  EXPECT_THAT(r.output, HasSubstr("not measured: skipped (--skip-baseline)"));
+  const auto j = json_line(r.output);
+  expect_null_ratios(j);
+  EXPECT_GT(j["project"]["p99_us"].get<double>(), 0.0);  // the project side still ran
 }
 
 }  // namespace
