@@ -460,6 +460,26 @@ void report(teleop::bench::Verdict& v, const Figures& f, const Options& o, std::
   v.target("abs(pooled p99 ratio - 1)", std::isfinite(dev) ? dev : NAN, teleop::bench::Cmp::AtMost, target);
   v.target("90% interval: max abs(bound - 1)", std::isfinite(dev_ci) ? dev_ci : NAN, teleop::bench::Cmp::AtMost,
            target_interval);
+  // What the interval says about the view, in words (the targets above decide the exit code).
+  const double lo = 1.0 - target_interval, hi = 1.0 + target_interval;
+  std::string reading = "not_measured";
+  if (std::isfinite(dev_ci)) {
+    reading = f.p99.lo >= lo && f.p99.hi <= hi   ? "within"
+              : f.p99.hi < lo || f.p99.lo > hi ? "beyond"
+                                               : "not_resolved";
+  }
+  v.project["reading"] = reading;
+  if (reading == "within") {
+    std::printf("reading: the view changes the loop's p99 lateness by less than %.0f %% (90%% interval inside %.2f..%.2f)\n",
+                100 * target_interval, lo, hi);
+  } else if (reading == "beyond") {
+    std::printf("reading: the view changes the loop's p99 lateness by more than %.0f %% (90%% interval outside %.2f..%.2f)\n",
+                100 * target_interval, lo, hi);
+  } else if (reading == "not_resolved") {
+    std::printf("reading: not resolved: the 90%% interval %.3f..%.3f reaches beyond %.2f..%.2f; more pairs narrow it "
+                "(about as 1/sqrt(pairs))\n",
+                f.p99.lo, f.p99.hi, lo, hi);
+  }
 }
 
 // The loop's DDS partner (--mode dds: two participants of one session, the peer's 1 kHz loop in
