@@ -270,7 +270,7 @@ struct Block {
 };
 
 struct Options {
-  int pairs = 20, block_ms = 2000, settle_ms = 300, resamples = 2000;
+  int pairs = 50, block_ms = 1000, settle_ms = 150, resamples = 2000;
   std::uint64_t seed = 1;
   double max_steal_ms = -1;
   bool skip_baseline = false;
