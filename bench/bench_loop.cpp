@@ -19,6 +19,7 @@
 #include "teleop/core/realtime.hpp"
 #include "teleop/core/stats.hpp"
 #include "teleop/core/time.hpp"
+#include "machine.hpp"
 #include "verdict.hpp"
 
 namespace core = teleop::core;
@@ -77,6 +78,7 @@ int main(int argc, char** argv) {
   int block_ms = 500;
   double target_p99_ratio = 1.2;
   teleop::bench::CommonFlags flags;
+  teleop::bench::CpuLatencyFlag cpu_latency_flag;
   bool no_rt = false;
   core::RealtimeOptions rt;
   app.add_option("--seconds", seconds, "measured time per loop kind (total run is twice this)")->check(CLI::PositiveNumber);
@@ -88,7 +90,9 @@ int main(int argc, char** argv) {
   app.add_flag("--no-rt", no_rt, "do not request SCHED_FIFO / mlockall (both loops SCHED_OTHER)");
   app.add_option("--target-p99-ratio", target_p99_ratio, "target: lateness p99 project/bare at most this");
   flags.add_to(app);
+  cpu_latency_flag.add_to(app);
   CLI11_PARSE(app, argc, argv);
+  const core::CpuLatencyRequest cpu_latency = cpu_latency_flag.hold();
 
   if (no_rt) {
     rt.fifo = false;
@@ -129,8 +133,8 @@ int main(int argc, char** argv) {
   const std::string policy = rep.policy_string() + (rep.memory_locked ? "+mlock" : "") +
                              (rep.affinity_applied ? "+cpu" + std::to_string(rep.cpu) : "");
 
-  std::printf("bench-loop: %.0f Hz, %.1f s per loop kind, alternating %d ms blocks, policy %s, timer slack %ld ns\n",
-              rate_hz, seconds, block_ms, policy.c_str(), rep.timer_slack_ns);
+  std::printf("bench-loop: %.0f Hz, %.1f s per loop kind, alternating %d ms blocks, policy %s, timer slack %ld ns, %s\n",
+              rate_hz, seconds, block_ms, policy.c_str(), rep.timer_slack_ns, cpu_latency.describe().c_str());
   std::printf("%-22s %8s %10s %10s %10s %9s\n", "loop", "cycles", "p50_us", "p99_us", "max_us", "overruns");
   std::printf("%-22s %8zu %10.2f %10.2f %10.2f %9llu\n", "project PeriodicLoop", p.n, p.p50_us, p.p99_us, p.max_us,
               static_cast<unsigned long long>(overruns));
@@ -140,7 +144,8 @@ int main(int argc, char** argv) {
     std::printf("%-22s %8s %10.3f %10.3f\n", "ratio project/bare", "", r50, r99);
   }
   v.project = {{"p50_us", p.p50_us}, {"p99_us", p.p99_us}, {"max_us", p.max_us}, {"cycles", p.n},
-               {"overruns", overruns}, {"policy", policy}, {"rate_hz", rate_hz}};
+               {"overruns", overruns}, {"policy", policy}, {"rate_hz", rate_hz},
+               {"cpu_latency", cpu_latency.describe()}};
   if (b.n) {
     v.baseline = {{"p50_us", b.p50_us}, {"p99_us", b.p99_us}, {"max_us", b.max_us}, {"cycles", b.n},
                   {"overruns", base_overruns}};

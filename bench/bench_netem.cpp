@@ -77,6 +77,7 @@
 #include "teleop/emulator/relay.hpp"
 #include "child.hpp"
 #include "table.hpp"
+#include "machine.hpp"
 #include "verdict.hpp"
 
 extern char** environ;
@@ -319,6 +320,7 @@ struct Bench {
   double seconds = 10.0;     // measured seconds per delay phase (--seconds)
   double rtt_seconds = 3.0;  // measured seconds per path of the zero-delay round trip (--rtt-seconds)
   double spin_us = 100.0;
+  int cpu_latency_us = 0;  // --cpu-latency-us, this process's request and every teleop-netem's
   bool rt = true;
   bool hop_comp = true;
   bool link_busy_poll = false;
@@ -337,7 +339,8 @@ struct Bench {
     fs::create_directories(out);
     std::ostringstream spin;
     spin << spin_us;
-    std::vector<std::string> args = {bin_dir + "/teleop-netem", "--config", cfgp, "--out", out, "--spin-us", spin.str()};
+    std::vector<std::string> args = {bin_dir + "/teleop-netem", "--config", cfgp, "--out", out, "--spin-us", spin.str(),
+                                     "--cpu-latency-us", std::to_string(cpu_latency_us)};
     if (!hop_comp) args.emplace_back("--no-hop-compensation");
     return spawn(args, out + ".log");
   }
@@ -832,7 +835,8 @@ struct LinkBench {
         spin << B.spin_us;
         bound << phase_s + p.delay_ms * 1e-3 + 15.0;  // never outlives the pass by much
         std::vector<std::string> a = {B.bin_dir + "/teleop-netem", "--link", "m0,s0", "--out", emu_out, "--spin-us",
-                                      spin.str(), "--duration", bound.str()};
+                                      spin.str(), "--duration", bound.str(), "--cpu-latency-us",
+                                      std::to_string(B.cpu_latency_us)};
         if (!p.m2s.empty()) a.insert(a.end(), {"--netem-m2s", p.m2s});
         if (B.link_busy_poll) a.emplace_back("--busy-poll");
         emu = spawn(a, emu_out + ".log", ns_e);
@@ -1157,6 +1161,7 @@ int main(int argc, char** argv) {
   std::string testbed_script, ping_out;
   Targets tg;
   tb::CommonFlags flags;
+  tb::CpuLatencyFlag cpu_latency_flag;
   app.add_option("--seconds", seconds,
                  "measured seconds per delay phase (1 kHz: 1000 samples a second; p99 = the worst 1 %, see "
                  "docs/benchmarks.md)")
@@ -1181,6 +1186,7 @@ int main(int argc, char** argv) {
   app.add_option("--target-link-rtt-ratio", tg.link_rtt_ratio, "target: link round trip at 0 ms / bridge, p50");
   app.add_option("--target-inline-rtt-ratio", tg.inline_rtt_ratio, "target: inline round trip at 0 ms / direct, p50");
   flags.add_to(app);
+  cpu_latency_flag.add_to(app);
   app.add_option("--role", role, "internal: echo | pinger | sender")->group("");
   app.add_option("--ping-out", ping_out, "internal")->group("");
   app.add_option("--ping-duration", ping_duration, "internal")->group("");
@@ -1203,6 +1209,7 @@ int main(int argc, char** argv) {
     B.spin_us = spin_us;
     B.rt = rt;
     B.hop_comp = !no_hop_comp;
+    B.cpu_latency_us = cpu_latency_flag.us;
     B.link_busy_poll = link_busy_poll_flag;
     B.skip_baseline = flags.skip_baseline;
     ScratchDir scratch;
@@ -1217,6 +1224,7 @@ int main(int argc, char** argv) {
     }
 
     const std::string policy = apply_rt(rt);
+    const teleop::core::CpuLatencyRequest cpu_latency = cpu_latency_flag.hold();  // this run's, all passes alike
     StateBus bus(B.cfg);
     auto& pp = bus.pp;
     auto& topic = bus.topic;
@@ -1226,8 +1234,9 @@ int main(int argc, char** argv) {
     std::uint64_t base = 1'000'000;
     const std::int64_t t_start = mono_ns();
     std::printf("bench-netem: teleop-netem relay on localhost, State at 1 kHz, %.1f s per delay phase, %.1f s per "
-                "zero-delay path, spin %.0f us, %s, hop compensation %s\n",
-                B.seconds, B.rtt_seconds, spin_us, policy.c_str(), B.hop_comp ? "on" : "off");
+                "zero-delay path, spin %.0f us, %s, %s, hop compensation %s\n",
+                B.seconds, B.rtt_seconds, spin_us, policy.c_str(), cpu_latency.describe().c_str(),
+                B.hop_comp ? "on" : "off");
     std::printf("planned: %.0f s of samples (+ about 1 s a phase to start its processes)\n",
                 planned_s(B, ds, link && geteuid() == 0 ? link_seconds : 0.0));
     {
@@ -1291,6 +1300,7 @@ int main(int argc, char** argv) {
     v.project["seconds_per_rtt_path"] = B.rtt_seconds;
     v.project["spin_us"] = spin_us;
     v.project["policy"] = policy;
+    v.project["cpu_latency"] = cpu_latency.describe();
     v.project["hop_compensation"] = B.hop_comp;
     return v.finish();
   } catch (const std::exception& e) {

@@ -65,6 +65,7 @@
 #include "teleop/dds/dds.hpp"
 #include "child.hpp"
 #include "table.hpp"
+#include "machine.hpp"
 #include "verdict.hpp"
 
 extern char** environ;
@@ -921,7 +922,12 @@ int main(int argc, char** argv) {
                  "with --security: directory from deploy/security/make-credentials.sh (identities master, slave); "
                  "default: made in a temporary directory");
   flags.add_to(app);
+  teleop::bench::CpuLatencyFlag cpu_latency_flag;
+  cpu_latency_flag.add_to(app);
   CLI11_PARSE(app, argc, argv);
+  // Both sides alike: the live nodes would hold their own request (realtime.cpu_latency_us), ddsperf none.
+  const teleop::core::CpuLatencyRequest cpu_latency = cpu_latency_flag.hold();
+  std::printf("bench-rtt: %s for the whole run\n", cpu_latency.describe().c_str());
 
   tdds::QosProfile qos;
   std::uint32_t domain = 0;

@@ -49,6 +49,7 @@
 #include "teleop/dds/convert.hpp"
 #include "teleop/dds/endpoint.hpp"
 #include "teleop/node/node.hpp"
+#include "machine.hpp"
 #include "verdict.hpp"
 
 // Last: <httplib.h> pulls in <resolv.h>, whose `_res` macro breaks Eigen's headers.
@@ -535,6 +536,7 @@ int main(int argc, char** argv) {
   bool no_rt = false;
   double target = 0.10, target_interval = -1;
   teleop::bench::CommonFlags flags;
+  teleop::bench::CpuLatencyFlag cpu_latency_flag;
   app.add_option("--pairs", o.pairs, "pairs of blocks (with / without the view)")->check(CLI::Range(1, 10000));
   app.add_option("--block-ms", o.block_ms, "length of one measured block")->check(CLI::Range(100, 600000));
   app.add_option("--settle-ms", o.settle_ms, "idle before each measured block, either kind")->check(CLI::Range(0, 60000));
@@ -551,7 +553,9 @@ int main(int argc, char** argv) {
                  "target: both bounds of the 90% interval within this of 1 (default: --target)");
   app.add_flag("--no-rt", no_rt, "SCHED_OTHER (no SCHED_FIFO / mlockall)");
   flags.add_to(app);
+  cpu_latency_flag.add_to(app);
   CLI11_PARSE(app, argc, argv);
+  const core::CpuLatencyRequest cpu_latency = cpu_latency_flag.hold();
   if (target_interval < 0) target_interval = target;
   o.skip_baseline = flags.skip_baseline;
 
@@ -585,8 +589,9 @@ int main(int argc, char** argv) {
     if (!rep.ok()) std::fprintf(stderr, "warning: %s\n", rep.warning.c_str());
     pair.start(dir);
     std::printf("bench-view: %s mode, 1000 Hz, %d pairs of %d ms blocks (order alternating), settle %d ms, policy %s, "
-                "load %s\n",
-                o.mode.c_str(), o.pairs, o.block_ms, o.settle_ms, rep.policy_string().c_str(), load0.c_str());
+                "%s, load %s\n",
+                o.mode.c_str(), o.pairs, o.block_ms, o.settle_ms, rep.policy_string().c_str(),
+                cpu_latency.describe().c_str(), load0.c_str());
     std::printf("%-5s %-6s %10s %10s %8s %9s %9s %9s %9s\n", "pair", "order", "p99_with", "p99_base", "ratio",
                 "p50_ratio", "steal_w", "steal_b", "view_rows");
     served = measure(o, view_args, tmp, [&pair](std::int64_t now) { pair.cycle(now); }, blocks);
@@ -596,7 +601,7 @@ int main(int argc, char** argv) {
   to_sched_other();  // the statistics take seconds of CPU: not at the loop's priority
   const std::string load1 = loadavg();
   v.project.update({{"mode", o.mode}, {"block_ms", o.block_ms}, {"settle_ms", o.settle_ms},
-                    {"policy", rep.policy_string()}, {"load_start", load0}, {"load_end", load1}});
+                    {"policy", rep.policy_string()}, {"cpu_latency", cpu_latency.describe()}, {"load_start", load0}, {"load_end", load1}});
   const Figures f = analyse(blocks, o);
   if (!o.dump.empty()) dump(o.dump, blocks, f, o);
   report(v, f, o, served, target, target_interval);

@@ -8,6 +8,7 @@
 #include "teleop/core/signals.hpp"
 #include "teleop/core/error.hpp"
 #include "teleop/core/main.hpp"
+#include "teleop/core/realtime.hpp"
 #include "teleop/emulator/link.hpp"
 #include "teleop/emulator/relay.hpp"
 
@@ -25,6 +26,7 @@ int main(int argc, char** argv) {
   std::vector<std::string> sets;
   bool arrival_anchor = false, no_hop_comp = false;
   double spin_us = teleop::emulator::RelayOptions{}.spin_us, duration_s = 0.0;
+  int cpu_latency_us = teleop::emulator::RelayOptions{}.cpu_latency_us;
   std::uint64_t seed = 1;
   app.add_option("--config", config, "experiment YAML file (required in relay mode)");
   app.add_option("--out", out, "directory for the traces and netem.json");
@@ -36,6 +38,10 @@ int main(int argc, char** argv) {
                "relay: do not bring releases forward by the measured DDS hop (receiver sees delay + one hop)");
   app.add_option("--spin-us", spin_us, "busy-wait this long before each release (0 = sleep to it)")
       ->check(CLI::Range(0.0, 1000.0));
+  app.add_option("--cpu-latency-us", cpu_latency_us,
+                 "while running, ask the kernel to keep idle CPUs able to wake within this many us "
+                 "(/dev/cpu_dma_latency, root; 0 = polling idle, best wake-up latency; -1 = no request)")
+      ->check(CLI::Range(-1, teleop::core::kMaxCpuLatency_us));
   auto* link_opt = app.add_option("--link", link, "link mode: MASTER_SIDE_IF,SLAVE_SIDE_IF (frames in on the first go m2s)");
   app.add_option("--duration", duration_s, "link mode: stop after this many seconds (0 = until SIGINT/SIGTERM)")
       ->check(CLI::Range(0.0, 1e7))
@@ -60,6 +66,7 @@ int main(int argc, char** argv) {
       opt.out_dir = out;
       opt.duration_s = duration_s;
       opt.spin_us = spin_us;
+      opt.cpu_latency_us = cpu_latency_us;
       opt.busy_poll = busy_poll;
       auto& stop = core::install_stop_signals();
       return emulator::run_link(opt, stop);
@@ -69,6 +76,7 @@ int main(int argc, char** argv) {
     opt.out_dir = out;
     opt.anchor_sender_stamp = !arrival_anchor;
     opt.spin_us = spin_us;
+    opt.cpu_latency_us = cpu_latency_us;
     opt.hop_compensation = !no_hop_comp;
     auto& stop = teleop::core::install_stop_signals();
     return teleop::emulator::run_relay(cfg, opt, stop);

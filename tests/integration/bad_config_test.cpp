@@ -104,6 +104,8 @@ INSTANTIATE_TEST_SUITE_P(
         BadConfig{"zero_deadline", {"dds.deadline_ms=0"}, nullptr, "dds.deadline_ms"},
         BadConfig{"negative_lease", {"dds.lease_ms=-1"}, nullptr, "dds.lease_ms"},
         BadConfig{"priority_above_99", {"master.realtime.priority=100"}, nullptr, "master.realtime.priority"},
+        BadConfig{"cpu_latency_below_minus_one", {"slave.realtime.cpu_latency_us=-2"}, nullptr,
+                  "slave.realtime.cpu_latency_us"},
         BadConfig{"negative_emulated_delay", {"network.m2s=delay -5ms"}, nullptr, "network.m2s"},
         // inconsistent settings
         BadConfig{"workspace_min_above_max_set",

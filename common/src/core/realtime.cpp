@@ -5,8 +5,13 @@
 #include <sys/mman.h>
 #include <sys/prctl.h>
 
+#include <fcntl.h>
+#include <unistd.h>
+
 #include <cerrno>
+#include <cstdint>
 #include <cstring>
+#include <utility>
 
 #include "teleop/core/error.hpp"
 
@@ -135,6 +140,59 @@ RealtimeReport apply_realtime(const RealtimeOptions& opt) {
     rep.priority = sp.sched_priority;
   }
   return rep;
+}
+
+CpuLatencyRequest::CpuLatencyRequest(int latency_us, const std::string& path) : latency_us_(latency_us) {
+  require_range("cpu_latency_us", latency_us, -1, kMaxCpuLatency_us);
+  if (latency_us < 0) return;
+  int fd = -1;
+  do {
+    fd = ::open(path.c_str(), O_WRONLY | O_CLOEXEC);
+  } while (fd < 0 && errno == EINTR);
+  int err = fd < 0 ? errno : 0;
+  if (fd >= 0) {
+    // The device takes the value as a binary s32; a short write would be a different request.
+    const std::int32_t v = latency_us;
+    ssize_t n = -1;
+    do {
+      n = ::write(fd, &v, sizeof(v));
+    } while (n < 0 && errno == EINTR);
+    if (n != static_cast<ssize_t>(sizeof(v))) {
+      err = n < 0 ? errno : EIO;
+      ::close(fd);
+      fd = -1;
+    }
+  }
+  if (fd >= 0) {
+    fd_ = fd;
+    return;
+  }
+  warning_ = "CPU latency request of " + std::to_string(latency_us) + " us on " + path + " refused (" +
+             errno_name(err) + "): idle CPUs may sleep deeply and wake-ups be hundreds of us late — run as root, or set "
+             "realtime.cpu_latency_us: -1 to make no request";
+}
+
+CpuLatencyRequest::~CpuLatencyRequest() {
+  if (fd_ >= 0) ::close(fd_);  // the kernel drops the request with the descriptor
+}
+
+CpuLatencyRequest::CpuLatencyRequest(CpuLatencyRequest&& o) noexcept
+    : fd_(std::exchange(o.fd_, -1)), latency_us_(std::exchange(o.latency_us_, -1)), warning_(std::move(o.warning_)) {}
+
+CpuLatencyRequest& CpuLatencyRequest::operator=(CpuLatencyRequest&& o) noexcept {
+  if (this != &o) {
+    if (fd_ >= 0) ::close(fd_);
+    fd_ = std::exchange(o.fd_, -1);
+    latency_us_ = std::exchange(o.latency_us_, -1);
+    warning_ = std::move(o.warning_);
+  }
+  return *this;
+}
+
+std::string CpuLatencyRequest::describe() const {
+  if (held()) return "cpu latency " + std::to_string(latency_us_) + " us";
+  if (latency_us_ < 0) return "cpu latency not requested";
+  return "cpu latency refused";
 }
 
 }  // namespace teleop::core

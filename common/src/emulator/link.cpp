@@ -330,6 +330,8 @@ int run_link(const LinkOptions& opt, std::atomic<bool>& stop) {
   rto.priority = opt.priority;
   const core::RealtimeReport rt = core::apply_realtime(rto);  // the forwarding threads inherit it
   if (!rt.warning.empty()) spdlog::warn("netem link: {}", rt.warning);
+  const core::CpuLatencyRequest cpu_latency(opt.cpu_latency_us);  // held until the emulator returns
+  if (!cpu_latency.warning().empty()) spdlog::warn("netem link: {}", cpu_latency.warning());
 
   const std::int64_t epoch = core::mono_ns();
   const std::int64_t end = opt.duration_s > 0 ? epoch + core::s_to_ns(opt.duration_s) : core::kNeverNs;

@@ -332,6 +332,8 @@ int run_relay(const setup::ExperimentConfig& cfg, const RelayOptions& opt, std::
   rto.priority = opt.priority;
   const core::RealtimeReport rt = core::apply_realtime(rto);
   if (!rt.warning.empty()) spdlog::warn("netem: {}", rt.warning);
+  const core::CpuLatencyRequest cpu_latency(opt.cpu_latency_us);  // held until the emulator returns
+  if (!cpu_latency.warning().empty()) spdlog::warn("netem: {}", cpu_latency.warning());
 
   std::error_code ec;
   std::filesystem::create_directories(opt.out_dir, ec);  // a hand-started relay's --out, like teleop run's

@@ -169,6 +169,8 @@ class LiveNode {
     }
     const core::RealtimeReport rt = core::apply_realtime(ns_.rt);
     if (!rt.warning.empty()) spdlog::warn("{}: {}", to_string(role_), rt.warning);
+    const core::CpuLatencyRequest cpu_latency(ns_.rt.cpu_latency_us);  // held while the loop runs
+    if (!cpu_latency.warning().empty()) spdlog::warn("{}: {}", to_string(role_), cpu_latency.warning());
     log_.emplace(out_dir + "/" + to_string(role_) + ".csv", node::Node::columns(), 1 << 16,
                  static_cast<int>(cfg_.log_flush_ms));
     // CPU time of the loop (all threads of the process, DDS's too, and the loop's thread alone):

@@ -25,6 +25,7 @@ NodeSections parse_node(core::ConfigNode n, NodeSettings& s, const char* world_k
   s.rt.fifo = rt.get_bool("fifo", true);
   s.rt.priority = static_cast<int>(rt.get_int("priority", 80, 1, 99));
   s.rt.lock_memory = rt.get_bool("lock_memory", true);
+  s.rt.cpu_latency_us = static_cast<int>(rt.get_int("cpu_latency_us", 0, -1, core::kMaxCpuLatency_us));
   rt.finish();
   auto section = [&n](const char* key) {
     return core::ConfigNode(YAML::Clone(n.child(key).raw()), n.key_path(key));

@@ -3,10 +3,15 @@
 #include <gtest/gtest.h>
 #include <pthread.h>
 #include <sched.h>
+#include <fcntl.h>
+#include <sys/stat.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
 #include <cerrno>
+#include <cstdint>
+#include <cstdio>
+#include <string>
 #include <thread>
 
 #include "teleop/core/error.hpp"
@@ -136,4 +141,96 @@ TEST(Realtime, MemoryLockIsAppliedOrClearlyRefused) {
 TEST(Realtime, ErrnoNames) {
   EXPECT_EQ(core::errno_name(EPERM), "EPERM");
   EXPECT_EQ(core::errno_name(ENOMEM), "ENOMEM");
+}
+
+namespace {
+std::string temp_path(const char* tag) {
+  char t[] = "/tmp/teleop-cpulat-XXXXXX";
+  const int fd = mkstemp(t);
+  if (fd >= 0) close(fd);
+  return std::string(t) + tag;
+}
+// The PM QoS device reads back the machine's effective CPU latency target (a binary s32).
+bool read_s32(const std::string& path, std::int32_t& v) {
+  const int fd = open(path.c_str(), O_RDONLY | O_CLOEXEC);
+  if (fd < 0) return false;
+  const ssize_t n = read(fd, &v, sizeof(v));
+  close(fd);
+  return n == static_cast<ssize_t>(sizeof(v));
+}
+}  // namespace
+
+TEST(CpuLatencyRequest, WritesTheValueAsOneBinaryS32AndHoldsTheFile) {
+  const std::string p = temp_path("");
+  {
+    const core::CpuLatencyRequest r(17, p);
+    ASSERT_TRUE(r.held()) << r.warning();
+    EXPECT_TRUE(r.warning().empty());
+    EXPECT_EQ(r.latency_us(), 17);
+    EXPECT_EQ(r.describe(), "cpu latency 17 us");
+    std::int32_t v = -1;
+    ASSERT_TRUE(read_s32(p, v));
+    EXPECT_EQ(v, 17);
+  }
+  struct stat st{};
+  ASSERT_EQ(stat(p.c_str(), &st), 0);
+  EXPECT_EQ(st.st_size, 4);  // exactly the request, nothing else (the device would reject more)
+  std::remove(p.c_str());
+}
+
+TEST(CpuLatencyRequest, MinusOneAsksForNothing) {
+  const core::CpuLatencyRequest r(-1, "/nonexistent/teleop-cpu-latency");
+  EXPECT_FALSE(r.held());
+  EXPECT_TRUE(r.warning().empty());
+  EXPECT_EQ(r.describe(), "cpu latency not requested");
+  const core::CpuLatencyRequest none;
+  EXPECT_FALSE(none.held());
+  EXPECT_EQ(none.latency_us(), -1);
+}
+
+TEST(CpuLatencyRequest, ARefusalIsOneWarningNamingErrnoAndTheKey) {
+  const core::CpuLatencyRequest r(0, "/nonexistent/teleop-cpu-latency");
+  EXPECT_FALSE(r.held());
+  EXPECT_NE(r.warning().find("refused (ENOENT)"), std::string::npos) << r.warning();
+  EXPECT_NE(r.warning().find("realtime.cpu_latency_us: -1"), std::string::npos) << r.warning();
+  EXPECT_EQ(r.describe(), "cpu latency refused");
+}
+
+TEST(CpuLatencyRequest, OutOfRangeIsRejectedByKey) {
+  for (int us : {-2, core::kMaxCpuLatency_us + 1}) {
+    try {
+      const core::CpuLatencyRequest r(us, "/nonexistent/teleop-cpu-latency");
+      FAIL() << "accepted " << us;
+    } catch (const core::ParamError& e) {
+      EXPECT_EQ(e.key(), "cpu_latency_us");
+    }
+  }
+}
+
+TEST(CpuLatencyRequest, MovingHandsOverTheRequest) {
+  const std::string p = temp_path("");
+  core::CpuLatencyRequest a(5, p);
+  ASSERT_TRUE(a.held());
+  core::CpuLatencyRequest b(std::move(a));
+  EXPECT_TRUE(b.held());
+  EXPECT_FALSE(a.held());  // NOLINT(bugprone-use-after-move): the moved-from state is the contract
+  core::CpuLatencyRequest c;
+  c = std::move(b);
+  EXPECT_TRUE(c.held());
+  EXPECT_EQ(c.latency_us(), 5);
+  std::remove(p.c_str());
+}
+
+// The real device: while a request is held the machine's effective target is at most its value
+// (the minimum of all holders; another test's node may hold 0 at the same time).
+TEST(CpuLatencyRequest, TheKernelAppliesTheRequestWhileItIsHeld) {
+  const std::string dev = "/dev/cpu_dma_latency";
+  if (access(dev.c_str(), F_OK) != 0) GTEST_SKIP() << dev << " absent: this kernel has no PM QoS CPU latency device";
+  if (access(dev.c_str(), W_OK) != 0) GTEST_SKIP() << dev << " not writable: needs root";
+  const core::CpuLatencyRequest r(3, dev);
+  ASSERT_TRUE(r.held()) << r.warning();
+  std::int32_t v = -1;
+  ASSERT_TRUE(read_s32(dev, v));
+  EXPECT_LE(v, 3);
+  EXPECT_GE(v, 0);
 }

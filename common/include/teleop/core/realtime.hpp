@@ -1,5 +1,6 @@
 #pragma once
-// Real-time setup of the calling thread: SCHED_FIFO, locked memory, timer slack, CPU affinity.
+// Real-time setup of the calling thread: SCHED_FIFO, locked memory, timer slack, CPU affinity;
+// and of the machine while a loop runs: a CPU wake-up latency request (CpuLatencyRequest).
 // Every step is best effort: a refusal (no CAP_SYS_NICE, memlock limit, ...) does not throw, the
 // loop just runs with worse wake-up lateness, and the report carries ONE human-readable warning
 // that the caller logs once (docs/architecture.md "Live loops": "SCHED_FIFO and mlockall when permitted, a clear warning
@@ -15,6 +16,9 @@ struct RealtimeOptions {
   int cpu = -1;              ///< pin the calling thread to this CPU; -1 = leave affinity alone
   long timer_slack_ns = 1;   ///< PR_SET_TIMERSLACK for the calling thread; <= 0 leaves it alone
                              ///< (the kernel ignores slack for SCHED_FIFO threads anyway)
+  /// CPU wake-up latency the process asks of the whole machine while it runs, microseconds
+  /// (a CpuLatencyRequest the caller holds; apply_realtime does not read it); -1 = no request.
+  int cpu_latency_us = 0;
 };
 
 /// What apply_realtime actually achieved (read back from the kernel, not assumed).
@@ -40,6 +44,44 @@ struct RealtimeReport {
 /// ("priority", "cpu") only for options that can never work (priority outside 1..99, cpu < -1);
 /// every refusal by the kernel is reported, not thrown.
 RealtimeReport apply_realtime(const RealtimeOptions& opt);
+
+/// The largest cpu_latency_us accepted (1 s: anything above asks for nothing a loop would notice).
+inline constexpr int kMaxCpuLatency_us = 1'000'000;
+
+/// A PM QoS CPU latency request, held for the object's lifetime: the kernel keeps every idle CPU
+/// in states it can leave within `latency_us` (0: polling idle, no C-state and, in a VM, no HLT
+/// exit to the hypervisor) until the file descriptor closes. Why: a thread woken from a deep
+/// C-state, or from a halted vCPU, is hundreds of us late, which SCHED_FIFO does not change
+/// (measured with cyclictest on a 2-vCPU VM: wake-up p99 228-270 us without, 50-70 us with a
+/// request of 0; docs/delay.md "CPU wake-up latency"). The request is system-wide and lasts only
+/// while the process lives (the kernel drops it when the descriptor closes, crash included); the
+/// effective target is the minimum of all holders'. Cost: idle CPUs stay busy-polling.
+///
+/// Best effort like apply_realtime: a refusal (not root: EACCES; no PM QoS: ENOENT) is a warning,
+/// never an error. Throws ParamError("cpu_latency_us") only for a value outside -1..kMaxCpuLatency_us.
+class CpuLatencyRequest {
+ public:
+  CpuLatencyRequest() = default;  ///< holds nothing
+  /// `latency_us` -1 holds nothing; `path` is the PM QoS device (another file only in tests).
+  explicit CpuLatencyRequest(int latency_us, const std::string& path = "/dev/cpu_dma_latency");
+  ~CpuLatencyRequest();
+  CpuLatencyRequest(CpuLatencyRequest&& o) noexcept;
+  CpuLatencyRequest& operator=(CpuLatencyRequest&& o) noexcept;
+  CpuLatencyRequest(const CpuLatencyRequest&) = delete;
+  CpuLatencyRequest& operator=(const CpuLatencyRequest&) = delete;
+
+  bool held() const noexcept { return fd_ >= 0; }
+  int latency_us() const noexcept { return latency_us_; }  ///< the value asked for (-1: none)
+  /// Empty when held or not asked for; otherwise one line: the refusal, its errno, consequence, fix.
+  const std::string& warning() const noexcept { return warning_; }
+  /// "cpu latency 0 us", "cpu latency not requested", "cpu latency refused" (for logs).
+  std::string describe() const;
+
+ private:
+  int fd_ = -1;
+  int latency_us_ = -1;
+  std::string warning_;
+};
 
 /// "EPERM", "ENOMEM", ... for an errno value (falls back to the number).
 std::string errno_name(int err);

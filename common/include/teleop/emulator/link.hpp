@@ -38,6 +38,7 @@ struct LinkOptions {
   double duration_s = 0.0;     ///< 0 = until `stop`
   double spin_us = 100.0;      ///< busy-wait before each release (0..1000 µs)
   int priority = 85;           ///< SCHED_FIFO priority when permitted
+  int cpu_latency_us = 0;      ///< CPU wake-up latency request held while forwarding (core::CpuLatencyRequest); -1 = none
   std::size_t max_held_frames = 1 << 16;
   /// One thread polls both interfaces without ever sleeping (SCHED_OTHER, so the nodes' real-time
   /// threads preempt it): no wake-up on the forwarding path, at the cost of one CPU kept busy.

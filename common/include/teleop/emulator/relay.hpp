@@ -46,6 +46,7 @@ struct RelayOptions {
   /// wake-up latency is what the spin removes. 0 = sleep (futex, then clock_nanosleep) to the end.
   double spin_us = 100.0;
   int priority = 85;  ///< SCHED_FIFO priority when permitted: above the nodes (80)
+  int cpu_latency_us = 0;  ///< CPU wake-up latency request held while relaying (core::CpuLatencyRequest); -1 = none
 };
 
 /// What `teleop-netem` was given in relay mode: the experiment file, its --set overrides and the
