@@ -1,4 +1,5 @@
 #include "param_key.hpp"
+#include "fixed_delay_link.hpp"
 #include "teleop/control/tdpa.hpp"
 
 #include <gtest/gtest.h>
@@ -26,29 +27,7 @@ core::Measurement meas(double x, double v) {
   return m;
 }
 
-struct Link {
-  explicit Link(std::size_t delay) : n(delay) {}
-  std::size_t n;
-  std::deque<core::RemoteView> q;
-  core::RemoteView last;
-  void push(const Outgoing& o, std::uint64_t seq) {
-    core::RemoteView r;
-    r.valid = true;
-    r.position = o.position;
-    r.velocity = o.velocity;
-    r.force = o.force;
-    r.energy_J = o.energy_J;
-    r.seq = seq;
-    q.push_back(r);
-  }
-  core::RemoteView deliver() {
-    if (q.size() > n) {
-      last = q.front();
-      q.pop_front();
-    }
-    return last;
-  }
-};
+using Link = teleop::control::testing::FixedDelayLink;
 
 // A 1-DOF mass with viscous friction, semi-implicit Euler.
 struct Mass {

@@ -1,4 +1,5 @@
 #include "param_key.hpp"
+#include "fixed_delay_link.hpp"
 #include "teleop/control/wave.hpp"
 
 #include <gtest/gtest.h>
@@ -20,38 +21,7 @@ namespace wave_test {  // this file's helpers: unity builds batch test files
 
 namespace {
 
-// A fixed transport delay of n cycles: what is pushed now is delivered n pushes later.
-struct Link {
-  explicit Link(std::size_t delay) : n(delay) {}
-  std::size_t n;
-  std::deque<core::RemoteView> q;
-  core::RemoteView last;  // held between deliveries, like the node's remote view
-  void push(const Outgoing& o, std::uint64_t seq) {
-    core::RemoteView r;
-    r.valid = true;
-    r.position = o.position;
-    r.velocity = o.velocity;
-    r.force = o.force;
-    r.wave = o.wave;
-    r.energy_J = o.energy_J;
-    r.seq = seq;
-    q.push_back(r);
-  }
-  core::RemoteView deliver(bool drop = false) {
-    if (q.size() > n) {
-      const core::RemoteView r = q.front();
-      q.pop_front();
-      if (!drop) last = r;
-    }
-    return last;
-  }
-  // Wave energy of the samples sent and not yet delivered (dt/2 Σ w²).
-  double in_flight(double dt) const {
-    double e = 0;
-    for (const auto& r : q) e += 0.5 * dt * r.wave.squaredNorm();
-    return e;
-  }
-};
+using Link = teleop::control::testing::FixedDelayLink;
 
 core::Measurement meas(const core::Vec3& x, const core::Vec3& v) {
   core::Measurement m;
