@@ -71,6 +71,33 @@ void to_sched_other() {
   }
 }
 
+// A CPU list as taskset -c takes it ("0", "0-2,5"); throws std::invalid_argument naming `flag`.
+cpu_set_t parse_cpu_list(const std::string& list, const char* flag) {
+  cpu_set_t set;
+  CPU_ZERO(&set);
+  const std::regex item("^([0-9]+)(?:-([0-9]+))?$");
+  std::stringstream ss(list);
+  std::string part;
+  while (std::getline(ss, part, ',')) {
+    std::smatch m;
+    if (!std::regex_match(part, m, item)) throw std::invalid_argument(std::string(flag) + " '" + list + "': not a CPU list");
+    const int lo = std::stoi(m[1]), hi = m[2].matched ? std::stoi(m[2]) : lo;
+    if (hi < lo || hi >= CPU_SETSIZE) throw std::invalid_argument(std::string(flag) + " '" + list + "': bad range " + part);
+    for (int c = lo; c <= hi; ++c) CPU_SET(c, &set);
+  }
+  if (CPU_COUNT(&set) == 0) throw std::invalid_argument(std::string(flag) + " is empty");
+  return set;
+}
+
+// A helper thread (the view's launcher, the client) leaves the loop's policy and its CPU pin:
+// threads inherit both from their creator. `side`: the CPUs everything but the loop may use.
+void to_side(const cpu_set_t& side) {
+  to_sched_other();
+  if (const int rc = pthread_setaffinity_np(pthread_self(), sizeof side, &side); rc != 0) {
+    throw std::system_error(rc, std::generic_category(), "pthread_setaffinity_np");
+  }
+}
+
 // Host steal time so far, all CPUs (/proc/stat "cpu" line, 8th field, in USER_HZ ticks): time the
 // hypervisor ran something else while a vCPU of this machine wanted to run. NaN if not reported.
 double steal_ms() {
@@ -158,14 +185,14 @@ struct Client {
   std::atomic<bool> stop{false};
   std::atomic<std::uint64_t> served{0};
   std::thread poll, sse;
-  explicit Client(int port) {
-    sse = std::thread([this, port] {
-      to_sched_other();
+  Client(int port, const cpu_set_t& side) {
+    sse = std::thread([this, port, side] {
+      to_side(side);
       httplib::Client es("127.0.0.1", port);
       es.Get("/events?step=10", [this](const char*, std::size_t) { return !stop.load(); });
     });
-    poll = std::thread([this, port] {
-      to_sched_other();
+    poll = std::thread([this, port, side] {
+      to_side(side);
       httplib::Client c("127.0.0.1", port);
       long since_m = -1, since_s = -1;
       while (!stop.load()) {
@@ -195,11 +222,11 @@ struct Client {
 // the log's end) when it does not start within 30 s.
 class View {
  public:
-  View(const std::vector<std::string>& args, const std::string& log) : log_(log) {
+  View(const std::vector<std::string>& args, const std::string& log, const cpu_set_t& side) : log_(log) {
     std::string err;
     std::thread([&] {
       try {
-        to_sched_other();
+        to_side(side);
         child_ = teleop::bench::spawn(args, log);
       } catch (const std::exception& e) {
         err = e.what();
@@ -215,7 +242,7 @@ class View {
       if (port_ < 0) std::this_thread::sleep_for(std::chrono::milliseconds(10));
     }
     if (port_ < 0) throw std::runtime_error("the view did not start (" + args[0] + "): " + tail());
-    client_.emplace(port_);
+    client_.emplace(port_, side);
     // Serving is not yet receiving: wait until the view has samples (DDS: the peer's, which flow
     // between blocks too, so discovery is done; csv: the logs'), so that a measured block never
     // starts before the view is at work.
@@ -276,6 +303,9 @@ struct Options {
   double max_steal_ms = -1;
   bool skip_baseline = false;
   std::string mode = "dds", teleop, dump;
+  int loop_cpu = -1;      ///< --loop-cpu: the measured loop's CPU (-1: not pinned)
+  std::string view_cpus;  ///< --view-cpus: the view's and the client's CPUs (its launcher's, inherited), "" = all
+  cpu_set_t side{};       ///< the CPUs of everything but the loop: --view-cpus, else all allowed
 };
 
 // Fewer pairs than this leave the interval's target unmeasured (see report()).
@@ -373,7 +403,7 @@ std::uint64_t measure(const Options& o, const std::vector<std::string>& view_arg
     b.pair = i / 2;
     b.with = with_at(i);
     if (!b.with && o.skip_baseline) continue;
-    if (b.with && !view) view.emplace(view_args, tmp + "/view" + std::to_string(starts++) + ".log");
+    if (b.with && !view) view.emplace(view_args, tmp + "/view" + std::to_string(starts++) + ".log", o.side);
     if (!b.with && view) {
       served += view->stop();
       view.reset();
@@ -552,11 +582,26 @@ int main(int argc, char** argv) {
   app.add_option("--target-interval", target_interval,
                  "target: both bounds of the 90% interval within this of 1 (default: --target)");
   app.add_flag("--no-rt", no_rt, "SCHED_OTHER (no SCHED_FIFO / mlockall)");
+  app.add_option("--loop-cpu", o.loop_cpu, "pin the measured loop to this CPU, both arms (-1: not pinned)")
+      ->check(CLI::Range(-1, CPU_SETSIZE - 1));
+  app.add_option("--view-cpus", o.view_cpus,
+                 "run the view and the browser-like client on these CPUs (a CPU list as taskset -c takes it), e.g. away from --loop-cpu; "
+                 "default: every CPU this process may use");
   flags.add_to(app);
   cpu_latency_flag.add_to(app);
   CLI11_PARSE(app, argc, argv);
   const core::CpuLatencyRequest cpu_latency = cpu_latency_flag.hold();
   if (target_interval < 0) target_interval = target;
+  try {
+    if (o.view_cpus.empty()) {
+      if (sched_getaffinity(0, sizeof o.side, &o.side) != 0) throw std::invalid_argument("sched_getaffinity failed");
+    } else {
+      o.side = parse_cpu_list(o.view_cpus, "--view-cpus");
+    }
+  } catch (const std::invalid_argument& e) {
+    std::fprintf(stderr, "bench-view: %s\n", e.what());
+    return 2;
+  }
   o.skip_baseline = flags.skip_baseline;
 
   const bool dds_mode = o.mode == "dds";
@@ -587,11 +632,21 @@ int main(int argc, char** argv) {
     }
     rep = core::apply_realtime(rt);
     if (!rep.ok()) std::fprintf(stderr, "warning: %s\n", rep.warning.c_str());
-    pair.start(dir);
+    pair.start(dir);  // the peer thread before the pin: only the measured loop is pinned
+    if (o.loop_cpu >= 0) {
+      core::RealtimeOptions pin;
+      pin.fifo = false;
+      pin.lock_memory = false;
+      pin.timer_slack_ns = 0;
+      pin.cpu = o.loop_cpu;
+      const core::RealtimeReport pr = core::apply_realtime(pin);
+      if (!pr.affinity_applied) throw std::runtime_error("--loop-cpu " + std::to_string(o.loop_cpu) + ": " + pr.warning);
+    }
     std::printf("bench-view: %s mode, 1000 Hz, %d pairs of %d ms blocks (order alternating), settle %d ms, policy %s, "
-                "%s, load %s\n",
+                "%s, loop cpu %s, view cpus %s, load %s\n",
                 o.mode.c_str(), o.pairs, o.block_ms, o.settle_ms, rep.policy_string().c_str(),
-                cpu_latency.describe().c_str(), load0.c_str());
+                cpu_latency.describe().c_str(), o.loop_cpu >= 0 ? std::to_string(o.loop_cpu).c_str() : "any",
+                o.view_cpus.empty() ? "any" : o.view_cpus.c_str(), load0.c_str());
     std::printf("%-5s %-6s %10s %10s %8s %9s %9s %9s %9s\n", "pair", "order", "p99_with", "p99_base", "ratio",
                 "p50_ratio", "steal_w", "steal_b", "view_rows");
     served = measure(o, view_args, tmp, [&pair](std::int64_t now) { pair.cycle(now); }, blocks);
@@ -601,7 +656,8 @@ int main(int argc, char** argv) {
   to_sched_other();  // the statistics take seconds of CPU: not at the loop's priority
   const std::string load1 = loadavg();
   v.project.update({{"mode", o.mode}, {"block_ms", o.block_ms}, {"settle_ms", o.settle_ms},
-                    {"policy", rep.policy_string()}, {"cpu_latency", cpu_latency.describe()}, {"load_start", load0}, {"load_end", load1}});
+                    {"policy", rep.policy_string()}, {"cpu_latency", cpu_latency.describe()},
+                    {"loop_cpu", o.loop_cpu}, {"view_cpus", o.view_cpus.empty() ? "any" : o.view_cpus}, {"load_start", load0}, {"load_end", load1}});
   const Figures f = analyse(blocks, o);
   if (!o.dump.empty()) dump(o.dump, blocks, f, o);
   report(v, f, o, served, target, target_interval);

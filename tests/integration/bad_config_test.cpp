@@ -106,6 +106,7 @@ INSTANTIATE_TEST_SUITE_P(
         BadConfig{"priority_above_99", {"master.realtime.priority=100"}, nullptr, "master.realtime.priority"},
         BadConfig{"cpu_latency_below_minus_one", {"slave.realtime.cpu_latency_us=-2"}, nullptr,
                   "slave.realtime.cpu_latency_us"},
+        BadConfig{"loop_cpu_below_minus_one", {"master.realtime.cpu=-2"}, nullptr, "master.realtime.cpu"},
         BadConfig{"negative_emulated_delay", {"network.m2s=delay -5ms"}, nullptr, "network.m2s"},
         // inconsistent settings
         BadConfig{"workspace_min_above_max_set",

@@ -7,6 +7,7 @@
 
 #include <fstream>
 #include <sstream>
+#include <thread>
 
 #include "harness.hpp"
 
@@ -221,6 +222,24 @@ TEST(BenchView, MissedTargetExits1AndFewPairsLeaveTheIntervalUnmeasured) {
   EXPECT_EQ(json_line(r.output)["project"]["verdict"], "missed");
   r = bench("view", {"--pairs", "2", "--block-ms", "200", "--settle-ms", "50", "--report-only"}, 120);
   EXPECT_EQ(r.exit_code, 0) << r.output;
+}
+
+// The loop pinned to one CPU and the view (with its client) to another: the view still serves
+// (rows seen in every with-block) and the run says where each ran; a bad CPU list is usage (2).
+TEST(BenchView, LoopAndViewCanBeKeptOnSeparateCpus) {
+  if (std::thread::hardware_concurrency() < 2) GTEST_SKIP() << "one CPU: nothing to separate";
+  auto r = bench("view", {"--pairs", "2", "--block-ms", "200", "--settle-ms", "50", "--loop-cpu", "0", "--view-cpus", "1",
+                          "--report-only", "--json"},
+                 120);
+  EXPECT_EQ(r.exit_code, 0) << r.output;
+  EXPECT_THAT(r.output, HasSubstr("loop cpu 0, view cpus 1"));
+  const auto j = json_line(r.output);
+  EXPECT_EQ(j["project"]["loop_cpu"], 0);
+  EXPECT_EQ(j["project"]["view_cpus"], "1");
+  EXPECT_GT(j["project"]["view_rows_min"].get<long>(), 0);
+  r = bench("view", {"--view-cpus", "1-x"}, 30);
+  EXPECT_EQ(r.exit_code, 2) << r.output;
+  EXPECT_THAT(r.output, HasSubstr("--view-cpus '1-x': not a CPU list"));
 }
 
 TEST(BenchView, ViewThatCannotRunOrSkippedBaselineExits1) {

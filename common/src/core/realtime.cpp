@@ -195,4 +195,42 @@ std::string CpuLatencyRequest::describe() const {
   return "cpu latency refused";
 }
 
+namespace {
+std::string cpu_list(const cpu_set_t& set) {
+  std::string out;
+  for (int c = 0; c < CPU_SETSIZE; ++c) {
+    if (!CPU_ISSET(c, &set)) continue;
+    int e = c;
+    while (e + 1 < CPU_SETSIZE && CPU_ISSET(e + 1, &set)) ++e;
+    if (!out.empty()) out += ",";
+    out += e == c ? std::to_string(c) : std::to_string(c) + "-" + std::to_string(e);
+    c = e;
+  }
+  return out;
+}
+}  // namespace
+
+ScopedCpuAvoidance::ScopedCpuAvoidance(const std::vector<int>& avoid_cpus) {
+  cpu_set_t old;
+  CPU_ZERO(&old);
+  if (pthread_getaffinity_np(pthread_self(), sizeof old, &old) != 0) return;
+  cpus_ = cpu_list(old);
+  cpu_set_t now = old;
+  for (const int c : avoid_cpus) {
+    if (c >= 0 && c < CPU_SETSIZE) CPU_CLR(c, &now);
+  }
+  if (CPU_COUNT(&now) == 0 || CPU_EQUAL(&now, &old)) return;
+  if (pthread_setaffinity_np(pthread_self(), sizeof now, &now) != 0) return;
+  old_.assign(reinterpret_cast<const unsigned char*>(&old), reinterpret_cast<const unsigned char*>(&old) + sizeof old);
+  applied_ = true;
+  cpus_ = cpu_list(now);
+}
+
+ScopedCpuAvoidance::~ScopedCpuAvoidance() {
+  if (!applied_) return;
+  cpu_set_t old;
+  std::memcpy(&old, old_.data(), sizeof old);
+  (void)pthread_setaffinity_np(pthread_self(), sizeof old, &old);  // best effort, as the pin was
+}
+
 }  // namespace teleop::core

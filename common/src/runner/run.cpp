@@ -30,6 +30,7 @@
 #include "teleop/metrics/explain.hpp"
 #include "teleop/runner/process.hpp"
 #include "teleop/runner/status.hpp"
+#include "teleop/core/realtime.hpp"
 #include "teleop/runner/view.hpp"
 #include "teleop/node/summary.hpp"
 #include "teleop/setup/dds.hpp"
@@ -249,11 +250,19 @@ int run_live(const RunRequest& req, const setup::ExperimentConfig& cfg, metrics:
     if (!testbed && !cfg.dds.security.enabled()) {
       feed = FeedOptions{setup::effective_domain(cfg), setup::cyclone_xml_for(cfg), cfg.session_id};
     }
+    // Its threads, created here, inherit this thread's mask: off the CPUs the loops are pinned to
+    // (realtime.cpu), restored before the nodes start.
+    std::vector<int> loop_cpus;
+    for (const int c : {cfg.master.rt.cpu, cfg.slave.rt.cpu}) {
+      if (c >= 0) loop_cpus.push_back(c);
+    }
+    const core::ScopedCpuAvoidance off_loops(loop_cpus);
     view = std::make_unique<ViewServer>(req.out_dir, req.view_port, feed);
     view->start();
-    std::fprintf(stderr, "live view: %s (%s)\n", view->url().c_str(),
+    std::fprintf(stderr, "live view: %s (%s%s)\n", view->url().c_str(),
                  feed ? "DDS" : testbed ? "from the logs: the testbed's DDS is inside its namespaces"
-                                        : "from the logs: DDS Security is on and the view has no identity");
+                                        : "from the logs: DDS Security is on and the view has no identity",
+                 off_loops.applied() ? (", on CPUs " + off_loops.cpus() + ", off the loops'").c_str() : "");
   }
   if (!req.quiet) {
     std::fprintf(stderr, "session %llu on DDS domain %u (another terminal: teleop view --session %llu)\n",

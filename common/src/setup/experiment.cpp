@@ -26,6 +26,7 @@ NodeSections parse_node(core::ConfigNode n, NodeSettings& s, const char* world_k
   s.rt.priority = static_cast<int>(rt.get_int("priority", 80, 1, 99));
   s.rt.lock_memory = rt.get_bool("lock_memory", true);
   s.rt.cpu_latency_us = static_cast<int>(rt.get_int("cpu_latency_us", 0, -1, core::kMaxCpuLatency_us));
+  s.rt.cpu = static_cast<int>(rt.get_int("cpu", -1, -1, 1023));  // the loop thread's CPU; -1 = not pinned
   rt.finish();
   auto section = [&n](const char* key) {
     return core::ConfigNode(YAML::Clone(n.child(key).raw()), n.key_path(key));

@@ -13,6 +13,7 @@
 #include <cstdio>
 #include <string>
 #include <thread>
+#include <vector>
 
 #include "teleop/core/error.hpp"
 
@@ -233,4 +234,47 @@ TEST(CpuLatencyRequest, TheKernelAppliesTheRequestWhileItIsHeld) {
   ASSERT_TRUE(read_s32(dev, v));
   EXPECT_LE(v, 3);
   EXPECT_GE(v, 0);
+}
+
+// A thread created inside the scope inherits the mask without the avoided CPU; the creator's
+// mask comes back afterwards.
+TEST(ScopedCpuAvoidance, ThreadsStartedMeanwhileStayOffTheAvoidedCpu) {
+  cpu_set_t before;
+  ASSERT_EQ(pthread_getaffinity_np(pthread_self(), sizeof before, &before), 0);
+  if (CPU_COUNT(&before) < 2) GTEST_SKIP() << "fewer than two CPUs allowed: nothing to avoid";
+  int first = 0;
+  while (!CPU_ISSET(first, &before)) ++first;
+  cpu_set_t inside;
+  CPU_ZERO(&inside);
+  std::string listed;
+  {
+    const core::ScopedCpuAvoidance avoid({first});
+    ASSERT_TRUE(avoid.applied());
+    listed = avoid.cpus();
+    std::thread([&] { pthread_getaffinity_np(pthread_self(), sizeof inside, &inside); }).join();
+  }
+  EXPECT_FALSE(CPU_ISSET(first, &inside));
+  EXPECT_EQ(CPU_COUNT(&inside), CPU_COUNT(&before) - 1);
+  EXPECT_NE(listed.substr(0, std::to_string(first).size() + 1), std::to_string(first) + ",") << listed;
+  cpu_set_t after;
+  ASSERT_EQ(pthread_getaffinity_np(pthread_self(), sizeof after, &after), 0);
+  EXPECT_TRUE(CPU_EQUAL(&after, &before));
+}
+
+TEST(ScopedCpuAvoidance, NothingOrEverythingAvoidedChangesNothing) {
+  cpu_set_t before;
+  ASSERT_EQ(pthread_getaffinity_np(pthread_self(), sizeof before, &before), 0);
+  {
+    const core::ScopedCpuAvoidance none({});
+    EXPECT_FALSE(none.applied());
+  }
+  std::vector<int> all;
+  for (int c = 0; c < CPU_SETSIZE; ++c) {
+    if (CPU_ISSET(c, &before)) all.push_back(c);
+  }
+  const core::ScopedCpuAvoidance every(all);
+  EXPECT_FALSE(every.applied()) << "no CPU would be left";
+  cpu_set_t now;
+  ASSERT_EQ(pthread_getaffinity_np(pthread_self(), sizeof now, &now), 0);
+  EXPECT_TRUE(CPU_EQUAL(&now, &before));
 }

@@ -69,6 +69,22 @@ TEST(Experiment, SectionsAreTyped) {
   EXPECT_FALSE(model.primary_faults.empty() && model.secondary_faults.empty());
 }
 
+// The real-time section: defaults a lab machine wants (SCHED_FIFO 80, memory locked, CPU wake-up
+// latency request 0, loop not pinned), each settable per node.
+TEST(Experiment, RealtimeSectionDefaultsAndOverrides) {
+  const auto d = load_experiment(kScara, {});
+  EXPECT_TRUE(d.master.rt.fifo);
+  EXPECT_EQ(d.master.rt.priority, 80);
+  EXPECT_TRUE(d.master.rt.lock_memory);
+  EXPECT_EQ(d.master.rt.cpu_latency_us, 0);
+  EXPECT_EQ(d.master.rt.cpu, -1);
+  const auto c = load_experiment(kScara, {"slave.realtime={cpu_latency_us: -1, cpu: 1, priority: 70}"});
+  EXPECT_EQ(c.slave.rt.cpu_latency_us, -1);
+  EXPECT_EQ(c.slave.rt.cpu, 1);
+  EXPECT_EQ(c.slave.rt.priority, 70);
+  EXPECT_EQ(c.master.rt.cpu, -1) << "the other node keeps its defaults";
+}
+
 TEST(Experiment, OverridesApplyInOrder) {
   const auto cfg = load_experiment(kScara, {"experiment.duration_s=3", "experiment.duration_s=4", "slave.stale_timeout_ms=1000"});
   EXPECT_DOUBLE_EQ(cfg.duration_s, 4.0);

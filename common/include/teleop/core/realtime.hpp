@@ -6,6 +6,7 @@
 // that the caller logs once (docs/architecture.md "Live loops": "SCHED_FIFO and mlockall when permitted, a clear warning
 // when not"). Call it at start-up on the thread that will run the PeriodicLoop, never in the loop.
 #include <string>
+#include <vector>
 
 namespace teleop::core {
 
@@ -81,6 +82,27 @@ class CpuLatencyRequest {
   int fd_ = -1;
   int latency_us_ = -1;
   std::string warning_;
+};
+
+/// Keeps the calling thread (and so every thread and process it creates meanwhile: they inherit its
+/// mask) off `avoid_cpus` until destroyed, then restores its mask. Why: a helper's threads (the
+/// live view's DDS and HTTP threads) must not share a CPU with a pinned control loop, where on a
+/// non-preemptible kernel a SCHED_OTHER thread inside a system call delays the loop's wake-up.
+/// Does nothing when `avoid_cpus` is empty or would leave no allowed CPU (then `applied()` is false).
+class ScopedCpuAvoidance {
+ public:
+  explicit ScopedCpuAvoidance(const std::vector<int>& avoid_cpus);
+  ~ScopedCpuAvoidance();
+  ScopedCpuAvoidance(const ScopedCpuAvoidance&) = delete;
+  ScopedCpuAvoidance& operator=(const ScopedCpuAvoidance&) = delete;
+  bool applied() const noexcept { return applied_; }
+  /// The CPUs the thread may use meanwhile, as a taskset list ("0,2-3"); the old mask's when not applied.
+  const std::string& cpus() const noexcept { return cpus_; }
+
+ private:
+  bool applied_ = false;
+  std::string cpus_;
+  std::vector<unsigned char> old_;  // the saved cpu_set_t, as bytes (no <sched.h> in this header)
 };
 
 /// "EPERM", "ENOMEM", ... for an errno value (falls back to the number).

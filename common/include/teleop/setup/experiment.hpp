@@ -63,7 +63,7 @@ struct DdsSettings {
 struct NodeSettings {
   double rate_hz = 1000.0;
   double stale_timeout_ms = 50.0;
-  core::RealtimeOptions rt;         ///< <role>.realtime: fifo, priority, lock_memory
+  core::RealtimeOptions rt;         ///< <role>.realtime: fifo, priority, lock_memory, cpu_latency_us, cpu
   DeviceConfig device;              ///< <role>.device (kind- and plant-specific keys)
   /// master.operator: the simulated hand (none for a comedi master: the real hand moves the arm).
   std::optional<plant::OperatorHandParams> operator_hand;
